@@ -1,0 +1,96 @@
+"""Dependencies: the app's state and API-key authorisation."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
+
+from service.errors import NotReady
+from service.pipeline import Pipeline
+from service.settings import Settings
+
+_bearer = HTTPBearer(auto_error=False, description="API key as a Bearer token.")
+_api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="API key header.")
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_pipeline(request: Request) -> Pipeline:
+    pipeline = getattr(request.app.state, "pipeline", None)
+    if pipeline is None:
+        raise NotReady(getattr(request.app.state, "not_ready_reason", "still starting"))
+    return pipeline
+
+
+def _presented_key(
+    bearer: HTTPAuthorizationCredentials | None, header_key: str | None
+) -> str | None:
+    if header_key:
+        return header_key
+    if bearer is not None and bearer.credentials:
+        return bearer.credentials
+    return None
+
+
+def _matches(key: str, candidates) -> bool:
+    # Compare against every candidate (no early exit) in constant time per key.
+    found = False
+    encoded = key.encode()
+    for c in candidates:
+        found |= hmac.compare_digest(encoded, c.get_secret_value().encode())
+    return found
+
+
+_WWW = {"WWW-Authenticate": 'Bearer realm="pcan"'}
+
+
+def require_read(
+    request: Request,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    header_key: Annotated[str | None, Depends(_api_key)],
+) -> None:
+    """Queries: open when no read key is configured, else a read or write key."""
+    auth = request.app.state.settings.auth
+    if not auth.read_keys:
+        return
+    key = _presented_key(bearer, header_key)
+    if key is None:
+        raise HTTPException(
+            401, "this route needs an API key (Authorization: Bearer or X-API-Key)", _WWW
+        )
+    if not (_matches(key, auth.read_keys) or _matches(key, auth.write_keys)):
+        raise HTTPException(401, "unknown API key", _WWW)
+
+
+def require_write(
+    request: Request,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    header_key: Annotated[str | None, Depends(_api_key)],
+) -> None:
+    """Map changes: always need a write key; without any configured, writes are disabled."""
+    auth = request.app.state.settings.auth
+    key = _presented_key(bearer, header_key)
+    if key is None:
+        raise HTTPException(
+            401, "this route needs a write API key (Authorization: Bearer or X-API-Key)", _WWW
+        )
+    if _matches(key, auth.write_keys):
+        return
+    if _matches(key, auth.read_keys):
+        raise HTTPException(403, "this API key may query but not change the map")
+    if not auth.write_keys:
+        raise HTTPException(
+            403, "map writes are disabled: no write keys configured (PCAN_AUTH__WRITE_KEYS)"
+        )
+    raise HTTPException(401, "unknown API key", _WWW)
+
+
+PipelineDep = Annotated[Pipeline, Depends(get_pipeline)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+ReadAuth = Depends(require_read)
+WriteAuth = Depends(require_write)

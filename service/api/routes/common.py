@@ -1,0 +1,57 @@
+"""Helpers shared by the routes: running CPU work off the event loop with a deadline."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import TypeVar
+
+import anyio
+from fastapi import HTTPException, Request
+
+from service.api.schemas import Position, PreprocessInfo, Submap
+from service.index.catalog import SubmapRecord
+from service.pointcloud.preprocess import Prepared
+
+T = TypeVar("T")
+
+
+async def run_cpu(request: Request, fn: Callable[..., T], *args, **kwargs) -> T:
+    """Run ``fn`` in the worker pool; 504 when it outlives the request timeout."""
+    settings = request.app.state.settings
+    limiter = request.app.state.cpu_limiter
+    try:
+        with anyio.fail_after(settings.api.request_timeout_s):
+            return await anyio.to_thread.run_sync(
+                functools.partial(fn, *args, **kwargs), limiter=limiter, abandon_on_cancel=True
+            )
+    except TimeoutError as exc:
+        raise HTTPException(
+            504, f"request took longer than {settings.api.request_timeout_s:g} s"
+        ) from exc
+
+
+def submap_out(rec: SubmapRecord) -> Submap:
+    """Catalog record -> API body."""
+    return Submap(
+        id=rec.id,
+        position=Position(northing=rec.northing, easting=rec.easting, lat=rec.lat, lon=rec.lon),
+        run=rec.run,
+        timestamp=rec.timestamp,
+        tags=rec.tags,
+        model_sha=rec.model_sha,
+        has_cloud=rec.has_cloud,
+        created_at=rec.created_at,
+        updated_at=rec.updated_at,
+    )
+
+
+def preprocess_out(prep: Prepared, n_input: int) -> PreprocessInfo:
+    """Preprocessing summary for an answer (JSON-safe stats only)."""
+    stats = {}
+    for k, v in prep.stats.items():
+        if isinstance(v, int | float | str | bool) or v is None:
+            stats[k] = v
+        elif hasattr(v, "tolist"):
+            stats[k] = v.tolist()
+    return PreprocessInfo(was_prepared=prep.was_prepared, input_points=n_input, stats=stats)

@@ -1,0 +1,70 @@
+"""Operations: liveness, readiness, metrics, info."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
+from service import __version__
+from service.api.errors import Problem
+from service.api.schemas import Health, Info
+
+router = APIRouter(tags=["ops"])
+
+
+@router.get("/healthz", operation_id="healthz", response_model=Health, summary="Process is alive")
+def healthz() -> Health:
+    """Always 200 while the process serves HTTP."""
+    return Health(status="ok")
+
+
+@router.get(
+    "/readyz",
+    operation_id="readyz",
+    response_model=Health,
+    responses={
+        503: {"model": Health, "description": "Model or index not loaded (with the reason)."}
+    },
+    summary="Model and index are loaded",
+)
+def readyz(request: Request) -> Response:
+    """200 once the model and the map index are loaded; 503 with the reason before."""
+    if getattr(request.app.state, "pipeline", None) is None:
+        reason = getattr(request.app.state, "not_ready_reason", "still starting")
+        return JSONResponse(Health(status="not-ready", detail=reason).model_dump(), status_code=503)
+    return JSONResponse(Health(status="ready").model_dump())
+
+
+@router.get(
+    "/metrics", operation_id="metrics", summary="Prometheus metrics", response_class=Response
+)
+def metrics(request: Request) -> Response:
+    """Prometheus text exposition."""
+    m = request.app.state.metrics
+    pipeline = getattr(request.app.state, "pipeline", None)
+    if pipeline is not None:
+        m.index_size.set(pipeline.index.stats()["size"])
+    return Response(generate_latest(m.registry), media_type=CONTENT_TYPE_LATEST)
+
+
+@router.get(
+    "/v1/info",
+    operation_id="info",
+    response_model=Info,
+    responses={503: {"model": Problem, "description": "Not loaded yet."}},
+    summary="Model manifest, index and settings (no secrets)",
+)
+def info(request: Request) -> Info:
+    """What this instance serves."""
+    from service.api.deps import get_pipeline
+
+    pipeline = get_pipeline(request)
+    settings = request.app.state.settings
+    return Info(
+        service="pcan-service",
+        version=__version__,
+        model=pipeline.engine.manifest.model_dump(mode="json"),
+        index=pipeline.index.stats(),
+        settings=settings.public_dict(),
+    )

@@ -1,0 +1,159 @@
+"""``POST /v1/query``: which mapped places does this cloud look like."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+
+from service.api.deps import PipelineDep, ReadAuth
+from service.api.errors import Problem
+from service.api.routes.common import preprocess_out, run_cpu, submap_out
+from service.api.schemas import Attention, Match, QueryAnswer
+from service.errors import InvalidInput
+from service.pipeline import Pipeline, QueryResult, attention_for
+
+router = APIRouter(prefix="/v1", tags=["query"])
+
+_ERRORS = {
+    401: {"model": Problem, "description": "Missing or unknown API key."},
+    413: {"model": Problem, "description": "Body or point count over the limit."},
+    415: {"model": Problem, "description": "Unknown point-cloud format."},
+    422: {"model": Problem, "description": "Bad cloud (truncated, NaN, too few points) or fields."},
+    503: {"model": Problem, "description": "Model or index not loaded yet."},
+    504: {"model": Problem, "description": "Took longer than the request timeout."},
+}
+FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file name says it."
+AttentionMode = Literal["none", "points", "input"]
+
+
+def _near(
+    northing: float | None, easting: float | None, radius_m: float | None
+) -> tuple[float, float, float] | None:
+    given = [v is not None for v in (northing, easting, radius_m)]
+    if not any(given):
+        return None
+    if not all(given):
+        raise InvalidInput(
+            "a position prior needs northing, easting and radius_m together", field="radius_m"
+        )
+    if not all(math.isfinite(v) for v in (northing, easting, radius_m)) or radius_m <= 0:
+        raise InvalidInput("northing/easting must be finite and radius_m > 0", field="radius_m")
+    return (northing, easting, radius_m)
+
+
+def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) -> QueryAnswer:
+    matches = []
+    for rank, (rec, dist) in enumerate(result.matches, start=1):
+        dm = None
+        if near is not None and rec.northing is not None and rec.easting is not None:
+            dm = math.hypot(rec.northing - near[0], rec.easting - near[1])
+        matches.append(
+            Match(rank=rank, distance=float(dist), submap=submap_out(rec), distance_m=dm)
+        )
+    att = attention_for(result.embedded, mode)
+    return QueryAnswer(
+        matches=matches,
+        model=pipeline.engine.sha,
+        preprocess=preprocess_out(
+            result.embedded.prepared, int(result.embedded.cloud.xyz.shape[0])
+        ),
+        attention=Attention(**att) if att else None,
+        timings_ms={k: round(v, 3) for k, v in result.timings_ms.items()},
+    )
+
+
+async def _query(
+    request: Request,
+    pipeline: Pipeline,
+    data: bytes,
+    filename: str | None,
+    fmt: str | None,
+    top_k: int,
+    prepared: bool | None,
+    near,
+    attention: AttentionMode,
+) -> QueryAnswer:
+    settings = request.app.state.settings
+    if top_k > settings.api.max_top_k:
+        raise InvalidInput(f"top_k must be <= {settings.api.max_top_k}", field="top_k")
+    result = await run_cpu(
+        request,
+        pipeline.query,
+        data,
+        fmt or None,
+        filename=filename,
+        prepared=prepared,
+        top_k=top_k,
+        near=near,
+    )
+    metrics = request.app.state.metrics
+    metrics.observe_stages(result.timings_ms)
+    metrics.queries.inc()
+    return _answer(result, attention, pipeline, near)
+
+
+@router.post(
+    "/query",
+    operation_id="query",
+    response_model=QueryAnswer,
+    responses=_ERRORS,
+    dependencies=[ReadAuth],
+    summary="Find the mapped places an uploaded point cloud resembles",
+)
+async def query(
+    request: Request,
+    pipeline: PipelineDep,
+    file: Annotated[UploadFile, File(description="The point cloud.")],
+    format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,  # noqa: A002
+    top_k: Annotated[int, Form(ge=1, description="How many matches (bounded by settings).")] = 5,
+    prepared: Annotated[
+        bool | None,
+        Form(description="true: a 4096-point benchmark submap; false: a raw scan; unset: detect."),
+    ] = None,
+    northing: Annotated[float | None, Form(description="Position prior (metric frame).")] = None,
+    easting: Annotated[float | None, Form()] = None,
+    radius_m: Annotated[float | None, Form(description="Search only submaps this close.")] = None,
+    attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
+) -> QueryAnswer:
+    """Multipart upload; answers ranked matches, attention, model id and stage timings."""
+    data = await file.read()
+    near = _near(northing, easting, radius_m)
+    return await _query(
+        request, pipeline, data, file.filename, format, top_k, prepared, near, attention
+    )
+
+
+@router.post(
+    "/query/raw",
+    operation_id="query_raw",
+    response_model=QueryAnswer,
+    responses=_ERRORS,
+    dependencies=[ReadAuth],
+    summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
+            },
+        }
+    },
+)
+async def query_raw(
+    request: Request,
+    pipeline: PipelineDep,
+    format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,  # noqa: A002
+    filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
+    top_k: Annotated[int, Query(ge=1)] = 5,
+    prepared: Annotated[bool | None, Query()] = None,
+    northing: Annotated[float | None, Query()] = None,
+    easting: Annotated[float | None, Query()] = None,
+    radius_m: Annotated[float | None, Query()] = None,
+    attention: Annotated[AttentionMode, Query()] = "none",
+) -> QueryAnswer:
+    """For clients that cannot send multipart."""
+    data = await request.body()
+    near = _near(northing, easting, radius_m)
+    return await _query(request, pipeline, data, filename, format, top_k, prepared, near, attention)

@@ -1,0 +1,99 @@
+"""Response bodies of the HTTP API."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+
+class Position(BaseModel):
+    northing: float | None = None
+    easting: float | None = None
+    lat: float | None = None
+    lon: float | None = None
+
+
+class Submap(BaseModel):
+    id: str
+    position: Position
+    run: str | None = None
+    timestamp: str | None = None
+    tags: dict[str, str] = Field(default_factory=dict)
+    model_sha: str
+    has_cloud: bool
+    created_at: float
+    updated_at: float
+
+
+class SubmapPage(BaseModel):
+    items: list[Submap]
+    total: int
+    offset: int
+    limit: int
+
+
+class Match(BaseModel):
+    rank: int
+    distance: float = Field(description="L2 distance between the unit descriptors, in [0, 2].")
+    submap: Submap
+    distance_m: float | None = Field(
+        None, description="Metres from the position prior, when one was given."
+    )
+
+
+class Attention(BaseModel):
+    mode: Literal["points", "input"]
+    count: int
+    values: list[float]
+    points: list[list[float]] | None = Field(
+        None, description="mode=points: the kept (normalised) points the values belong to."
+    )
+    input_index: list[int] | None = Field(
+        None, description="mode=points: index of each kept point in the uploaded cloud."
+    )
+
+
+class PreprocessInfo(BaseModel):
+    was_prepared: bool
+    input_points: int
+    stats: dict[str, Any] = Field(default_factory=dict)
+
+
+class QueryAnswer(BaseModel):
+    matches: list[Match]
+    model: str = Field(description="sha256 of the ONNX model that made the descriptor.")
+    preprocess: PreprocessInfo
+    attention: Attention | None = None
+    timings_ms: dict[str, float]
+
+
+class IngestAnswer(BaseModel):
+    submap: Submap
+    preprocess: PreprocessInfo
+    timings_ms: dict[str, float]
+
+
+class BulkItemResult(BaseModel):
+    id: str | None
+    status: int
+    detail: str | None = None
+
+
+class BulkAnswer(BaseModel):
+    created: int
+    failed: int
+    results: list[BulkItemResult]
+
+
+class Info(BaseModel):
+    service: str
+    version: str
+    model: dict[str, Any]
+    index: dict[str, Any]
+    settings: dict[str, Any]
+
+
+class Health(BaseModel):
+    status: str
+    detail: str | None = None
