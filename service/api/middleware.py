@@ -23,7 +23,7 @@ log = logging.getLogger("service.api.access")
 _RID_OK = re.compile(r"^[A-Za-z0-9._-]{1,64}$")
 
 
-class _TooLarge(Exception):
+class _TooLargeError(Exception):
     pass
 
 
@@ -84,7 +84,7 @@ class BodyLimitMiddleware:
                 received += len(message.get("body", b""))
                 if received > self.max_bytes:
                     exceeded = True
-                    raise _TooLarge()
+                    raise _TooLargeError()
             return message
 
         async def guarded_send(message: Message) -> None:
@@ -97,7 +97,7 @@ class BodyLimitMiddleware:
 
         try:
             await self.app(scope, limited_receive, guarded_send)
-        except _TooLarge:
+        except _TooLargeError:
             pass
         except Exception:
             if not exceeded:

@@ -1,4 +1,4 @@
-"""The model manifest (``manifest.json`` beside ``model.onnx``): the model's identity and contract."""
+"""The model manifest (``manifest.json`` beside ``model.onnx``): identity and contract."""
 
 from __future__ import annotations
 
