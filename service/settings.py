@@ -13,7 +13,7 @@ from pydantic import BaseModel, Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-DEMO_MODEL = REPO_ROOT / "models" / "demo" / "model.onnx"
+DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
 
 
 class ModelSettings(BaseModel):

@@ -1,0 +1,27 @@
+# Runtime image: ONNX Runtime + faiss + the app + the demo model. No torch.
+# Build from the repository root:  docker build -f docker/Dockerfile -t pcan-service .
+FROM python:3.11-slim AS base
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
+
+# Dependency layer: only the runtime dependencies (changes rarely).
+WORKDIR /app
+COPY pyproject.toml README.md ./
+RUN python -c "import tomllib; d=tomllib.load(open('pyproject.toml','rb')); print('\n'.join(d['project']['dependencies']))" > /tmp/req.txt \
+    && pip install -r /tmp/req.txt
+
+# App layer.
+COPY service ./service
+COPY model_export ./model_export
+COPY bench ./bench
+RUN pip install --no-deps . \
+    && useradd --create-home --uid 10001 pcan \
+    && mkdir -p /data && chown pcan /data
+
+USER pcan
+ENV PCAN_INDEX__DATA_DIR=/data PCAN_API__HOST=0.0.0.0 PCAN_API__PORT=8000 \
+    PCAN_MODEL__PATH=/app/service/model/demo/model.onnx
+EXPOSE 8000
+VOLUME ["/data"]
+HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
+    CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=2).status == 200 else 1)"
+CMD ["pcan", "serve"]
