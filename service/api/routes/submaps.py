@@ -18,7 +18,7 @@ from service.api.deps import PipelineDep, ReadAuth, WriteAuth
 from service.api.errors import Problem
 from service.api.routes.common import preprocess_out, run_cpu, submap_out
 from service.api.schemas import BulkAnswer, BulkItemResult, IngestAnswer, Submap, SubmapPage
-from service.errors import InvalidInput, PcanError
+from service.errors import InvalidInput, NotFound, PcanError
 from service.pipeline import Pipeline
 
 router = APIRouter(prefix="/v1/submaps", tags=["submaps"])
@@ -368,6 +368,17 @@ def _parse_run_archive(files: dict[str, bytes]) -> tuple[list[dict], dict[str, b
     return rows, files
 
 
+def _existing_ids(pipeline: Pipeline, ids: list[str]) -> set[str]:
+    found = set()
+    for sid in ids:
+        try:
+            pipeline.index.catalog.get(sid)
+        except NotFound:
+            continue
+        found.add(sid)
+    return found
+
+
 def _bulk_ingest(
     pipeline: Pipeline,
     data: bytes,
@@ -424,7 +435,7 @@ def _bulk_ingest(
     if items:
         # Existing ids are reported as 409 (unless upsert) and the rest stored in one transaction.
         if not upsert:
-            existing = pipeline.index.catalog.existing_ids([it["id"] for it in items])
+            existing = _existing_ids(pipeline, [it["id"] for it in items])
             for it in [it for it in items if it["id"] in existing]:
                 results.append(
                     BulkItemResult(id=it["id"], status=409, detail="exists (upsert=true replaces)")
