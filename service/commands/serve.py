@@ -67,10 +67,18 @@ def register(app: typer.Typer) -> None:
                 typer.echo(
                     f"demo write key (kept in {settings.index.data_dir}/demo_write_key.txt): {key}"
                 )
-            build_demo_map(settings)
+        pipeline = None
+        if demo:
+            from service.api.app import build_pipeline
+
+            pipeline = build_pipeline(settings)
+            counts = build_demo_map(pipeline)
+            if counts:
+                typer.echo(f"demo map built: {counts}")
+            typer.echo(f"demo map: {pipeline.index.count()} submaps in {settings.index.data_dir}")
         typer.echo(f"serving on http://{settings.api.host}:{settings.api.port}  (docs at /docs)")
         uvicorn.run(
-            create_app(settings),
+            create_app(settings, pipeline=pipeline),
             host=settings.api.host,
             port=settings.api.port,
             log_level=settings.log_level.lower(),

@@ -1,0 +1,88 @@
+"""The demo map that ``make serve`` builds at first start.
+
+Two maps in one index, told apart by their ``run`` and the ``map`` tag:
+- ``synthetic``: one evaluation run of the synthetic town the demo model was trained on, shipped as
+  prepared submaps in ``service/model/demo/demo_map.npz`` (made by ``model_export.demo_assets``);
+- ``oxford``: the real Oxford RobotCar submaps of run 2015-03-10-14-18-10 from ``../shared``
+  (CC BY-NC-SA 4.0, see its SOURCE.md), preprocessed like any raw upload, when that folder exists.
+
+Query examples: ``service/model/demo/examples/*.bin`` (synthetic submaps of another run) and the
+Oxford run 2015-11-13-10-28-08 files in ``../shared``.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from service.settings import REPO_ROOT
+
+log = logging.getLogger(__name__)
+
+DEMO_DIR = Path(__file__).resolve().parent / "model" / "demo"
+DEMO_MAP = DEMO_DIR / "demo_map.npz"
+OXFORD_DIR = REPO_ROOT / ".." / "shared" / "data" / "oxford_robotcar_dh3d"
+OXFORD_MAP_RUN = "2015-03-10-14-18-10"
+
+
+def _ingest_prepared(pipeline, ids, clouds, northing, easting, run, tag) -> int:
+    stored = 0
+    for start in range(0, len(ids), 16):
+        chunk = np.asarray(clouds[start : start + 16], dtype=np.float32)
+        descs, _att, _t = pipeline.embed_prepared(chunk)
+        items = [
+            {
+                "id": str(ids[start + j]),
+                "descriptor": descs[j],
+                "model_sha": pipeline.engine.sha,
+                "northing": float(northing[start + j]),
+                "easting": float(easting[start + j]),
+                "run": run,
+                "tags": {"map": tag},
+                "cloud": chunk[j],
+            }
+            for j in range(len(chunk))
+        ]
+        stored += len(pipeline.index.add_many(items))
+    return stored
+
+
+def build_demo_map(pipeline) -> dict[str, int]:
+    """Fill an empty map index with the demo maps; a no-op when it already holds submaps."""
+    if pipeline.index.count() > 0:
+        return {}
+    counts: dict[str, int] = {}
+    if DEMO_MAP.is_file():
+        with np.load(DEMO_MAP) as z:
+            run = str(z["run"])
+            counts["synthetic"] = _ingest_prepared(
+                pipeline, z["ids"], z["clouds"], z["northing"], z["easting"], run, "synthetic"
+            )
+    else:
+        log.warning("%s missing: no synthetic demo map", DEMO_MAP)
+    locations = OXFORD_DIR / "locations.csv"
+    if locations.is_file():
+        from service.pointcloud.formats import read_path
+        from service.pointcloud.preprocess import preprocess
+
+        ids, clouds, north, east = [], [], [], []
+        with open(locations, newline="") as fh:
+            for row in csv.DictReader(fh):
+                if row["run"] != OXFORD_MAP_RUN:
+                    continue
+                cloud = read_path(OXFORD_DIR / row["file"], "xyz32-bin")
+                prep = preprocess(cloud.xyz, pipeline.preprocess_params, seed=pipeline.seed)
+                ids.append(f"oxford_{row['run']}_{row['index']}")
+                clouds.append(prep.points)
+                north.append(float(row["northing"]))
+                east.append(float(row["easting"]))
+        counts["oxford"] = _ingest_prepared(
+            pipeline, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, "oxford"
+        )
+    else:
+        log.warning("%s missing: no Oxford demo map", OXFORD_DIR)
+    log.info("demo map built: %s", counts)
+    return counts
