@@ -1,0 +1,721 @@
+"""SQLite catalog of map submaps: the source of truth for ids, metadata, descriptors and clouds.
+
+Every mutation appends to a ``changes`` log (``seq`` is AUTOINCREMENT, so it never goes back). The
+highest ``seq`` handed out is the catalog *generation*; the derived vector store records the
+generation it reflects, and start-up replays the log after it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import secrets
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from service.errors import AlreadyExists, InvalidInput, ModelMismatch, NotFound
+
+log = logging.getLogger(__name__)
+
+SCHEMA_VERSION = 1
+MAX_ID_LEN = 256
+MAX_TAGS = 64
+MAX_TAG_LEN = 1024
+_IN_CHUNK = 500  # ids per "IN (...)" query, well under SQLite's variable limit
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (
+    key   TEXT PRIMARY KEY,
+    value TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS submaps (
+    int_id     INTEGER PRIMARY KEY AUTOINCREMENT,
+    id         TEXT NOT NULL UNIQUE,
+    northing   REAL,
+    easting    REAL,
+    lat        REAL,
+    lon        REAL,
+    run        TEXT,
+    timestamp  TEXT,
+    tags       TEXT NOT NULL DEFAULT '{}',
+    model_sha  TEXT NOT NULL,
+    created_at REAL NOT NULL,
+    updated_at REAL NOT NULL,
+    has_cloud  INTEGER NOT NULL DEFAULT 0,
+    descriptor BLOB NOT NULL
+);
+CREATE INDEX IF NOT EXISTS submaps_position ON submaps (northing, easting);
+CREATE INDEX IF NOT EXISTS submaps_run ON submaps (run);
+CREATE INDEX IF NOT EXISTS submaps_model ON submaps (model_sha);
+CREATE TABLE IF NOT EXISTS clouds (
+    int_id   INTEGER PRIMARY KEY REFERENCES submaps (int_id) ON DELETE CASCADE,
+    n_points INTEGER NOT NULL,
+    cloud    BLOB NOT NULL
+);
+CREATE TABLE IF NOT EXISTS changes (
+    seq    INTEGER PRIMARY KEY AUTOINCREMENT,
+    op     TEXT NOT NULL CHECK (op IN ('add', 'remove')),
+    int_id INTEGER NOT NULL
+);
+"""
+
+_RECORD_COLS = (
+    "int_id, id, northing, easting, lat, lon, run, timestamp, tags, model_sha, "
+    "created_at, updated_at, has_cloud"
+)
+
+_PUT_KEYS = frozenset(
+    {
+        "id",
+        "descriptor",
+        "model_sha",
+        "northing",
+        "easting",
+        "lat",
+        "lon",
+        "run",
+        "timestamp",
+        "tags",
+        "cloud",
+    }
+)
+
+
+@dataclass(frozen=True)
+class SubmapRecord:
+    """One catalogued submap; ``descriptor`` (D,) is filled only when asked for."""
+
+    id: str
+    int_id: int
+    northing: float | None
+    easting: float | None
+    lat: float | None
+    lon: float | None
+    run: str | None
+    timestamp: str | None
+    tags: dict[str, str]
+    model_sha: str
+    created_at: float
+    updated_at: float
+    has_cloud: bool
+    descriptor: NDArray[np.float32] | None = field(default=None, compare=False, repr=False)
+
+
+def new_submap_id() -> str:
+    """A ULID-like id: 48-bit milliseconds + 80 random bits, Crockford base32, sorts by time."""
+    alphabet = "0123456789ABCDEFGHJKMNPQRSTVWXYZ"
+    value = (int(time.time() * 1000) << 80) | secrets.randbits(80)
+    return "".join(alphabet[(value >> (5 * i)) & 31] for i in reversed(range(26)))
+
+
+class Catalog:
+    """Thread-safe SQLite catalog (one connection, WAL, synchronous=FULL, guarded by an RLock)."""
+
+    def __init__(self, path: str | Path, *, descriptor_dim: int = 256) -> None:
+        if descriptor_dim <= 0:
+            raise ValueError(f"descriptor_dim must be positive, got {descriptor_dim}")
+        self.path = Path(path)
+        self.dim = int(descriptor_dim)
+        self._lock = threading.RLock()  # guards the writer connection
+        self._local = threading.local()
+        self._readers: list[sqlite3.Connection] = []
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._conn: sqlite3.Connection | None = sqlite3.connect(
+            str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
+        )
+        self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA synchronous=FULL")
+        self._conn.execute("PRAGMA foreign_keys=ON")
+        with self._write() as cur:
+            for stmt in _SCHEMA.split(";"):
+                if stmt.strip():
+                    cur.execute(stmt)
+            self._init_meta(cur)
+
+    # --- lifecycle --------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Close the connection (idempotent)."""
+        with self._lock:
+            for conn in self._readers:
+                conn.close()
+            self._readers.clear()
+            if self._conn is not None:
+                self._conn.close()
+                self._conn = None
+
+    def __enter__(self) -> Catalog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def uuid(self) -> str:
+        """Random identity of this catalog file, written once at creation."""
+        value = self.get_meta("catalog_uuid")
+        assert value is not None  # written by _init_meta
+        return value
+
+    def _init_meta(self, cur: sqlite3.Cursor) -> None:
+        row = cur.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+        if row is None:
+            cur.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            cur.execute("INSERT INTO meta VALUES ('catalog_uuid', ?)", (uuid.uuid4().hex,))
+        elif int(row[0]) != SCHEMA_VERSION:
+            raise RuntimeError(
+                f"{self.path}: catalog schema version {row[0]}, this code reads {SCHEMA_VERSION}"
+            )
+        row = cur.execute("SELECT value FROM meta WHERE key = 'descriptor_dim'").fetchone()
+        if row is not None and int(row[0]) != self.dim:
+            n = cur.execute("SELECT COUNT(*) FROM submaps").fetchone()[0]
+            if n:
+                raise ModelMismatch(
+                    f"{self.path} holds {n} descriptors of dim {row[0]}, but dim {self.dim} "
+                    "was configured; configure the matching model or run `pcan reindex`",
+                    field="descriptor_dim",
+                )
+        cur.execute("INSERT OR REPLACE INTO meta VALUES ('descriptor_dim', ?)", (str(self.dim),))
+
+    def _reader(self) -> sqlite3.Connection:
+        """This thread's read-only connection (WAL readers never wait for the writer)."""
+        conn: sqlite3.Connection | None = getattr(self._local, "conn", None)
+        if conn is None:
+            with self._lock:
+                if self._conn is None:
+                    raise RuntimeError(f"catalog {self.path} is closed")
+                conn = sqlite3.connect(
+                    str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
+                )
+                conn.execute("PRAGMA query_only=ON")
+                self._readers.append(conn)
+            self._local.conn = conn
+        return conn
+
+    @contextmanager
+    def _read(self) -> Iterator[sqlite3.Cursor]:
+        if self._conn is None:
+            raise RuntimeError(f"catalog {self.path} is closed")
+        yield self._reader().cursor()
+
+    @contextmanager
+    def _write(self) -> Iterator[sqlite3.Cursor]:
+        """One IMMEDIATE transaction: committed on success, rolled back on any exception."""
+        with self._lock:
+            if self._conn is None:
+                raise RuntimeError(f"catalog {self.path} is closed")
+            cur = self._conn.cursor()
+            cur.execute("BEGIN IMMEDIATE")
+            try:
+                yield cur
+            except BaseException:
+                cur.execute("ROLLBACK")
+                raise
+            cur.execute("COMMIT")
+
+    # --- writes -----------------------------------------------------------------------------------
+    def put(
+        self,
+        *,
+        id: str | None,
+        descriptor: ArrayLike,
+        model_sha: str,
+        northing: float | None = None,
+        easting: float | None = None,
+        lat: float | None = None,
+        lon: float | None = None,
+        run: str | None = None,
+        timestamp: str | None = None,
+        tags: dict[str, str] | None = None,
+        cloud: ArrayLike | None = None,
+        upsert: bool = False,
+    ) -> SubmapRecord:
+        """Insert one submap (or replace it when ``upsert``); committed when this returns."""
+        return self.put_many(
+            [
+                {
+                    "id": id,
+                    "descriptor": descriptor,
+                    "model_sha": model_sha,
+                    "northing": northing,
+                    "easting": easting,
+                    "lat": lat,
+                    "lon": lon,
+                    "run": run,
+                    "timestamp": timestamp,
+                    "tags": tags,
+                    "cloud": cloud,
+                }
+            ],
+            upsert=upsert,
+        )[0]
+
+    def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
+        """Insert many submaps in one transaction: all are stored or none is."""
+        rows = [self._validate_item(item, index=i) for i, item in enumerate(items)]
+        seen: set[str] = set()
+        for r in rows:
+            if r["id"] in seen:
+                raise InvalidInput(
+                    f"submap id {r['id']!r} appears twice in one request", field="id"
+                )
+            seen.add(r["id"])
+        now = time.time()
+        out: list[SubmapRecord] = []
+        with self._write() as cur:
+            for r in rows:
+                created = now
+                old = cur.execute(
+                    "SELECT int_id, created_at FROM submaps WHERE id = ?", (r["id"],)
+                ).fetchone()
+                if old is not None:
+                    if not upsert:
+                        raise AlreadyExists(f"submap {r['id']!r} already exists", field="id")
+                    created = old[1]
+                    self._delete_row(cur, old[0])
+                cur.execute(
+                    "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
+                    " model_sha, created_at, updated_at, has_cloud, descriptor)"
+                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (
+                        r["id"],
+                        r["northing"],
+                        r["easting"],
+                        r["lat"],
+                        r["lon"],
+                        r["run"],
+                        r["timestamp"],
+                        json.dumps(r["tags"], sort_keys=True),
+                        r["model_sha"],
+                        created,
+                        now,
+                        int(r["cloud"] is not None),
+                        r["descriptor"].tobytes(),
+                    ),
+                )
+                int_id = int(cur.lastrowid)  # type: ignore[arg-type]
+                if r["cloud"] is not None:
+                    cur.execute(
+                        "INSERT INTO clouds (int_id, n_points, cloud) VALUES (?, ?, ?)",
+                        (int_id, r["cloud"].shape[0], r["cloud"].tobytes()),
+                    )
+                cur.execute("INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
+                out.append(
+                    SubmapRecord(
+                        id=r["id"],
+                        int_id=int_id,
+                        northing=r["northing"],
+                        easting=r["easting"],
+                        lat=r["lat"],
+                        lon=r["lon"],
+                        run=r["run"],
+                        timestamp=r["timestamp"],
+                        tags=dict(r["tags"]),
+                        model_sha=r["model_sha"],
+                        created_at=created,
+                        updated_at=now,
+                        has_cloud=r["cloud"] is not None,
+                        descriptor=r["descriptor"],
+                    )
+                )
+        return out
+
+    def delete(self, id: str) -> SubmapRecord:
+        """Delete one submap by id and return what was deleted; NotFound when absent."""
+        with self._write() as cur:
+            rec = self._get(cur, id, with_descriptor=False)
+            self._delete_row(cur, rec.int_id)
+        return rec
+
+    def set_descriptors(
+        self, int_ids: Sequence[int], descriptors: NDArray[np.float32], *, model_sha: str
+    ) -> int:
+        """Replace descriptors (N, D) of existing submaps in one transaction (used by reindex)."""
+        desc = self._validate_descriptors(descriptors, n=len(int_ids))
+        if not isinstance(model_sha, str) or not model_sha:
+            raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
+        now = time.time()
+        with self._write() as cur:
+            for int_id, vec in zip(int_ids, desc, strict=True):
+                cur.execute(
+                    "UPDATE submaps SET descriptor = ?, model_sha = ?, updated_at = ?"
+                    " WHERE int_id = ?",
+                    (vec.tobytes(), model_sha, now, int(int_id)),
+                )
+                if cur.rowcount != 1:
+                    raise NotFound(f"submap with int_id {int_id} does not exist")
+                cur.executemany(
+                    "INSERT INTO changes (op, int_id) VALUES (?, ?)",
+                    [("remove", int(int_id)), ("add", int(int_id))],
+                )
+        return len(desc)
+
+    def prune_changes(self, through: int) -> int:
+        """Drop change-log entries with ``seq <= through`` (a checkpoint covers them)."""
+        with self._write() as cur:
+            cur.execute("DELETE FROM changes WHERE seq <= ?", (int(through),))
+            n = cur.rowcount
+            prev = self._meta(cur, "changes_pruned_through")
+            if prev is None or int(prev) < through:
+                cur.execute(
+                    "INSERT OR REPLACE INTO meta VALUES ('changes_pruned_through', ?)",
+                    (str(int(through)),),
+                )
+        return n
+
+    def pruned_through(self) -> int:
+        """Highest change seq that may have been pruned from the log (0 when none)."""
+        return int(self.get_meta("changes_pruned_through") or 0)
+
+    @staticmethod
+    def _delete_row(cur: sqlite3.Cursor, int_id: int) -> None:
+        cur.execute("DELETE FROM clouds WHERE int_id = ?", (int_id,))
+        cur.execute("DELETE FROM submaps WHERE int_id = ?", (int_id,))
+        cur.execute("INSERT INTO changes (op, int_id) VALUES ('remove', ?)", (int_id,))
+
+    # --- reads ------------------------------------------------------------------------------------
+    def get(self, id: str, *, with_descriptor: bool = False) -> SubmapRecord:
+        """One submap by id; NotFound when absent."""
+        with self._read() as cur:
+            return self._get(cur, id, with_descriptor=with_descriptor)
+
+    def _get(self, cur: sqlite3.Cursor, id: str, *, with_descriptor: bool) -> SubmapRecord:
+        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        row = cur.execute(f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
+        if row is None:
+            raise NotFound(f"submap {id!r} does not exist", field="id")
+        return self._record(row)
+
+    def get_by_int_ids(
+        self, int_ids: Sequence[int] | NDArray[np.int64], *, with_descriptor: bool = False
+    ) -> dict[int, SubmapRecord]:
+        """Records keyed by int id; ids that do not exist are left out."""
+        wanted = sorted({int(i) for i in int_ids if int(i) >= 0})
+        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        out: dict[int, SubmapRecord] = {}
+        with self._read() as cur:
+            for start in range(0, len(wanted), _IN_CHUNK):
+                chunk = wanted[start : start + _IN_CHUNK]
+                marks = ",".join("?" * len(chunk))
+                sql = f"SELECT {cols} FROM submaps WHERE int_id IN ({marks})"
+                for row in cur.execute(sql, chunk):
+                    rec = self._record(row)
+                    out[rec.int_id] = rec
+        return out
+
+    def list(
+        self,
+        *,
+        offset: int = 0,
+        limit: int = 100,
+        run: str | None = None,
+        near: tuple[float, float, float] | None = None,
+    ) -> tuple[list[SubmapRecord], int]:
+        """A page of records ordered by int id, and the total matching the filters."""
+        if offset < 0 or limit < 0:
+            raise InvalidInput("offset and limit must be >= 0", field="offset")
+        where, params = self._filters(run=run, near=near)
+        with self._read() as cur:
+            total = cur.execute(f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
+            rows = cur.execute(
+                f"SELECT {_RECORD_COLS} FROM submaps{where} ORDER BY int_id LIMIT ? OFFSET ?",
+                [*params, int(limit), int(offset)],
+            ).fetchall()
+        return [self._record(r) for r in rows], int(total)
+
+    def int_ids_near(self, northing: float, easting: float, radius_m: float) -> NDArray[np.int64]:
+        """Int ids (n,) of submaps within ``radius_m`` of (northing, easting), ascending."""
+        where, params = self._filters(run=None, near=(northing, easting, radius_m))
+        with self._read() as cur:
+            rows = cur.execute(
+                f"SELECT int_id FROM submaps{where} ORDER BY int_id", params
+            ).fetchall()
+        return np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+
+    @staticmethod
+    def _filters(
+        *, run: str | None, near: tuple[float, float, float] | None
+    ) -> tuple[str, list[Any]]:
+        clauses: list[str] = []
+        params: list[Any] = []
+        if run is not None:
+            clauses.append("run = ?")
+            params.append(run)
+        if near is not None:
+            try:
+                n, e, r = (float(v) for v in near)
+            except (TypeError, ValueError):
+                raise InvalidInput(
+                    "near must be (northing, easting, radius_m)", field="near"
+                ) from None
+            if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(r)) or r < 0:
+                raise InvalidInput("near needs finite coordinates and a radius >= 0", field="near")
+            # bounding box first (uses the (northing, easting) index), then the exact circle
+            clauses.append(
+                "northing BETWEEN ? AND ? AND easting BETWEEN ? AND ?"
+                " AND (northing - ?) * (northing - ?) + (easting - ?) * (easting - ?) <= ?"
+            )
+            params += [n - r, n + r, e - r, e + r, n, n, e, e, r * r]
+        where = (" WHERE " + " AND ".join(clauses)) if clauses else ""
+        return where, params
+
+    def all_descriptors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """All int ids (n,) ascending and their descriptors (n, D)."""
+        _, ids, desc = self.snapshot()
+        return ids, desc
+
+    def snapshot(self) -> tuple[int, NDArray[np.int64], NDArray[np.float32]]:
+        """(generation, int ids (n,), descriptors (n, D)) read in one consistent transaction."""
+        with self._read() as cur:
+            cur.execute("BEGIN")
+            try:
+                row = cur.execute(
+                    "SELECT seq FROM sqlite_sequence WHERE name = 'changes'"
+                ).fetchone()
+                rows = cur.execute(
+                    "SELECT int_id, descriptor FROM submaps ORDER BY int_id"
+                ).fetchall()
+            finally:
+                cur.execute("COMMIT")
+        generation = int(row[0]) if row else 0
+        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+        blob = b"".join(r[1] for r in rows)
+        desc = np.frombuffer(blob, dtype=np.float32).reshape(len(rows), self.dim)
+        return generation, ids, desc
+
+    def descriptors_for(
+        self, int_ids: Sequence[int] | NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """Int ids (n,) that exist among ``int_ids``, ascending, and their descriptors (n, D)."""
+        recs = self.get_by_int_ids(int_ids, with_descriptor=True)
+        ids = np.array(sorted(recs), dtype=np.int64)
+        if not len(ids):
+            return ids, np.zeros((0, self.dim), dtype=np.float32)
+        desc = np.stack([recs[int(i)].descriptor for i in ids]).astype(np.float32, copy=False)
+        return ids, desc
+
+    def get_cloud(self, id: str) -> NDArray[np.float32] | None:
+        """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
+        with self._read() as cur:
+            row = cur.execute(
+                "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
+                " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
+                (id,),
+            ).fetchone()
+        if row is None:
+            raise NotFound(f"submap {id!r} does not exist", field="id")
+        if row[2] is None:
+            return None
+        return np.frombuffer(row[2], dtype=np.float32).reshape(row[1], 3).copy()
+
+    def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+        """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
+        wanted = [int(i) for i in int_ids]
+        out: dict[int, NDArray[np.float32]] = {}
+        with self._read() as cur:
+            for start in range(0, len(wanted), _IN_CHUNK):
+                chunk = wanted[start : start + _IN_CHUNK]
+                marks = ",".join("?" * len(chunk))
+                sql = f"SELECT int_id, n_points, cloud FROM clouds WHERE int_id IN ({marks})"
+                for int_id, n, blob in cur.execute(sql, chunk):
+                    out[int(int_id)] = np.frombuffer(blob, dtype=np.float32).reshape(n, 3).copy()
+        return out
+
+    def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
+        """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT int_id, id, has_cloud FROM submaps WHERE model_sha != ? ORDER BY int_id",
+                (model_sha,),
+            ).fetchall()
+        with_cloud = [int(r[0]) for r in rows if r[2]]
+        without = [str(r[1]) for r in rows if not r[2]]
+        return with_cloud, without
+
+    def count(self) -> int:
+        """Number of submaps."""
+        with self._read() as cur:
+            return int(cur.execute("SELECT COUNT(*) FROM submaps").fetchone()[0])
+
+    def generation(self) -> int:
+        """Highest change sequence number ever handed out (0 for a fresh catalog)."""
+        with self._read() as cur:
+            row = cur.execute("SELECT seq FROM sqlite_sequence WHERE name = 'changes'").fetchone()
+        return int(row[0]) if row else 0
+
+    def changes_since(self, generation: int) -> list[tuple[int, str, int]]:
+        """Change-log entries (seq, 'add' | 'remove', int_id) with seq > generation, in order."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT seq, op, int_id FROM changes WHERE seq > ? ORDER BY seq",
+                (int(generation),),
+            ).fetchall()
+        return [(int(s), str(op), int(i)) for s, op, i in rows]
+
+    def model_shas(self) -> dict[str, int]:
+        """How many descriptors each model sha computed."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT model_sha, COUNT(*) FROM submaps GROUP BY model_sha"
+            ).fetchall()
+        return {str(s): int(n) for s, n in rows}
+
+    def set_meta(self, key: str, value: str) -> None:
+        """Store one string setting in the meta table."""
+        with self._write() as cur:
+            cur.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, str(value)))
+
+    def get_meta(self, key: str, default: str | None = None) -> str | None:
+        """One string setting from the meta table, or ``default``."""
+        with self._read() as cur:
+            value = self._meta(cur, key)
+        return default if value is None else value
+
+    @staticmethod
+    def _meta(cur: sqlite3.Cursor, key: str) -> str | None:
+        row = cur.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else str(row[0])
+
+    def _record(self, row: Sequence[Any]) -> SubmapRecord:
+        desc = None
+        if len(row) > 13:
+            desc = np.frombuffer(row[13], dtype=np.float32).copy()
+        return SubmapRecord(
+            id=row[1],
+            int_id=int(row[0]),
+            northing=row[2],
+            easting=row[3],
+            lat=row[4],
+            lon=row[5],
+            run=row[6],
+            timestamp=row[7],
+            tags=json.loads(row[8]),
+            model_sha=row[9],
+            created_at=float(row[10]),
+            updated_at=float(row[11]),
+            has_cloud=bool(row[12]),
+            descriptor=desc,
+        )
+
+    # --- validation -------------------------------------------------------------------------------
+    def _validate_descriptors(self, value: Any, *, n: int) -> NDArray[np.float32]:
+        """Descriptors as a contiguous float32 (n, D) array of finite, non-zero rows."""
+        try:
+            arr = np.asarray(value, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
+        if arr.shape != (n, self.dim):
+            raise InvalidInput(
+                f"descriptors must have shape ({n}, {self.dim}), got {arr.shape}",
+                field="descriptor",
+            )
+        if not np.isfinite(arr).all():
+            raise InvalidInput("descriptor contains NaN or infinite values", field="descriptor")
+        if (np.linalg.norm(arr, axis=1) == 0).any():
+            raise InvalidInput("descriptor must not be all zeros", field="descriptor")
+        return np.ascontiguousarray(arr)
+
+    def _validate_item(self, item: dict[str, Any], *, index: int) -> dict[str, Any]:
+        unknown = set(item) - _PUT_KEYS
+        if unknown:
+            raise InvalidInput(f"item {index}: unknown fields {sorted(unknown)}", field="item")
+        r: dict[str, Any] = {}
+        sid = item.get("id")
+        if sid is None:
+            sid = new_submap_id()
+        r["id"] = _check_id(sid)
+        desc = item.get("descriptor")
+        if desc is None:
+            raise InvalidInput(f"item {index}: descriptor is required", field="descriptor")
+        try:
+            arr = np.asarray(desc, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
+        if arr.ndim == 2 and arr.shape[0] == 1:
+            arr = arr[0]
+        if arr.ndim != 1:
+            raise InvalidInput(
+                f"descriptor must have shape ({self.dim},), got {arr.shape}", field="descriptor"
+            )
+        r["descriptor"] = self._validate_descriptors(arr[None], n=1)[0]
+        sha = item.get("model_sha")
+        if not isinstance(sha, str) or not sha:
+            raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
+        r["model_sha"] = sha
+        for key in ("northing", "easting", "lat", "lon"):
+            r[key] = _check_float(item.get(key), key)
+        if (r["northing"] is None) != (r["easting"] is None):
+            raise InvalidInput("northing and easting go together", field="northing")
+        if (r["lat"] is None) != (r["lon"] is None):
+            raise InvalidInput("lat and lon go together", field="lat")
+        if r["lat"] is not None and not (-90 <= r["lat"] <= 90 and -180 <= r["lon"] <= 180):
+            raise InvalidInput("lat must be in [-90, 90] and lon in [-180, 180]", field="lat")
+        for key in ("run", "timestamp"):
+            value = item.get(key)
+            if value is not None and (not isinstance(value, str) or len(value) > MAX_TAG_LEN):
+                raise InvalidInput(f"{key} must be a string of <= {MAX_TAG_LEN} chars", field=key)
+            r[key] = value
+        r["tags"] = _check_tags(item.get("tags"))
+        r["cloud"] = _check_cloud(item.get("cloud"))
+        return r
+
+
+def _check_id(value: Any) -> str:
+    if not isinstance(value, str) or not value or len(value) > MAX_ID_LEN:
+        raise InvalidInput(f"id must be a string of 1..{MAX_ID_LEN} characters", field="id")
+    if value != value.strip() or any(not c.isprintable() for c in value):
+        raise InvalidInput(
+            "id must not contain control characters or surrounding whitespace", field="id"
+        )
+    return value
+
+
+def _check_float(value: Any, name: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        raise InvalidInput(f"{name} must be a number", field=name)
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name} must be a number", field=name) from None
+    if not math.isfinite(out):
+        raise InvalidInput(f"{name} must be finite", field=name)
+    return out
+
+
+def _check_tags(value: Any) -> dict[str, str]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or len(value) > MAX_TAGS:
+        raise InvalidInput(f"tags must be an object of at most {MAX_TAGS} entries", field="tags")
+    for k, v in value.items():
+        if not isinstance(k, str) or not isinstance(v, str):
+            raise InvalidInput("tags must map strings to strings", field="tags")
+        if not k or len(k) > MAX_TAG_LEN or len(v) > MAX_TAG_LEN:
+            raise InvalidInput(f"tag keys/values must be 1..{MAX_TAG_LEN} chars", field="tags")
+    return dict(value)
+
+
+def _check_cloud(value: Any) -> NDArray[np.float32] | None:
+    if value is None:
+        return None
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float32)
+    except (TypeError, ValueError):
+        raise InvalidInput("cloud must be a numeric (N, 3) array", field="cloud") from None
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
+        raise InvalidInput(f"cloud must have shape (N, 3), got {arr.shape}", field="cloud")
+    if not np.isfinite(arr).all():
+        raise InvalidInput("cloud contains NaN or infinite values", field="cloud")
+    return arr

@@ -1,0 +1,486 @@
+"""The map index the API uses: SQLite catalog (truth) + faiss vector store (derived, checkpointed).
+
+Write path: commit to SQLite first (the ingest is durable once that returns), then bring the store
+up to date by replaying the catalog's change log after the generation the store reflects. The same
+replay runs at start-up after loading a checkpoint, so one code path keeps the two in agreement.
+
+Concurrency: one RLock serialises mutations (catalog write + store replay + checkpoint). Searches
+take no MapIndex lock: the store's shared lock lets them run in parallel with each other and with
+checkpoints, and catalog reads use per-thread WAL reader connections.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from service.errors import InvalidInput, ModelMismatch, NotReady
+from service.index.catalog import Catalog, SubmapRecord
+from service.index.store import CheckpointError, VectorStore
+
+log = logging.getLogger(__name__)
+
+CATALOG_FILE = "catalog.sqlite3"
+CHECKPOINT_FILE = "vectors.faiss"
+_TMP_RE = re.compile(re.escape(CHECKPOINT_FILE) + r"\.tmp-(\d+)-[0-9a-f]+$")
+
+Match = tuple[SubmapRecord, float]
+
+
+class MapIndex:
+    """Catalog + vector store behind one object: ingest, delete, search, checkpoint, reindex."""
+
+    def __init__(
+        self,
+        data_dir: str | Path,
+        *,
+        model_sha: str,
+        dim: int = 256,
+        kind: str = "flat",
+        checkpoint_every: int = 1000,
+        threads: int = 1,
+        hnsw_m: int = 32,
+        ef_search: int = 128,
+        ef_construction: int = 200,
+        tombstone_fraction: float = 0.2,
+    ) -> None:
+        if not model_sha:
+            raise ValueError("model_sha must be a non-empty string")
+        self.data_dir = Path(data_dir)
+        self.model_sha = model_sha
+        self.dim = int(dim)
+        self.kind = kind
+        self.checkpoint_every = int(checkpoint_every)
+        self.threads = int(threads)
+        self._store_args: dict[str, Any] = {
+            "hnsw_m": hnsw_m,
+            "ef_search": ef_search,
+            "ef_construction": ef_construction,
+            "threads": threads,
+            "tombstone_fraction": tombstone_fraction,
+        }
+        self._lock = threading.RLock()
+        self._catalog: Catalog | None = None
+        self._store: VectorStore | None = None
+        self._applied_gen = 0  # catalog generation the store reflects
+        self._checkpoint_gen: int | None = None  # generation of the checkpoint on disk
+        self._since_checkpoint = 0
+        self.reindex_skipped: list[str] = []  # ids the last reindex could not recompute
+        self.opened_from: str | None = None  # "checkpoint", "checkpoint+replay" or "rebuild"
+
+    @property
+    def catalog_path(self) -> Path:
+        return self.data_dir / CATALOG_FILE
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.data_dir / CHECKPOINT_FILE
+
+    @property
+    def catalog(self) -> Catalog:
+        """The open catalog (opened on first use, even when the store is not)."""
+        with self._lock:
+            if self._catalog is None:
+                self.data_dir.mkdir(parents=True, exist_ok=True)
+                self._catalog = Catalog(self.catalog_path, descriptor_dim=self.dim)
+            return self._catalog
+
+    @property
+    def is_open(self) -> bool:
+        return self._store is not None
+
+    # --- lifecycle --------------------------------------------------------------------------------
+    def open(self) -> None:
+        """Load the checkpoint and replay newer changes, or rebuild from the catalog."""
+        with self._lock:
+            if self._store is not None:
+                return
+            catalog = self.catalog
+            self._check_models(catalog)
+            self._remove_stale_temp_files()
+            if not self._load_checkpoint(catalog):
+                self._rebuild(catalog)
+                self.opened_from = "rebuild"
+                if catalog.count():
+                    self.checkpoint()
+            log.info(
+                "map index open: %d submaps, %s store, generation %d, model %s",
+                self._require_store().ntotal,
+                self.kind,
+                self._applied_gen,
+                self.model_sha[:12],
+            )
+
+    def close(self) -> None:
+        """Checkpoint if the store moved on since the last one, then close the catalog."""
+        with self._lock:
+            if self._store is not None and self._catalog is not None:
+                try:
+                    self._sync_locked()
+                    if self._checkpoint_gen != self._applied_gen:
+                        self.checkpoint()
+                except Exception:
+                    log.exception("checkpoint on close failed; the next start replays SQLite")
+            self._store = None
+            if self._catalog is not None:
+                self._catalog.close()
+                self._catalog = None
+
+    def __enter__(self) -> MapIndex:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _check_models(self, catalog: Catalog) -> None:
+        """Refuse descriptors computed by another model: they are not comparable with ours."""
+        others = {sha: n for sha, n in catalog.model_shas().items() if sha != self.model_sha}
+        if not others:
+            return
+        total = sum(others.values())
+        shown = ", ".join(f"{sha[:12]} ({n})" for sha, n in sorted(others.items()))
+        raise ModelMismatch(
+            f"{total} stored descriptors in {self.catalog_path} were computed with another model "
+            f"({shown}), but this service runs model {self.model_sha[:12]}. Run `pcan reindex` "
+            "to recompute them from the stored clouds, or serve with the model they came from.",
+            field="model_sha",
+        )
+
+    def _remove_stale_temp_files(self) -> None:
+        """Delete checkpoint temp files left by processes that died mid-write."""
+        for path in self.data_dir.glob(CHECKPOINT_FILE + ".tmp-*"):
+            m = _TMP_RE.match(path.name)
+            if m and _pid_alive(int(m.group(1))) and int(m.group(1)) != os.getpid():
+                continue
+            log.info("removing stale checkpoint temp file %s", path)
+            path.unlink(missing_ok=True)
+
+    def _load_checkpoint(self, catalog: Catalog) -> bool:
+        """Adopt the checkpoint when it belongs to this catalog and can be replayed forward."""
+        path = self.checkpoint_path
+        if not path.exists():
+            log.info("no checkpoint at %s: rebuilding the vector store from SQLite", path)
+            return False
+        args = {k: v for k, v in self._store_args.items() if k not in ("hnsw_m", "threads")}
+        try:
+            store, gen = VectorStore.load(path, threads=self.threads, **args)
+        except CheckpointError as exc:
+            log.warning("ignoring checkpoint: %s", exc)
+            return False
+        catalog_gen = catalog.generation()
+        reason = None
+        if store.kind != self.kind or store.dim != self.dim:
+            reason = f"it is a {store.kind}/{store.dim} store, configured {self.kind}/{self.dim}"
+        elif store.extra.get("catalog_uuid") != catalog.uuid:
+            reason = "it belongs to another catalog"
+        elif store.extra.get("model_sha") != self.model_sha:
+            reason = "it was built for another model"
+        elif gen > catalog_gen:
+            reason = f"its generation {gen} is ahead of the catalog's {catalog_gen}"
+        elif gen < catalog.pruned_through():
+            reason = f"changes after its generation {gen} are no longer in the change log"
+        if reason:
+            log.warning("ignoring checkpoint %s: %s", path, reason)
+            return False
+        self._store = store
+        self._applied_gen = gen
+        self._checkpoint_gen = gen
+        self._since_checkpoint = 0
+        replayed = self._sync_locked()
+        if store.ntotal != catalog.count():
+            log.warning(
+                "checkpoint + replay gave %d vectors but the catalog has %d: rebuilding",
+                store.ntotal,
+                catalog.count(),
+            )
+            self._store = None
+            return False
+        self.opened_from = "checkpoint+replay" if replayed else "checkpoint"
+        log.info("loaded checkpoint at generation %d, replayed %d changes", gen, replayed)
+        return True
+
+    def _rebuild(self, catalog: Catalog) -> None:
+        """Build the store from every descriptor in the catalog."""
+        generation, ids, desc = catalog.snapshot()
+        store = VectorStore(self.dim, self.kind, **self._store_args)
+        store.add(ids, desc)
+        self._store = store
+        self._applied_gen = generation
+        self._since_checkpoint = 0
+        log.info("rebuilt %s store from %d descriptors", self.kind, len(ids))
+
+    def _require_store(self) -> VectorStore:
+        store = self._store
+        if store is None:
+            raise NotReady("the map index is not open")
+        return store
+
+    # --- the change log drives the store --------------------------------------------------------
+    def sync(self) -> int:
+        """Apply catalog changes not yet in the store (e.g. made by another process)."""
+        with self._lock:
+            return self._sync_locked()
+
+    def _sync_locked(self) -> int:
+        store = self._require_store()
+        catalog = self.catalog
+        if catalog.pruned_through() > self._applied_gen:
+            log.warning("change log was pruned past the store's generation: rebuilding")
+            self._rebuild(catalog)
+            return 0
+        changes = catalog.changes_since(self._applied_gen)
+        if not changes:
+            return 0
+        removed = sorted({i for _, op, i in changes if op == "remove"})
+        last_op: dict[int, str] = {}
+        for _, op, int_id in changes:
+            last_op[int_id] = op
+        added = sorted(i for i, op in last_op.items() if op == "add")
+        if removed:
+            store.remove(np.asarray(removed, dtype=np.int64))
+        if added:
+            ids, desc = catalog.descriptors_for(added)  # rows deleted since are left out
+            store.add(ids, desc)
+        self._applied_gen = changes[-1][0]
+        self._since_checkpoint += len(changes)
+        return len(changes)
+
+    def _after_write(self) -> None:
+        """Bring the store up to date after a commit; checkpoint when enough has changed."""
+        try:
+            self._sync_locked()
+        except Exception:
+            # the write is committed; the next mutation, checkpoint or start-up replays it
+            log.exception("vector store update failed after commit (will be replayed)")
+            return
+        if 0 < self.checkpoint_every <= self._since_checkpoint:
+            try:
+                self.checkpoint()
+            except Exception:
+                log.exception("checkpoint failed; the next start replays SQLite")
+
+    def checkpoint(self) -> None:
+        """Write the store atomically with the catalog generation it reflects."""
+        with self._lock:
+            store = self._require_store()
+            self._sync_locked()
+            catalog = self.catalog
+            store.extra = {"catalog_uuid": catalog.uuid, "model_sha": self.model_sha}
+            store.save(self.checkpoint_path, generation=self._applied_gen)
+            self._checkpoint_gen = self._applied_gen
+            self._since_checkpoint = 0
+            catalog.prune_changes(self._applied_gen)
+            log.debug("checkpoint written at generation %d", self._applied_gen)
+
+    # --- mutations --------------------------------------------------------------------------------
+    def add(
+        self,
+        *,
+        id: str | None = None,
+        descriptor: ArrayLike,
+        model_sha: str | None = None,
+        northing: float | None = None,
+        easting: float | None = None,
+        lat: float | None = None,
+        lon: float | None = None,
+        run: str | None = None,
+        timestamp: str | None = None,
+        tags: dict[str, str] | None = None,
+        cloud: ArrayLike | None = None,
+        upsert: bool = False,
+    ) -> SubmapRecord:
+        """Ingest one submap; durable in SQLite and searchable when this returns."""
+        item = {
+            "id": id,
+            "descriptor": descriptor,
+            "model_sha": model_sha,
+            "northing": northing,
+            "easting": easting,
+            "lat": lat,
+            "lon": lon,
+            "run": run,
+            "timestamp": timestamp,
+            "tags": tags,
+            "cloud": cloud,
+        }
+        return self.add_many([item], upsert=upsert)[0]
+
+    def add_many(
+        self, items: Sequence[dict[str, Any]], *, upsert: bool = False
+    ) -> list[SubmapRecord]:
+        """Ingest many submaps in one transaction (all or nothing)."""
+        self._require_store()
+        prepared = []
+        for item in items:
+            sha = item.get("model_sha") or self.model_sha
+            if sha != self.model_sha:
+                raise ModelMismatch(
+                    f"descriptor computed with model {sha[:12]}, the index holds model "
+                    f"{self.model_sha[:12]}",
+                    field="model_sha",
+                )
+            prepared.append({**item, "model_sha": sha})
+        with self._lock:
+            records = self.catalog.put_many(prepared, upsert=upsert)
+            self._after_write()
+        return records
+
+    def delete(self, id: str) -> SubmapRecord:
+        """Delete one submap from the catalog and the store; NotFound when absent."""
+        self._require_store()
+        with self._lock:
+            record = self.catalog.delete(id)
+            self._after_write()
+        return record
+
+    # --- reads ------------------------------------------------------------------------------------
+    def get(self, id: str, *, with_descriptor: bool = False) -> SubmapRecord:
+        """One submap by id; NotFound when absent."""
+        return self.catalog.get(id, with_descriptor=with_descriptor)
+
+    def list(
+        self,
+        *,
+        offset: int = 0,
+        limit: int = 100,
+        run: str | None = None,
+        near: tuple[float, float, float] | None = None,
+    ) -> tuple[list[SubmapRecord], int]:
+        """A page of submaps ordered by int id and the total matching."""
+        return self.catalog.list(offset=offset, limit=limit, run=run, near=near)
+
+    def get_cloud(self, id: str) -> NDArray[np.float32] | None:
+        """The stored prepared cloud (N, 3) of a submap, or None."""
+        return self.catalog.get_cloud(id)
+
+    def count(self) -> int:
+        """Number of submaps in the catalog."""
+        return self.catalog.count()
+
+    def search(
+        self,
+        descriptors: NDArray[np.float32],
+        k: int,
+        *,
+        near: tuple[float, float, float] | None = None,
+    ) -> list[list[Match]]:
+        """Top-k (record, L2 distance) per query descriptor (Q, D) or (D,), nearest first."""
+        store = self._require_store()
+        q = np.asarray(descriptors, dtype=np.float32)
+        if q.ndim == 1:
+            q = q[None]
+        if q.ndim != 2 or q.shape[1] != self.dim:
+            raise InvalidInput(
+                f"query descriptors must have shape (Q, {self.dim}), got {q.shape}",
+                field="descriptor",
+            )
+        subset = None
+        if near is not None:
+            subset = self.catalog.int_ids_near(*near)
+            if not len(subset):
+                return [[] for _ in range(q.shape[0])]
+        dist, ids = store.search(q, k, subset=subset)
+        records = self.catalog.get_by_int_ids(np.unique(ids[ids >= 0]))
+        out: list[list[Match]] = []
+        for drow, irow in zip(dist, ids, strict=True):
+            # an id deleted between the vector search and the lookup is simply dropped
+            pairs = zip(drow.tolist(), irow.tolist(), strict=True)
+            out.append([(records[i], d) for d, i in pairs if i in records])
+        return out
+
+    def stats(self) -> dict[str, Any]:
+        """Size, backend, generations and model of the index."""
+        catalog = self.catalog
+        store = self._store
+        return {
+            "size": store.ntotal if store is not None else None,
+            "count": catalog.count(),
+            "kind": self.kind,
+            "dim": self.dim,
+            "generation": catalog.generation(),
+            "applied_generation": self._applied_gen,
+            "checkpoint_generation": self._checkpoint_gen,
+            "tombstones": store.n_tombstones if store is not None else 0,
+            "model_sha": self.model_sha,
+            "model_shas": catalog.model_shas(),
+            "open": store is not None,
+            "opened_from": self.opened_from,
+        }
+
+    # --- reindex ----------------------------------------------------------------------------------
+    def reindex(
+        self,
+        embed_cloud: Callable[[NDArray[np.float32]], NDArray[np.float32]],
+        new_model_sha: str,
+        batch_size: int = 16,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> int:
+        """Recompute descriptors from stored clouds (B, N, 3) -> (B, D); returns how many."""
+        # Works on an index that refused to open. One transaction per batch, so an interrupted
+        # reindex resumes where it stopped. Submaps without a stored cloud are skipped and listed
+        # in ``reindex_skipped``; the index opens again only once none of them is left.
+        if not new_model_sha:
+            raise ValueError("new_model_sha must be a non-empty string")
+        if batch_size <= 0:
+            raise ValueError("batch_size must be positive")
+        with self._lock:
+            catalog = self.catalog
+            todo, skipped = catalog.int_ids_not_of_model(new_model_sha)
+            done = 0
+            if progress is not None:
+                progress(0, len(todo))
+            for start in range(0, len(todo), batch_size):
+                clouds = catalog.clouds_for(todo[start : start + batch_size])
+                by_shape: dict[tuple[int, ...], list[int]] = {}
+                for int_id, cloud in clouds.items():
+                    by_shape.setdefault(cloud.shape, []).append(int_id)
+                for group in by_shape.values():
+                    batch = np.stack([clouds[i] for i in group])
+                    desc = np.asarray(embed_cloud(batch), dtype=np.float32)
+                    if desc.shape != (len(group), self.dim):
+                        raise InvalidInput(
+                            f"embed_cloud returned shape {desc.shape}, "
+                            f"expected ({len(group)}, {self.dim})",
+                            field="descriptor",
+                        )
+                    catalog.set_descriptors(group, desc, model_sha=new_model_sha)
+                    done += len(group)
+                if progress is not None:
+                    progress(done, len(todo))
+            self.reindex_skipped = skipped
+            if skipped:
+                log.warning(
+                    "%d submaps have no stored cloud and keep descriptors from another model "
+                    "(e.g. %s): re-ingest them from the original scans or delete them; the index "
+                    "will not open until every descriptor comes from model %s",
+                    len(skipped),
+                    ", ".join(skipped[:5]),
+                    new_model_sha[:12],
+                )
+            log.info("reindexed %d submaps with model %s", done, new_model_sha[:12])
+            # every vector changed: rebuild the store for the new model
+            self.model_sha = new_model_sha
+            self._store = None
+            self._checkpoint_gen = None
+            if not skipped:
+                self.open()
+        return done
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1,0 +1,479 @@
+"""faiss vector store over L2-normalised descriptors: derived state, rebuilt from the catalog.
+
+``flat`` is ``IndexIDMap2(IndexFlatIP)`` (exact, supports removal). ``hnsw`` is
+``IndexIDMap2(IndexHNSWFlat)``: HNSW cannot remove ids, so removals become tombstones that searches
+filter out, and the graph is rebuilt without them once they exceed ``tombstone_fraction``.
+
+Thread safety: searches and saves hold a shared lock and run concurrently (faiss releases the GIL);
+in-place mutations hold the exclusive lock; a rebuild builds the new index off to the side and only
+swaps it in under the exclusive lock.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import secrets
+import struct
+import threading
+import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import faiss
+import numpy as np
+from numpy.typing import NDArray
+
+from service.errors import InvalidInput
+
+log = logging.getLogger(__name__)
+
+KINDS = ("flat", "hnsw")
+_MAGIC = b"PCANVS\x00\x01"
+_PREFIX = struct.Struct("<8sQQI")  # magic, header length, payload length, payload crc32
+FORMAT_VERSION = 1
+
+
+class CheckpointError(Exception):
+    """A checkpoint file is missing, truncated, corrupt or from an incompatible store."""
+
+
+class _RWLock:
+    """Many readers or one writer; a waiting writer blocks new readers."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition(threading.Lock())
+        self._readers = 0
+        self._writer = False
+        self._writers_waiting = 0
+
+    @contextmanager
+    def read(self) -> Iterator[None]:
+        with self._cond:
+            while self._writer or self._writers_waiting:
+                self._cond.wait()
+            self._readers += 1
+        try:
+            yield
+        finally:
+            with self._cond:
+                self._readers -= 1
+                if not self._readers:
+                    self._cond.notify_all()
+
+    @contextmanager
+    def write(self) -> Iterator[None]:
+        with self._cond:
+            self._writers_waiting += 1
+            while self._writer or self._readers:
+                self._cond.wait()
+            self._writers_waiting -= 1
+            self._writer = True
+        try:
+            yield
+        finally:
+            with self._cond:
+                self._writer = False
+                self._cond.notify_all()
+
+
+def fsync_dir(path: str | Path) -> None:
+    """Flush a directory entry (after a rename) to disk; a no-op where unsupported."""
+    try:
+        fd = os.open(str(path), os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def l2_from_ip(ip: NDArray[np.float32]) -> NDArray[np.float32]:
+    """L2 distance between unit vectors from their inner product: sqrt(max(2 - 2 ip, 0))."""
+    ip64 = np.clip(np.asarray(ip, dtype=np.float64), -1.0, 1.0)
+    return np.sqrt(np.maximum(2.0 - 2.0 * ip64, 0.0)).astype(np.float32)
+
+
+class VectorStore:
+    """Id-keyed faiss index of unit vectors; search returns L2 distances and -1 padded ids."""
+
+    def __init__(
+        self,
+        dim: int = 256,
+        kind: str = "flat",
+        *,
+        hnsw_m: int = 32,
+        ef_search: int = 128,
+        ef_construction: int = 200,
+        threads: int = 1,
+        tombstone_fraction: float = 0.2,
+        exact_subset_max: int = 4096,
+    ) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"unknown vector store kind {kind!r}; choose one of {KINDS}")
+        if dim <= 0 or threads <= 0:
+            raise ValueError("dim and threads must be positive")
+        self.dim = int(dim)
+        self.kind = kind
+        self.hnsw_m = int(hnsw_m)
+        self.ef_search = int(ef_search)
+        self.ef_construction = int(ef_construction)
+        self.threads = int(threads)
+        self.tombstone_fraction = float(tombstone_fraction)
+        self.exact_subset_max = int(exact_subset_max)
+        self.extra: dict[str, Any] = {}  # caller metadata carried through save/load
+        faiss.omp_set_num_threads(self.threads)
+        self._rw = _RWLock()
+        self._mutate = threading.Lock()  # serialises mutators (a rebuild runs outside _rw.write)
+        self._index = self._new_index()
+        self._tombstones: set[int] = set()
+        self._ids_cache: NDArray[np.int64] | None = None
+
+    def _new_index(self) -> faiss.Index:
+        if self.kind == "flat":
+            return faiss.IndexIDMap2(faiss.IndexFlatIP(self.dim))
+        hnsw = faiss.IndexHNSWFlat(self.dim, self.hnsw_m, faiss.METRIC_INNER_PRODUCT)
+        hnsw.hnsw.efConstruction = self.ef_construction
+        hnsw.hnsw.efSearch = self.ef_search
+        return faiss.IndexIDMap2(hnsw)
+
+    # --- properties -------------------------------------------------------------------------------
+    @property
+    def ntotal(self) -> int:
+        """Number of live (searchable) vectors."""
+        return int(self._index.ntotal) - len(self._tombstones)
+
+    @property
+    def n_tombstones(self) -> int:
+        """Removed vectors still inside an HNSW graph (always 0 for flat)."""
+        return len(self._tombstones)
+
+    def ids(self) -> NDArray[np.int64]:
+        """Live ids (n,), ascending."""
+        with self._rw.read():
+            ids = self._all_ids()
+            if self._tombstones:
+                dead = np.fromiter(self._tombstones, dtype=np.int64)
+                ids = ids[~np.isin(ids, dead)]
+            return ids.copy()
+
+    def _all_ids(self) -> NDArray[np.int64]:
+        """Every id stored in the faiss index (tombstoned too), ascending; call under a lock."""
+        if self._ids_cache is None:
+            ids = faiss.vector_to_array(self._index.id_map).astype(np.int64, copy=False)
+            self._ids_cache = np.sort(ids)
+        return self._ids_cache
+
+    def reconstruct(self, int_ids: NDArray[np.int64]) -> NDArray[np.float32]:
+        """Stored (normalised) vectors (n, D) of live ids; KeyError names a missing one."""
+        ids = _as_ids(int_ids)
+        with self._rw.read():
+            self._check_present(ids)
+            if not len(ids):
+                return np.zeros((0, self.dim), dtype=np.float32)
+            return self._index.reconstruct_batch(ids)
+
+    def _check_present(self, ids: NDArray[np.int64]) -> None:
+        present = _sorted_contains(self._all_ids(), ids)
+        for i, ok in zip(ids, present, strict=True):
+            if not ok or int(i) in self._tombstones:
+                raise KeyError(f"id {int(i)} is not in the vector store")
+
+    # --- mutations --------------------------------------------------------------------------------
+    def add(self, int_ids: NDArray[np.int64], vectors: NDArray[np.float32]) -> None:
+        """Add vectors (n, D) under new ids (n,); vectors are L2-normalised on the way in."""
+        ids = _as_ids(int_ids)
+        vecs = self._prepare(vectors, n=len(ids))
+        if not len(ids):
+            return
+        with self._mutate:
+            if self._tombstones and not self._tombstones.isdisjoint(ids.tolist()):
+                self._rebuild_locked()  # a tombstoned id comes back: purge the old copy first
+            if self.kind == "hnsw" and len(ids) > max(1024, self._index.ntotal):
+                # a bulk add into HNSW is slow: build beside the live index, swap when done
+                live_ids, live_vecs = self._live_vectors()
+                fresh = self._new_index()
+                fresh.add_with_ids(
+                    np.concatenate([live_vecs, vecs]), np.concatenate([live_ids, ids])
+                )
+                self._swap(fresh)
+                return
+            with self._rw.write():
+                self._index.add_with_ids(vecs, ids)
+                self._ids_cache = None
+
+    def remove(self, int_ids: NDArray[np.int64]) -> int:
+        """Remove ids (absent ones are ignored); returns how many were removed."""
+        ids = _as_ids(int_ids)
+        if not len(ids):
+            return 0
+        with self._mutate:
+            if self.kind == "flat":
+                with self._rw.write():
+                    n = int(self._index.remove_ids(faiss.IDSelectorBatch(ids)))
+                    self._ids_cache = None
+                return n
+            with self._rw.write():
+                present = ids[_sorted_contains(self._all_ids(), ids)]
+                new = set(present.tolist()) - self._tombstones
+                self._tombstones |= new
+            if len(self._tombstones) > self.tombstone_fraction * max(self._index.ntotal, 1):
+                self._rebuild_locked()
+            return len(new)
+
+    def rebuild(self) -> None:
+        """Rebuild the index from its live vectors (drops HNSW tombstones)."""
+        with self._mutate:
+            self._rebuild_locked()
+
+    def _rebuild_locked(self) -> None:
+        live_ids, live_vecs = self._live_vectors()
+        fresh = self._new_index()
+        if len(live_ids):
+            fresh.add_with_ids(live_vecs, live_ids)
+        log.info(
+            "rebuilt %s vector store: %d live, %d tombstones dropped",
+            self.kind,
+            len(live_ids),
+            len(self._tombstones),
+        )
+        self._swap(fresh)
+
+    def _live_vectors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        with self._rw.read():
+            ids = self._all_ids()
+            if self._tombstones:
+                ids = ids[~np.isin(ids, np.fromiter(self._tombstones, dtype=np.int64))]
+            if not len(ids):
+                return ids.copy(), np.zeros((0, self.dim), dtype=np.float32)
+            return ids.copy(), self._index.reconstruct_batch(ids)
+
+    def _swap(self, fresh: faiss.Index) -> None:
+        with self._rw.write():
+            self._index = fresh
+            self._tombstones = set()
+            self._ids_cache = None
+
+    def _prepare(self, vectors: NDArray[np.float32], *, n: int) -> NDArray[np.float32]:
+        """Finite float32 (n, D) rows, copied and L2-normalised."""
+        vecs = np.array(vectors, dtype=np.float32, copy=True, order="C")
+        if vecs.ndim == 1 and n == 1:
+            vecs = vecs[None]
+        if vecs.shape != (n, self.dim):
+            raise InvalidInput(
+                f"vectors must have shape ({n}, {self.dim}), got {vecs.shape}", field="descriptor"
+            )
+        if not np.isfinite(vecs).all():
+            raise InvalidInput("vectors contain NaN or infinite values", field="descriptor")
+        if n and (np.linalg.norm(vecs, axis=1) == 0).any():
+            raise InvalidInput("vectors must not be all zeros", field="descriptor")
+        faiss.normalize_L2(vecs)
+        return vecs
+
+    # --- search -----------------------------------------------------------------------------------
+    def search(
+        self,
+        queries: NDArray[np.float32],
+        k: int,
+        *,
+        subset: NDArray[np.int64] | None = None,
+    ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+        """Top-k: L2 distances (Q, k) ascending and ids (Q, k), -1 (distance inf) where missing."""
+        if not isinstance(k, int | np.integer) or k <= 0:
+            raise InvalidInput(f"k must be a positive integer, got {k!r}", field="top_k")
+        q = np.asarray(queries, dtype=np.float32)
+        q = self._prepare(q, n=1 if q.ndim == 1 else q.shape[0])
+        k = int(k)
+        with self._rw.read():
+            if subset is not None:
+                ip, ids = self._search_subset(q, k, _as_ids(subset))
+            elif self.kind == "hnsw":
+                ip, ids = self._index.search(q, k, params=self._hnsw_params(None))
+            else:
+                ip, ids = self._index.search(q, k)
+        dist = l2_from_ip(ip)
+        dist[ids < 0] = np.inf
+        return dist, ids.astype(np.int64, copy=False)
+
+    def _hnsw_params(self, allowed: NDArray[np.int64] | None) -> faiss.SearchParametersHNSW:
+        params = faiss.SearchParametersHNSW()
+        params.efSearch = self.ef_search
+        if allowed is not None:
+            sel = faiss.IDSelectorBatch(allowed)
+        elif self._tombstones:
+            dead = faiss.IDSelectorBatch(np.fromiter(self._tombstones, dtype=np.int64))
+            sel = faiss.IDSelectorNot(dead)
+            sel.referenced = dead  # keep the inner selector alive as long as sel
+        else:
+            return params
+        params.sel = sel
+        params.referenced = sel  # SWIG does not own sel: keep it alive with params
+        return params
+
+    def _search_subset(
+        self, q: NDArray[np.float32], k: int, subset: NDArray[np.int64]
+    ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+        """Search restricted to ``subset`` ids; exact except for large subsets of an HNSW graph."""
+        nq = q.shape[0]
+        allowed = np.unique(subset)
+        allowed = allowed[_sorted_contains(self._all_ids(), allowed)]
+        if self._tombstones:
+            allowed = allowed[~np.isin(allowed, np.fromiter(self._tombstones, dtype=np.int64))]
+        if not len(allowed):
+            return np.full((nq, k), -np.inf, dtype=np.float32), np.full((nq, k), -1, np.int64)
+        if len(allowed) > self.exact_subset_max:
+            if self.kind == "flat":
+                sel = faiss.IDSelectorBatch(allowed)
+                return self._index.search(q, k, params=faiss.SearchParameters(sel=sel))
+            return self._index.search(q, k, params=self._hnsw_params(allowed))
+        # a small subset (the usual position prior): brute force over its vectors is exact and
+        # cheaper than a filtered scan of the whole flat index or a filtered HNSW graph walk
+        vecs = self._index.reconstruct_batch(allowed)
+        m = min(k, len(allowed))
+        # faiss.knn, not numpy matmul: OpenBLAS threads were ~100x slower here next to faiss's OMP
+        top_ip, top = faiss.knn(q, vecs, m, metric=faiss.METRIC_INNER_PRODUCT)
+        ip = np.full((nq, k), -np.inf, dtype=np.float32)
+        ids = np.full((nq, k), -1, dtype=np.int64)
+        ip[:, :m] = top_ip
+        ids[:, :m] = allowed[top]
+        return ip, ids
+
+    # --- persistence ------------------------------------------------------------------------------
+    def save(self, path: str | Path, *, generation: int) -> None:
+        """Write a checkpoint atomically: temp file, fsync, rename, fsync of the directory."""
+        path = Path(path)
+        tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+        try:
+            with self._rw.read(), open(tmp, "wb") as f:
+                header = {
+                    "format_version": FORMAT_VERSION,
+                    "kind": self.kind,
+                    "dim": self.dim,
+                    "hnsw_m": self.hnsw_m,
+                    "ef_search": self.ef_search,
+                    "ef_construction": self.ef_construction,
+                    "generation": int(generation),
+                    "ntotal": self.ntotal,
+                    "tombstones": sorted(self._tombstones),
+                    "extra": self.extra,
+                }
+                raw = json.dumps(header).encode()
+                f.write(_PREFIX.pack(_MAGIC, len(raw), 0, 0) + raw)
+                sink = _CrcWriter(f)
+                writer = faiss.PyCallbackIOWriter(sink.write)
+                faiss.write_index(self._index, writer)
+                del writer  # flushes its buffer into sink
+                f.seek(0)
+                f.write(_PREFIX.pack(_MAGIC, len(raw), sink.length, sink.crc))
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        fsync_dir(path.parent)
+
+    @classmethod
+    def load(
+        cls, path: str | Path, *, threads: int = 1, **overrides: Any
+    ) -> tuple[VectorStore, int]:
+        """Read a checkpoint written by ``save``: (store, generation); CheckpointError if bad."""
+        path = Path(path)
+        try:
+            with open(path, "rb") as f:
+                magic, hlen, plen, crc = _PREFIX.unpack(_read_exact(f, _PREFIX.size))
+                if magic != _MAGIC:
+                    raise CheckpointError(f"{path}: not a vector store checkpoint")
+                header = json.loads(_read_exact(f, hlen))
+                if header.get("format_version") != FORMAT_VERSION:
+                    version = header.get("format_version")
+                    raise CheckpointError(f"{path}: unsupported format version {version}")
+                source = _CrcReader(f, plen)
+                reader = faiss.PyCallbackIOReader(source.read)
+                index = faiss.read_index(reader)
+                del reader
+                if source.length != plen or source.crc != crc or f.read(1):
+                    raise CheckpointError(f"{path}: checksum mismatch (corrupt checkpoint)")
+        except CheckpointError:
+            raise
+        except (OSError, ValueError, RuntimeError, struct.error, KeyError) as exc:
+            raise CheckpointError(f"{path}: unreadable checkpoint ({exc})") from exc
+        params = {
+            "hnsw_m": header["hnsw_m"],
+            "ef_search": header["ef_search"],
+            "ef_construction": header["ef_construction"],
+            **overrides,
+        }
+        store = cls(int(header["dim"]), header["kind"], threads=threads, **params)
+        if (
+            not isinstance(index, faiss.IndexIDMap2)
+            or index.d != store.dim
+            or index.ntotal - len(header["tombstones"]) != header["ntotal"]
+        ):
+            raise CheckpointError(f"{path}: index does not match its header")
+        if store.kind == "hnsw":
+            faiss.downcast_index(index.index).hnsw.efSearch = store.ef_search
+        store._index = index
+        store._tombstones = {int(i) for i in header["tombstones"]}
+        store.extra = dict(header.get("extra") or {})
+        return store, int(header["generation"])
+
+
+class _CrcWriter:
+    """File sink that counts and checksums what faiss writes."""
+
+    def __init__(self, f: BinaryIO) -> None:
+        self.f = f
+        self.length = 0
+        self.crc = 0
+
+    def write(self, data: bytes) -> int:
+        self.f.write(data)
+        self.length += len(data)
+        self.crc = zlib.crc32(data, self.crc)
+        return len(data)
+
+
+class _CrcReader:
+    """File source limited to the payload that counts and checksums what faiss reads."""
+
+    def __init__(self, f: BinaryIO, limit: int) -> None:
+        self.f = f
+        self.limit = limit
+        self.length = 0
+        self.crc = 0
+
+    def read(self, n: int) -> bytes:
+        data = self.f.read(min(n, self.limit - self.length))
+        self.length += len(data)
+        self.crc = zlib.crc32(data, self.crc)
+        return data
+
+
+def _read_exact(f: BinaryIO, n: int) -> bytes:
+    data = f.read(n)
+    if len(data) != n:
+        raise CheckpointError(f"truncated checkpoint (wanted {n} bytes, got {len(data)})")
+    return data
+
+
+def _sorted_contains(haystack: NDArray[np.int64], needles: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Membership mask (m,) of ``needles`` in the ascending array ``haystack`` (n,)."""
+    if not len(haystack):
+        return np.zeros(len(needles), dtype=bool)
+    pos = np.minimum(np.searchsorted(haystack, needles), len(haystack) - 1)
+    return haystack[pos] == needles
+
+
+def _as_ids(int_ids: Any) -> NDArray[np.int64]:
+    """Ids as a contiguous int64 (n,) array."""
+    ids = np.ascontiguousarray(np.asarray(int_ids, dtype=np.int64).reshape(-1))
+    if (ids < 0).any():
+        raise InvalidInput("ids must be >= 0", field="ids")
+    return ids

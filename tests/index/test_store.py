@@ -1,0 +1,243 @@
+"""VectorStore: real faiss against brute-force argsort references on seeded unit vectors."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from service.errors import InvalidInput
+from service.index.store import CheckpointError, VectorStore
+
+log = logging.getLogger(__name__)
+
+D = 32
+FAST_HNSW = {"hnsw_m": 16, "ef_construction": 40, "ef_search": 64}
+
+
+def make(kind: str, **kwargs: object) -> VectorStore:
+    """A store; HNSW built cheaply where recall is not what the test measures."""
+    return VectorStore(D, kind, **({**FAST_HNSW, **kwargs} if kind == "hnsw" else kwargs))
+
+
+def unit(rng: np.random.Generator, n: int, d: int = D) -> np.ndarray:
+    x = rng.normal(size=(n, d)).astype(np.float32)
+    return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+
+def brute(
+    base: np.ndarray, ids: np.ndarray, q: np.ndarray, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reference top-k by inner product: (L2 distances (Q, k), ids (Q, k))."""
+    ip = q.astype(np.float64) @ base.astype(np.float64).T
+    order = np.argsort(-ip, axis=1, kind="stable")[:, :k]
+    top = np.take_along_axis(ip, order, axis=1)
+    return np.sqrt(np.maximum(2 - 2 * top, 0)), ids[order]
+
+
+@pytest.fixture
+def data() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    base = unit(rng, 2000)
+    ids = rng.choice(10**6, size=2000, replace=False).astype(np.int64)
+    return ids, base, unit(rng, 50)
+
+
+def test_flat_matches_brute_force(data) -> None:
+    ids, base, q = data
+    store = VectorStore(D, "flat")
+    store.add(ids, base * 3.0)  # normalised on the way in
+    assert store.ntotal == 2000 and store.kind == "flat"
+    dist, got = store.search(q, 10)
+    ref_d, ref_i = brute(base, ids, q, 10)
+    np.testing.assert_array_equal(got, ref_i)
+    np.testing.assert_allclose(dist, ref_d, atol=1e-3)
+    assert dist.dtype == np.float32 and got.dtype == np.int64 and dist.shape == (50, 10)
+    d1, i1 = store.search(q[0], 3)  # a single (D,) query
+    assert i1.shape == (1, 3) and (i1[0] == ref_i[0, :3]).all()
+    self_d, self_i = store.search(base[:20], 1)
+    assert (self_i[:, 0] == ids[:20]).all() and (self_d < 1e-3).all()
+    np.testing.assert_array_equal(np.sort(ids), store.ids())
+
+
+@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+def test_k_larger_than_ntotal_and_empty(kind: str) -> None:
+    rng = np.random.default_rng(1)
+    store = make(kind)
+    dist, ids = store.search(unit(rng, 2), 4)
+    assert (ids == -1).all() and np.isinf(dist).all()
+    store.add(np.array([7, 9]), unit(rng, 2))
+    dist, ids = store.search(unit(rng, 3), 5)
+    assert (np.sort(ids[:, :2], axis=1) == [7, 9]).all()
+    assert (ids[:, 2:] == -1).all() and np.isinf(dist[:, 2:]).all()
+    assert np.isfinite(dist[:, :2]).all()
+
+
+@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+def test_remove(kind: str, data) -> None:
+    ids, base, q = data
+    store = make(kind, tombstone_fraction=0.5)
+    store.add(ids, base)
+    gone = ids[:100]
+    assert store.remove(np.r_[gone, [10**7]]) == 100  # absent ids are ignored
+    assert store.remove(gone) == 0
+    assert store.ntotal == 1900
+    _, got = store.search(base[:100], 5)
+    assert not np.isin(got, gone).any()
+    _, got = store.search(q, 10)
+    ref_d, ref_i = brute(base[100:], ids[100:], q, 10)
+    if kind == "flat":
+        np.testing.assert_array_equal(got, ref_i)
+    np.testing.assert_array_equal(store.ids(), np.sort(ids[100:]))
+
+
+def test_hnsw_recall_and_tombstone_rebuild(data) -> None:
+    ids, base, q = data
+    store = VectorStore(D, "hnsw", hnsw_m=16, ef_construction=80, tombstone_fraction=0.2)
+    store.add(ids, base)
+    _, got = store.search(q, 10)
+    _, ref = brute(base, ids, q, 10)
+    recall = np.mean([len(set(a) & set(b)) / 10 for a, b in zip(got, ref, strict=True)])
+    rng = np.random.default_rng(2)
+    noisy = base[:200] + 0.02 * rng.normal(size=(200, D)).astype(np.float32)
+    _, top1 = store.search(noisy, 1)
+    recall1 = float(np.mean(top1[:, 0] == ids[:200]))
+    log.info(
+        "HNSW recall@10 (random queries) %.3f, recall@1 (near-duplicates) %.3f", recall, recall1
+    )
+    assert recall >= 0.9 and recall1 >= 0.98
+
+    store.remove(ids[:300])  # 15%: tombstones, no rebuild yet
+    assert store.n_tombstones == 300 and store.ntotal == 1700
+    _, got = store.search(base[:300], 3)
+    assert not np.isin(got, ids[:300]).any()
+    store.remove(ids[300:500])  # 25% > 20%: rebuilt without tombstones
+    assert store.n_tombstones == 0 and store.ntotal == 1500
+    np.testing.assert_array_equal(store.ids(), np.sort(ids[500:]))
+    # a tombstoned id can come back (reindex re-adds the same int id)
+    store.remove(ids[500:501])
+    store.add(ids[500:501], base[600:601])
+    _, got = store.search(base[600:601], 2)
+    assert set(got[0]) == {ids[500], ids[600]}
+    assert store.ntotal == 1500
+
+
+@pytest.mark.parametrize(
+    ("kind", "subset_size"), [("flat", 300), ("flat", 1500), ("hnsw", 300), ("hnsw", 1500)]
+)
+def test_subset_search_matches_brute_force_on_subset(kind: str, subset_size: int, data) -> None:
+    ids, base, q = data
+    store = make(kind, exact_subset_max=1000)
+    store.add(ids, base)
+    rng = np.random.default_rng(3)
+    pick = rng.choice(2000, size=subset_size, replace=False)
+    subset = np.r_[ids[pick], [10**7]]  # an id the store does not hold is ignored
+    dist, got = store.search(q, 10, subset=subset)
+    ref_d, ref_i = brute(base[pick], ids[pick], q, 10)
+    if kind == "flat" or subset_size <= 1000:  # exact paths (flat: brute force or filtered scan)
+        np.testing.assert_array_equal(got, ref_i)
+        np.testing.assert_allclose(dist, ref_d, atol=1e-3)
+    else:  # filtered HNSW graph search
+        recall = np.mean([len(set(a) & set(b)) / 10 for a, b in zip(got, ref_i, strict=True)])
+        log.info("HNSW filtered-search recall@10 over a %d subset: %.3f", subset_size, recall)
+        assert recall >= 0.8
+    assert np.isin(got, ids[pick]).all()
+    dist, got = store.search(q[:2], 5, subset=ids[pick[:3]])
+    assert (got[:, 3:] == -1).all() and np.isinf(dist[:, 3:]).all()
+    _, got = store.search(q[:2], 5, subset=np.array([], dtype=np.int64))
+    assert (got == -1).all()
+
+
+@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+def test_save_load_round_trip(kind: str, tmp_path: Path, data) -> None:
+    ids, base, q = data
+    store = make(kind, tombstone_fraction=0.5)
+    store.add(ids, base)
+    store.remove(ids[:50])
+    store.extra = {"catalog_uuid": "u"}
+    path = tmp_path / "v.faiss"
+    store.save(path, generation=42)
+    assert [p.name for p in tmp_path.iterdir()] == ["v.faiss"]  # no temp file left
+    loaded, gen = VectorStore.load(path)
+    assert gen == 42 and loaded.kind == kind and loaded.dim == D
+    assert loaded.ntotal == store.ntotal and loaded.n_tombstones == store.n_tombstones
+    assert loaded.extra == {"catalog_uuid": "u"}
+    for a, b in zip(store.search(q, 10), loaded.search(q, 10), strict=True):
+        np.testing.assert_array_equal(a, b)
+    store.save(path, generation=43)  # overwrite in place
+    assert VectorStore.load(path)[1] == 43
+
+
+def test_load_rejects_bad_files(tmp_path: Path, data) -> None:
+    ids, base, _ = data
+    store = VectorStore(D)
+    store.add(ids, base)
+    path = tmp_path / "v.faiss"
+    store.save(path, generation=1)
+    raw = path.read_bytes()
+    cases = {
+        "missing": None,
+        "truncated": raw[: len(raw) // 2],
+        "flipped": raw[:-100] + bytes([raw[-100] ^ 0xFF]) + raw[-99:],
+        "garbage": b"not a checkpoint at all",
+        "empty": b"",
+    }
+    for name, content in cases.items():
+        bad = tmp_path / f"{name}.faiss"
+        if content is not None:
+            bad.write_bytes(content)
+        with pytest.raises(CheckpointError):
+            VectorStore.load(bad)
+
+
+def test_invalid_inputs() -> None:
+    store = VectorStore(D)
+    with pytest.raises(InvalidInput):
+        store.add(np.array([1]), np.ones((1, D + 1), np.float32))
+    with pytest.raises(InvalidInput):
+        store.add(np.array([1, 2]), np.ones((1, D), np.float32))
+    with pytest.raises(InvalidInput):
+        store.add(np.array([1]), np.full((1, D), np.nan, np.float32))
+    with pytest.raises(InvalidInput):
+        store.add(np.array([-1]), np.ones((1, D), np.float32))
+    with pytest.raises(InvalidInput):
+        store.search(np.ones((1, D), np.float32), 0)
+    with pytest.raises(InvalidInput):
+        store.search(np.ones((1, D - 1), np.float32), 1)
+    with pytest.raises(ValueError):
+        VectorStore(D, "ivf")
+    assert store.ntotal == 0
+
+
+@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+def test_concurrent_search_during_mutations(kind: str, data) -> None:
+    ids, base, q = data
+    store = make(kind, tombstone_fraction=0.1)
+    store.add(ids[:1000], base[:1000])
+    errors: list[BaseException] = []
+    stop = threading.Event()
+
+    def searcher() -> None:
+        try:
+            while not stop.is_set():
+                _, got = store.search(q, 5)
+                assert ((got >= 0) | (got == -1)).all()
+        except BaseException as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=searcher) for _ in range(3)]
+    for t in threads:
+        t.start()
+    try:
+        for start in range(1000, 2000, 50):
+            store.add(ids[start : start + 50], base[start : start + 50])
+            store.remove(ids[start - 1000 : start - 975])
+    finally:
+        stop.set()
+        for t in threads:
+            t.join()
+    assert not errors
+    assert store.ntotal == 2000 - 20 * 25
