@@ -1,0 +1,61 @@
+"""Lazy triplet and lazy quadruplet losses of PointNetVLAD / PCAN (released-code definitions).
+
+Distances are SQUARED L2 between descriptors; the positive term uses the CLOSEST positive (not the
+hardest, a bug of popular ports); "lazy" = max over the negatives instead of their sum.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+M1 = 0.5  # margin of the query-negative term
+M2 = 0.2  # margin of the other-negative term
+
+
+def _sq_dist(a: Tensor, b: Tensor) -> Tensor:
+    """Squared L2 between a (B, D) and each row of b (B, M, D) -> (B, M)."""
+    return ((b - a.unsqueeze(1)) ** 2).sum(dim=-1)
+
+
+def best_positive_distance(query: Tensor, positives: Tensor) -> Tensor:
+    """Squared distance to the closest positive: query (B, D), positives (B, P, D) -> (B,)."""
+    return _sq_dist(query, positives).min(dim=1).values
+
+
+def lazy_triplet_loss(
+    query: Tensor, positives: Tensor, negatives: Tensor, margin: float = M1
+) -> Tensor:
+    """mean_B max_n [margin + d(q, p*) - d(q, n)]+ with query (B, D), (B, P, D), (B, Nn, D)."""
+    d_pos = best_positive_distance(query, positives).unsqueeze(1)
+    return torch.relu(margin + d_pos - _sq_dist(query, negatives)).max(dim=1).values.mean()
+
+
+def lazy_quadruplet_loss(
+    query: Tensor,
+    positives: Tensor,
+    negatives: Tensor,
+    other_negative: Tensor,
+    m1: float = M1,
+    m2: float = M2,
+) -> Tensor:
+    """Lazy triplet + mean_B max_n [m2 + d(q, p*) - d(n*, n)]+; other_negative is (B, D)."""
+    d_pos = best_positive_distance(query, positives).unsqueeze(1)
+    triplet = torch.relu(m1 + d_pos - _sq_dist(query, negatives)).max(dim=1).values.mean()
+    second = torch.relu(m2 + d_pos - _sq_dist(other_negative, negatives)).max(dim=1).values.mean()
+    return triplet + second
+
+
+def split_tuples(
+    descriptors: Tensor, num_positives: int, num_negatives: int, other_negative: bool = True
+) -> tuple[Tensor, Tensor, Tensor, Tensor | None]:
+    """(B * T, D) laid out per tuple as [q, P pos, Nn neg, (other)] -> q, pos, neg, other."""
+    T = 1 + num_positives + num_negatives + int(other_negative)
+    if descriptors.dim() != 2 or descriptors.shape[0] % T:
+        raise ValueError(f"descriptors must be (B * {T}, D), got {tuple(descriptors.shape)}")
+    x = descriptors.view(-1, T, descriptors.shape[1])
+    q = x[:, 0]
+    pos = x[:, 1 : 1 + num_positives]
+    neg = x[:, 1 + num_positives : 1 + num_positives + num_negatives]
+    other = x[:, -1] if other_negative else None
+    return q, pos, neg, other
