@@ -262,13 +262,12 @@ def test_bad_ingest_leaves_the_map_untouched(client: TestClient) -> None:
 
 def test_hostile_corpus_through_http(client: TestClient) -> None:
     manifest = json.loads((HOSTILE / "manifest.json").read_text())
-    entries = manifest["files"] if isinstance(manifest, dict) and "files" in manifest else manifest
-    assert len(entries) >= 10
-    for entry in entries:
-        data = (HOSTILE / entry["file"]).read_bytes()
+    assert len(manifest) >= 10
+    for name, entry in manifest.items():
+        data = (HOSTILE / name).read_bytes()
         form = {"format": entry["format"]} if entry.get("format") else {}
-        r = client.post("/v1/query", data=form, files={"file": (entry["file"], data)})
-        assert 400 <= r.status_code < 500, (entry, r.status_code, r.text)
+        r = client.post("/v1/query", data=form, files={"file": (name, data)})
+        assert 400 <= r.status_code < 500, (name, r.status_code, r.text)
 
 
 def test_auth_matrix(tiny_model, tmp_path) -> None:

@@ -1,0 +1,121 @@
+"""The real server (uvicorn on 127.0.0.1, hit with httpx); OpenAPI and Docker artefacts."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+from apihelpers import WRITE_KEY, W, pnv_bytes
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> None:
+    port = _free_port()
+    env = {
+        **os.environ,
+        "PCAN_MODEL__PATH": str(tiny_model),
+        "PCAN_MODEL__THREADS": "1",
+        "PCAN_INDEX__DATA_DIR": str(tmp_path / "data"),
+        "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+        env=env,
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        base = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert proc.poll() is None, proc.stdout.read().decode()
+            assert time.monotonic() < deadline, "server did not become ready"
+            time.sleep(0.3)
+        with httpx.Client(base_url=base, timeout=60) as c:
+            files = {"file": ("a.bin", pnv_bytes(7), "application/octet-stream")}
+            r = c.post(
+                "/v1/submaps", data={"id": "live", "format": "pnv-bin"}, files=files, headers=W
+            )
+            assert r.status_code == 201, r.text
+            files = {"file": ("q.bin", pnv_bytes(7), "application/octet-stream")}
+            r = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
+            assert r.status_code == 200 and r.json()["matches"][0]["submap"]["id"] == "live"
+            assert r.headers["x-request-id"]
+            assert "pcan_queries_total 1.0" in c.get("/metrics").text
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
+def test_openapi_document_is_current() -> None:
+    from service.api.app import create_app
+
+    committed = (REPO / "openapi" / "openapi.json").read_text()
+    current = json.dumps(create_app().openapi(), indent=2, sort_keys=True) + "\n"
+    assert committed == current, "openapi/openapi.json is stale: run `pcan openapi`"
+
+
+def test_openapi_has_stable_operation_ids_and_problem_bodies() -> None:
+    doc = json.loads((REPO / "openapi" / "openapi.json").read_text())
+    ops = {
+        op["operationId"]: (path, method)
+        for path, item in doc["paths"].items()
+        for method, op in item.items()
+    }
+    assert set(ops) >= {
+        "query",
+        "query_raw",
+        "create_submap",
+        "put_submap",
+        "get_submap",
+        "delete_submap",
+        "list_submaps",
+        "bulk_ingest",
+        "healthz",
+        "readyz",
+        "metrics",
+        "info",
+    }
+    query = doc["paths"]["/v1/query"]["post"]["responses"]
+    for code in ("413", "415", "422"):
+        assert query[code]["content"]["application/json"]["schema"]["$ref"].endswith("/Problem")
+
+
+def test_dockerfile_copies_existing_paths_and_entry_runs() -> None:
+    text = (REPO / "docker" / "Dockerfile").read_text()
+    copies = re.findall(r"^COPY\s+(?:--\S+\s+)*(.+?)\s+\S+$", text, flags=re.M)
+    assert copies
+    for line in copies:
+        for src in line.split():
+            assert (REPO / src).exists(), f"Dockerfile copies missing path {src}"
+    assert "USER pcan" in text and "/readyz" in text
+    assert "torch" not in text.split("dependencies")[0] or "No torch" in text
+    cmd = json.loads(re.search(r"^CMD\s+(\[.*\])$", text, flags=re.M).group(1))
+    assert cmd[:2] == ["pcan", "serve"]
+    # the entry command exists and parses its options in the local venv
+    out = subprocess.run(
+        [sys.executable, "-m", "service.cli", *cmd[1:], "--help"], capture_output=True, text=True
+    )
+    assert out.returncode == 0 and "--port" in out.stdout
+    compose = (REPO / "docker" / "compose.yaml").read_text()
+    assert "dockerfile: docker/Dockerfile" in compose and "/data" in compose
