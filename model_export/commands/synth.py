@@ -1,0 +1,52 @@
+"""`pcan synth`: generate the synthetic multi-traversal LiDAR town benchmark."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``synth`` command to the CLI."""
+
+    @app.command("synth")
+    def synth(
+        out: Path = typer.Argument(..., help="Benchmark root; writes OUT/<dataset>/..."),
+        runs: int = typer.Option(2, "--runs", help="Traversals of the route (>= 2)."),
+        seed: int = typer.Option(0, "--seed", help="Town and run seed (same seed = same bytes)."),
+        size: str = typer.Option(
+            "small", "--size", help="small (test, seconds) | medium (demo training) | large."
+        ),
+        dataset: str = typer.Option("town", "--dataset", help="Dataset folder name."),
+        workers: int = typer.Option(2, "--workers", help="Worker processes (output is identical)."),
+        plot: bool = typer.Option(True, "--plot/--no-plot", help="Write overview.png."),
+    ) -> None:
+        """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
+        from tqdm import tqdm
+
+        from model_export.synth.generate import SIZES, generate
+
+        if size not in SIZES:
+            raise typer.BadParameter(f"choose one of {', '.join(SIZES)}", param_hint="--size")
+        command = " ".join(["pcan", *sys.argv[1:]]) if sys.argv else "pcan synth"
+        with tqdm(desc=f"synth {size}", unit="submap") as bar:
+
+            def progress(done: int, total: int) -> None:
+                bar.total = total
+                bar.update(done)
+
+            info = generate(
+                out,
+                dataset=dataset,
+                runs=runs,
+                seed=seed,
+                size=size,
+                workers=workers,
+                plot=plot,
+                command=command,
+                progress=progress,
+            )
+        n = sum(sum(v.values()) for v in info.generator["submaps"].values())
+        typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -1,0 +1,81 @@
+"""A spinning multi-beam LiDAR simulated by ray casting (Embree through trimesh when available)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from model_export.synth.world import VEG, Scene
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class LidarParams:
+    """Sensor geometry and noise; defaults are a modest 16-beam unit for speed."""
+
+    beams: int = 16
+    vfov_deg: tuple[float, float] = (-15.0, 15.0)
+    azimuth_step_deg: float = 0.5
+    max_range_m: float = 50.0
+    min_range_m: float = 1.5
+    range_noise_m: float = 0.03
+    dropout: float = 0.05  # random lost returns
+    leaf_dropout: float = 0.35  # extra loss on vegetation ("leaves")
+    leaf_jitter_m: float = 0.12
+    mount_height_m: float = 1.8
+
+
+def _intersector(mesh: trimesh.Trimesh):  # noqa: ANN202 - trimesh intersector classes
+    """Embree intersector when embreex is installed, else trimesh's slow pure-NumPy one."""
+    if trimesh.ray.has_embree:
+        from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+        return RayMeshIntersector(mesh)
+    logger.warning("embreex is not installed: ray casting falls back to the slow NumPy engine")
+    from trimesh.ray.ray_triangle import RayMeshIntersector
+
+    return RayMeshIntersector(mesh)
+
+
+class Lidar:
+    """Casts one 360-degree sweep per ``scan`` call against a scene's mesh."""
+
+    def __init__(self, scene: Scene, params: LidarParams = LidarParams()) -> None:  # noqa: B008
+        self.params = params
+        self.face_class = scene.face_class
+        self._rays = _intersector(scene.mesh)
+        el = np.deg2rad(np.linspace(params.vfov_deg[0], params.vfov_deg[1], params.beams))
+        az = np.deg2rad(np.arange(0.0, 360.0, params.azimuth_step_deg))
+        E, A = np.meshgrid(el, az, indexing="ij")
+        self._el, self._az = E.ravel(), A.ravel()
+
+    def scan(
+        self, origin: NDArray[np.float64], yaw: float, rng: np.random.Generator
+    ) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
+        """One sweep from ``origin`` (3,) -> (world points (M, 3) float32, class ids (M,) uint8)."""
+        p = self.params
+        az = self._az + yaw + rng.uniform(0, np.deg2rad(p.azimuth_step_deg))
+        d = np.stack(
+            [np.cos(self._el) * np.cos(az), np.cos(self._el) * np.sin(az), np.sin(self._el)], 1
+        )
+        o = np.broadcast_to(np.asarray(origin, np.float64), d.shape)
+        loc, ray, tri = self._rays.intersects_location(o, d, multiple_hits=False)
+        if len(loc) == 0:
+            return np.zeros((0, 3), np.float32), np.zeros(0, np.uint8)
+        order = np.argsort(ray, kind="stable")  # the engine returns hits in no fixed order
+        loc, ray, tri = loc[order], ray[order], tri[order]
+        rng_m = np.linalg.norm(loc - origin, axis=1)
+        cls = self.face_class[tri]
+        keep = (rng_m >= p.min_range_m) & (rng_m <= p.max_range_m)
+        keep &= rng.random(len(loc)) >= p.dropout
+        veg = cls == VEG
+        keep &= ~(veg & (rng.random(len(loc)) < p.leaf_dropout))
+        # range noise along the ray, and leaves flutter
+        pts = loc + d[ray] * rng.normal(0.0, p.range_noise_m, len(loc))[:, None]
+        pts[veg] += rng.normal(0.0, p.leaf_jitter_m, (int(veg.sum()), 3))
+        return pts[keep].astype(np.float32), cls[keep].astype(np.uint8)

@@ -1,0 +1,120 @@
+"""The synthetic town benchmark: layout, labels, dataset.json, determinism, true neighbours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from model_export.layout import (
+    CLASS_NAMES,
+    CSV_HEADER,
+    DATASET_JSON,
+    EVAL_CSV,
+    EVAL_FOLDER,
+    LABELS_SUFFIX,
+    TRAIN_CSV,
+    TRAIN_FOLDER,
+    TRUE_NEIGHBOUR_M,
+    DatasetInfo,
+)
+from model_export.synth import generate
+
+FOLDERS = ((EVAL_FOLDER, EVAL_CSV), (TRAIN_FOLDER, TRAIN_CSV))
+
+
+@pytest.fixture(scope="module")
+def gens(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Small town: seed 3 serial with plot, seed 3 with 2 workers, seed 4."""
+    out = {}
+    for key, seed, workers, plot in (("a", 3, 1, True), ("b", 3, 2, False), ("c", 4, 2, False)):
+        root = tmp_path_factory.mktemp(key)
+        generate(root, dataset="town", runs=2, seed=seed, size="small", workers=workers, plot=plot)
+        out[key] = root / "town"
+    return out
+
+
+def _csv(path: Path) -> tuple[list[str], np.ndarray]:
+    """(header, rows (N, 3) float64) of a locations CSV; timestamps parsed as float."""
+    lines = path.read_text().splitlines()
+    rows = [line.split(",") for line in lines[1:]]
+    return lines[0].split(","), np.array(rows, dtype=np.float64).reshape(-1, 3)
+
+
+def _files(d: Path) -> dict[str, bytes]:
+    """Every file under d by relative path -> bytes."""
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_layout(gens: dict[str, Path]) -> None:
+    d = gens["a"]
+    info = DatasetInfo.load(d / DATASET_JSON)
+    for run in info.runs:
+        for folder, csv in FOLDERS:
+            header, rows = _csv(d / run / csv)
+            assert tuple(header) == CSV_HEADER
+            stamps = [line.split(",")[0] for line in (d / run / csv).read_text().splitlines()[1:]]
+            assert all(s.isdigit() for s in stamps)
+            assert np.all(np.diff(np.array(stamps, dtype=np.int64)) > 0)  # unique, increasing
+            bins = sorted(p.name for p in (d / run / folder).glob("*.bin"))
+            assert bins == sorted(f"{s}.bin" for s in stamps)
+            assert len(bins) >= 5
+            pts = np.fromfile(d / run / folder / bins[0], dtype=np.float64)
+            assert pts.size == 4096 * 3
+            assert np.all(np.abs(pts) <= 1.0) and np.isfinite(pts).all()
+            # northing / easting in the UTM-like frame
+            assert np.all(rows[:, 1] > 5e6) and np.all(rows[:, 2] > 5e5)
+    assert (d / "overview.png").stat().st_size > 10_000
+
+
+def test_labels(gens: dict[str, Path]) -> None:
+    d = gens["a"]
+    seen = np.zeros(len(CLASS_NAMES), bool)
+    for f in sorted(d.glob(f"run_*/{EVAL_FOLDER}/*{LABELS_SUFFIX}")):
+        lab = np.load(f)
+        assert lab.shape == (4096,) and lab.dtype == np.uint8
+        assert lab.max() < len(CLASS_NAMES)
+        assert Path(str(f).replace(LABELS_SUFFIX, ".bin")).exists()
+        seen[np.unique(lab)] = True
+    assert seen[CLASS_NAMES.index("building")] and seen[CLASS_NAMES.index("vegetation")]
+
+
+def test_dataset_json(gens: dict[str, Path]) -> None:
+    info = DatasetInfo.load(gens["a"] / DATASET_JSON)
+    assert info.name == "town" and info.runs == ["run_00", "run_01"]
+    assert info.test_regions and 0 < info.test_half_width_m <= 150
+    assert info.generator["seed"] == 3 and info.generator["size"] == "small"
+    assert list(info.classes) == list(CLASS_NAMES)
+
+
+def test_deterministic_across_workers_and_seed_dependent(gens: dict[str, Path]) -> None:
+    a = {k: v for k, v in _files(gens["a"]).items() if k != "overview.png"}
+    b, c = _files(gens["b"]), _files(gens["c"])
+    assert a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+    bins_a = [v for k, v in a.items() if k.endswith(".bin")]
+    bins_c = {v for k, v in c.items() if k.endswith(".bin")}
+    assert not any(v in bins_c for v in bins_a)
+
+
+def test_queries_have_true_neighbours(gens: dict[str, Path]) -> None:
+    d = gens["a"]
+    info = DatasetInfo.load(d / DATASET_JSON)
+    _, q = _csv(d / info.runs[1] / EVAL_CSV)
+    _, db = _csv(d / info.runs[0] / EVAL_CSV)
+    hw = info.test_half_width_m
+    inside = np.zeros(len(q), bool)
+    for n, e in info.test_regions:
+        inside |= (np.abs(q[:, 1] - n) <= hw) & (np.abs(q[:, 2] - e) <= hw)
+    assert inside.any()
+    for n, e in q[inside, 1:]:
+        assert np.hypot(db[:, 1] - n, db[:, 2] - e).min() < TRUE_NEIGHBOUR_M
+
+
+def test_cli_help() -> None:
+    from service.cli import app
+
+    res = CliRunner().invoke(app, ["synth", "--help"])
+    assert res.exit_code == 0 and "--runs" in res.output and "--size" in res.output
