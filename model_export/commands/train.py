@@ -1,0 +1,157 @@
+"""`pcan train`: train PCAN or a baseline on a PointNetVLAD-layout benchmark."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+
+HELP = (
+    "Train PCAN (or a baseline) with the released-code recipe: lazy quadruplet loss, Adam, "
+    "lr 5e-5 x0.9 every 5 epochs, BN momentum schedule, rotation augmentation, hard negatives."
+    "\n\n"
+    "Settings come from the TrainConfig defaults, then --config FILE.json (a TrainConfig object "
+    "or a run's config.json), then --set KEY=VALUE, then the named flags. With --resume and no "
+    "--config, OUT/config.json is the base, so `pcan train --out runs/pcan --resume` continues "
+    "a run exactly."
+    "\n\n"
+    "Writes OUT/config.json, OUT/last.pt (resumable), OUT/best.pt (best eval AR@1%), "
+    "OUT/metrics.jsonl (one line per evaluation) and OUT/eval_final.json. "
+    "Recipe for a ~1 h CPU demo: model_export/recipes/demo_pcan.json."
+)
+
+
+def _parse_set(items: list[str] | None) -> dict:
+    """``KEY=VALUE`` pairs; VALUE is read as JSON when it parses, else kept as a string."""
+    out: dict = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise typer.BadParameter(f"expected KEY=VALUE, got {item!r}", param_hint="--set")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``train`` command to the CLI."""
+
+    @app.command("train", help=HELP)
+    def train_cmd(
+        data: str | None = typer.Option(
+            None, "--data", help="Benchmark root holding <dataset>/<run>/... folders."
+        ),
+        dataset: str | None = typer.Option(None, "--dataset", "-d", help="Dataset under --data."),
+        variant: str | None = typer.Option(
+            None, "--variant", help="pcan | pointnetvlad | pn_max | pan."
+        ),
+        out: str | None = typer.Option(
+            None, "--out", "-o", help="Run folder (config.json, last.pt, best.pt, metrics)."
+        ),
+        config: Path | None = typer.Option(
+            None, "--config", "-c", help="JSON file with TrainConfig fields (e.g. a recipe)."
+        ),
+        resume: bool = typer.Option(
+            False, "--resume", help="Continue OUT/last.pt: model, optimizer, step, RNGs, cache."
+        ),
+        epochs: int | None = typer.Option(None, "--epochs", min=1, help="Epochs (PCAN: 20)."),
+        max_steps_per_epoch: int | None = typer.Option(
+            None, "--max-steps-per-epoch", min=0, help="Cap steps per epoch (0 = all queries)."
+        ),
+        batch: int | None = typer.Option(None, "--batch", min=1, help="Queries per step."),
+        positives: int | None = typer.Option(None, "--positives", min=1, help="Per query."),
+        negatives: int | None = typer.Option(None, "--negatives", min=1, help="Per query."),
+        loss: str | None = typer.Option(None, "--loss", help="quadruplet | triplet."),
+        lr: float | None = typer.Option(None, "--lr", help="Initial learning rate (5e-5)."),
+        hard_mining: bool | None = typer.Option(
+            None, "--hard-mining/--no-hard-mining", help="Mine hard negatives."
+        ),
+        hard_from_epoch: int | None = typer.Option(
+            None, "--hard-from-epoch", min=0, help="First (0-based) epoch with hard negatives."
+        ),
+        cache_refresh_steps: int | None = typer.Option(
+            None, "--cache-refresh-steps", min=1, help="Steps between descriptor refreshes."
+        ),
+        num_points: int | None = typer.Option(None, "--num-points", min=1, help="Points/cloud."),
+        seed: int | None = typer.Option(None, "--seed", help="Seed of init, tuples, rotations."),
+        threads: int | None = typer.Option(
+            None, "--threads", min=0, help="torch threads (0 = torch default)."
+        ),
+        device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda[:i]."),
+        checkpoint_every: int | None = typer.Option(
+            None, "--checkpoint-every", min=0, help="Save last.pt every N steps (0 = epoch end)."
+        ),
+        eval_every: int | None = typer.Option(
+            None, "--eval-every", min=0, help="Evaluate every N epochs (0 = only at the end)."
+        ),
+        cache_dir: str | None = typer.Option(
+            None, "--cache-dir", help="Grouping cache (default DATA/.grouping_cache)."
+        ),
+        cache_workers: int | None = typer.Option(
+            None, "--cache-workers", min=0, help="Processes building the grouping cache."
+        ),
+        settings: list[str] | None = typer.Option(
+            None, "--set", help="Any TrainConfig field, KEY=VALUE (JSON value); repeatable."
+        ),
+        stop_after_steps: int | None = typer.Option(
+            None, "--stop-after-steps", min=1, help="Save and stop after N global steps."
+        ),
+        progress: bool | None = typer.Option(None, "--progress/--no-progress", help="Bars."),
+    ) -> None:
+        from model_export.train import TrainConfig, train
+
+        flags = {
+            "data": data,
+            "dataset": dataset,
+            "variant": variant,
+            "out": out,
+            "epochs": epochs,
+            "max_steps_per_epoch": max_steps_per_epoch,
+            "batch": batch,
+            "positives": positives,
+            "negatives": negatives,
+            "loss": loss,
+            "lr": lr,
+            "hard_mining": hard_mining,
+            "hard_from_epoch": hard_from_epoch,
+            "cache_refresh_steps": cache_refresh_steps,
+            "num_points": num_points,
+            "seed": seed,
+            "threads": threads,
+            "device": device,
+            "checkpoint_every": checkpoint_every,
+            "eval_every": eval_every,
+            "cache_dir": cache_dir,
+            "cache_workers": cache_workers,
+            "progress": progress,
+        }
+        try:
+            # 1. Base: --config, else on --resume the run's own config.json, else defaults.
+            if config is not None:
+                cfg = TrainConfig.load(config)
+            elif resume and out is not None and (Path(out) / "config.json").is_file():
+                cfg = TrainConfig.load(Path(out) / "config.json")
+            else:
+                cfg = TrainConfig()
+            # 2. --set, then named flags.
+            cfg = cfg.override(**_parse_set(settings)).override(**flags)
+        except (ValueError, TypeError, OSError) as exc:
+            typer.echo(f"pcan train: {exc}", err=True)
+            raise typer.Exit(code=2) from exc
+        from service.errors import PcanError
+
+        command = " ".join(["pcan", *sys.argv[1:]])
+        try:
+            result = train(cfg, resume=resume, stop_after_steps=stop_after_steps, command=command)
+        except (PcanError, OSError, ValueError) as exc:
+            typer.echo(f"pcan train: {exc}", err=True)
+            raise typer.Exit(code=2) from exc
+        if result is not None:
+            typer.echo(
+                f"{cfg.variant}: AR@1 {result['ar@1']:.2f}  AR@1% {result['ar@1%']:.2f}  "
+                f"-> {Path(cfg.out) / 'eval_final.json'}"
+            )
