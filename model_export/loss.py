@@ -59,3 +59,31 @@ def split_tuples(
     neg = x[:, 1 + num_positives : 1 + num_positives + num_negatives]
     other = x[:, -1] if other_negative else None
     return q, pos, neg, other
+
+
+def inbatch_lazy_quadruplet_loss(
+    descriptors: Tensor, places: int, views: int, m1: float = M1, m2: float = M2
+) -> Tensor:
+    """Every cloud of a place-major batch (places * views, D) is a query.
+
+    For the cloud of place a: positives = the other views of a (closest one used), negatives =
+    every cloud of the other places, "other negative" = view 0 of place (a + 1) mod places, whose
+    own place is left out of the second term's negatives. Needs places >= 3 and views >= 2.
+    This reuses one forward pass for places * views lazy-quadruplet terms (CPU training budget).
+    """
+    if places < 3 or views < 2 or descriptors.shape[0] != places * views:
+        raise ValueError(f"need (places>=3 * views>=2, D), got {tuple(descriptors.shape)}")
+    n = descriptors.shape[0]
+    d = torch.cdist(descriptors, descriptors).pow(2)  # (n, n) squared L2
+    place = torch.arange(n, device=descriptors.device) // views
+    same = place[:, None] == place[None, :]
+    eye = torch.eye(n, dtype=torch.bool, device=descriptors.device)
+    big = torch.finfo(d.dtype).max
+    d_pos = d.masked_fill(~same | eye, big).min(dim=1).values  # (n,)
+    triplet = torch.relu(m1 + d_pos[:, None] - d).masked_fill(same, 0).max(dim=1).values
+    other_place = (place + 1) % places
+    other_idx = other_place * views  # view 0 of the next place
+    d_other = d[other_idx]  # (n, n): distance of each query's other negative to every cloud
+    excluded = same | (place[None, :] == other_place[:, None])
+    second = torch.relu(m2 + d_pos[:, None] - d_other).masked_fill(excluded, 0).max(dim=1).values
+    return triplet.mean() + second.mean()

@@ -36,7 +36,12 @@ from tqdm import tqdm
 from model_export.benchmark import EvalSets, Submap, TrainingSet
 from model_export.grouping_cache import DEFAULT_CACHE_FOLDER, CloudInputs, GroupingCache
 from model_export.layout import TRAIN_NEGATIVE_M, TRAIN_POSITIVE_M
-from model_export.loss import lazy_quadruplet_loss, lazy_triplet_loss, split_tuples
+from model_export.loss import (
+    inbatch_lazy_quadruplet_loss,
+    lazy_quadruplet_loss,
+    lazy_triplet_loss,
+    split_tuples,
+)
 from model_export.network import (
     BN_MOMENTUM_STEP,
     NetworkConfig,
@@ -79,6 +84,15 @@ class TrainConfig:
     margin1: float = 0.5
     margin2: float = 0.2
     rotation: float = math.pi / 2  # max |angle| about the up axis; 0 = no augmentation
+    # "tuple": released PCAN tuples (1 query, P pos, Nn neg, other) per batch entry;
+    # "inbatch": places_per_step places x views_per_place views, every cloud a query, the other
+    # places its negatives (far more loss terms per forward pass: the CPU recipe uses it)
+    sampling: str = "tuple"
+    places_per_step: int = 4
+    views_per_place: int = 2
+    place_spacing_m: float = (
+        75.0  # places of one in-batch step are this far apart (> neg_m + 2 pos_m)
+    )
     # hard negatives
     hard_mining: bool = True
     hard_from_epoch: int = 6  # 0-based; released code: random while epoch <= 5
@@ -105,6 +119,10 @@ class TrainConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
+        if self.sampling not in ("tuple", "inbatch"):
+            raise ValueError(f"sampling must be tuple or inbatch, got {self.sampling!r}")
+        if self.sampling == "inbatch" and (self.places_per_step < 3 or self.views_per_place < 2):
+            raise ValueError("inbatch sampling needs places_per_step >= 3, views_per_place >= 2")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch", "positives", "negatives", "epochs", "eval_batch", "num_points"):
@@ -413,7 +431,8 @@ class Trainer:
 
     def steps_per_epoch(self) -> int:
         """Optimizer steps in one epoch."""
-        n = len(self.queries) // self.cfg.batch
+        per_step = self.cfg.places_per_step if self.cfg.sampling == "inbatch" else self.cfg.batch
+        n = len(self.queries) // per_step
         if self.cfg.max_steps_per_epoch:
             n = min(n, self.cfg.max_steps_per_epoch)
         if n < 1:
@@ -569,6 +588,54 @@ class Trainer:
             inputs[0] = rotate_points(inputs[0], angles)
         return self.step_on_inputs(inputs)
 
+    def sample_places(self, order: NDArray[np.int64], start: int) -> list[int]:
+        """Place-major submap indices: places_per_step queries far apart, each with its views."""
+        assert self.ts is not None
+        cfg = self.cfg
+        xy = self._xy
+        picked: list[int] = []
+        n = len(order)
+        for k in range(n):
+            q = int(order[(start + k) % n])
+            if all(np.hypot(*(xy[q] - xy[p])) > cfg.place_spacing_m for p in picked):
+                picked.append(q)
+                if len(picked) == cfg.places_per_step:
+                    break
+        if len(picked) < cfg.places_per_step:
+            raise ValueError(
+                f"cannot find {cfg.places_per_step} places {cfg.place_spacing_m} m apart"
+            )
+        out: list[int] = []
+        for q in picked:
+            out += [q, *_choice(self.rng, self.ts.positives[q], cfg.views_per_place - 1).tolist()]
+        return out
+
+    @property
+    def _xy(self) -> NDArray[np.float64]:
+        if getattr(self, "_xy_cache", None) is None:
+            assert self.ts is not None
+            self._xy_cache = np.array([(s.northing, s.easting) for s in self.ts.submaps])
+        return self._xy_cache
+
+    def train_step_inbatch(self, indices: Sequence[int]) -> float:
+        """One optimizer step on a place-major in-batch set of clouds -> loss."""
+        assert self.ts is not None
+        cfg = self.cfg
+        clouds = [self.cloud(self.ts.submaps[i]) for i in indices]
+        inputs = stack_inputs(clouds, self.names, self.device)
+        if cfg.rotation > 0:
+            angles = self.rng.uniform(-cfg.rotation, cfg.rotation, len(clouds))
+            inputs[0] = rotate_points(inputs[0], angles)
+        self.model.train()
+        desc, _ = self.model(*inputs)
+        loss = inbatch_lazy_quadruplet_loss(
+            desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
+        )
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        return float(loss.detach())
+
     def step_on_inputs(self, inputs: Sequence[Tensor]) -> float:
         """Forward, loss, backward and Adam on batched contract inputs (B * T clouds)."""
         cfg = self.cfg
@@ -596,7 +663,11 @@ class Trainer:
             self.load_data()
         assert self.ts is not None
         steps = self.steps_per_epoch()
-        tuple_clouds = cfg.batch * cfg.tuple_size
+        tuple_clouds = (
+            cfg.places_per_step * cfg.views_per_place
+            if cfg.sampling == "inbatch"
+            else cfg.batch * cfg.tuple_size
+        )
         logger.info(
             "training %s: %d queries, %d steps/epoch x %d epochs, %d clouds/step, device %s, "
             "%d threads",
@@ -630,14 +701,18 @@ class Trainer:
                     stale = st.global_step - st.desc_cache_step >= cfg.cache_refresh_steps
                     if hard and (self.descriptors is None or stale):
                         self.refresh_descriptors()
-                    # 2. The batch's tuples, then one step.
-                    i = st.step_in_epoch * cfg.batch
-                    desc = self.descriptors if hard else None
-                    tuples = [
-                        sample_tuple(self.ts, int(q), cfg, self.rng, desc)
-                        for q in order[i : i + cfg.batch]
-                    ]
-                    loss = self.train_step(tuples)
+                    # 2. The batch's tuples (or in-batch places), then one step.
+                    if cfg.sampling == "inbatch":
+                        i = st.step_in_epoch * cfg.places_per_step
+                        loss = self.train_step_inbatch(self.sample_places(order, i))
+                    else:
+                        i = st.step_in_epoch * cfg.batch
+                        desc = self.descriptors if hard else None
+                        tuples = [
+                            sample_tuple(self.ts, int(q), cfg, self.rng, desc)
+                            for q in order[i : i + cfg.batch]
+                        ]
+                        loss = self.train_step(tuples)
                     st.global_step += 1
                     st.step_in_epoch += 1
                     st.epoch_loss_sum += loss

@@ -69,3 +69,26 @@ def test_split_tuples():
     assert none is None and q.shape == (2, 3)
     with pytest.raises(ValueError, match="B \\* 12"):
         split_tuples(d[:23], 2, 8)
+
+
+def test_inbatch_quadruplet_matches_a_loop_over_queries() -> None:
+    from model_export.loss import inbatch_lazy_quadruplet_loss
+
+    torch.manual_seed(0)
+    places, views = 4, 2
+    desc = torch.nn.functional.normalize(torch.randn(places * views, 16), dim=1)
+    got = inbatch_lazy_quadruplet_loss(desc, places, views, 0.5, 0.2)
+    terms1, terms2 = [], []
+    for i in range(places * views):
+        a = i // views
+        d = lambda x, y: float(((desc[x] - desc[y]) ** 2).sum())  # noqa: E731
+        dp = min(d(i, j) for j in range(a * views, (a + 1) * views) if j != i)
+        negs = [j for j in range(places * views) if j // views != a]
+        terms1.append(max(max(0.0, 0.5 + dp - d(i, j)) for j in negs))
+        o = ((a + 1) % places) * views
+        negs2 = [j for j in negs if j // views != (a + 1) % places]
+        terms2.append(max(max(0.0, 0.2 + dp - d(o, j)) for j in negs2))
+    want = sum(terms1) / len(terms1) + sum(terms2) / len(terms2)
+    assert abs(float(got) - want) < 1e-5
+    with pytest.raises(ValueError):
+        inbatch_lazy_quadruplet_loss(desc[:4], 2, 2)
