@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "service.commands.cloud",
     "service.commands.serve",
     "service.commands.ingest",
+    "service.commands.reindex",
     "model_export.commands.synth",
     "model_export.commands.evaluate",
     "model_export.commands.train",

@@ -372,3 +372,37 @@ def test_prepared_float64_and_other_formats_agree(client: TestClient) -> None:
         r = client.post("/v1/query", data={"format": fmt}, files={"file": (name, data)})
         assert r.status_code == 200, (fmt, r.text)
         assert r.json()["matches"][0]["distance"] < 1e-3
+
+
+def test_reindex_switches_the_map_to_a_new_model(tiny_model, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    from model_export.export import export_tiny_model
+
+    s = make_settings(tiny_model, tmp_path / "d")
+    with TestClient(create_app(s)) as c:
+        for i in range(3):
+            assert _ingest(c, f"r{i}", i).status_code == 201
+    other = export_tiny_model(tmp_path / "other", seed=1)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "reindex",
+            "--data-dir",
+            str(tmp_path / "d"),
+            "--model",
+            str(other),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "reindexed 3 submaps" in out.stdout
+    with TestClient(create_app(make_settings(other, tmp_path / "d"))) as c:
+        assert c.get("/readyz").status_code == 200
+        top = _query(c, 2, top_k=1).json()["matches"][0]
+        assert top["submap"]["id"] == "r2" and top["distance"] < 1e-3
+        assert top["submap"]["model_sha"] == c.get("/v1/info").json()["model"]["sha256"]

@@ -1,0 +1,59 @@
+"""`pcan reindex`: recompute every stored descriptor with the configured model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("reindex")
+    def reindex(
+        data_dir: Path | None = typer.Option(None, help="Map data dir (default from settings)."),
+        model: Path | None = typer.Option(None, help="ONNX model (default from settings)."),
+        batch_size: int = typer.Option(16, min=1, help="Clouds per model call."),
+    ) -> None:
+        """Re-embed the stored prepared clouds with a new model (run with the service stopped)."""
+        from tqdm import tqdm
+
+        from service.index.map_index import MapIndex
+        from service.model.engine import Engine
+        from service.settings import Settings
+
+        settings = Settings()
+        if data_dir is not None:
+            settings.index.data_dir = data_dir
+        if model is not None:
+            settings.model.path = model
+        engine = Engine(settings.model.path, threads=settings.model.threads)
+        index = MapIndex(
+            settings.index.data_dir,
+            model_sha=engine.sha,
+            dim=engine.descriptor_dim,
+            kind=settings.index.kind,
+            threads=settings.index.threads,
+        )
+        bar = tqdm(desc="reindex", unit="submap")
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        done = index.reindex(
+            lambda clouds: engine.embed(clouds).descriptors,
+            engine.sha,
+            batch_size=batch_size,
+            progress=progress,
+        )
+        bar.close()
+        typer.echo(f"reindexed {done} submaps with model {engine.sha[:12]}")
+        if index.reindex_skipped:
+            typer.echo(
+                f"{len(index.reindex_skipped)} submaps have no stored cloud and were left "
+                f"(e.g. {index.reindex_skipped[0]}): re-ingest or delete them",
+                err=True,
+            )
+            raise typer.Exit(1)
+        index.close()
