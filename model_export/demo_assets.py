@@ -71,6 +71,37 @@ def make_assets(
     return {"map_submaps": len(maps), "examples": len(picked)}
 
 
+def write_check(model_path: Path = DEMO_DIR / "model.onnx", top_k: int = 3) -> dict:
+    """check.json: the demo model's descriptors of the examples and their top matches in the map.
+
+    A test recomputes both with the committed model, so a changed model, grouping or
+    preprocessing that moves the demo's answers is caught.
+    """
+    import json
+
+    from service.model.engine import Engine
+
+    engine = Engine(model_path, threads=2)
+    with np.load(DEMO_DIR / "demo_map.npz") as z:
+        ids, clouds = z["ids"], z["clouds"].astype(np.float32)
+    db = np.concatenate(
+        [engine.embed(clouds[i : i + 16]).descriptors for i in range(0, len(clouds), 16)]
+    )
+    out = {"model_sha256": engine.sha, "top_k": top_k, "examples": {}}
+    for path in sorted((DEMO_DIR / "examples").glob("*.bin")):
+        q = np.fromfile(path, dtype=np.float64).reshape(-1, 3).astype(np.float32)
+        emb = engine.embed(q[None])
+        d = np.linalg.norm(db - emb.descriptors[0], axis=1)
+        order = np.argsort(d, kind="stable")[:top_k]
+        out["examples"][path.name] = {
+            "descriptor": [round(float(v), 6) for v in emb.descriptors[0]],
+            "top_ids": [str(ids[i]) for i in order],
+            "top_distances": [round(float(d[i]), 5) for i in order],
+        }
+    (DEMO_DIR / "check.json").write_text(json.dumps(out, indent=1) + "\n")
+    return {k: v["top_ids"][0] for k, v in out["examples"].items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("root", type=Path)
@@ -78,8 +109,11 @@ def main() -> None:
     ap.add_argument("--map-run", default="run_00")
     ap.add_argument("--query-run", default="run_01")
     ap.add_argument("--examples", type=int, default=3)
+    ap.add_argument("--check-only", action="store_true", help="Only rewrite check.json.")
     args = ap.parse_args()
-    print(make_assets(args.root, args.dataset, args.map_run, args.query_run, args.examples))
+    if not args.check_only:
+        print(make_assets(args.root, args.dataset, args.map_run, args.query_run, args.examples))
+    print(write_check())
 
 
 if __name__ == "__main__":
