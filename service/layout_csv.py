@@ -27,6 +27,7 @@ class Row:
     easting: float | None
     run: str | None
     timestamp: str | None
+    format: str | None = None  # the layout's own format, when it has one
 
 
 def _safe(text: str) -> str:
@@ -83,6 +84,7 @@ def find_rows(folder: Path, *, run: str | None = None, split: str = "eval"):
                     easting=float(r["easting"]),
                     run=run_name,
                     timestamp=r["timestamp"],
+                    format="pnv-bin",
                 )
             )
     else:

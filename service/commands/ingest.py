@@ -51,8 +51,12 @@ def register(app: typer.Typer) -> None:
         timeout: float = typer.Option(60.0, help="Seconds per request."),
     ) -> None:
         """Ingest every submap of a run, with a progress bar; re-run the same command to resume."""
+        import logging
+
         import httpx
         from tqdm import tqdm
+
+        logging.getLogger("httpx").setLevel(logging.WARNING)
 
         try:
             csv_path, rows = find_rows(folder, run=run, split=split)
@@ -81,7 +85,7 @@ def register(app: typer.Typer) -> None:
                         "easting": row.easting,
                         "run": row.run,
                         "timestamp": row.timestamp,
-                        "format": fmt,
+                        "format": fmt or row.format,
                         "prepared": None if prepared is None else str(prepared).lower(),
                     }.items()
                     if v is not None

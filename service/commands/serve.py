@@ -38,14 +38,17 @@ def register(app: typer.Typer) -> None:
             None, help="SQLite catalog + faiss checkpoint folder."
         ),
         model: Path | None = typer.Option(None, help="ONNX model (manifest.json beside it)."),
+        json_logs: bool = typer.Option(True, help="One JSON object per log line."),
     ) -> None:
         """Start the retrieval service (uvicorn, one process, a thread pool for requests)."""
         import uvicorn
 
         from service.api.app import create_app
+        from service.logs import configure
         from service.settings import Settings
 
         settings = Settings()
+        configure(settings.log_level, json_logs=json_logs)
         if demo and data_dir is None:
             data_dir = DEMO_DATA_DIR
         if data_dir is not None:
@@ -82,6 +85,7 @@ def register(app: typer.Typer) -> None:
             host=settings.api.host,
             port=settings.api.port,
             log_level=settings.log_level.lower(),
+            log_config=None,
             timeout_graceful_shutdown=5,
         )
 

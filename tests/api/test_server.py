@@ -62,6 +62,63 @@ def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> N
             assert r.status_code == 200 and r.json()["matches"][0]["submap"]["id"] == "live"
             assert r.headers["x-request-id"]
             assert "pcan_queries_total 1.0" in c.get("/metrics").text
+            rid = r.headers["x-request-id"]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    # structured logs: one JSON object per line; the query's line carries its request id
+    lines = [json.loads(x) for x in proc.stdout.read().decode().splitlines() if x.startswith("{")]
+    access = [x for x in lines if x.get("request_id") == rid]
+    assert access and access[0]["route"] == "/v1/query" and access[0]["status"] == 200
+
+
+def test_pcan_ingest_loads_a_run_over_http_and_resumes(tiny_model: Path, tmp_path: Path) -> None:
+    from model_export.toybench import make_toy_benchmark
+
+    root = make_toy_benchmark(tmp_path / "bench", runs=2, n=6, with_train=False, with_labels=False)
+    run_dir = Path(root) / "toy" / "run_00"
+    port = _free_port()
+    env = {
+        **os.environ,
+        "PCAN_MODEL__PATH": str(tiny_model),
+        "PCAN_MODEL__THREADS": "1",
+        "PCAN_INDEX__DATA_DIR": str(tmp_path / "data"),
+        "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
+        "HOME": str(tmp_path),  # the ingest state file lives under ~/.cache
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+        env=env,
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        base = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.3)
+        cmd = [sys.executable, "-m", "service.cli", "ingest", str(run_dir), "--url", base]
+        first = subprocess.run(
+            [*cmd, "--key", WRITE_KEY, "--limit", "2"], env=env, capture_output=True, text=True
+        )
+        assert first.returncode == 0, first.stderr
+        assert "stored 2" in first.stdout
+        again = subprocess.run([*cmd, "--key", WRITE_KEY], env=env, capture_output=True, text=True)
+        assert again.returncode == 0, again.stderr
+        assert "stored 4, already there 2, failed 0" in again.stdout
+        total = httpx.get(f"{base}/v1/submaps").json()["total"]
+        assert total == 6
+        bad = subprocess.run(
+            [*cmd, "--key", "wrong", "--upsert"], env=env, capture_output=True, text=True
+        )
+        assert bad.returncode == 2 and "401" in bad.stderr
     finally:
         proc.terminate()
         proc.wait(timeout=30)

@@ -1,0 +1,60 @@
+"""Shared helpers of the reliability tests (keys, settings, clouds, generated-request counts)."""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from pydantic import SecretStr
+
+from service.pointcloud.formats import to_bytes
+from service.settings import Settings
+
+WRITE_KEY = "rel-write-key"
+READ_KEY = "rel-read-key"
+WRONG_KEY = "rel-wrong-key"
+W = {"X-API-Key": WRITE_KEY}
+
+# what the suite generated, by kind ("api requests", "parser inputs", ...); printed at the end
+COUNTS: Counter[str] = Counter()
+
+
+def fuzz_examples(default: int) -> int:
+    """Examples per route / property: ``PCAN_FUZZ_EXAMPLES`` when set, else ``default``."""
+    raw = os.environ.get("PCAN_FUZZ_EXAMPLES")
+    return int(raw) if raw else default
+
+
+def make_settings(model: Path, data_dir: Path, *, read_keys: bool = False) -> Settings:
+    """Settings for a test app: tiny model, one thread, a write key, optionally a read key."""
+    s = Settings()
+    s.model.path = model
+    s.model.threads = 1
+    s.index.data_dir = data_dir
+    s.auth.write_keys = [SecretStr(WRITE_KEY)]
+    s.auth.read_keys = [SecretStr(READ_KEY)] if read_keys else []
+    return s
+
+
+def prepared_cloud(seed: int) -> np.ndarray:
+    """A benchmark-style submap: 4096 points in [-1, 1]^3 with some structure."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-0.7, 0.7, size=(12, 3))
+    pts = centres[rng.integers(0, 12, 4096)] + rng.normal(0, 0.08, size=(4096, 3))
+    return np.clip(pts, -1, 1).astype(np.float32)
+
+
+def pnv_bytes(seed: int) -> bytes:
+    """A prepared submap as PointNetVLAD .bin bytes."""
+    return to_bytes(prepared_cloud(seed), "pnv-bin")
+
+
+def route_kind(method: str, path: str) -> str:
+    """'write' (needs a write key), 'read' (needs a read key when configured) or 'open'."""
+    if path.startswith("/v1/submaps") and method.upper() in ("POST", "PUT", "DELETE"):
+        return "write"
+    if path.startswith("/v1/query") or path.startswith("/v1/submaps"):
+        return "read"
+    return "open"

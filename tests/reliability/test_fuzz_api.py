@@ -1,0 +1,196 @@
+"""Schemathesis against every route of the OpenAPI document, in process (ASGI).
+
+Each generated request (positive and negative data) is sent three times: with the right key for
+the route, with no key and with an unknown key. Checked for every answer:
+
+- never a 5xx, and the status code / content type / body conform to the document;
+- a hang guard: each request has a 30 s read timeout (not a speed assertion);
+- no key or an unknown key on a protected route -> 401, whatever the body;
+- a write that was not answered 2xx, and every read, leaves the map identical
+  (``GET /v1/submaps`` and the index size before and after).
+
+CI runs a few examples per route; ``PCAN_FUZZ_EXAMPLES=N`` or ``-m slow`` runs more. The number
+of requests sent is printed in the terminal summary ("reliability counts").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import schemathesis
+from hypothesis import HealthCheck, given, settings
+from hypothesis.errors import Unsatisfiable
+from relhelpers import (
+    COUNTS,
+    READ_KEY,
+    WRITE_KEY,
+    WRONG_KEY,
+    fuzz_examples,
+    make_settings,
+    pnv_bytes,
+    route_kind,
+)
+from schemathesis.generation import GenerationMode
+from schemathesis.python import asgi
+from schemathesis.specs.openapi.checks import (
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+from service.api.app import build_pipeline, create_app
+from service.settings import Settings
+
+HANG_GUARD_S = 30.0
+AUTH_HEADERS = ("x-api-key", "authorization")
+CI_EXAMPLES = fuzz_examples(25)
+SLOW_EXAMPLES = fuzz_examples(300)
+SEEDED = 3
+
+
+class Fuzz:
+    """The app under test with its ready pipeline, and a client to snapshot the map."""
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    def snapshot(self) -> tuple:
+        """Everything a rejected request must not change: the catalog page and the index size."""
+        with asgi.get_client(self.app) as c:
+            page = c.get("/v1/submaps", params={"limit": 1000}, headers={"X-API-Key": READ_KEY})
+            info = c.get("/v1/info")
+        assert page.status_code == 200 and info.status_code == 200, (page.text, info.text)
+        return page.json(), info.json()["index"]["size"]
+
+
+@pytest.fixture(scope="module")
+def fuzz(tiny_model: Path, tmp_path_factory) -> Iterator[Fuzz]:
+    cfg = make_settings(tiny_model, tmp_path_factory.mktemp("fuzz") / "data", read_keys=True)
+    pipeline = build_pipeline(cfg)
+    app = create_app(cfg, pipeline=pipeline)
+    with asgi.get_client(app) as c:
+        for i in range(SEEDED):
+            files = {"file": (f"s{i}.bin", pnv_bytes(i), "application/octet-stream")}
+            r = c.post(
+                "/v1/submaps",
+                data={"id": f"seed-{i}", "format": "pnv-bin"},
+                files=files,
+                headers={"X-API-Key": WRITE_KEY},
+            )
+            assert r.status_code == 201, r.text
+    try:
+        yield Fuzz(app)
+    finally:
+        asgi.shutdown_lifespans()
+        pipeline.index.close()
+
+
+@pytest.fixture(scope="module")
+def api_schema(fuzz: Fuzz):
+    return schemathesis.openapi.from_asgi("/openapi.json", fuzz.app)
+
+
+# content_type_conformance is left out: errors are sent as application/problem+json while the
+# document declares application/json for them (reported); problem_body() checks them instead.
+CHECKS = [status_code_conformance, response_schema_conformance]
+# every (method, path) of the document; building the app loads nothing
+OPERATIONS = [
+    (m.upper(), p) for p, ops in create_app(Settings()).openapi()["paths"].items() for m in ops
+]
+
+
+def send_variants(case, fuzz: Fuzz) -> None:
+    """Send ``case`` with the right key, no key and a wrong key; check each answer."""
+    kind = route_kind(case.method, case.operation.path)
+    good = WRITE_KEY if kind == "write" else READ_KEY
+    generated = {k: v for k, v in (case.headers or {}).items() if k.lower() not in AUTH_HEADERS}
+    variants = [("good", good)] if kind == "open" else [("good", good), ("none", None)]
+    if kind != "open":
+        variants.append(("wrong", WRONG_KEY))
+    for label, key in variants:
+        case.headers = dict(generated)
+        if key is not None:
+            case.headers["X-API-Key"] = key
+        before = fuzz.snapshot()
+        response = case.call(timeout=HANG_GUARD_S)
+        COUNTS["api fuzz requests"] += 1
+        where = f"{case.method} {case.formatted_path} ({label} key): {response.status_code}"
+        assert response.status_code < 500, f"{where} {response.text[:500]}"
+        case.validate_response(response, checks=CHECKS)
+        if response.status_code >= 400:
+            problem_body(response, where)
+        if kind != "open" and label != "good":
+            assert response.status_code == 401, f"{where} {response.text[:300]}"
+        if kind != "write" or not 200 <= response.status_code < 300:
+            assert fuzz.snapshot() == before, f"{where} changed the stored map"
+
+
+def problem_body(response, where: str) -> None:
+    """Every error is one problem-JSON shape, with the status it was sent with."""
+    ctype = (response.headers.get("content-type") or [""])[0]
+    assert ctype.split(";")[0] in ("application/problem+json", "application/json"), where
+    body = response.json()
+    assert set(body) >= {"type", "title", "status", "detail"}, f"{where} {body}"
+    assert body["status"] == response.status_code, f"{where} {body}"
+
+
+def fuzz_operation(api_schema, fuzz: Fuzz, method: str, path: str, examples: int) -> None:
+    """Positive then negative examples of one operation, each sent in every key variant."""
+    operation = api_schema[path][method]
+    for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE):
+
+        @settings(max_examples=examples, **SETTINGS)
+        @given(case=operation.as_strategy(generation_mode=mode))
+        def run(case) -> None:
+            send_variants(case, fuzz)
+
+        try:
+            run()
+        except Unsatisfiable:
+            if mode is GenerationMode.POSITIVE:
+                raise
+            # nothing to negate: the operation takes no parameters and no body
+
+
+SETTINGS = dict(
+    deadline=None,
+    suppress_health_check=list(HealthCheck),
+    derandomize=True,
+    database=None,
+)
+
+
+@pytest.mark.parametrize(("method", "path"), OPERATIONS)
+def test_fuzz_route(api_schema, fuzz: Fuzz, method: str, path: str) -> None:
+    fuzz_operation(api_schema, fuzz, method, path, CI_EXAMPLES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("method", "path"), OPERATIONS)
+def test_fuzz_route_long(api_schema, fuzz: Fuzz, method: str, path: str) -> None:
+    fuzz_operation(api_schema, fuzz, method, path, SLOW_EXAMPLES)
+
+
+def test_route_kinds_cover_the_document(fuzz: Fuzz) -> None:
+    """Every documented route is classified, and the classes are the ones expected."""
+    paths = fuzz.app.openapi()["paths"]
+    kinds = {(m.upper(), p): route_kind(m, p) for p, ops in paths.items() for m in ops}
+    assert kinds[("POST", "/v1/submaps")] == kinds[("DELETE", "/v1/submaps/{submap_id}")] == "write"
+    assert kinds[("POST", "/v1/query")] == kinds[("GET", "/v1/submaps")] == "read"
+    assert kinds[("GET", "/healthz")] == "open"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="finding: GET /v1/submaps?offset=2**63 -> OverflowError in SQLite -> 500 (offset has "
+    "no upper bound); remove this mark once the route bounds offset",
+)
+def test_huge_offset_is_a_client_error(fuzz: Fuzz) -> None:
+    """Found by the fuzzer (while shrinking): an offset past SQLite's INTEGER range."""
+    with asgi.get_client(fuzz.app) as c:
+        try:
+            r = c.get("/v1/submaps", params={"offset": 2**63}, headers={"X-API-Key": READ_KEY})
+        except OverflowError as exc:  # in-process, the unhandled error surfaces as the 500
+            pytest.fail(f"500: {exc!r}")
+    assert r.status_code == 422, r.text

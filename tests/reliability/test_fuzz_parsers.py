@@ -1,0 +1,365 @@
+"""Property tests of every point-cloud parser and of preprocessing on hostile and odd input.
+
+The contract: ``read_cloud`` / ``preprocess`` return a result that satisfies its invariants, or
+raise a ``PcanError`` subclass (which the API maps to a 4xx). Any other exception is a bug.
+Generators produce NEARLY valid files (real PLY / npy headers with wrong counts, types and
+shapes; byte strings a few bytes off a record multiple), not only random bytes.
+
+``PCAN_FUZZ_EXAMPLES=N`` raises the number of examples of each property.
+"""
+
+from __future__ import annotations
+
+import ast
+import struct
+import tokenize
+import tracemalloc
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from relhelpers import COUNTS, fuzz_examples
+
+from service.errors import PcanError
+from service.pointcloud.formats import FORMAT_NAMES, Cloud, read_cloud
+from service.pointcloud.preprocess import PreprocessParams, preprocess
+
+EXAMPLES = fuzz_examples(150)
+PROPS = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    database=None,
+)
+FORMATS = [*FORMAT_NAMES, None]
+PLY_TYPES = ["char", "uchar", "short", "ushort", "int", "uint", "float", "double", "float32",
+             "int8", "uint8", "int16", "uint16", "int32", "uint32", "float64"]  # fmt: skip
+PLY_BAD_TYPES = ["float16", "long", "", "list", "Float"]
+
+
+# --- strategies ----------------------------------------------------------------------------------
+@st.composite
+def filenames(draw) -> str | None:
+    if draw(st.booleans()):
+        return None
+    folder = draw(st.sampled_from(["", "velodyne/", "oxford/r1/pointcloud_20m/", "a\\b/", "../"]))
+    stem = draw(st.text(min_size=0, max_size=12))
+    ext = draw(st.sampled_from([".ply", ".npy", ".bin", ".BIN", ".dat", "", ".ply.bin", "."]))
+    return folder + stem + ext
+
+
+@st.composite
+def near_multiple_bytes(draw) -> bytes:
+    """Headerless float records, a few bytes short of or over a 12 / 16 / 24 byte multiple."""
+    record = draw(st.sampled_from([12, 16, 24]))
+    n = draw(st.integers(0, 64))
+    delta = draw(st.sampled_from([0, 0, 0, -1, 1, -4, 4, -8, 8]))
+    size = max(0, record * n + delta)
+    if draw(st.booleans()):
+        values = draw(st.lists(st.floats(width=32), min_size=size // 4 + 1, max_size=size // 4 + 1))
+        raw = np.asarray(values, dtype="<f4").tobytes()
+    else:
+        raw = draw(st.binary(min_size=size, max_size=size))
+    return raw[:size]
+
+
+@st.composite
+def ply_files(draw) -> bytes:
+    """A PLY whose header is valid or nearly so, with a body that may not match it."""
+    fmt = draw(
+        st.sampled_from(
+            [
+                "ascii",
+                "binary_little_endian",
+                "binary_big_endian",
+                "binary_little_endian 2.0",
+                "ascii 1.0 x",
+                "utf8",
+            ]  # fmt: skip
+        )
+    )
+    lines = ["ply", f"format {fmt} 1.0" if " " not in fmt else f"format {fmt}"]
+    if draw(st.booleans()):
+        lines.append("comment made by hypothesis")
+    elements = []
+    n_elements = draw(st.integers(1, 3))
+    vertex_at = draw(st.integers(0, n_elements - 1))
+    for i in range(n_elements):
+        name = "vertex" if i == vertex_at else draw(st.sampled_from(["face", "edge", "vertex"]))
+        count = draw(
+            st.one_of(st.integers(0, 40), st.sampled_from([10**12, 2**31, 2**63, 2**64 + 1, 4096]))
+        )
+        lines.append(f"element {name} {count}")
+        if name == "vertex":
+            axes = draw(st.permutations(["x", "y", "z"]))
+            keep = draw(st.integers(0, 3)) if draw(st.integers(0, 4)) == 0 else 3
+            props = list(axes[:keep])
+            props += draw(st.lists(st.sampled_from(["intensity", "ring", "x", "t"]), max_size=2))
+        else:
+            props = draw(st.lists(st.sampled_from(["a", "b", "vertex_indices"]), max_size=2))
+        for p in props:
+            kind = draw(st.integers(0, 9))
+            if kind == 0:
+                ltype = draw(st.sampled_from(["uchar", "int", "float"]))
+                lines.append(f"property list {ltype} {draw(st.sampled_from(PLY_TYPES))} {p}")
+            elif kind == 1:
+                lines.append(f"property {draw(st.sampled_from(PLY_BAD_TYPES))} {p}")
+            else:
+                lines.append(f"property {draw(st.sampled_from(PLY_TYPES))} {p}")
+        elements.append((name, min(count, 64), len(props)))
+    lines.append(draw(st.sampled_from(["end_header", "end_header", "end_header\r", "endheader"])))
+    header = ("\n".join(lines) + "\n").encode()
+    if fmt == "ascii":
+        rows = []
+        for _, count, n_props in elements:
+            for _ in range(count + draw(st.integers(-1, 1))):
+                k = max(0, n_props + draw(st.sampled_from([0, 0, 0, -1, 1])))
+                vals = draw(
+                    st.lists(
+                        st.one_of(
+                            st.floats(allow_nan=True).map(repr),
+                            st.integers(-300, 300).map(str),
+                            st.sampled_from(["nan", "inf", "x", "1e999", "-", "0x10"]),
+                        ),
+                        min_size=k,
+                        max_size=k,
+                    )
+                )
+                rows.append(" ".join(vals))
+        body = ("\n".join(rows) + draw(st.sampled_from(["", "\n", "\n\n"]))).encode()
+    else:
+        size = sum(c * max(n, 1) * draw(st.sampled_from([1, 2, 4, 8])) for _, c, n in elements)
+        size = max(0, size + draw(st.integers(-3, 3)))
+        body = draw(st.binary(min_size=size, max_size=size))
+    return header + body
+
+
+NPY_DESCRS = ["<f4", "<f8", ">f4", ">f8", "<f2", "<i4", "|u1", "|O", "<c8", "|b1", "zz",
+              "[('x', '<f4'), ('y', '<f4'), ('z', '<f4')]", "('<f4', (3,))", "'<f4'"]  # fmt: skip
+
+
+@st.composite
+def npy_files(draw) -> bytes:
+    """A .npy whose header is well formed or nearly so, with odd shapes and body sizes."""
+    descr = draw(st.sampled_from(NPY_DESCRS))
+    dims = draw(st.lists(st.sampled_from([0, 1, 2, 3, 4, 5, 4096, 10**12, -1]), max_size=3))
+    shape = "(" + ", ".join(map(str, dims)) + ("," if len(dims) == 1 else "") + ")"
+    fortran = draw(st.booleans())
+    descr_src = descr if descr.startswith(("[", "(", "'")) else repr(descr)
+    header = f"{{'descr': {descr_src}, 'fortran_order': {fortran}, 'shape': {shape}, }}"
+    if draw(st.integers(0, 9)) == 0:
+        header = header.replace(draw(st.sampled_from(["'shape'", "}", ":", "'descr'"])), "", 1)
+    major = draw(st.sampled_from([1, 1, 2, 3, 0, 9]))
+    prefix_len = 10 if major == 1 else 12
+    pad = -(prefix_len + len(header) + 1) % 64
+    header_bytes = (header + " " * pad + "\n").encode("latin-1")
+    length = struct.pack("<H" if major == 1 else "<I", len(header_bytes))
+    if draw(st.integers(0, 9)) == 0:
+        length = length[::-1]
+    try:
+        itemsize = np.dtype(ast.literal_eval(descr_src)).itemsize
+    except (TypeError, ValueError, SyntaxError):
+        itemsize = 4
+    n_items = int(np.prod([min(max(d, 0), 64) for d in dims])) if dims else 1
+    size = max(0, n_items * itemsize + draw(st.sampled_from([0, 0, -1, 1, -4, 4, -5])))
+    body = draw(st.binary(min_size=size, max_size=size))
+    return b"\x93NUMPY" + bytes([major, 0]) + length + header_bytes + body
+
+
+def unbalanced_npy() -> bytes:
+    """A .npy whose header dict lacks its closing brace (found by test_read_npy_nearly_valid)."""
+    header = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), "
+    header += " " * (-(10 + len(header) + 1) % 64) + "\n"
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + bytes(24)
+
+
+# Known findings: exceptions that escape read_cloud today. Counted (not failed) in the properties
+# so they keep hunting for new bugs; each has a strict xfail test below that pins it.
+KNOWN_ESCAPES = (tokenize.TokenError,)
+
+
+hostile_bytes = st.one_of(st.binary(max_size=256), near_multiple_bytes(), ply_files(), npy_files())
+
+
+# --- parsers -------------------------------------------------------------------------------------
+def check_cloud(cloud: Cloud, max_points: int) -> None:
+    """Invariants of a decoded cloud."""
+    assert isinstance(cloud, Cloud)
+    x = cloud.xyz
+    assert x.dtype == np.float32 and x.ndim == 2 and x.shape[1] == 3 and x.flags.c_contiguous
+    assert 1 <= x.shape[0] <= max_points
+    assert np.isfinite(x).all()
+    assert cloud.format in FORMAT_NAMES
+    for name, values in cloud.fields.items():
+        assert values.shape == (x.shape[0],), name
+
+
+def read_or_domain_error(data: bytes, fmt, filename, max_points: int) -> Cloud | None:
+    """read_cloud's result checked against its invariants, or None after a PcanError."""
+    COUNTS["parser inputs"] += 1
+    try:
+        cloud = read_cloud(data, fmt, filename=filename, max_points=max_points)
+    except KNOWN_ESCAPES as exc:
+        COUNTS[f"parser KNOWN FINDING {type(exc).__name__}"] += 1
+        return None
+    except PcanError as exc:
+        assert exc.detail, type(exc)
+        COUNTS[f"parser outcome {type(exc).__name__}"] += 1
+        return None
+    check_cloud(cloud, max_points)
+    COUNTS["parser outcome Cloud"] += 1
+    return cloud
+
+
+@PROPS
+@given(
+    data=hostile_bytes,
+    fmt=st.sampled_from(FORMATS),
+    filename=filenames(),
+    max_points=st.sampled_from([1, 7, 4096, 2_000_000]),
+)
+def test_read_cloud_hostile(data: bytes, fmt, filename, max_points: int) -> None:
+    read_or_domain_error(data, fmt, filename, max_points)
+
+
+@PROPS
+@given(data=ply_files(), filename=filenames())
+def test_read_ply_nearly_valid(data: bytes, filename) -> None:
+    for fmt in ("ply", None):
+        read_or_domain_error(data, fmt, filename, 4096)
+
+
+@PROPS
+@given(data=npy_files(), filename=filenames())
+def test_read_npy_nearly_valid(data: bytes, filename) -> None:
+    for fmt in ("npy", None):
+        read_or_domain_error(data, fmt, filename, 4096)
+
+
+@PROPS
+@given(data=near_multiple_bytes())
+def test_read_bin_near_record_multiples(data: bytes) -> None:
+    for fmt in ("kitti-bin", "pnv-bin", "xyz32-bin"):
+        cloud = read_or_domain_error(data, fmt, None, 2_000_000)
+        record = {"kitti-bin": 16, "pnv-bin": 24, "xyz32-bin": 12}[fmt]
+        if cloud is not None:
+            assert len(data) % record == 0 and cloud.n_points == len(data) // record
+
+
+@PROPS
+@given(fmt=st.one_of(st.text(max_size=12), st.sampled_from(["PLY", " ply", "bin", "npz"])))
+def test_unknown_format_names(fmt: str) -> None:
+    assume(fmt not in FORMAT_NAMES)
+    read_or_domain_error(b"ply\nformat ascii 1.0\n", fmt, "a.ply", 10)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=tokenize.TokenError,
+    reason="finding: numpy's npy header parser raises tokenize.TokenError on an unbalanced header "
+    "and formats._read_npy does not map it to CorruptFile (a 500 over HTTP); once fixed, remove "
+    "this mark and KNOWN_ESCAPES",
+)
+def test_unbalanced_npy_header_is_corrupt_file() -> None:
+    with pytest.raises(PcanError):
+        read_cloud(unbalanced_npy(), "npy")
+
+
+def lying_files() -> dict[str, bytes]:
+    """~1 KB files whose headers claim 10^12 points."""
+    pad = b"\x00" * 900
+    binary = b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
+    binary += b"property float x\nproperty float y\nproperty float z\nend_header\n"
+    ascii_ = binary.replace(b"binary_little_endian", b"ascii")
+    listy = (
+        b"ply\nformat binary_little_endian 1.0\nelement face 1000000000000\n"
+        b"property list uchar int vertex_indices\nelement vertex 1000000000000\n"
+        b"property float x\nproperty float y\nproperty float z\nend_header\n"
+    )
+    header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 3), }"
+    header += " " * (-(10 + len(header) + 1) % 64) + "\n"
+    npy = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode()
+    return {
+        "binary.ply": binary + pad,
+        "ascii.ply": ascii_ + b"1 2 3\n" * 150,
+        "list.ply": listy + pad,
+        "lying.npy": npy + pad,
+    }
+
+
+@pytest.mark.parametrize("name", sorted(lying_files()))
+def test_lying_header_bounded_memory(name: str) -> None:
+    data = lying_files()[name]
+    assert len(data) < 2048
+    tracemalloc.start()
+    try:
+        with pytest.raises(PcanError):
+            read_cloud(data, filename=name)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 4 * 2**20, f"{name}: peak {peak} bytes while refusing a 1 KB file"
+
+
+# --- preprocessing --------------------------------------------------------------------------------
+@st.composite
+def clouds(draw) -> np.ndarray:
+    """Finite (M, 3) clouds: boxes of any scale, planes, lines, duplicates, far offsets."""
+    n = draw(st.one_of(st.integers(0, 40), st.integers(40, 3000), st.sampled_from([256, 4096])))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    scale = draw(st.sampled_from([1e-9, 1e-4, 0.01, 1.0, 10.0, 25.0, 1e3, 1e6]))
+    shape = draw(st.sampled_from(["box", "plane", "line", "duplicates", "point", "ground+box"]))
+    pts = rng.uniform(-1, 1, size=(n, 3)) * scale
+    if shape == "plane":
+        pts[:, 2] = draw(st.sampled_from([0.0, -1.7, 3.0]))
+    elif shape == "line":
+        pts = np.outer(rng.uniform(-1, 1, n), rng.normal(size=3)) * scale
+    elif shape == "duplicates" and n:
+        pts = pts[rng.integers(0, max(1, n // 50), n)]
+    elif shape == "point":
+        pts[:] = draw(st.sampled_from([0.0, 5.0, 1e6]))
+    elif shape == "ground+box":
+        pts[: n // 2, 2] = -1.7
+    pts += draw(st.sampled_from([0.0, 0.0, 1e6, -3e5]))
+    if draw(st.booleans()):
+        pts = np.clip(pts / max(scale, 1e-300), -1, 1)  # sometimes already normalised
+    dtype = draw(st.sampled_from([np.float32, np.float64]))
+    out = pts.astype(dtype)
+    assume(np.isfinite(out).all())
+    return out
+
+
+@st.composite
+def params(draw) -> PreprocessParams:
+    num_points = draw(st.sampled_from([64, 256, 4096]))
+    return PreprocessParams(
+        num_points=num_points,
+        min_points=draw(st.sampled_from([1, 16, num_points // 4, num_points])),
+        crop_box_m=draw(st.sampled_from([None, (-25.0, 25.0, -25.0, 25.0, -5.0, 20.0)])),
+        crop_radius_m=draw(st.sampled_from([None, 25.0, 1e-3])),
+        ground=draw(st.sampled_from(["ransac", "none", "ransac_tiles"])),
+        ransac_iterations=draw(st.sampled_from([1, 20, 100])),
+    )
+
+
+@settings(PROPS, max_examples=max(10, EXAMPLES // 2))
+@given(xyz=clouds(), p=params(), prepared=st.sampled_from([None, None, False, True]))
+def test_preprocess_result_or_domain_error(xyz: np.ndarray, p: PreprocessParams, prepared):
+    COUNTS["preprocess inputs"] += 1
+    try:
+        out = preprocess(xyz, p, seed=0, prepared=prepared)
+    except PcanError as exc:
+        assert exc.detail
+        COUNTS[f"preprocess outcome {type(exc).__name__}"] += 1
+        return
+    COUNTS["preprocess outcome Prepared"] += 1
+    m = len(xyz)
+    assert out.points.shape == (p.num_points, 3) and out.points.dtype == np.float32
+    assert np.isfinite(out.points).all()
+    assert (np.abs(out.points) <= 1.0).all()
+    assert out.kept_index.shape == (p.num_points,)
+    assert ((out.kept_index >= 0) & (out.kept_index < m)).all()
+    assert out.input_to_kept.shape == (m,)
+    assert ((out.input_to_kept >= 0) & (out.input_to_kept < p.num_points)).all()
