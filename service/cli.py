@@ -26,6 +26,7 @@ COMMAND_MODULES = [
     "model_export.commands.evaluate",
     "model_export.commands.train",
     "model_export.commands.export",
+    "model_export.commands.attention",
     "bench.commands",
 ]
 
