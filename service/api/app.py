@@ -11,7 +11,11 @@ from fastapi import FastAPI
 from service import __version__
 from service.api.errors import install_error_handlers
 from service.api.metrics import Metrics
-from service.api.middleware import BodyLimitMiddleware, RequestContextMiddleware
+from service.api.middleware import (
+    AuthGateMiddleware,
+    BodyLimitMiddleware,
+    RequestContextMiddleware,
+)
 from service.api.routes import ops, query, submaps
 from service.settings import Settings
 
@@ -87,7 +91,8 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     app.include_router(query.router)
     app.include_router(submaps.router)
     app.include_router(ops.router)
-    # Outermost first: request id + metrics, then the body limit.
+    # Outermost first: request id + metrics, the auth gate (before any body is read), the limit.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.api.max_body_bytes)
+    app.add_middleware(AuthGateMiddleware, auth=settings.auth)
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
     return app

@@ -49,22 +49,38 @@ def _matches(key: str, candidates) -> bool:
 _WWW = {"WWW-Authenticate": 'Bearer realm="pcan"'}
 
 
+def check_key(auth, key: str | None, *, write: bool) -> tuple[int, str] | None:
+    """None when ``key`` may use a read (write=False) or write route, else (status, detail)."""
+    if not write:
+        if not auth.read_keys:
+            return None
+        if key is None:
+            return 401, "this route needs an API key (Authorization: Bearer or X-API-Key)"
+        if _matches(key, auth.read_keys) or _matches(key, auth.write_keys):
+            return None
+        return 401, "unknown API key"
+    if key is None:
+        return 401, "this route needs a write API key (Authorization: Bearer or X-API-Key)"
+    if _matches(key, auth.write_keys):
+        return None
+    if _matches(key, auth.read_keys):
+        return 403, "this API key may query but not change the map"
+    if not auth.write_keys:
+        return 403, "map writes are disabled: no write keys configured (PCAN_AUTH__WRITE_KEYS)"
+    return 401, "unknown API key"
+
+
 def require_read(
     request: Request,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     header_key: Annotated[str | None, Depends(_api_key)],
 ) -> None:
     """Queries: open when no read key is configured, else a read or write key."""
-    auth = request.app.state.settings.auth
-    if not auth.read_keys:
-        return
-    key = _presented_key(bearer, header_key)
-    if key is None:
-        raise HTTPException(
-            401, "this route needs an API key (Authorization: Bearer or X-API-Key)", _WWW
-        )
-    if not (_matches(key, auth.read_keys) or _matches(key, auth.write_keys)):
-        raise HTTPException(401, "unknown API key", _WWW)
+    denied = check_key(
+        request.app.state.settings.auth, _presented_key(bearer, header_key), write=False
+    )
+    if denied:
+        raise HTTPException(denied[0], denied[1], _WWW if denied[0] == 401 else None)
 
 
 def require_write(
@@ -73,21 +89,11 @@ def require_write(
     header_key: Annotated[str | None, Depends(_api_key)],
 ) -> None:
     """Map changes: always need a write key; without any configured, writes are disabled."""
-    auth = request.app.state.settings.auth
-    key = _presented_key(bearer, header_key)
-    if key is None:
-        raise HTTPException(
-            401, "this route needs a write API key (Authorization: Bearer or X-API-Key)", _WWW
-        )
-    if _matches(key, auth.write_keys):
-        return
-    if _matches(key, auth.read_keys):
-        raise HTTPException(403, "this API key may query but not change the map")
-    if not auth.write_keys:
-        raise HTTPException(
-            403, "map writes are disabled: no write keys configured (PCAN_AUTH__WRITE_KEYS)"
-        )
-    raise HTTPException(401, "unknown API key", _WWW)
+    denied = check_key(
+        request.app.state.settings.auth, _presented_key(bearer, header_key), write=True
+    )
+    if denied:
+        raise HTTPException(denied[0], denied[1], _WWW if denied[0] == 401 else None)
 
 
 PipelineDep = Annotated[Pipeline, Depends(get_pipeline)]

@@ -34,7 +34,8 @@ def _problem_bytes(status: int, type_: str, title: str, detail: str, rid: str | 
 
 
 async def _send_problem(send: Send, status: int, body: bytes, rid: str | None) -> None:
-    headers = [
+    headers = [(b"www-authenticate", b'Bearer realm="pcan"')] if status == 401 else []
+    headers += [
         (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
         (b"content-length", str(len(body)).encode()),
     ]
@@ -158,3 +159,54 @@ class RequestContextMiddleware:
                     "duration_ms": round(elapsed * 1e3, 2),
                 },
             )
+
+
+class AuthGateMiddleware:
+    """Answer 401/403 before the body is read, so a bad body never hides a missing key.
+
+    FastAPI parses a multipart form before it runs route dependencies; without this gate an
+    unauthenticated write with a malformed body would get 400 instead of 401. The route
+    dependencies check the same rules again (and document them in OpenAPI).
+    """
+
+    def __init__(self, app: ASGIApp, auth) -> None:
+        self.app = app
+        self.auth = auth
+
+    @staticmethod
+    def _needs(method: str, path: str) -> bool | None:
+        """True: write key, False: read key, None: open route."""
+        if path.startswith("/v1/submaps"):
+            return method in ("POST", "PUT", "DELETE", "PATCH")
+        if path.startswith("/v1/query") or path == "/v1/info":
+            return False
+        return None
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        from service.api.deps import check_key
+
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        write = self._needs(scope.get("method", ""), scope.get("path", ""))
+        if write is not None:
+            key = None
+            for name, value in scope.get("headers", []):
+                if name == b"x-api-key" and value:
+                    key = value.decode("latin-1")
+                elif name == b"authorization" and key is None:
+                    scheme, _, cred = value.decode("latin-1").partition(" ")
+                    if scheme.lower() == "bearer" and cred.strip():
+                        key = cred.strip()
+            denied = check_key(self.auth, key, write=write)
+            if denied:
+                rid = scope.get("state", {}).get("request_id")
+                type_, title = (
+                    ("unauthorized", "Missing or invalid API key")
+                    if denied[0] == 401
+                    else ("forbidden", "Not allowed")
+                )
+                body = _problem_bytes(denied[0], type_, title, denied[1], rid)
+                await _send_problem(send, denied[0], body, rid)
+                return
+        await self.app(scope, receive, send)

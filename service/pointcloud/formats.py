@@ -35,6 +35,7 @@ import io
 import logging
 import os
 import re
+import tokenize
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -226,7 +227,14 @@ def _read_npy(data: memoryview, max_points: int) -> Cloud:
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
         else:
             raise CorruptFile(f"npy: unsupported format version {version[0]}.{version[1]}")
-    except (ValueError, TypeError, SyntaxError, OverflowError, EOFError) as exc:
+    except (
+        ValueError,
+        TypeError,
+        SyntaxError,
+        OverflowError,
+        EOFError,
+        tokenize.TokenError,
+    ) as exc:
         raise CorruptFile(f"npy: unreadable header ({exc})") from exc
     if dtype.hasobject:
         raise CorruptFile("npy: object arrays (pickles) are not accepted")

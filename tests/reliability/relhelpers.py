@@ -55,6 +55,6 @@ def route_kind(method: str, path: str) -> str:
     """'write' (needs a write key), 'read' (needs a read key when configured) or 'open'."""
     if path.startswith("/v1/submaps") and method.upper() in ("POST", "PUT", "DELETE"):
         return "write"
-    if path.startswith("/v1/query") or path.startswith("/v1/submaps"):
+    if path.startswith("/v1/query") or path.startswith("/v1/submaps") or path == "/v1/info":
         return "read"
     return "open"

@@ -4,9 +4,9 @@ With read and write keys configured:
 
 - write routes (POST / PUT / DELETE under /v1/submaps): no key 401, unknown key 401, read key 403,
   write key anything but 401/403;
-- read routes (/v1/query*, GET /v1/submaps*): no key 401, unknown key 401, read or write key
+- read routes (/v1/query*, GET /v1/submaps*, /v1/info): no key 401, unknown key 401, read or write key
   anything but 401/403;
-- open routes (/healthz, /readyz, /metrics, /v1/info): no key needed.
+- open routes (/healthz, /readyz, /metrics): no key needed.
 
 Authorised calls send a minimal (usually invalid) body: only the auth outcome is asserted. The
 unauthenticated calls are repeated with bad bodies, because auth must win over body validation.
@@ -24,7 +24,7 @@ from relhelpers import COUNTS, READ_KEY, WRITE_KEY, WRONG_KEY, make_settings, ro
 from service.api.app import create_app
 from service.settings import Settings
 
-OPEN = {"/healthz", "/readyz", "/metrics", "/v1/info"}
+OPEN = {"/healthz", "/readyz", "/metrics"}
 ROUTES = [
     (m.upper(), p) for p, ops in create_app(Settings()).openapi()["paths"].items() for m in ops
 ]
@@ -39,7 +39,7 @@ BAD_BODIES = {
     },
     "octet garbage": {"content": b"\xff" * 100, "headers": {"content-type": "application/x-foo"}},
 }
-# a malformed multipart body: parsed by FastAPI before any dependency runs (see the xfail below)
+# a malformed multipart body: FastAPI parses it before dependencies; the auth gate answers first
 MALFORMED_MULTIPART = {
     "content": b"garbage",
     "headers": {"content-type": "multipart/form-data; boundary=x"},
@@ -103,11 +103,6 @@ def test_unauthenticated_bad_body_is_401(client: TestClient, method, path, body)
         assert r.status_code == 401, f"{method} {path} key={key} body={body}: {r.text}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="finding: FastAPI parses a multipart body before the auth dependency runs, so an "
-    "unauthenticated caller with a malformed multipart body gets 400, not 401",
-)
 @pytest.mark.parametrize(
     ("method", "path"), [("POST", "/v1/submaps"), ("PUT", "/v1/submaps/{submap_id}")]
 )

@@ -3,7 +3,8 @@
 Each generated request (positive and negative data) is sent three times: with the right key for
 the route, with no key and with an unknown key. Checked for every answer:
 
-- never a 5xx, and the status code / content type / body conform to the document;
+- never a 5xx; the status code and the JSON body conform to the document; errors are one
+  problem-JSON shape carrying their status;
 - a hang guard: each request has a 30 s read timeout (not a speed assertion);
 - no key or an unknown key on a protected route -> 401, whatever the body;
 - a write that was not answered 2xx, and every read, leaves the map identical
@@ -59,7 +60,7 @@ class Fuzz:
         """Everything a rejected request must not change: the catalog page and the index size."""
         with asgi.get_client(self.app) as c:
             page = c.get("/v1/submaps", params={"limit": 1000}, headers={"X-API-Key": READ_KEY})
-            info = c.get("/v1/info")
+            info = c.get("/v1/info", headers={"X-API-Key": READ_KEY})
         assert page.status_code == 200 and info.status_code == 200, (page.text, info.text)
         return page.json(), info.json()["index"]["size"]
 
@@ -181,11 +182,6 @@ def test_route_kinds_cover_the_document(fuzz: Fuzz) -> None:
     assert kinds[("GET", "/healthz")] == "open"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="finding: GET /v1/submaps?offset=2**63 -> OverflowError in SQLite -> 500 (offset has "
-    "no upper bound); remove this mark once the route bounds offset",
-)
 def test_huge_offset_is_a_client_error(fuzz: Fuzz) -> None:
     """Found by the fuzzer (while shrinking): an offset past SQLite's INTEGER range."""
     with asgi.get_client(fuzz.app) as c:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import ast
 import struct
-import tokenize
 import tracemalloc
 
 import numpy as np
@@ -174,9 +173,8 @@ def unbalanced_npy() -> bytes:
     return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + bytes(24)
 
 
-# Known findings: exceptions that escape read_cloud today. Counted (not failed) in the properties
-# so they keep hunting for new bugs; each has a strict xfail test below that pins it.
-KNOWN_ESCAPES = (tokenize.TokenError,)
+# Known findings: exceptions that escape read_cloud today (none since the npy TokenError fix).
+KNOWN_ESCAPES: tuple[type[BaseException], ...] = ()
 
 
 hostile_bytes = st.one_of(st.binary(max_size=256), near_multiple_bytes(), ply_files(), npy_files())
@@ -254,13 +252,6 @@ def test_unknown_format_names(fmt: str) -> None:
     read_or_domain_error(b"ply\nformat ascii 1.0\n", fmt, "a.ply", 10)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=tokenize.TokenError,
-    reason="finding: numpy's npy header parser raises tokenize.TokenError on an unbalanced header "
-    "and formats._read_npy does not map it to CorruptFile (a 500 over HTTP); once fixed, remove "
-    "this mark and KNOWN_ESCAPES",
-)
 def test_unbalanced_npy_header_is_corrupt_file() -> None:
     with pytest.raises(PcanError):
         read_cloud(unbalanced_npy(), "npy")

@@ -7,6 +7,7 @@ from fastapi.responses import JSONResponse
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from service import __version__
+from service.api.deps import ReadAuth
 from service.api.errors import Problem
 from service.api.schemas import Health, Info
 
@@ -52,7 +53,11 @@ def metrics(request: Request) -> Response:
     "/v1/info",
     operation_id="info",
     response_model=Info,
-    responses={503: {"model": Problem, "description": "Not loaded yet."}},
+    responses={
+        401: {"model": Problem, "description": "Missing or unknown API key."},
+        503: {"model": Problem, "description": "Not loaded yet."},
+    },
+    dependencies=[ReadAuth],
     summary="Model manifest, index and settings (no secrets)",
 )
 def info(request: Request) -> Info:

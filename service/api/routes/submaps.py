@@ -262,7 +262,7 @@ def delete_submap(
 )
 def list_submaps(
     pipeline: PipelineDep,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=10**12)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
     run: Annotated[str | None, Query(max_length=256)] = None,
     northing: Annotated[float | None, Query()] = None,
