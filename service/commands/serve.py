@@ -73,8 +73,13 @@ def register(app: typer.Typer) -> None:
         pipeline = None
         if demo:
             from service.api.app import build_pipeline
+            from service.errors import PcanError
 
-            pipeline = build_pipeline(settings)
+            try:
+                pipeline = build_pipeline(settings)
+            except PcanError as exc:
+                typer.echo(f"error: {exc.title}: {exc.detail}", err=True)
+                raise typer.Exit(2) from None
             counts = build_demo_map(pipeline)
             if counts:
                 typer.echo(f"demo map built: {counts}")
