@@ -48,3 +48,43 @@ def test_demo_examples_readme_lists_every_example() -> None:
     text = (DEMO_DIR / "examples" / "README.md").read_text()
     for path in Path(DEMO_DIR / "examples").glob("*.bin"):
         assert path.name in text
+
+
+OXFORD = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "oxford_robotcar_dh3d"
+
+
+@pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")
+def test_real_oxford_other_traversal_finds_the_same_place() -> None:
+    """Map: run 2015-03-10 raw submaps; queries: run 2015-11-13 with a true place < 25 m."""
+    import csv
+
+    from service.pointcloud.formats import read_path
+    from service.pointcloud.preprocess import PreprocessParams, preprocess
+
+    with open(OXFORD / "locations.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    engine = Engine(MODEL, threads=2)
+    params = PreprocessParams(crop_radius_m=25.0)
+
+    def embed(rs):
+        clouds = [
+            preprocess(read_path(OXFORD / r["file"], "xyz32-bin").xyz, params).points for r in rs
+        ]
+        return engine.embed(np.stack(clouds)).descriptors
+
+    a = [r for r in rows if r["run"] == "2015-03-10-14-18-10"]
+    b = [r for r in rows if r["run"] == "2015-11-13-10-28-08"]
+    da, db = embed(a), embed(b)
+    xya = np.array([(float(r["northing"]), float(r["easting"])) for r in a])
+    hits1 = hits5 = n = 0
+    for r, d in zip(b, db, strict=True):
+        true = np.hypot(xya[:, 0] - float(r["northing"]), xya[:, 1] - float(r["easting"])) < 25
+        if not true.any():
+            continue
+        n += 1
+        order = np.argsort(np.linalg.norm(da - d, axis=1), kind="stable")
+        hits1 += bool(true[order[0]])
+        hits5 += bool(true[order[:5]].any())
+    # measured with this model: 24 queries, recall@1 0.750, recall@5 0.875 (chance@1 ~0.06)
+    assert n == 24
+    assert hits1 / n >= 0.6 and hits5 / n >= 0.8
