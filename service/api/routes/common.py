@@ -16,10 +16,20 @@ from service.pointcloud.preprocess import Prepared
 T = TypeVar("T")
 
 
-async def run_cpu(request: Request, fn: Callable[..., T], *args, **kwargs) -> T:
-    """Run ``fn`` in the worker pool; 504 when it outlives the request timeout."""
+async def run_cpu(
+    request: Request, fn: Callable[..., T], *args, deadline: bool = True, **kwargs
+) -> T:
+    """Run ``fn`` in the worker pool; 504 when it outlives the request timeout.
+
+    Writes pass ``deadline=False``: an abandoned thread would still store the submap after the
+    client was told 504, so map changes always run to completion.
+    """
     settings = request.app.state.settings
     limiter = request.app.state.cpu_limiter
+    if not deadline:
+        return await anyio.to_thread.run_sync(
+            functools.partial(fn, *args, **kwargs), limiter=limiter
+        )
     try:
         with anyio.fail_after(settings.api.request_timeout_s):
             return await anyio.to_thread.run_sync(

@@ -109,6 +109,7 @@ async def _create(request, pipeline, file, fmt, prepared, meta, upsert) -> Inges
             meta,
             upsert,
             store,
+            deadline=False,
         )
     except PcanError:
         metrics.ingests.labels(result="rejected").inc()
@@ -479,7 +480,16 @@ async def bulk_ingest(
     data = await file.read()
     store = request.app.state.settings.index.store_clouds
     answer = await run_cpu(
-        request, _bulk_ingest, pipeline, data, run, format or None, prepared, upsert, store
+        request,
+        _bulk_ingest,
+        pipeline,
+        data,
+        run,
+        format or None,
+        prepared,
+        upsert,
+        store,
+        deadline=False,
     )
     metrics = request.app.state.metrics
     metrics.ingests.labels(result="stored").inc(answer.created)
