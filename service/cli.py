@@ -49,6 +49,8 @@ def _main(verbose: bool = typer.Option(False, "--verbose", "-v", help="Debug log
         level=logging.DEBUG if verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
+    # faiss logs which CPU build it tried at INFO on every start; only its problems matter here
+    logging.getLogger("faiss.loader").setLevel(logging.WARNING)
 
 
 _register_all()

@@ -42,5 +42,6 @@ def configure(level: str = "INFO", *, json_logs: bool = True) -> None:
     for name in ("uvicorn", "uvicorn.error"):
         logging.getLogger(name).handlers[:] = []
         logging.getLogger(name).propagate = True
+    logging.getLogger("faiss.loader").setLevel(logging.WARNING)
     # uvicorn's own access log duplicates ours (which carries the request id)
     logging.getLogger("uvicorn.access").disabled = True
