@@ -1,0 +1,127 @@
+"""Per-stage latency on this machine: decode, preprocess, grouping, model, search.
+
+Two inputs: a prepared PNV submap (demo example, passes through preprocessing) and a raw KITTI
+scan (full preprocessing). Model: demo ONNX, batch 1, ORT threads=2. Search: flat index of 1e4
+random unit descriptors, k=5, 1 faiss thread. Prints p50/p90/p99 per stage and each stage's share
+of the p50 total. A benchmark: it prints numbers and asserts nothing about time.
+
+    .venv/bin/python -m bench.stages [--repeats 30] [--threads 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import faiss
+import numpy as np
+
+from service.index.store import VectorStore
+from service.model.engine import OUTPUT_NAMES, Engine
+from service.pointcloud.formats import read_cloud
+from service.pointcloud.grouping import group_batch
+from service.pointcloud.preprocess import PreprocessParams, preprocess
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "service/model/demo/model.onnx"
+KITTI = ROOT.parent / "shared/data/kitti_odometry/sequences/00/velodyne/000000.bin"
+STAGES = ("decode", "preprocess", "grouping", "model", "search")
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
+
+
+def _time(fn: Callable[[], object], repeats: int) -> np.ndarray:
+    fn()  # warm-up
+    out = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out[i] = (time.perf_counter() - t0) * 1e3
+    return out
+
+
+def measure(
+    data: bytes, fmt: str, engine: Engine, store: VectorStore, repeats: int
+) -> dict[str, np.ndarray]:
+    params = PreprocessParams()
+    cloud = read_cloud(data, fmt)
+    prep = preprocess(cloud.xyz, params, seed=0)
+    pts = np.ascontiguousarray(prep.points[None], dtype=np.float32)
+    feeds = group_batch(pts, engine.grouping)
+    desc = engine.session.run(list(OUTPUT_NAMES), feeds)[0]
+    return {
+        "decode": _time(lambda: read_cloud(data, fmt), repeats),
+        "preprocess": _time(lambda: preprocess(cloud.xyz, params, seed=0), repeats),
+        "grouping": _time(lambda: group_batch(pts, engine.grouping), repeats),
+        "model": _time(lambda: engine.session.run(list(OUTPUT_NAMES), feeds), repeats),
+        "search": _time(lambda: store.search(desc, 5), repeats),
+    }
+
+
+def table(name: str, n_points: int, t: dict[str, np.ndarray]) -> str:
+    p50 = {s: float(np.percentile(t[s], 50)) for s in STAGES}
+    total = sum(p50.values())
+    rows = [
+        f"{name} ({n_points} input points, {len(t['model'])} repeats)",
+        "| stage | p50 ms | p90 ms | p99 ms | share of p50 total |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for s in STAGES:
+        p90, p99 = np.percentile(t[s], [90, 99])
+        rows.append(f"| {s} | {p50[s]:.2f} | {p90:.2f} | {p99:.2f} | {100 * p50[s] / total:.1f}% |")
+    rows.append(f"| total (sum of p50) | {total:.2f} | | | 100% |")
+    return "\n".join(rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--threads", type=int, default=2, help="ORT intra-op threads")
+    ap.add_argument("--kitti", type=Path, default=KITTI)
+    args = ap.parse_args()
+
+    faiss.omp_set_num_threads(1)
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
+    print(f"ORT threads={args.threads}, batch 1; faiss flat 1e4 x 256, k=5, 1 thread\n")
+    engine = Engine(MODEL, threads=args.threads, max_batch=1)
+    rng = np.random.default_rng(0)
+    db = rng.standard_normal((10_000, engine.descriptor_dim)).astype(np.float32)
+    db /= np.linalg.norm(db, axis=1, keepdims=True)
+    store = VectorStore(dim=engine.descriptor_dim, kind="flat", threads=1)
+    store.add(np.arange(len(db), dtype=np.int64), db)
+
+    example = sorted(glob.glob(str(ROOT / "service/model/demo/examples/*.bin")))[0]
+    inputs = [("prepared submap " + Path(example).name, Path(example).read_bytes(), "pnv-bin")]
+    if args.kitti.is_file():
+        inputs.append(("raw KITTI scan " + args.kitti.name, args.kitti.read_bytes(), "kitti-bin"))
+    else:
+        print(f"(no KITTI scan at {args.kitti}; raw-scan table skipped)")
+
+    for i, (name, data, fmt) in enumerate(inputs):
+        t = measure(data, fmt, engine, store, args.repeats)
+        print(table(name, read_cloud(data, fmt).n_points, t))
+        if i == 0:
+            gp = float(np.median(t["grouping"]) + np.median(t["preprocess"]))
+            ratio = gp / float(np.median(t["model"]))
+            verdict = "meets" if ratio <= 0.25 else "misses"
+            print(
+                f"\n(grouping+preprocess)/model, p50, prepared submap: {ratio:.3f} "
+                f"({verdict} goal <= 0.25)"
+            )
+        print()
+
+
+if __name__ == "__main__":
+    main()
