@@ -66,25 +66,17 @@ class Pipeline:
         prepared: bool | None = None,
     ) -> Embedded:
         """Bytes of one uploaded cloud -> descriptor and attention."""
-        t = {}
-        t0 = time.perf_counter()
-        # 1. decode
-        cloud = read_cloud(data, fmt, filename=filename, max_points=self.max_points)
-        t1 = time.perf_counter()
-        t["decode"] = (t1 - t0) * 1e3
-        # 2. preprocess (crop, ground, downsample, normalise) or pass a prepared submap through
-        prep = preprocess(cloud.xyz, self.preprocess_params, seed=self.seed, prepared=prepared)
-        t2 = time.perf_counter()
-        t["preprocess"] = (t2 - t1) * 1e3
+        # 1-2. decode, preprocess (crop, ground, downsample, normalise) or pass through
+        cloud, prep, timings = self.prepare_bytes(data, fmt, filename=filename, prepared=prepared)
         # 3-4. grouping + model
-        result = self.engine.embed(prep.points[None])
-        t.update(result.timings_ms)
+        descs, atts, t_model = self.embed_prepared(prep.points[None])
+        timings.update(t_model)
         return Embedded(
             cloud=cloud,
             prepared=prep,
-            descriptor=result.descriptors[0],
-            attention=result.attention[0],
-            timings_ms=t,
+            descriptor=descs[0],
+            attention=atts[0],
+            timings_ms=timings,
         )
 
     def prepare_bytes(

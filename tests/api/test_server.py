@@ -23,34 +23,46 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> None:
-    port = _free_port()
-    env = {
+def _server_env(model: Path, tmp_path: Path) -> dict[str, str]:
+    return {
         **os.environ,
-        "PCAN_MODEL__PATH": str(tiny_model),
+        "PCAN_MODEL__PATH": str(model),
         "PCAN_MODEL__THREADS": "1",
         "PCAN_INDEX__DATA_DIR": str(tmp_path / "data"),
         "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
+        "HOME": str(tmp_path),  # the ingest state file lives under ~/.cache
     }
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
-        env=env,
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-    )
+
+
+def _start_server(env: dict[str, str], log: Path) -> tuple[subprocess.Popen, str]:
+    """`pcan serve` on a free loopback port, logging to ``log``; returns once /readyz is 200."""
+    port = _free_port()
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+            env=env,
+            cwd=REPO,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while True:
+        try:
+            if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
+                return proc, base
+        except httpx.TransportError:
+            pass
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            raise AssertionError(f"server did not become ready:\n{log.read_text()}")
+        time.sleep(0.3)
+
+
+def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> None:
+    log = tmp_path / "server.log"
+    proc, base = _start_server(_server_env(tiny_model, tmp_path), log)
     try:
-        base = f"http://127.0.0.1:{port}"
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert proc.poll() is None, proc.stdout.read().decode()
-            assert time.monotonic() < deadline, "server did not become ready"
-            time.sleep(0.3)
         with httpx.Client(base_url=base, timeout=60) as c:
             files = {"file": ("a.bin", pnv_bytes(7), "application/octet-stream")}
             r = c.post(
@@ -67,7 +79,7 @@ def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> N
         proc.terminate()
         proc.wait(timeout=30)
     # structured logs: one JSON object per line; the query's line carries its request id
-    lines = [json.loads(x) for x in proc.stdout.read().decode().splitlines() if x.startswith("{")]
+    lines = [json.loads(x) for x in log.read_text().splitlines() if x.startswith("{")]
     access = [x for x in lines if x.get("request_id") == rid]
     assert access and access[0]["route"] == "/v1/query" and access[0]["status"] == 200
 
@@ -77,33 +89,9 @@ def test_pcan_ingest_loads_a_run_over_http_and_resumes(tiny_model: Path, tmp_pat
 
     root = make_toy_benchmark(tmp_path / "bench", runs=2, n=6, with_train=False, with_labels=False)
     run_dir = Path(root) / "toy" / "run_00"
-    port = _free_port()
-    env = {
-        **os.environ,
-        "PCAN_MODEL__PATH": str(tiny_model),
-        "PCAN_MODEL__THREADS": "1",
-        "PCAN_INDEX__DATA_DIR": str(tmp_path / "data"),
-        "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
-        "HOME": str(tmp_path),  # the ingest state file lives under ~/.cache
-    }
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
-        env=env,
-        cwd=REPO,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    env = _server_env(tiny_model, tmp_path)
+    proc, base = _start_server(env, tmp_path / "server.log")
     try:
-        base = f"http://127.0.0.1:{port}"
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert proc.poll() is None and time.monotonic() < deadline
-            time.sleep(0.3)
         cmd = [sys.executable, "-m", "service.cli", "ingest", str(run_dir), "--url", base]
         first = subprocess.run(
             [*cmd, "--key", WRITE_KEY, "--limit", "2"], env=env, capture_output=True, text=True

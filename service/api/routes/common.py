@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -10,6 +11,7 @@ import anyio
 from fastapi import HTTPException, Request
 
 from service.api.schemas import Position, PreprocessInfo, Submap
+from service.errors import InvalidInput
 from service.index.catalog import SubmapRecord
 from service.pointcloud.preprocess import Prepared
 
@@ -65,3 +67,19 @@ def preprocess_out(prep: Prepared, n_input: int) -> PreprocessInfo:
         elif hasattr(v, "tolist"):
             stats[k] = v.tolist()
     return PreprocessInfo(was_prepared=prep.was_prepared, input_points=n_input, stats=stats)
+
+
+def parse_near(
+    northing: float | None, easting: float | None, radius_m: float | None
+) -> tuple[float, float, float] | None:
+    """A position prior / filter: all three of northing, easting, radius_m, or none."""
+    given = [v is not None for v in (northing, easting, radius_m)]
+    if not any(given):
+        return None
+    if not all(given):
+        raise InvalidInput(
+            "a position prior needs northing, easting and radius_m together", field="radius_m"
+        )
+    if not all(math.isfinite(v) for v in (northing, easting, radius_m)) or radius_m <= 0:
+        raise InvalidInput("northing/easting must be finite and radius_m > 0", field="radius_m")
+    return (northing, easting, radius_m)

@@ -9,7 +9,7 @@ from fastapi import APIRouter, File, Form, Query, Request, UploadFile
 
 from service.api.deps import PipelineDep, ReadAuth
 from service.api.errors import Problem
-from service.api.routes.common import preprocess_out, run_cpu, submap_out
+from service.api.routes.common import parse_near, preprocess_out, run_cpu, submap_out
 from service.api.schemas import Attention, Match, QueryAnswer
 from service.errors import InvalidInput
 from service.pipeline import Pipeline, QueryResult, attention_for
@@ -26,21 +26,6 @@ _ERRORS = {
 }
 FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file name says it."
 AttentionMode = Literal["none", "points", "input"]
-
-
-def _near(
-    northing: float | None, easting: float | None, radius_m: float | None
-) -> tuple[float, float, float] | None:
-    given = [v is not None for v in (northing, easting, radius_m)]
-    if not any(given):
-        return None
-    if not all(given):
-        raise InvalidInput(
-            "a position prior needs northing, easting and radius_m together", field="radius_m"
-        )
-    if not all(math.isfinite(v) for v in (northing, easting, radius_m)) or radius_m <= 0:
-        raise InvalidInput("northing/easting must be finite and radius_m > 0", field="radius_m")
-    return (northing, easting, radius_m)
 
 
 def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) -> QueryAnswer:
@@ -119,7 +104,7 @@ async def query(
 ) -> QueryAnswer:
     """Multipart upload; answers ranked matches, attention, model id and stage timings."""
     data = await file.read()
-    near = _near(northing, easting, radius_m)
+    near = parse_near(northing, easting, radius_m)
     return await _query(
         request, pipeline, data, file.filename, format, top_k, prepared, near, attention
     )
@@ -155,5 +140,5 @@ async def query_raw(
 ) -> QueryAnswer:
     """For clients that cannot send multipart."""
     data = await request.body()
-    near = _near(northing, easting, radius_m)
+    near = parse_near(northing, easting, radius_m)
     return await _query(request, pipeline, data, filename, format, top_k, prepared, near, attention)

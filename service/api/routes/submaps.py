@@ -16,7 +16,7 @@ from fastapi import APIRouter, File, Form, Path, Query, Request, Response, Uploa
 
 from service.api.deps import PipelineDep, ReadAuth, WriteAuth
 from service.api.errors import Problem
-from service.api.routes.common import preprocess_out, run_cpu, submap_out
+from service.api.routes.common import parse_near, preprocess_out, run_cpu, submap_out
 from service.api.schemas import BulkAnswer, BulkItemResult, IngestAnswer, Submap, SubmapPage
 from service.errors import InvalidInput, NotFound, PcanError
 from service.pipeline import Pipeline
@@ -68,6 +68,21 @@ def _check_position(**values: float | None) -> None:
         raise InvalidInput("lon must be within [-180, 180]", field="lon")
     if (values.get("northing") is None) != (values.get("easting") is None):
         raise InvalidInput("give northing and easting together", field="easting")
+
+
+def _meta(submap_id, northing, easting, lat, lon, run, timestamp, tags: str | None) -> dict:
+    """Validated metadata of one submap upload (the keyword arguments of MapIndex.add)."""
+    _check_position(northing=northing, easting=easting, lat=lat, lon=lon)
+    return {
+        "id": submap_id,
+        "northing": northing,
+        "easting": easting,
+        "lat": lat,
+        "lon": lon,
+        "run": run,
+        "timestamp": timestamp,
+        "tags": _tags(tags),
+    }
 
 
 def _ingest_one(
@@ -163,17 +178,7 @@ async def create_submap(
 ) -> IngestAnswer:
     """Embed the cloud and store it with its metadata; 409 if the id exists."""
     _check_id(id)
-    _check_position(northing=northing, easting=easting, lat=lat, lon=lon)
-    meta = dict(
-        id=id,
-        northing=northing,
-        easting=easting,
-        lat=lat,
-        lon=lon,
-        run=run,
-        timestamp=timestamp,
-        tags=_tags(tags),
-    )
+    meta = _meta(id, northing, easting, lat, lon, run, timestamp, tags)
     answer = await _create(request, pipeline, file, format, prepared, meta, upsert=False)
     response.headers["Location"] = f"/v1/submaps/{answer.submap.id}"
     return answer
@@ -203,17 +208,7 @@ async def put_submap(
     tags: Annotated[str | None, Form()] = None,
 ) -> IngestAnswer:
     """Upsert: the old descriptor and metadata are replaced."""
-    _check_position(northing=northing, easting=easting, lat=lat, lon=lon)
-    meta = dict(
-        id=submap_id,
-        northing=northing,
-        easting=easting,
-        lat=lat,
-        lon=lon,
-        run=run,
-        timestamp=timestamp,
-        tags=_tags(tags),
-    )
+    meta = _meta(submap_id, northing, easting, lat, lon, run, timestamp, tags)
     return await _create(request, pipeline, file, format, prepared, meta, upsert=True)
 
 
@@ -271,14 +266,7 @@ def list_submaps(
     radius_m: Annotated[float | None, Query(gt=0)] = None,
 ) -> SubmapPage:
     """Paged, ordered by insertion."""
-    given = [v is not None for v in (northing, easting, radius_m)]
-    if any(given) and not all(given):
-        raise InvalidInput(
-            "near-position filter needs northing, easting and radius_m", field="radius_m"
-        )
-    near = (northing, easting, radius_m) if all(given) else None
-    if near is not None:
-        _check_position(northing=northing, easting=easting, radius_m=radius_m)
+    near = parse_near(northing, easting, radius_m)
     records, total = pipeline.index.catalog.list(offset=offset, limit=limit, run=run, near=near)
     return SubmapPage(
         items=[submap_out(r) for r in records], total=total, offset=offset, limit=limit
