@@ -48,6 +48,8 @@ class EvalResult:
     pairs: list[dict] = field(default_factory=list)
     n_pairs: int = 0
     descriptor_name: str = ""
+    chance_ar1: float = 0.0  # what a random ranking scores (percent), same pairs and queries
+    chance_ar1p: float = 0.0
 
     def to_json(self) -> dict:
         """Plain JSON-able dict."""
@@ -58,6 +60,8 @@ class EvalResult:
             "ar@1%": self.ar1p,
             "recall@N": [float(x) for x in self.recall_curve],
             "n_pairs": self.n_pairs,
+            "chance_ar@1": self.chance_ar1,
+            "chance_ar@1%": self.chance_ar1p,
             "pairs": self.pairs,
             "protocol": {
                 "name": "PointNetVLAD",
@@ -94,6 +98,16 @@ def nearest(
         # Stable sort on the full row: ties go to the lower index, independent of k.
         out[s : s + len(q)] = np.argsort(d2, axis=1, kind="stable")[:, :k]
     return out
+
+
+def chance_recall(n_database: int, n_true: NDArray[np.int64], k: int) -> float:
+    """Expected recall@k (%) of a uniformly random ranking: a query with t true neighbours among
+    M misses them all with probability C(M - t, k) / C(M, k)."""
+    k = min(k, n_database)
+    miss = np.ones(len(n_true))
+    for j in range(k):
+        miss *= np.clip(n_database - n_true - j, 0, None) / (n_database - j)
+    return float(np.mean(1.0 - miss) * 100.0) if len(n_true) else 0.0
 
 
 def _pair_recall(
@@ -155,6 +169,7 @@ def evaluate_descriptors(
     pairs: list[dict] = []
     curves: list[NDArray[np.float64]] = []
     one_percent: list[float] = []
+    chance: list[tuple[float, float]] = []
     for db_run in runs:
         for q_run in runs:
             if q_run == db_run:
@@ -181,6 +196,14 @@ def evaluate_descriptors(
                 continue
             curves.append(recall)
             one_percent.append(float(r1p))
+            n_db = len(eval_sets.database[db_run])
+            n_true = np.array([len(t) for t in truth if len(t) > 0], dtype=np.int64)
+            chance.append(
+                (
+                    chance_recall(n_db, n_true, 1),
+                    chance_recall(n_db, n_true, min(one_percent_k(n_db), NUM_NEIGHBOURS)),
+                )
+            )
 
     if not curves:
         raise InvalidInput("no run pair has a query with a true neighbour: nothing to evaluate")
@@ -193,6 +216,8 @@ def evaluate_descriptors(
         pairs=pairs,
         n_pairs=len(curves),
         descriptor_name=name,
+        chance_ar1=float(np.mean([c[0] for c in chance])),
+        chance_ar1p=float(np.mean([c[1] for c in chance])),
     )
 
 

@@ -87,6 +87,10 @@ def register(app: typer.Typer) -> None:
         # 3. Summary and per-pair table.
         typer.echo(f"{name} on {dataset}: {result.n_pairs} run pairs")
         typer.echo(f"AR@1 {result.ar1:6.2f}   AR@5 {result.ar5:6.2f}   AR@1% {result.ar1p:6.2f}")
+        typer.echo(
+            f"chance (random ranking): AR@1 {result.chance_ar1:6.2f}   "
+            f"AR@1% {result.chance_ar1p:6.2f}"
+        )
         typer.echo(f"{'db run':<24} {'query run':<24} {'queries':>7} {'skip':>5} {'k1%':>4} "
                    f"{'R@1':>7} {'R@1%':>7}")  # fmt: skip
         for p in result.pairs:

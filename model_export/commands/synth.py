@@ -17,7 +17,10 @@ def register(app: typer.Typer) -> None:
         runs: int = typer.Option(2, "--runs", help="Traversals of the route (>= 2)."),
         seed: int = typer.Option(0, "--seed", help="Town and run seed (same seed = same bytes)."),
         size: str = typer.Option(
-            "small", "--size", help="small (test, seconds) | medium (demo training) | large."
+            "small",
+            "--size",
+            help="small (test, seconds) | medium (training, ~6 min) | "
+            "compact (the demo model's 2.6 km town) | large.",
         ),
         dataset: str = typer.Option("town", "--dataset", help="Dataset folder name."),
         workers: int = typer.Option(2, "--workers", help="Worker processes (output is identical)."),

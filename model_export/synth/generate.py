@@ -72,7 +72,11 @@ SIZES: dict[str, SizeSpec] = {
         scan_step_m=4.0,
         test_half_width_m=35.0,
     ),
-    "medium": SizeSpec(town=TownParams()),
+    # About 5.4 km of route: ~270 evaluation submaps per run, so top-1% is the top 3 (as on
+    # Oxford's ~10 km runs, where top-1% is several submaps), and ~540 training submaps per run.
+    "medium": SizeSpec(town=TownParams(width_m=760.0, height_m=640.0, n_prototypes=12)),
+    # The 2.6 km town the shipped demo model was trained on (its manifest names this size).
+    "compact": SizeSpec(town=TownParams()),
     "large": SizeSpec(
         town=TownParams(width_m=1000.0, height_m=900.0, n_prototypes=12),
         test_half_width_m=100.0,

@@ -13,6 +13,7 @@ from model_export.benchmark import EvalSets, Submap, build_eval_sets
 from model_export.commands.evaluate import register
 from model_export.evaluate import (
     EvalResult,
+    chance_recall,
     evaluate,
     evaluate_descriptors,
     nearest,
@@ -58,6 +59,27 @@ def test_perfect_descriptor_gives_100() -> None:
     assert res.ar1 == res.ar5 == res.ar1p == 100.0
     np.testing.assert_allclose(res.recall_curve, 100.0)
     assert res.recall_curve.shape == (25,)
+
+
+def test_chance_recall_by_hand_and_by_sampling() -> None:
+    # M = 4, t = 1: recall@1 = 1/4, recall@2 = 1 - (3/4)(2/3) = 1/2; t = 4: always found.
+    assert chance_recall(4, np.array([1]), 1) == pytest.approx(25.0)
+    assert chance_recall(4, np.array([1]), 2) == pytest.approx(50.0)
+    assert chance_recall(4, np.array([4, 1]), 1) == pytest.approx(62.5)
+    assert chance_recall(3, np.array([1]), 10) == pytest.approx(100.0)
+    # Against random rankings of a 30-row database with 3 true rows, k = 5.
+    rng = np.random.default_rng(0)
+    hits = [(rng.permutation(30)[:5] < 3).any() for _ in range(20000)]
+    assert chance_recall(30, np.array([3]), 5) == pytest.approx(100 * np.mean(hits), abs=1.0)
+    # The result carries the chance level of the same pairs.
+    sets = hand_sets(
+        {"a": 4, "b": 4},
+        {"a": [0], "b": [0]},
+        {("a", "b"): [[0]], ("b", "a"): [[0, 1]]},
+    )
+    res = evaluate_descriptors(sets, {"a": col(0, 1, 2, 3), "b": col(0, 1, 2, 3)})
+    assert res.chance_ar1 == pytest.approx((25.0 + 50.0) / 2)
+    assert res.to_json()["chance_ar@1"] == res.chance_ar1
 
 
 def test_wrong_first_right_second() -> None:
