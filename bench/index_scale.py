@@ -1,20 +1,25 @@
-"""faiss flat vs HNSW at growing map sizes: build time, bytes per submap, latency, recall.
+"""faiss flat vs HNSW (vs IVF) at growing map sizes: build time, bytes per submap, latency, recall.
 
 Random unit descriptors (D=256, seeded) at 1e3, 1e4, 1e5 (and 1e6 with ``--max 1000000``).
 Indexes are built as ``service.index.store.VectorStore`` builds them (inner product on unit
-vectors; HNSW M=32, efConstruction 200), searched at efSearch 64 and 128. Latency: single-query
-searches, 1 faiss thread, 200 queries, p50. Recall@1 / recall@10: HNSW's top-k against exact flat
-top-k, for near-duplicate queries (database vectors + small noise, like a revisit) and for pure
-random queries (no true neighbour: the hard case). A benchmark: prints a table, asserts nothing.
+vectors; HNSW M=32, efConstruction 200 up to 1e5 and ``--ef-construction-large`` above, to keep
+the 1e6 build within minutes on 2 cores), searched at efSearch 64 and 128. IVF-flat (not a
+service backend, for comparison): nlist = 4 sqrt(n), k-means on up to 40 nlist vectors, nprobe 8
+and 32. Latency: single-query searches, 1 faiss thread, 200 queries, p50. Recall@1 / recall@10:
+the index's top-k against exact flat top-k, for near-duplicate queries (database vectors + small
+noise, like a revisit) and for pure random queries (no true neighbour: the hard case). A
+benchmark: prints a table and a PNG of search cost vs map size, asserts nothing.
 
-    .venv/bin/python -m bench.index_scale [--max 100000] [--build-threads N]
+    .venv/bin/python -m bench.index_scale [--max 1000000] [--build-threads N] [--png PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
+from pathlib import Path
 
 import faiss
 import numpy as np
@@ -23,6 +28,8 @@ D = 256
 M = 32
 EF_CONSTRUCTION = 200
 EF_SEARCH = (64, 128)
+NPROBE = (8, 32)
+PNG = Path(__file__).resolve().parent / "plots" / "search_vs_map_size.png"
 N_QUERIES = 200
 NOISE = 0.02  # per-coordinate sigma before renormalising (noise norm ~0.3 at D=256)
 
@@ -46,44 +53,143 @@ def recall(truth: np.ndarray, got: np.ndarray, k: int) -> float:
     return float(np.sum(hits) / (k * len(truth)))
 
 
-def run(n: int, rng: np.random.Generator, build_threads: int) -> list[str]:
-    db = unit(rng.standard_normal((n, D)))
-    near = unit(db[rng.integers(0, n, N_QUERIES)] + NOISE * rng.standard_normal((N_QUERIES, D)))
-    rand = unit(rng.standard_normal((N_QUERIES, D)))
+def _recalls(index: faiss.Index, truth: dict, queries: dict) -> dict[str, tuple[float, float]]:
+    out = {}
+    for name, q in queries.items():
+        got = index.search(q, 10)[1]
+        out[name] = (recall(truth[name], got, 1), recall(truth[name], got, 10))
+    return out
 
+
+def run(n: int, rng: np.random.Generator, build_threads: int, efc_large: int) -> list[dict]:
+    """Every index at size n -> result rows."""
+    db = unit(rng.standard_normal((n, D)))
+    queries = {
+        "near": unit(
+            db[rng.integers(0, n, N_QUERIES)] + NOISE * rng.standard_normal((N_QUERIES, D))
+        ),
+        "rand": unit(rng.standard_normal((N_QUERIES, D))),
+    }
     faiss.omp_set_num_threads(build_threads)
     t0 = time.perf_counter()
     flat = faiss.IndexFlatIP(D)
     flat.add(db)
     flat_build = time.perf_counter() - t0
+    faiss.omp_set_num_threads(1)
+    truth = {name: flat.search(q, 10)[1] for name, q in queries.items()}
+    flat_lat = latency_p50(flat, queries["near"], 10)
+    rows = [
+        dict(
+            n=n,
+            index="flat",
+            param="-",
+            build_s=flat_build,
+            bytes=len(faiss.serialize_index(flat)) / n,
+            p50_ms=flat_lat,
+            speedup=1.0,
+            near=(1.0, 1.0),
+            rand=(1.0, 1.0),
+        )
+    ]
+    del flat
+
+    efc = EF_CONSTRUCTION if n <= 100_000 else efc_large
+    faiss.omp_set_num_threads(build_threads)
     t0 = time.perf_counter()
     hnsw = faiss.IndexHNSWFlat(D, M, faiss.METRIC_INNER_PRODUCT)
-    hnsw.hnsw.efConstruction = EF_CONSTRUCTION
+    hnsw.hnsw.efConstruction = efc
     hnsw.add(db)
     hnsw_build = time.perf_counter() - t0
-
     faiss.omp_set_num_threads(1)
-    truth = {name: flat.search(q, 10)[1] for name, q in (("near", near), ("rand", rand))}
-    flat_lat = latency_p50(flat, near, 10)
-    flat_bytes = len(faiss.serialize_index(flat)) / n
     hnsw_bytes = len(faiss.serialize_index(hnsw)) / n
-    rows = [
-        f"| {n:.0e} | flat | - | {flat_build:.2f} | {flat_bytes:.0f} | {flat_lat:.3f} | 1.0 "
-        f"| 1.000 / 1.000 | 1.000 / 1.000 |"
-    ]
     for ef in EF_SEARCH:
         hnsw.hnsw.efSearch = ef
-        lat = latency_p50(hnsw, near, 10)
-        rec = {}
-        for name, q in (("near", near), ("rand", rand)):
-            got = hnsw.search(q, 10)[1]
-            rec[name] = (recall(truth[name], got, 1), recall(truth[name], got, 10))
+        lat = latency_p50(hnsw, queries["near"], 10)
+        rec = _recalls(hnsw, truth, queries)
         rows.append(
-            f"| {n:.0e} | hnsw | {ef} | {hnsw_build:.2f} | {hnsw_bytes:.0f} | {lat:.3f} "
-            f"| {flat_lat / lat:.1f} | {rec['near'][0]:.3f} / {rec['near'][1]:.3f} "
-            f"| {rec['rand'][0]:.3f} / {rec['rand'][1]:.3f} |"
+            dict(
+                n=n,
+                index=f"hnsw efC{efc}",
+                param=f"efSearch {ef}",
+                build_s=hnsw_build,
+                bytes=hnsw_bytes,
+                p50_ms=lat,
+                speedup=flat_lat / lat,
+                **rec,
+            )
         )
-    return rows
+    del hnsw
+
+    if n >= 10_000:
+        nlist = int(4 * np.sqrt(n))
+        faiss.omp_set_num_threads(build_threads)
+        t0 = time.perf_counter()
+        quant = faiss.IndexFlatIP(D)
+        ivf = faiss.IndexIVFFlat(quant, D, nlist, faiss.METRIC_INNER_PRODUCT)
+        ivf.train(db[rng.permutation(n)[: min(n, 40 * nlist)]])
+        ivf.add(db)
+        ivf_build = time.perf_counter() - t0
+        faiss.omp_set_num_threads(1)
+        ivf_bytes = len(faiss.serialize_index(ivf)) / n
+        for nprobe in NPROBE:
+            ivf.nprobe = nprobe
+            lat = latency_p50(ivf, queries["near"], 10)
+            rec = _recalls(ivf, truth, queries)
+            rows.append(
+                dict(
+                    n=n,
+                    index=f"ivf{nlist}",
+                    param=f"nprobe {nprobe}",
+                    build_s=ivf_build,
+                    bytes=ivf_bytes,
+                    p50_ms=lat,
+                    speedup=flat_lat / lat,
+                    **rec,
+                )
+            )
+    return rows  # fmt: skip
+
+
+def fmt_row(r: dict) -> str:
+    return (
+        f"| {r['n']:.0e} | {r['index']} | {r['param']} | {r['build_s']:.2f} | {r['bytes']:.0f} "
+        f"| {r['p50_ms']:.3f} | {r['speedup']:.1f} | {r['near'][0]:.3f} / {r['near'][1]:.3f} "
+        f"| {r['rand'][0]:.3f} / {r['rand'][1]:.3f} |"
+    )
+
+
+def plot(rows: list[dict], path: Path) -> Path | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), dpi=110)
+    series: dict[str, list[tuple[int, float]]] = {}
+    for r in rows:
+        name = (
+            r["index"].split(" ")[0].rstrip("0123456789")
+            if r["index"].startswith("ivf")
+            else r["index"].split(" ")[0]
+        )
+        label = name if r["param"] == "-" else f"{name}, {r['param']}"
+        series.setdefault(label, []).append((r["n"], r["p50_ms"]))
+    for label, pts in series.items():
+        ax.plot(*zip(*pts, strict=True), marker="o", label=label)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("submaps in the map")
+    ax.set_ylabel("search p50, ms (1 thread, k=10)")
+    ax.set_title("search cost vs map size (D=256, random unit descriptors)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path  # fmt: skip
 
 
 def main() -> None:
@@ -91,11 +197,15 @@ def main() -> None:
     ap.add_argument("--max", type=int, default=100_000, help="largest size (1e3 steps x10)")
     ap.add_argument("--build-threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--ef-construction-large", type=int, default=40, help="HNSW efC above 1e5")
+    ap.add_argument("--png", type=Path, default=PNG)
+    ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
 
     rng = np.random.default_rng(args.seed)
     print(
-        f"D={D}, HNSW M={M} efConstruction={EF_CONSTRUCTION}; build with "
+        f"D={D}, HNSW M={M} efConstruction={EF_CONSTRUCTION} (<= 1e5) / "
+        f"{args.ef_construction_large} (> 1e5); build with "
         f"{args.build_threads} faiss threads, search 1 thread, {N_QUERIES} single queries, k=10"
     )
     print(
@@ -103,15 +213,22 @@ def main() -> None:
         f"(sigma {NOISE}/coord), rand = pure random queries\n"
     )
     print(
-        "| n | index | efSearch | build s | bytes/submap | search p50 ms | speed-up vs flat "
+        "| n | index | search param | build s | bytes/submap | search p50 ms | speed-up vs flat "
         "| recall near @1/@10 | recall rand @1/@10 |"
     )
-    print("|---:|---|---:|---:|---:|---:|---:|---|---|")
+    print("|---:|---|---|---:|---:|---:|---:|---|---|")
+    rows: list[dict] = []
     n = 1000
     while n <= args.max:
-        for row in run(n, rng, args.build_threads):
-            print(row, flush=True)
+        for row in run(n, rng, args.build_threads, args.ef_construction_large):
+            print(fmt_row(row), flush=True)
+            rows.append(row)
         n *= 10
+    png = plot(rows, args.png)
+    if png:
+        print(f"\nplot: {png}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
 
 
 if __name__ == "__main__":

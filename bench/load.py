@@ -78,8 +78,20 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def spawn_server(model: Path | None, demo: bool, write_key: str, threads: int, data_dir: Path):
-    """Start ``pcan serve`` on a free loopback port -> (process, url, log file)."""
+def spawn_server(
+    model: Path | None,
+    demo: bool,
+    write_key: str,
+    threads: int,
+    data_dir: Path,
+    *,
+    extra_env: dict[str, str] | None = None,
+    cpus: str | None = None,
+):
+    """Start ``pcan serve`` on a free loopback port -> (process, url, log file).
+
+    ``extra_env`` adds PCAN_* settings; ``cpus`` (e.g. "0") pins the server with ``taskset -c``.
+    """
     port = free_port()
     env = {
         **os.environ,
@@ -88,10 +100,13 @@ def spawn_server(model: Path | None, demo: bool, write_key: str, threads: int, d
         "PCAN_INDEX__DATA_DIR": str(data_dir),
         "PCAN_AUTH__WRITE_KEYS": json.dumps([write_key]),
         "PCAN_LOG_LEVEL": "WARNING",
+        **(extra_env or {}),
     }
     if model is not None:
         env["PCAN_MODEL__PATH"] = str(model)
     cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(port)]
+    if cpus is not None:
+        cmd = ["taskset", "-c", cpus, *cmd]
     if demo:
         cmd += ["--demo", "--data-dir", str(data_dir)]
     log = open(data_dir.parent / "server.log", "wb")  # noqa: SIM115 - closed by the caller

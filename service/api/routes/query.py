@@ -24,6 +24,10 @@ _ERRORS = {
     503: {"model": Problem, "description": "Model or index not loaded yet."},
     504: {"model": Problem, "description": "Took longer than the request timeout."},
 }
+_MULTIPART_ERRORS = {
+    400: {"model": Problem, "description": "The multipart body cannot be parsed."},
+    **_ERRORS,
+}
 FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file name says it."
 AttentionMode = Literal["none", "points", "input"]
 
@@ -83,7 +87,7 @@ async def _query(
     "/query",
     operation_id="query",
     response_model=QueryAnswer,
-    responses=_ERRORS,
+    responses=_MULTIPART_ERRORS,
     dependencies=[ReadAuth],
     summary="Find the mapped places an uploaded point cloud resembles",
 )

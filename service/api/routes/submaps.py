@@ -26,6 +26,7 @@ router = APIRouter(prefix="/v1/submaps", tags=["submaps"])
 ID_PATTERN = r"^[A-Za-z0-9._:-]{1,128}$"
 _ID_RE = re.compile(ID_PATTERN)
 _ERR = {
+    400: {"model": Problem, "description": "The multipart body cannot be parsed."},
     401: {"model": Problem, "description": "Missing or unknown API key."},
     403: {"model": Problem, "description": "The key may not change the map."},
     413: {"model": Problem, "description": "Body or point count over the limit."},

@@ -1,0 +1,280 @@
+"""Serving over real HTTP: end-to-end latency vs model + search, concurrency, thread split, cores.
+
+1. In process (no HTTP): grouping + model (``Engine.embed``, batch 1) and search (flat index of
+   the demo map's size) on a prepared demo submap, p50 over ``--requests`` repeats.
+2. End to end: ``pcan serve --demo`` on 127.0.0.1 (uvicorn), one client sending the same file to
+   ``POST /v1/query`` ``--requests`` times; client-side p50/p90/p99 against (1).
+3. Concurrency: for each thread split ``TxW`` (ONNX Runtime intra-op threads x API worker
+   threads, ``PCAN_MODEL__THREADS`` / ``PCAN_API__WORKER_THREADS``), 1, 2, 4, 8 closed-loop
+   clients for ``--duration`` s each (``bench.load``): throughput and p50/p99.
+4. Cores: the same with the server pinned to one core (``taskset -c 0``); the ratio of the best
+   2-core throughput to the best 1-core throughput.
+
+A benchmark: prints markdown tables, writes JSON and a PNG, asserts nothing about time.
+
+    .venv/bin/python -m bench.serving [--duration 12] [--requests 60] [--png bench/plots/...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import secrets
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import faiss
+import httpx
+import numpy as np
+
+from bench.load import run_load, spawn_server
+from bench.stages import cpu_model
+from service.index.store import VectorStore
+from service.model.engine import Engine
+from service.pointcloud.formats import read_cloud
+from service.pointcloud.preprocess import PreprocessParams, preprocess
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "service/model/demo/model.onnx"
+EXAMPLE = ROOT / "service/model/demo/examples/run_04_1600345768178411.bin"
+PLOTS = ROOT / "bench/plots"
+DEFAULT_SPLITS = ("2x8", "2x2", "2x1", "1x2", "1x8")
+ONE_CORE_SPLITS = ("1x1", "1x8")
+
+
+def parse_split(text: str) -> tuple[int, int]:
+    """'2x8' -> (ORT threads 2, API worker threads 8)."""
+    try:
+        t, w = (int(v) for v in text.lower().split("x"))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"thread split is TxW, e.g. 2x8, not {text!r}") from exc
+    if t < 1 or w < 1:
+        raise argparse.ArgumentTypeError("thread counts must be >= 1")
+    return t, w
+
+
+def pct(a: list[float] | np.ndarray, q: float) -> float:
+    return float(np.percentile(np.asarray(a, dtype=np.float64), q))
+
+
+# --- 1. in process -------------------------------------------------------------------------------
+def in_process(threads: int, repeats: int, n_map: int) -> dict[str, float]:
+    """p50 ms of grouping, model and search for the prepared example, batch 1."""
+    engine = Engine(MODEL, threads=threads, max_batch=1)
+    cloud = read_cloud(EXAMPLE.read_bytes(), "pnv-bin")
+    pts = preprocess(cloud.xyz, PreprocessParams(), seed=0).points[None]
+    rng = np.random.default_rng(0)
+    db = rng.standard_normal((n_map, engine.descriptor_dim)).astype(np.float32)
+    db /= np.linalg.norm(db, axis=1, keepdims=True)
+    store = VectorStore(dim=engine.descriptor_dim, kind="flat", threads=1)
+    store.add(np.arange(n_map, dtype=np.int64), db)
+    engine.embed(pts)  # warm-up
+    grouping, model, search = [], [], []
+    for _ in range(repeats):
+        res = engine.embed(pts)
+        grouping.append(res.timings_ms["grouping"])
+        model.append(res.timings_ms["model"])
+        t0 = time.perf_counter()
+        store.search(res.descriptors, 5)
+        search.append((time.perf_counter() - t0) * 1e3)
+    return {"grouping": pct(grouping, 50), "model": pct(model, 50), "search": pct(search, 50)}
+
+
+# --- servers -------------------------------------------------------------------------------------
+class Server:
+    """``pcan serve --demo`` with a thread split, optionally pinned to some CPUs."""
+
+    def __init__(self, data_dir: Path, threads: int, workers: int, cpus: str | None = None):
+        env = {"PCAN_API__WORKER_THREADS": str(workers), "PCAN_INDEX__THREADS": "1"}
+        self.proc, self.url, self.log = spawn_server(
+            None, True, "bench-" + secrets.token_urlsafe(8), threads, data_dir,
+            extra_env=env, cpus=cpus,
+        )  # fmt: skip
+
+    def __enter__(self) -> Server:
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise SystemExit(f"server exited with {self.proc.returncode}; see server.log")
+            try:
+                if httpx.get(self.url + "/readyz", timeout=2).status_code == 200:
+                    return self
+            except httpx.TransportError:
+                pass
+            time.sleep(0.25)
+        raise SystemExit("server not ready after 600 s")
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.log.close()
+
+
+# --- 2. end to end -------------------------------------------------------------------------------
+def end_to_end(url: str, repeats: int) -> dict:
+    """Sequential POST /v1/query of the example -> client p50/p90/p99 and server stage p50s."""
+    data = EXAMPLE.read_bytes()
+    lat, stages = [], {}
+    with httpx.Client(base_url=url, timeout=60) as client:
+        for i in range(repeats + 3):
+            files = {"file": (EXAMPLE.name, data, "application/octet-stream")}
+            t0 = time.perf_counter()
+            r = client.post("/v1/query", data={"format": "pnv-bin", "top_k": 5}, files=files)
+            dt = (time.perf_counter() - t0) * 1e3
+            if r.status_code != 200:
+                raise SystemExit(f"query failed: {r.status_code} {r.text[:300]}")
+            if i < 3:
+                continue  # warm-up
+            lat.append(dt)
+            for k, v in r.json()["timings_ms"].items():
+                stages.setdefault(k, []).append(v)
+    return {
+        "p50_ms": pct(lat, 50),
+        "p90_ms": pct(lat, 90),
+        "p99_ms": pct(lat, 99),
+        "server_stage_p50_ms": {k: pct(v, 50) for k, v in stages.items()},
+    }
+
+
+# --- 3-4. concurrency ----------------------------------------------------------------------------
+def concurrency(url: str, clients: list[int], duration: float) -> list[dict]:
+    rows = []
+    for c in clients:
+        args = SimpleNamespace(
+            clients=c, duration=duration, ingest_fraction=0.0, write_key=None,
+            timeout=120.0, ready_timeout=60.0,
+        )  # fmt: skip
+        r = asyncio.run(run_load(args, url, None))
+        q = r["routes"].get("/v1/query", {})
+        rows.append(
+            {
+                "clients": c,
+                "requests": r["requests"],
+                "errors": r["errors"],
+                "throughput_rps": r["throughput_rps"],
+                "p50_ms": q.get("p50_ms", float("nan")),
+                "p99_ms": q.get("p99_ms", float("nan")),
+            }
+        )
+    return rows
+
+
+def plot(results: dict, path: Path) -> Path | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    for name, rows in results.items():
+        c = [r["clients"] for r in rows]
+        style = "--" if name.startswith("1 core") else "-"
+        a1.plot(c, [r["throughput_rps"] for r in rows], style, marker="o", label=name)
+        a2.plot(c, [r["p99_ms"] for r in rows], style, marker="o", label=name)
+    for ax, title in ((a1, "throughput (queries/s)"), (a2, "p99 latency (ms)")):
+        ax.set_xscale("log", base=2)
+        ax.set_xticks([1, 2, 4, 8], ["1", "2", "4", "8"])
+        ax.set_xlabel("concurrent clients")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    a2.set_yscale("log")
+    a1.legend(fontsize=7, title="ORT threads x API workers", title_fontsize=7)
+    fig.suptitle(f"POST /v1/query, demo model, prepared submap ({cpu_model()})", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--requests", type=int, default=60, help="sequential requests (1, 2)")
+    ap.add_argument("--duration", type=float, default=12.0, help="seconds per concurrency level")
+    ap.add_argument("--clients", default="1,2,4,8")
+    ap.add_argument("--splits", type=parse_split, nargs="+", default=None, help="TxW, 2 cores")
+    ap.add_argument("--one-core-splits", type=parse_split, nargs="+", default=None)
+    ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--png", type=Path, default=PLOTS / "latency_vs_concurrency.png")
+    args = ap.parse_args()
+    splits = args.splits or [parse_split(s) for s in DEFAULT_SPLITS]
+    one_core = args.one_core_splits or [parse_split(s) for s in ONE_CORE_SPLITS]
+    clients = [int(c) for c in args.clients.split(",")]
+    faiss.omp_set_num_threads(1)
+
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
+    out: dict = {"cpu": cpu_model(), "cpus": os.cpu_count(), "duration_s": args.duration}
+    with tempfile.TemporaryDirectory(prefix="pcan-serving-") as tmp:
+        data_dir = Path(tmp) / "data"
+        # 1 + 2: in process vs end to end, both at ORT threads 2 (the serving default)
+        with Server(data_dir, 2, 8) as srv:
+            n_map = int(httpx.get(srv.url + "/v1/info", timeout=10).json()["index"]["count"])
+            e2e = end_to_end(srv.url, args.requests)
+        base = in_process(2, args.requests, n_map)
+        ms = base["model"] + base["search"]
+        gms = base["grouping"] + ms
+        out["in_process_p50_ms"], out["end_to_end"] = base, e2e
+        print(f"\n## End to end vs in process (ORT threads 2, batch 1, {args.requests} requests)\n")
+        print("| path | p50 ms | p90 ms | p99 ms |\n|---|---:|---:|---:|")
+        print(f"| in process: model + search | {ms:.1f} | | |")
+        print(f"| in process: grouping + model + search | {gms:.1f} | | |")
+        print(f"| HTTP POST /v1/query (client side) | {e2e['p50_ms']:.1f} | {e2e['p90_ms']:.1f} "
+              f"| {e2e['p99_ms']:.1f} |")  # fmt: skip
+        st = ", ".join(f"{k} {v:.1f}" for k, v in e2e["server_stage_p50_ms"].items())
+        print(f"\nserver-reported stage p50 ms: {st}")
+        r1, r2 = e2e["p50_ms"] / ms, e2e["p50_ms"] / gms
+        verdict = "meets" if r1 <= 1.3 else "misses"
+        print(f"HTTP p50 / (model + search) p50 = {r1:.2f} ({verdict} goal <= 1.3); "
+              f"/ (grouping + model + search) = {r2:.2f}")  # fmt: skip
+        out["ratio_e2e_vs_model_search"], out["ratio_e2e_vs_group_model_search"] = r1, r2
+
+        # 3 + 4: concurrency per thread split, on 2 cores and pinned to 1
+        results: dict[str, list[dict]] = {}
+        for label, cpus, todo in (("2 cores", None, splits), ("1 core", "0", one_core)):
+            for t, w in todo:
+                name = f"{label}, {t}x{w}"
+                with Server(data_dir, t, w, cpus=cpus) as srv:
+                    results[name] = concurrency(srv.url, clients, args.duration)
+                print(f"  measured {name}", flush=True)
+        out["concurrency"] = results
+    print(f"\n## Concurrency ({args.duration:g} s per level, closed loop, queries only)\n")
+    print("| cores, ORT threads x workers | clients | req/s | p50 ms | p99 ms | errors |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, rows in results.items():
+        for r in rows:
+            print(f"| {name} | {r['clients']} | {r['throughput_rps']:.2f} | {r['p50_ms']:.0f} "
+                  f"| {r['p99_ms']:.0f} | {r['errors']} |")  # fmt: skip
+    best = {
+        label: max(
+            ((n, r) for n, rows in results.items() if n.startswith(label) for r in rows),
+            key=lambda nr: nr[1]["throughput_rps"],
+        )
+        for label in ("2 cores", "1 core")
+    }
+    (n2, b2), (n1, b1) = best["2 cores"], best["1 core"]
+    ratio = b2["throughput_rps"] / b1["throughput_rps"]
+    out["best"] = {"2 cores": [n2, b2], "1 core": [n1, b1], "ratio": ratio}
+    verdict = "meets" if ratio >= 1.8 else "misses"
+    print(f"\nbest 2-core: {n2} at {b2['clients']} clients, {b2['throughput_rps']:.2f} req/s; "
+          f"best 1-core: {n1} at {b1['clients']} clients, {b1['throughput_rps']:.2f} req/s; "
+          f"ratio {ratio:.2f} ({verdict} goal >= 1.8)")  # fmt: skip
+    png = plot(results, args.png)
+    if png:
+        print(f"plot: {png.relative_to(ROOT) if png.is_relative_to(ROOT) else png}")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
