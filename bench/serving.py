@@ -205,6 +205,8 @@ def main() -> None:
     ap.add_argument("--clients", default="1,2,4,8")
     ap.add_argument("--splits", type=parse_split, nargs="+", default=None, help="TxW, 2 cores")
     ap.add_argument("--one-core-splits", type=parse_split, nargs="+", default=None)
+    ap.add_argument("--e2e-threads", type=int, nargs="+", default=[1, 2], help="ORT threads (2)")
+    ap.add_argument("--e2e-only", action="store_true", help="skip the concurrency runs (3, 4)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--png", type=Path, default=PLOTS / "latency_vs_concurrency.png")
     args = ap.parse_args()
@@ -215,29 +217,44 @@ def main() -> None:
 
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
     out: dict = {"cpu": cpu_model(), "cpus": os.cpu_count(), "duration_s": args.duration}
+    results = run_all(args, splits, one_core, clients, out)
+    if results is None:
+        return
+    report(args, results, out)
+
+
+def run_all(args, splits, one_core, clients, out) -> dict | None:  # noqa: ANN001
+    """Sections 1-4; None when only the end-to-end part ran."""
     with tempfile.TemporaryDirectory(prefix="pcan-serving-") as tmp:
         data_dir = Path(tmp) / "data"
-        # 1 + 2: in process vs end to end, both at ORT threads 2 (the serving default)
-        with Server(data_dir, 2, 8) as srv:
-            n_map = int(httpx.get(srv.url + "/v1/info", timeout=10).json()["index"]["count"])
-            e2e = end_to_end(srv.url, args.requests)
-        base = in_process(2, args.requests, n_map)
-        ms = base["model"] + base["search"]
-        gms = base["grouping"] + ms
-        out["in_process_p50_ms"], out["end_to_end"] = base, e2e
-        print(f"\n## End to end vs in process (ORT threads 2, batch 1, {args.requests} requests)\n")
-        print("| path | p50 ms | p90 ms | p99 ms |\n|---|---:|---:|---:|")
-        print(f"| in process: model + search | {ms:.1f} | | |")
-        print(f"| in process: grouping + model + search | {gms:.1f} | | |")
-        print(f"| HTTP POST /v1/query (client side) | {e2e['p50_ms']:.1f} | {e2e['p90_ms']:.1f} "
-              f"| {e2e['p99_ms']:.1f} |")  # fmt: skip
-        st = ", ".join(f"{k} {v:.1f}" for k, v in e2e["server_stage_p50_ms"].items())
-        print(f"\nserver-reported stage p50 ms: {st}")
-        r1, r2 = e2e["p50_ms"] / ms, e2e["p50_ms"] / gms
-        verdict = "meets" if r1 <= 1.3 else "misses"
-        print(f"HTTP p50 / (model + search) p50 = {r1:.2f} ({verdict} goal <= 1.3); "
-              f"/ (grouping + model + search) = {r2:.2f}")  # fmt: skip
-        out["ratio_e2e_vs_model_search"], out["ratio_e2e_vs_group_model_search"] = r1, r2
+        # 1 + 2: in process vs end to end, per ORT thread count
+        out["end_to_end"] = {}
+        for t in args.e2e_threads:
+            with Server(data_dir, t, max(2, t)) as srv:
+                n_map = int(httpx.get(srv.url + "/v1/info", timeout=10).json()["index"]["count"])
+                e2e = end_to_end(srv.url, args.requests)
+            base = in_process(t, args.requests, n_map)
+            ms = base["model"] + base["search"]
+            gms = base["grouping"] + ms
+            r1, r2 = e2e["p50_ms"] / ms, e2e["p50_ms"] / gms
+            out["end_to_end"][t] = {"in_process_p50_ms": base, "http": e2e, "ratio": r1,
+                                    "ratio_with_grouping": r2}  # fmt: skip
+            print(f"\n## End to end vs in process (ORT threads {t}, batch 1, {args.requests} "
+                  f"requests, map of {n_map})\n")  # fmt: skip
+            print("| path | p50 ms | p90 ms | p99 ms |\n|---|---:|---:|---:|")
+            print(f"| in process: model + search | {ms:.1f} | | |")
+            print(f"| in process: grouping + model + search | {gms:.1f} | | |")
+            print(f"| HTTP POST /v1/query (client side) | {e2e['p50_ms']:.1f} "
+                  f"| {e2e['p90_ms']:.1f} | {e2e['p99_ms']:.1f} |")  # fmt: skip
+            st = ", ".join(f"{k} {v:.1f}" for k, v in e2e["server_stage_p50_ms"].items())
+            print(f"\nserver-reported stage p50 ms: {st}")
+            verdict = "meets" if r1 <= 1.3 else "misses"
+            print(f"HTTP p50 / (model + search) p50 = {r1:.2f} ({verdict} goal <= 1.3); "
+                  f"/ (grouping + model + search) = {r2:.2f}")  # fmt: skip
+        if args.e2e_only:
+            if args.json:
+                args.json.write_text(json.dumps(out, indent=2) + "\n")
+            return None
 
         # 3 + 4: concurrency per thread split, on 2 cores and pinned to 1
         results: dict[str, list[dict]] = {}
@@ -248,6 +265,11 @@ def main() -> None:
                     results[name] = concurrency(srv.url, clients, args.duration)
                 print(f"  measured {name}", flush=True)
         out["concurrency"] = results
+    return results
+
+
+def report(args, results: dict, out: dict) -> None:  # noqa: ANN001
+    """Concurrency table, the 1 vs 2 core verdict, the PNG and the JSON."""
     print(f"\n## Concurrency ({args.duration:g} s per level, closed loop, queries only)\n")
     print("| cores, ORT threads x workers | clients | req/s | p50 ms | p99 ms | errors |")
     print("|---|---:|---:|---:|---:|---:|")

@@ -8,7 +8,8 @@ services:
     ports:
       - "8000:8000"
     environment:
-      PCAN_MODEL__THREADS: "2"
+      PCAN_MODEL__THREADS: "1"  # per request; one worker per core (bench/RESULTS.md)
+      PCAN_API__WORKER_THREADS: "2"
       PCAN_AUTH__WRITE_KEYS: ${PCAN_AUTH__WRITE_KEYS:-[]}
       PCAN_AUTH__READ_KEYS: ${PCAN_AUTH__READ_KEYS:-[]}
     volumes:

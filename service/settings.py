@@ -18,7 +18,12 @@ DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
 
 class ModelSettings(BaseModel):
     path: Path = Field(DEMO_MODEL, description="ONNX model; manifest.json must sit beside it.")
-    threads: int = Field(2, ge=1, le=256, description="ONNX Runtime intra-op threads (explicit).")
+    threads: int = Field(
+        1,
+        ge=1,
+        le=256,
+        description="ONNX Runtime intra-op threads per request (explicit; see api.worker_threads).",
+    )
     max_batch: int = Field(8, ge=1, le=256, description="Largest batch sent to the model.")
 
 
@@ -47,7 +52,11 @@ class ApiSettings(BaseModel):
     max_points: int = Field(2_000_000, ge=4096)
     max_top_k: int = Field(100, ge=1)
     request_timeout_s: float = Field(30.0, gt=0)
-    worker_threads: int = Field(8, ge=1, le=256)
+    # bench.serving on 2 cores: 1 ORT thread x 2 workers gives the most queries/s (17.1 at 8
+    # clients vs 13.7 for 2 x 8); a lone client is faster with 2 ORT threads (77 vs 114 ms).
+    worker_threads: int = Field(
+        2, ge=1, le=256, description="Concurrent CPU-bound requests (about one per core)."
+    )
 
 
 class AuthSettings(BaseModel):
