@@ -61,7 +61,9 @@ def _recalls(index: faiss.Index, truth: dict, queries: dict) -> dict[str, tuple[
     return out
 
 
-def run(n: int, rng: np.random.Generator, build_threads: int, efc_large: int) -> list[dict]:
+def run(
+    n: int, rng: np.random.Generator, build_threads: int, efc_large: int, ef_search=EF_SEARCH
+) -> list[dict]:
     """Every index at size n -> result rows."""
     db = unit(rng.standard_normal((n, D)))
     queries = {
@@ -102,7 +104,7 @@ def run(n: int, rng: np.random.Generator, build_threads: int, efc_large: int) ->
     hnsw_build = time.perf_counter() - t0
     faiss.omp_set_num_threads(1)
     hnsw_bytes = len(faiss.serialize_index(hnsw)) / n
-    for ef in EF_SEARCH:
+    for ef in ef_search:
         hnsw.hnsw.efSearch = ef
         lat = latency_p50(hnsw, queries["near"], 10)
         rec = _recalls(hnsw, truth, queries)
@@ -195,9 +197,11 @@ def plot(rows: list[dict], path: Path) -> Path | None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--max", type=int, default=100_000, help="largest size (1e3 steps x10)")
+    ap.add_argument("--min", type=int, default=1000, help="smallest size")
     ap.add_argument("--build-threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ef-construction-large", type=int, default=40, help="HNSW efC above 1e5")
+    ap.add_argument("--ef-search", type=int, nargs="+", default=list(EF_SEARCH))
     ap.add_argument("--png", type=Path, default=PNG)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
@@ -218,9 +222,9 @@ def main() -> None:
     )
     print("|---:|---|---|---:|---:|---:|---:|---|---|")
     rows: list[dict] = []
-    n = 1000
+    n = args.min
     while n <= args.max:
-        for row in run(n, rng, args.build_threads, args.ef_construction_large):
+        for row in run(n, rng, args.build_threads, args.ef_construction_large, args.ef_search):
             print(fmt_row(row), flush=True)
             rows.append(row)
         n *= 10
