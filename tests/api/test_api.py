@@ -406,3 +406,21 @@ def test_reindex_switches_the_map_to_a_new_model(tiny_model, tmp_path) -> None:
         top = _query(c, 2, top_k=1).json()["matches"][0]
         assert top["submap"]["id"] == "r2" and top["distance"] < 1e-3
         assert top["submap"]["model_sha"] == c.get("/v1/info").json()["model"]["sha256"]
+
+
+def test_unparseable_multipart_is_a_documented_400(client: TestClient) -> None:
+    """Found by the long schemathesis run: a broken multipart body is the client's mistake."""
+    body = b"--b0\r\n\xb3\xf0\x9b\x8c\xa4!8--b0--\r\n"  # a part without headers
+    headers = {"Content-Type": "multipart/form-data; boundary=b0"}
+    size = client.get("/v1/info").json()["index"]["size"]
+    for method, path, doc_path, h in (
+        ("POST", "/v1/query", "/v1/query", headers),
+        ("POST", "/v1/submaps", "/v1/submaps", {**headers, **W}),
+        ("PUT", "/v1/submaps/x1", "/v1/submaps/{submap_id}", {**headers, **W}),
+        ("POST", "/v1/submaps/bulk", "/v1/submaps/bulk", {**headers, **W}),
+    ):
+        r = client.request(method, path, content=body, headers=h)
+        _problem(r, 400)
+        op = client.app.openapi()["paths"][doc_path][method.lower()]
+        assert "400" in op["responses"], (method, path)
+    assert client.get("/v1/info").json()["index"]["size"] == size
