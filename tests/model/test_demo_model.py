@@ -26,6 +26,17 @@ def test_manifest_identity_size_and_provenance() -> None:
     assert {"ar@1", "ar@1%"} <= set(ev) and 0 < ev["ar@1%"] <= 100
 
 
+def test_manifest_data_command_names_the_town_it_was_trained_on() -> None:
+    """The recorded `pcan synth` size still builds the 2.6 km town the demo model saw."""
+    from model_export.synth.generate import SIZES
+    from model_export.synth.world import TownParams
+
+    cmd = load_manifest(MODEL).training["data"].split()
+    size = cmd[cmd.index("--size") + 1]
+    assert size == "compact" and cmd[cmd.index("--seed") + 1] == "1"
+    assert SIZES[size].town == TownParams(width_m=560.0, height_m=480.0, n_prototypes=8)
+
+
 def test_examples_give_the_recorded_descriptors_and_matches() -> None:
     check = json.loads((DEMO_DIR / "check.json").read_text())
     engine = Engine(MODEL, threads=1)
