@@ -86,7 +86,7 @@ def write_run_folder(folder: Path, blobs: list[bytes]) -> None:
 
 def ingest_http(blobs: list[bytes], tmp: Path, threads: int, checkpoint_every: int) -> float:
     """``pcan ingest`` into a spawned server -> submaps/s as the client saw it."""
-    from bench.load import spawn_server
+    from bench.load import spawn_server, wait_ready_sync
 
     key = "bench-" + secrets.token_urlsafe(8)
     run = tmp / "http_run"
@@ -96,16 +96,7 @@ def ingest_http(blobs: list[bytes], tmp: Path, threads: int, checkpoint_every: i
     try:
         import httpx
 
-        deadline = time.monotonic() + 300
-        while True:
-            try:
-                if httpx.get(url + "/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise SystemExit("server did not start; see server.log")
-            time.sleep(0.25)
+        wait_ready_sync(url, proc, 300)
         cmd = [sys.executable, "-m", "service.cli", "ingest", str(run), "--url", url,
                "--key", key, "--format", "pnv-bin", "--prepared"]  # fmt: skip
         env_c = {**os.environ, "PYTHONPATH": str(ROOT), "HOME": str(tmp)}  # own resume state

@@ -128,6 +128,21 @@ async def wait_ready(client: httpx.AsyncClient, proc, deadline_s: float) -> None
     raise SystemExit(f"server not ready after {deadline_s:g} s")
 
 
+def wait_ready_sync(url: str, proc, deadline_s: float = 600.0) -> None:
+    """Block until ``url``/readyz answers 200; exit when the server dies or the deadline passes."""
+    deadline = time.monotonic() + deadline_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"server exited with {proc.returncode} before it was ready")
+        try:
+            if httpx.get(url + "/readyz", timeout=2).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        time.sleep(0.25)
+    raise SystemExit(f"server not ready after {deadline_s:g} s")
+
+
 def rss_from_proc(pid: int) -> int | None:
     """Resident set size in bytes from /proc/<pid>/status (None when unreadable)."""
     try:

@@ -32,7 +32,7 @@ import faiss
 import httpx
 import numpy as np
 
-from bench.load import run_load, spawn_server
+from bench.load import run_load, spawn_server, wait_ready_sync
 from bench.stages import cpu_model
 from service.index.store import VectorStore
 from service.model.engine import Engine
@@ -97,17 +97,12 @@ class Server:
         )  # fmt: skip
 
     def __enter__(self) -> Server:
-        deadline = time.monotonic() + 600
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise SystemExit(f"server exited with {self.proc.returncode}; see server.log")
-            try:
-                if httpx.get(self.url + "/readyz", timeout=2).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                pass
-            time.sleep(0.25)
-        raise SystemExit("server not ready after 600 s")
+        try:
+            wait_ready_sync(self.url, self.proc)
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
 
     def __exit__(self, *exc: object) -> None:
         self.proc.terminate()
