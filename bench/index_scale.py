@@ -61,6 +61,52 @@ def _recalls(index: faiss.Index, truth: dict, queries: dict) -> dict[str, tuple[
     return out
 
 
+def _sweep(
+    index: faiss.Index,
+    name: str,
+    knob: str,
+    values,
+    queries: dict,
+    *,
+    n: int,
+    db: np.ndarray,
+    build_threads: int,
+    flat_lat: float,
+    truth: dict,
+    train: np.ndarray | None = None,
+) -> list[dict]:
+    """Build ``index`` on db (trained on ``train`` first, inside the build time), then one row
+    per value of its search knob (``efSearch`` or ``nprobe``)."""
+    faiss.omp_set_num_threads(build_threads)
+    t0 = time.perf_counter()
+    if train is not None:
+        index.train(train)
+    index.add(db)
+    build_s = time.perf_counter() - t0
+    faiss.omp_set_num_threads(1)
+    nbytes = len(faiss.serialize_index(index)) / n
+    rows = []
+    for v in values:
+        if knob == "efSearch":
+            index.hnsw.efSearch = v
+        else:
+            index.nprobe = v
+        lat = latency_p50(index, queries["near"], 10)
+        rows.append(
+            dict(
+                n=n,
+                index=name,
+                param=f"{knob} {v}",
+                build_s=build_s,
+                bytes=nbytes,
+                p50_ms=lat,
+                speedup=flat_lat / lat,
+                **_recalls(index, truth, queries),
+            )
+        )
+    return rows
+
+
 def run(
     n: int, rng: np.random.Generator, build_threads: int, efc_large: int, ef_search=EF_SEARCH
 ) -> list[dict]:
@@ -95,60 +141,17 @@ def run(
     ]
     del flat
 
+    ctx = dict(n=n, db=db, build_threads=build_threads, flat_lat=flat_lat, truth=truth)
     efc = EF_CONSTRUCTION if n <= 100_000 else efc_large
-    faiss.omp_set_num_threads(build_threads)
-    t0 = time.perf_counter()
     hnsw = faiss.IndexHNSWFlat(D, M, faiss.METRIC_INNER_PRODUCT)
     hnsw.hnsw.efConstruction = efc
-    hnsw.add(db)
-    hnsw_build = time.perf_counter() - t0
-    faiss.omp_set_num_threads(1)
-    hnsw_bytes = len(faiss.serialize_index(hnsw)) / n
-    for ef in ef_search:
-        hnsw.hnsw.efSearch = ef
-        lat = latency_p50(hnsw, queries["near"], 10)
-        rec = _recalls(hnsw, truth, queries)
-        rows.append(
-            dict(
-                n=n,
-                index=f"hnsw efC{efc}",
-                param=f"efSearch {ef}",
-                build_s=hnsw_build,
-                bytes=hnsw_bytes,
-                p50_ms=lat,
-                speedup=flat_lat / lat,
-                **rec,
-            )
-        )
+    rows += _sweep(hnsw, f"hnsw efC{efc}", "efSearch", ef_search, queries, **ctx)
     del hnsw
-
     if n >= 10_000:
         nlist = int(4 * np.sqrt(n))
-        faiss.omp_set_num_threads(build_threads)
-        t0 = time.perf_counter()
-        quant = faiss.IndexFlatIP(D)
-        ivf = faiss.IndexIVFFlat(quant, D, nlist, faiss.METRIC_INNER_PRODUCT)
-        ivf.train(db[rng.permutation(n)[: min(n, 40 * nlist)]])
-        ivf.add(db)
-        ivf_build = time.perf_counter() - t0
-        faiss.omp_set_num_threads(1)
-        ivf_bytes = len(faiss.serialize_index(ivf)) / n
-        for nprobe in NPROBE:
-            ivf.nprobe = nprobe
-            lat = latency_p50(ivf, queries["near"], 10)
-            rec = _recalls(ivf, truth, queries)
-            rows.append(
-                dict(
-                    n=n,
-                    index=f"ivf{nlist}",
-                    param=f"nprobe {nprobe}",
-                    build_s=ivf_build,
-                    bytes=ivf_bytes,
-                    p50_ms=lat,
-                    speedup=flat_lat / lat,
-                    **rec,
-                )
-            )
+        ivf = faiss.IndexIVFFlat(faiss.IndexFlatIP(D), D, nlist, faiss.METRIC_INNER_PRODUCT)
+        sample = db[rng.permutation(n)[: min(n, 40 * nlist)]]
+        rows += _sweep(ivf, f"ivf{nlist}", "nprobe", NPROBE, queries, **ctx, train=sample)
     return rows  # fmt: skip
 
 
@@ -171,11 +174,7 @@ def plot(rows: list[dict], path: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2), dpi=110)
     series: dict[str, list[tuple[int, float]]] = {}
     for r in rows:
-        name = (
-            r["index"].split(" ")[0].rstrip("0123456789")
-            if r["index"].startswith("ivf")
-            else r["index"].split(" ")[0]
-        )
+        name = r["index"].split(" ")[0].rstrip("0123456789")  # ivf4000 -> ivf
         label = name if r["param"] == "-" else f"{name}, {r['param']}"
         series.setdefault(label, []).append((r["n"], r["p50_ms"]))
     for label, pts in series.items():

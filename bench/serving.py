@@ -33,8 +33,7 @@ import httpx
 import numpy as np
 
 from bench.load import run_load, spawn_server, wait_ready_sync
-from bench.stages import cpu_model
-from service.index.store import VectorStore
+from bench.stages import cpu_model, random_flat_store
 from service.model.engine import Engine
 from service.pointcloud.formats import read_cloud
 from service.pointcloud.preprocess import PreprocessParams, preprocess
@@ -68,11 +67,7 @@ def in_process(threads: int, repeats: int, n_map: int) -> dict[str, float]:
     engine = Engine(MODEL, threads=threads, max_batch=1)
     cloud = read_cloud(EXAMPLE.read_bytes(), "pnv-bin")
     pts = preprocess(cloud.xyz, PreprocessParams(), seed=0).points[None]
-    rng = np.random.default_rng(0)
-    db = rng.standard_normal((n_map, engine.descriptor_dim)).astype(np.float32)
-    db /= np.linalg.norm(db, axis=1, keepdims=True)
-    store = VectorStore(dim=engine.descriptor_dim, kind="flat", threads=1)
-    store.add(np.arange(n_map, dtype=np.int64), db)
+    store = random_flat_store(n_map, engine.descriptor_dim)
     engine.embed(pts)  # warm-up
     grouping, model, search = [], [], []
     for _ in range(repeats):

@@ -42,6 +42,15 @@ def cpu_model() -> str:
     return "unknown"
 
 
+def random_flat_store(n: int, dim: int, seed: int = 0) -> VectorStore:
+    """A flat index of n random unit descriptors (search cost stands in for a real map's)."""
+    db = np.random.default_rng(seed).standard_normal((n, dim)).astype(np.float32)
+    db /= np.linalg.norm(db, axis=1, keepdims=True)
+    store = VectorStore(dim=dim, kind="flat", threads=1)
+    store.add(np.arange(n, dtype=np.int64), db)
+    return store
+
+
 def _time(fn: Callable[[], object], repeats: int) -> np.ndarray:
     fn()  # warm-up
     out = np.empty(repeats)
@@ -96,11 +105,7 @@ def main() -> None:
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
     print(f"ORT threads={args.threads}, batch 1; faiss flat 1e4 x 256, k=5, 1 thread\n")
     engine = Engine(MODEL, threads=args.threads, max_batch=1)
-    rng = np.random.default_rng(0)
-    db = rng.standard_normal((10_000, engine.descriptor_dim)).astype(np.float32)
-    db /= np.linalg.norm(db, axis=1, keepdims=True)
-    store = VectorStore(dim=engine.descriptor_dim, kind="flat", threads=1)
-    store.add(np.arange(len(db), dtype=np.int64), db)
+    store = random_flat_store(10_000, engine.descriptor_dim)
 
     example = sorted(glob.glob(str(ROOT / "service/model/demo/examples/*.bin")))[0]
     inputs = [("prepared submap " + Path(example).name, Path(example).read_bytes(), "pnv-bin")]
