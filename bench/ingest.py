@@ -5,8 +5,8 @@ time (batch 1, like ``POST /v1/submaps``). Three paths, submaps/s, measured in o
 
 1. model only: ``Pipeline.prepare_bytes`` + ``embed_prepared`` (decode, pass-through preprocess,
    grouping, model);
-2. ingest in process: (1) + ``MapIndex.add`` (SQLite WAL with synchronous=FULL, the cloud stored,
-   faiss add, checkpoints every ``--checkpoint-every`` changes), as the route does;
+2. ingest in process: the route's ``_ingest_one``, i.e. (1) + ``MapIndex.add`` (SQLite WAL with
+   synchronous=FULL, the cloud stored, faiss add, checkpoints every ``--checkpoint-every`` changes);
 3. ingest over HTTP: ``pcan ingest`` of the same submaps as a PointNetVLAD-layout run folder into
    ``pcan serve`` on 127.0.0.1 (upload, multipart parse, (2), JSON answer).
 
@@ -56,19 +56,13 @@ def model_only(pipeline: Pipeline, blobs: list[bytes]) -> float:
 
 
 def ingest_in_process(pipeline: Pipeline, blobs: list[bytes]) -> float:
+    """The route's own ingest function (``POST /v1/submaps`` without HTTP), clouds stored."""
+    from service.api.routes.submaps import _ingest_one, _meta
+
     t0 = time.perf_counter()
     for i, b in enumerate(blobs):
-        _c, prep, _t = pipeline.prepare_bytes(b, "pnv-bin")
-        desc, _a, _t = pipeline.embed_prepared(prep.points[None])
-        pipeline.index.add(
-            id=f"bench-{i}",
-            descriptor=desc[0],
-            model_sha=pipeline.engine.sha,
-            northing=float(i),
-            easting=0.0,
-            run="bench",
-            cloud=prep.points,
-        )
+        meta = _meta(f"bench-{i}", float(i), 0.0, None, None, "bench", None, None)
+        _ingest_one(pipeline, b, "pnv-bin", None, None, meta, False, True)
     return len(blobs) / (time.perf_counter() - t0)
 
 
