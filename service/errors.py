@@ -111,3 +111,24 @@ class NotReady(PcanError):
     type = "not-ready"
     title = "Service not ready"
     status = 503
+
+
+class StorageUnavailable(PcanError):
+    """The data directory cannot be written (read-only, full, I/O error); reads still work."""
+
+    type = "storage-unavailable"
+    title = "Storage unavailable"
+    status = 503
+
+
+class Overloaded(PcanError):
+    """A bounded queue is full: the client should retry after ``retry_after_s``."""
+
+    type = "overloaded"
+    title = "Service overloaded"
+    status = 503
+
+    def __init__(self, detail: str, *, retry_after_s: float = 1.0, status: int = 503) -> None:
+        super().__init__(detail)
+        self.retry_after_s = float(retry_after_s)
+        self.status = status

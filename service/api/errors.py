@@ -6,12 +6,14 @@ Body (RFC 9457 problem details, trimmed): ``{"type", "title", "status", "detail"
 from __future__ import annotations
 
 import logging
+import math
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from service.errors import PcanError
 
@@ -55,6 +57,7 @@ _HTTP_TITLES = {
     413: ("payload-too-large", "Request body too large"),
     415: ("unsupported-media-type", "Unsupported media type"),
     422: ("invalid-request", "Invalid request"),
+    429: ("too-many-requests", "Too many requests"),
     503: ("not-ready", "Service not ready"),
     504: ("timeout", "Request timed out"),
 }
@@ -67,7 +70,11 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _domain(request: Request, exc: PcanError) -> JSONResponse:
         if exc.status >= 500:
             log.error("server-side error: %s", exc.detail)
-        return problem_response(exc.status, exc.type, exc.title, exc.detail, exc.field, request)
+        response = problem_response(exc.status, exc.type, exc.title, exc.detail, exc.field, request)
+        retry_after = getattr(exc, "retry_after_s", None)
+        if retry_after is not None:
+            response.headers["Retry-After"] = str(max(1, math.ceil(retry_after)))
+        return response
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -88,6 +95,19 @@ def install_error_handlers(app: FastAPI) -> None:
         if exc.headers:
             response.headers.update(exc.headers)
         return response
+
+    @app.exception_handler(ClientDisconnect)
+    async def _gone(request: Request, exc: ClientDisconnect) -> JSONResponse:
+        # The client hung up mid-body: nothing to answer and nothing wrong with the server.
+        log.info("client disconnected before the request body was read")
+        return problem_response(
+            499,
+            "client-closed-request",
+            "Client closed request",
+            "client disconnected",
+            None,
+            request,
+        )
 
     @app.exception_handler(Exception)
     async def _unhandled(request: Request, exc: Exception) -> JSONResponse:

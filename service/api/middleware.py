@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import re
+import threading
 import time
 import uuid
+from collections import OrderedDict, deque
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -21,6 +24,8 @@ from service.api.metrics import Metrics
 
 log = logging.getLogger("service.api.access")
 _RID_OK = re.compile(r"^[A-Za-z0-9._-]{1,64}$")
+CLIENT_CLOSED = 499  # nginx's code for "client closed request"
+KNOWN_METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "DELETE", "PATCH", "OPTIONS"})
 
 
 class _TooLargeError(Exception):
@@ -33,8 +38,12 @@ def _problem_bytes(status: int, type_: str, title: str, detail: str, rid: str | 
     return json.dumps(body).encode()
 
 
-async def _send_problem(send: Send, status: int, body: bytes, rid: str | None) -> None:
+async def _send_problem(
+    send: Send, status: int, body: bytes, rid: str | None, *, retry_after_s: float | None = None
+) -> None:
     headers = [(b"www-authenticate", b'Bearer realm="pcan"')] if status == 401 else []
+    if retry_after_s is not None:
+        headers.append((b"retry-after", str(max(1, math.ceil(retry_after_s))).encode()))
     headers += [
         (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
         (b"content-length", str(len(body)).encode()),
@@ -43,6 +52,36 @@ async def _send_problem(send: Send, status: int, body: bytes, rid: str | None) -
         headers.append((b"x-request-id", rid.encode()))
     await send({"type": "http.response.start", "status": status, "headers": headers})
     await send({"type": "http.response.body", "body": body})
+
+
+class FailureLimiter:
+    """Wrong API keys per client address in a sliding window; bounded memory (oldest evicted)."""
+
+    MAX_CLIENTS = 10_000
+
+    def __init__(self, max_failures: int, window_s: float) -> None:
+        self.max_failures = max_failures
+        self.window_s = window_s
+        self._seen: OrderedDict[str, deque[float]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def record(self, client: str) -> None:
+        now = time.monotonic()
+        with self._lock:
+            times = self._seen.pop(client, None) or deque(maxlen=self.max_failures)
+            times.append(now)
+            self._seen[client] = times
+            while len(self._seen) > self.MAX_CLIENTS:
+                self._seen.popitem(last=False)
+
+    def blocked_for(self, client: str) -> float:
+        """Seconds until ``client`` may present keys again (0: now)."""
+        with self._lock:
+            times = self._seen.get(client)
+            if not times or len(times) < self.max_failures:
+                return 0.0
+            wait = times[0] + self.window_s - time.monotonic()
+            return max(0.0, wait)
 
 
 class BodyLimitMiddleware:
@@ -127,33 +166,54 @@ class RequestContextMiddleware:
         rid = rid or uuid.uuid4().hex[:16]
         scope.setdefault("state", {})["request_id"] = rid
         status = 500
+        disconnected = False
+        started = False
         t0 = time.perf_counter()
 
+        async def receive_watch() -> Message:
+            nonlocal disconnected
+            message = await receive()
+            if message["type"] == "http.disconnect" and not started:
+                disconnected = True
+            return message
+
         async def send_with_id(message: Message) -> None:
-            nonlocal status
+            nonlocal status, started
             if message["type"] == "http.response.start":
+                started = True
                 status = message["status"]
                 message.setdefault("headers", [])
                 message["headers"] = [*message["headers"], (b"x-request-id", rid.encode())]
+            if disconnected:
+                return  # nobody is listening; the answer would only raise in the server
             await send(message)
 
         try:
-            await self.app(scope, receive, send_with_id)
+            await self.app(scope, receive_watch, send_with_id)
+        except Exception:
+            if not disconnected:
+                raise
         finally:
+            if disconnected:
+                status = CLIENT_CLOSED  # the client hung up mid-request: not a server error
             elapsed = time.perf_counter() - t0
+            # Label values from closed sets only: a client choosing the method or the path must
+            # not be able to grow /metrics (one series per distinct value, never freed).
             route = scope.get("route")
             route_path = getattr(route, "path", None) or "unmatched"
-            method = scope.get("method", "")
-            self.metrics.requests.labels(route=route_path, method=method, status=str(status)).inc()
+            raw_method = scope.get("method", "")
+            method = raw_method if raw_method in KNOWN_METHODS else "other"
+            code = str(status) if 100 <= status <= 599 else "other"
+            self.metrics.requests.labels(route=route_path, method=method, status=code).inc()
             self.metrics.latency.labels(route=route_path, method=method).observe(elapsed)
             if status >= 400:
-                self.metrics.errors.labels(status=str(status)).inc()
+                self.metrics.errors.labels(status=code).inc()
             log.info(
                 "request",
                 extra={
                     "request_id": rid,
-                    "method": method,
-                    "path": scope.get("path"),
+                    "method": raw_method[:16],
+                    "path": str(scope.get("path"))[:256],
                     "route": route_path,
                     "status": status,
                     "duration_ms": round(elapsed * 1e3, 2),
@@ -172,6 +232,7 @@ class AuthGateMiddleware:
     def __init__(self, app: ASGIApp, auth) -> None:
         self.app = app
         self.auth = auth
+        self.failures = FailureLimiter(auth.max_failures, auth.failure_window_s)
 
     @staticmethod
     def _needs(method: str, path: str) -> bool | None:
@@ -190,6 +251,14 @@ class AuthGateMiddleware:
             return
         write = self._needs(scope.get("method", ""), scope.get("path", ""))
         if write is not None:
+            client = (scope.get("client") or ("unknown", 0))[0]
+            wait = self.failures.blocked_for(client)
+            if wait > 0:
+                rid = scope.get("state", {}).get("request_id")
+                detail = "too many wrong API keys from this address; retry later"
+                body = _problem_bytes(429, "too-many-requests", "Too many requests", detail, rid)
+                await _send_problem(send, 429, body, rid, retry_after_s=wait)
+                return
             key = None
             for name, value in scope.get("headers", []):
                 if name == b"x-api-key" and value:
@@ -199,6 +268,8 @@ class AuthGateMiddleware:
                     if scheme.lower() == "bearer" and cred.strip():
                         key = cred.strip()
             denied = check_key(self.auth, key, write=write)
+            if denied and denied[0] == 401 and key is not None:
+                self.failures.record(client)
             if denied:
                 rid = scope.get("state", {}).get("request_id")
                 type_, title = (

@@ -8,6 +8,7 @@ request threads.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -56,6 +57,12 @@ def _check_session_against_manifest(session, manifest: Manifest) -> None:
     for name in OUTPUT_NAMES:
         if name not in actual_out:
             raise ManifestError(f"model has no output {name!r} (has {sorted(actual_out)})")
+    desc_shape = actual_out["descriptor"].shape
+    if desc_shape and isinstance(desc_shape[-1], int) and desc_shape[-1] != manifest.descriptor_dim:
+        raise ManifestError(
+            f"the model's descriptor has {desc_shape[-1]} values, "
+            f"its manifest says descriptor_dim={manifest.descriptor_dim}"
+        )
     for spec in [*manifest.inputs, *manifest.outputs]:
         node = actual_in.get(spec.name) or actual_out.get(spec.name)
         if node is None:
@@ -82,8 +89,11 @@ class Engine:
         warmup: bool = True,
         check_sha: bool = True,
     ) -> None:
+        # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
+        os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
         import onnxruntime as ort
 
+        ort.disable_telemetry_events()
         self.model_path = Path(model_path)
         if not self.model_path.is_file():
             raise ManifestError(f"model file not found: {self.model_path}")
@@ -104,9 +114,20 @@ class Engine:
         )
         _check_session_against_manifest(self.session, self.manifest)
         if warmup:
-            self.embed(
+            out = self.embed(
                 np.zeros((1, self.num_points, 3), np.float32) + _warmup_cloud(self.num_points)
             )
+            # A manifest that lies about the sizes would pass start-up and fail every request.
+            if out.descriptors.shape != (1, self.descriptor_dim):
+                raise ManifestError(
+                    f"the model gives descriptors of shape {out.descriptors.shape[1:]}, "
+                    f"its manifest says descriptor_dim={self.descriptor_dim}"
+                )
+            if out.attention.shape != (1, self.num_points):
+                raise ManifestError(
+                    f"the model gives attention of shape {out.attention.shape[1:]}, "
+                    f"its manifest says num_points={self.num_points}"
+                )
         log.info(
             "model %s (%s) loaded: sha %s, %d threads",
             self.model_path.name,

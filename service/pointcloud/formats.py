@@ -63,6 +63,7 @@ NPY_MAGIC = b"\x93NUMPY"
 BIN_FORMATS = ("kitti-bin", "pnv-bin", "xyz32-bin")
 MAX_PLY_HEADER_BYTES = 64 * 1024
 SLOW_PLY_ROWS_PER_POINT = 4  # ascii / list-before-vertex PLY: rows of all elements per point
+MAX_PLY_LIST_ROWS_BEFORE_VERTEX = 1024
 MAX_BYTES_PER_POINT = 1024  # read_path refuses larger files before reading (ascii PLY is ~60-300)
 
 # PLY scalar type names (both spellings) -> numpy type codes without byte order.
@@ -284,6 +285,14 @@ def _read_ply(data: memoryview, max_points: int) -> Cloud:
 
     order = _PLY_BYTE_ORDER[fmt]
     before = elements[: elements.index(vertex)]
+    list_rows = sum(e.count for e in before if any(p[2] is not None for p in e.props))
+    if list_rows > MAX_PLY_LIST_ROWS_BEFORE_VERTEX:
+        # Only plyfile's row-by-row Python parser can skip them: 10^6 rows took longer than any
+        # request timeout. Real scans put the vertices first.
+        raise CorruptFile(
+            f"ply: {list_rows} rows of list properties before the vertex element (at most "
+            f"{MAX_PLY_LIST_ROWS_BEFORE_VERTEX}); write the vertex element first"
+        )
     if fmt != "ascii" and all(p[2] is None for e in before for p in e.props):
         # Fast path: fixed-size rows up to the vertex element, decode in place.
         offset = body_start + sum(e.count * _ply_row_dtype(e, order).itemsize for e in before)

@@ -25,6 +25,7 @@ def make_settings(model: Path, data_dir: Path, **api) -> Settings:
     s.index.data_dir = data_dir
     s.auth.write_keys = [SecretStr(WRITE_KEY)]
     s.auth.read_keys = []
+    s.auth.max_failures = 1_000_000  # suites send wrong keys on purpose (limiter: test_hardening)
     for k, v in api.items():
         setattr(s.api, k, v)
     return s

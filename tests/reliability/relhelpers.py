@@ -35,6 +35,8 @@ def make_settings(model: Path, data_dir: Path, *, read_keys: bool = False) -> Se
     s.index.data_dir = data_dir
     s.auth.write_keys = [SecretStr(WRITE_KEY)]
     s.auth.read_keys = [SecretStr(READ_KEY)] if read_keys else []
+    # These suites send wrong keys by the thousand on purpose; test_hardening tests the limiter.
+    s.auth.max_failures = 1_000_000
     return s
 
 

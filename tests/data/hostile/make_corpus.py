@@ -94,6 +94,18 @@ def main() -> None:
         "wrong_shape.npy": (_npy(np.zeros((4, 5), "<f4")), None, "CorruptFile", "(4, 5) array"),
         "one_dim.npy": (_npy(np.zeros(12, "<f4")), None, "CorruptFile", "1-D array"),
         "int.npy": (_npy(np.zeros((4, 3), "<i4")), None, "CorruptFile", "int32 dtype"),
+        "list_rows_before_vertex.ply": (
+            _ply(
+                [
+                    "format binary_little_endian 1.0",
+                    "element face 5000",
+                    "property list uchar int idx",
+                    *(line.format(n=4) for line in XYZ_HEADER),
+                ],
+                b"\x00" * 5000 + np.zeros((4, 3), "<f4").tobytes(),
+            ),
+            None, "CorruptFile", "5,000 list rows before the vertices (plyfile's slow path)",
+        ),
         "truncated.npy": (
             _npy(np.zeros((4, 3), "<f4"))[:-5], None, "CorruptFile", "body 5 bytes short",
         ),
