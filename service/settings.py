@@ -57,6 +57,43 @@ class ApiSettings(BaseModel):
     worker_threads: int = Field(
         2, ge=1, le=256, description="Concurrent CPU-bound requests (about one per core)."
     )
+    # Admission control (service/api/admission.py): queries run in worker_threads slots with
+    # query_queue waiting; beyond that 503 + Retry-After at once, before the body is read.
+    # bench.load --overload, 16 clients on 2 workers: queue 1 gave accepted p99 303 ms (2.15x
+    # unloaded), queue 2 333 ms (2.37x), unbounded 1147 ms (8.2x), at the same throughput.
+    query_queue: int = Field(
+        1, ge=0, le=10_000, description="Queries that may wait for a worker; more get 503."
+    )
+    ingest_slots: int = Field(1, ge=1, le=256, description="Single-submap writes run at once.")
+    ingest_queue: int = Field(4, ge=0, le=10_000, description="Writes that may wait; more: 503.")
+    bulk_slots: int = Field(1, ge=1, le=16, description="Bulk ingests run at once (own thread).")
+    bulk_queue: int = Field(0, ge=0, le=100, description="Bulk ingests that may wait; more: 429.")
+    bulk_nice: int = Field(
+        10, ge=0, le=19, description="Nice value added to the bulk ingest thread (0: none)."
+    )
+    queue_timeout_s: float = Field(
+        10.0, gt=0, description="Longest wait in an admission queue before 503."
+    )
+    # Slow and too many clients (uvicorn + service/commands/serve.py + BodyTimeoutMiddleware).
+    max_connections: int = Field(
+        256,
+        ge=2,
+        le=100_000,
+        description="Open connections; at this many new requests get 503 (uvicorn "
+        "limit_concurrency) and further connections are answered 503 and closed at once.",
+    )
+    header_timeout_s: float = Field(
+        10.0,
+        gt=0,
+        description="Time from a connection's (or request's) first byte to its full headers.",
+    )
+    body_timeout_s: float = Field(
+        15.0, gt=0, description="Longest wait for the next request body chunk; then 408 and close."
+    )
+    keep_alive_timeout_s: int = Field(5, ge=1, le=3600, description="Idle keep-alive connections.")
+    max_header_bytes: int = Field(
+        16 * 1024, ge=1024, le=1 << 20, description="Request line + headers (h11's limit)."
+    )
 
 
 class AuthSettings(BaseModel):
@@ -66,6 +103,13 @@ class AuthSettings(BaseModel):
     read_keys: list[SecretStr] = Field(
         default_factory=list, description="Keys allowed to query. Empty: queries need no key."
     )
+    max_failures: int = Field(
+        20,
+        ge=1,
+        description="Wrong keys one client address may present per failure_window_s before "
+        "its requests to protected routes answer 429 (behind a proxy: the proxy's address).",
+    )
+    failure_window_s: float = Field(60.0, gt=0, description="Window of max_failures.")
 
 
 class Settings(BaseSettings):

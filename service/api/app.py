@@ -9,6 +9,7 @@ import anyio
 from fastapi import FastAPI
 
 from service import __version__
+from service.api.admission import AdmissionController, AdmissionMiddleware, BodyTimeoutMiddleware
 from service.api.errors import install_error_handlers
 from service.api.metrics import Metrics
 from service.api.middleware import (
@@ -52,6 +53,19 @@ def build_pipeline(settings: Settings):
     return Pipeline(engine, index, params, max_points=settings.api.max_points, seed=p.seed)
 
 
+def not_ready_reason(exc: BaseException) -> str:
+    """A reason code and a short message for anyone to read; paths and details go to the log."""
+    from service.errors import ManifestError, ModelMismatch
+
+    if isinstance(exc, ModelMismatch):
+        return "index-model-mismatch: the map was built by another model (run `pcan reindex`)"
+    if isinstance(exc, ManifestError):
+        return "model-invalid: the model or its manifest cannot be loaded (see the server log)"
+    if isinstance(exc, OSError | MemoryError):
+        return "storage-unavailable: the data directory cannot be opened (see the server log)"
+    return "load-failed: the model or the map index cannot be loaded (see the server log)"
+
+
 def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     """The app; the lifespan loads model + index unless a ready ``pipeline`` is given."""
     settings = settings or Settings()
@@ -60,6 +74,7 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         app.state.cpu_limiter = anyio.CapacityLimiter(settings.api.worker_threads)
+        app.state.admission = AdmissionController(settings.api, metrics)
         owned = None
         if app.state.pipeline is None:
             try:
@@ -67,13 +82,14 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
                 app.state.pipeline = owned
             except Exception as exc:  # keep serving /healthz and a 503 /readyz with the reason
                 log.exception("could not load model/index")
-                app.state.not_ready_reason = f"{type(exc).__name__}: {exc}"
+                app.state.not_ready_reason = not_ready_reason(exc)
         if app.state.pipeline is not None:
-            metrics.index_size.set(app.state.pipeline.index.stats()["size"])
             log.info("ready: settings %s", settings.public_dict())
         try:
             yield
         finally:
+            # a running bulk ingest commits before the index closes
+            await anyio.to_thread.run_sync(app.state.admission.close)
             if owned is not None:
                 owned.index.close()
 
@@ -85,6 +101,10 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.metrics = metrics
+    # Gauges read their value at scrape time: no hand-kept copies after each write.
+    metrics.index_size.set_function(
+        lambda: app.state.pipeline.index.size if app.state.pipeline is not None else 0
+    )
     app.state.pipeline = pipeline
     app.state.not_ready_reason = "starting: model and index not loaded yet"
     install_error_handlers(app)
@@ -93,6 +113,11 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     app.include_router(ops.router)
     # Outermost first: request id + metrics, the auth gate (before any body is read), the limit.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.api.max_body_bytes)
+    # after the auth gate, before any body is read: admit or shed, then time the body's chunks
+    app.add_middleware(
+        BodyTimeoutMiddleware, timeout_s=settings.api.body_timeout_s, metrics=metrics
+    )
+    app.add_middleware(AdmissionMiddleware)
     app.add_middleware(AuthGateMiddleware, auth=settings.auth)
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
     return app

@@ -37,6 +37,32 @@ class Metrics:
         self.index_size = Gauge("pcan_index_submaps", "Submaps in the map index.", registry=r)
         self.ingests = Counter("pcan_ingests_total", "Submaps ingested.", ["result"], registry=r)
         self.queries = Counter("pcan_queries_total", "Queries answered.", registry=r)
+        # admission control; label values are closed sets (service/api/admission.py)
+        self.admission_queued = Gauge(
+            "pcan_admission_queued", "Requests waiting for a slot.", ["kind"], registry=r
+        )
+        self.admission_running = Gauge(
+            "pcan_admission_running", "Requests (or their threads) holding a slot.", ["kind"],
+            registry=r,
+        )  # fmt: skip
+        self.admission_shed = Counter(
+            "pcan_admission_shed_total",
+            "Requests refused by admission control (503/429 with Retry-After).",
+            ["kind", "reason"],
+            registry=r,
+        )
+        self.work_cancelled = Counter(
+            "pcan_work_cancelled_total",
+            "Work stopped before a stage (deadline passed or client gone); stage: the one skipped.",
+            ["kind", "reason", "stage"],
+            registry=r,
+        )
+        self.slow_clients = Counter(
+            "pcan_slow_clients_total",
+            "Requests or connections closed as too slow (body/header/drain) or too many.",
+            ["reason"],
+            registry=r,
+        )
 
     def observe_stages(self, timings_ms: dict[str, float]) -> None:
         """Record one request's stage timings."""

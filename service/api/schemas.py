@@ -78,12 +78,24 @@ class BulkItemResult(BaseModel):
     id: str | None
     status: int
     detail: str | None = None
+    member: str | None = Field(None, description="The archive member the CSV row used.")
+    line: int | None = Field(None, description="The row's line in the locations CSV.")
 
 
 class BulkAnswer(BaseModel):
     created: int
     failed: int
-    results: list[BulkItemResult]
+    rows: int = Field(0, description="Data rows of the locations CSV.")
+    failed_by_status: dict[str, int] = Field(
+        default_factory=dict, description="Failed rows counted by status code."
+    )
+    results: list[BulkItemResult] = Field(
+        description="Failures first (at most 100), then at most 100 created ids; the counts "
+        "above are complete."
+    )
+    results_truncated: bool = Field(
+        False, description="true: some rows are counted above but not listed in results."
+    )
 
 
 class Info(BaseModel):

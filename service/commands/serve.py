@@ -26,6 +26,116 @@ def _demo_key(data_dir: Path) -> str:
     return key
 
 
+_REFUSED = (
+    b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: text/plain; charset=utf-8\r\n"
+    b"content-length: 20\r\nretry-after: 1\r\nconnection: close\r\n\r\ntoo many connections"
+)
+_HEADER_TIMEOUT = (
+    b"HTTP/1.1 408 Request Timeout\r\ncontent-type: text/plain; charset=utf-8\r\n"
+    b"content-length: 24\r\nconnection: close\r\n\r\nrequest headers too slow"
+)
+
+
+def guarded_h11_protocol(api, metrics=None):
+    """uvicorn's h11 protocol plus what uvicorn lacks against slow and too many clients.
+
+    uvicorn has no header-read timeout (its only timer is keep-alive, armed after a response),
+    and ``limit_concurrency`` answers 503 only once a request's headers are complete, so a
+    connection that never finishes its headers is held forever. This subclass
+
+    - answers 503 and closes a connection at once when more than ``max_connections`` are open;
+    - answers 408 and closes when a request's headers are not complete ``header_timeout_s``
+      after the connection opened (first request) or the request's first byte (keep-alive);
+    - closes a connection still sending the rest of a body the app did not read (a shed or
+      refused request) when ``body_timeout_s`` passes without data.
+
+    Built on uvicorn internals (``H11Protocol.conn``, ``connections``); tested in
+    tests/reliability/test_overload.py.
+    """
+    import h11
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    header_s, drain_s, max_conns = api.header_timeout_s, api.body_timeout_s, api.max_connections
+
+    def count(reason: str) -> None:
+        if metrics is not None:
+            metrics.slow_clients.labels(reason=reason).inc()
+
+    class GuardedH11Protocol(H11Protocol):
+        _guard = None  # the running timer (asyncio.TimerHandle)
+        _guard_kind = ""
+
+        def _arm(self, kind: str, seconds: float) -> None:
+            self._disarm()
+            self._guard_kind = kind
+            self._guard = self.loop.call_later(seconds, self._expire)
+
+        def _disarm(self) -> None:
+            if self._guard is not None:
+                self._guard.cancel()
+                self._guard = None
+
+        def _expire(self) -> None:
+            self._guard = None
+            if self.transport.is_closing():
+                return
+            count(self._guard_kind)
+            if self._guard_kind == "header_timeout" and self.conn.our_state is h11.IDLE:
+                self.transport.write(_HEADER_TIMEOUT)
+            self.transport.close()
+
+        def connection_made(self, transport) -> None:
+            super().connection_made(transport)
+            if len(self.connections) > max_conns:
+                count("max_connections")
+                transport.write(_REFUSED)
+                transport.close()
+                return
+            self._arm("header_timeout", header_s)
+
+        def data_received(self, data: bytes) -> None:
+            starting = self.conn.their_state is h11.IDLE and not self.conn.trailing_data[0]
+            if starting and self._guard is None:
+                self._arm("header_timeout", header_s)  # a keep-alive request begins
+            super().data_received(data)
+            if self.transport.is_closing():
+                self._disarm()
+                return
+            theirs, ours = self.conn.their_state, self.conn.our_state
+            if theirs is h11.IDLE and self.conn.trailing_data[0]:
+                return  # headers still incomplete: the header deadline keeps running
+            if theirs is h11.SEND_BODY and ours in (h11.DONE, h11.MUST_CLOSE):
+                self._arm("drain_timeout", drain_s)  # answered; the rest is discarded
+            else:
+                self._disarm()  # headers complete: the app (and its body timeout) takes over
+
+        def on_response_complete(self) -> None:
+            super().on_response_complete()
+            if self.transport.is_closing() or self._guard is not None:
+                return
+            theirs = self.conn.their_state
+            if theirs is h11.IDLE and self.conn.trailing_data[0]:
+                self._arm("header_timeout", header_s)  # a pipelined request's partial headers
+            elif theirs is h11.SEND_BODY:
+                self._arm("drain_timeout", drain_s)  # answered before its body was read
+
+        def connection_lost(self, exc) -> None:
+            self._disarm()
+            super().connection_lost(exc)
+
+    return GuardedH11Protocol
+
+
+def uvicorn_options(api, metrics=None) -> dict:
+    """uvicorn settings against slow and too many clients (README: "Behind a reverse proxy")."""
+    return {
+        "http": guarded_h11_protocol(api, metrics),
+        "limit_concurrency": api.max_connections,
+        "timeout_keep_alive": api.keep_alive_timeout_s,
+        "h11_max_incomplete_event_size": api.max_header_bytes,
+    }
+
+
 def register(app: typer.Typer) -> None:
     @app.command("serve")
     def serve(
@@ -85,13 +195,16 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"demo map built: {counts}")
             typer.echo(f"demo map: {pipeline.index.count()} submaps in {settings.index.data_dir}")
         typer.echo(f"serving on http://{settings.api.host}:{settings.api.port}  (docs at /docs)")
+        app = create_app(settings, pipeline=pipeline)
+        api = settings.api
         uvicorn.run(
-            create_app(settings, pipeline=pipeline),
-            host=settings.api.host,
-            port=settings.api.port,
+            app,
+            host=api.host,
+            port=api.port,
             log_level=settings.log_level.lower(),
             log_config=None,
             timeout_graceful_shutdown=5,
+            **uvicorn_options(api, app.state.metrics),
         )
 
     @app.command("openapi")

@@ -14,6 +14,7 @@ import secrets
 import sqlite3
 import threading
 import time
+import unicodedata
 import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -24,15 +25,41 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from service.errors import AlreadyExists, InvalidInput, ModelMismatch, NotFound
+from service.errors import (
+    AlreadyExists,
+    InvalidInput,
+    ModelMismatch,
+    NotFound,
+    StorageUnavailable,
+)
 
 log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
-MAX_ID_LEN = 256
+# One set of limits for every write path (the HTTP routes check the same ones).
+MAX_ID_LEN = 128
 MAX_TAGS = 64
+MAX_TAG_KEY_LEN = 128
 MAX_TAG_LEN = 1024
+MAX_TEXT_LEN = 256  # run and timestamp
 _IN_CHUNK = 500  # ids per "IN (...)" query, well under SQLite's variable limit
+
+# SQLite result codes that mean the storage failed, not the request or the code: the API answers
+# 503 storage-unavailable for them. The reasons are short and name no path (the log has those).
+_STORAGE_FAILURES = {
+    sqlite3.SQLITE_READONLY: "the database is read-only",
+    sqlite3.SQLITE_FULL: "the disk is full",
+    sqlite3.SQLITE_IOERR: "disk I/O error",
+    sqlite3.SQLITE_BUSY: "the database stayed locked by another writer",
+    sqlite3.SQLITE_LOCKED: "the database is locked",
+    sqlite3.SQLITE_CANTOPEN: "the database file cannot be opened",
+    sqlite3.SQLITE_PERM: "permission denied",
+    sqlite3.SQLITE_CORRUPT: "the database file is corrupt",
+    sqlite3.SQLITE_NOTADB: "the database file is not a database",
+    sqlite3.SQLITE_PROTOCOL: "database locking failed",
+}
+_BUSY_TIMEOUT_MS = 30_000
+_PROBE_BUSY_TIMEOUT_MS = 200  # a readiness probe must not wait out another writer
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (
@@ -130,9 +157,15 @@ class Catalog:
         self._lock = threading.RLock()  # guards the writer connection
         self._local = threading.local()
         self._readers: list[sqlite3.Connection] = []
+        # why the last write transaction failed for a storage reason; None once one commits again
+        self.write_error: str | None = None
+        self.write_error_at = 0.0  # time.monotonic() of that failure
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._conn: sqlite3.Connection | None = sqlite3.connect(
-            str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
+            str(self.path),
+            isolation_level=None,
+            check_same_thread=False,
+            timeout=_BUSY_TIMEOUT_MS / 1000,
         )
         self._conn.execute("PRAGMA journal_mode=WAL")
         self._conn.execute("PRAGMA synchronous=FULL")
@@ -206,22 +239,88 @@ class Catalog:
     def _read(self) -> Iterator[sqlite3.Cursor]:
         if self._conn is None:
             raise RuntimeError(f"catalog {self.path} is closed")
-        yield self._reader().cursor()
+        try:
+            yield self._reader().cursor()
+        except sqlite3.Error as exc:
+            reason = self._storage_reason(exc, "read")
+            if reason is None:
+                raise
+            raise StorageUnavailable(f"the map catalog cannot be read: {reason}") from exc
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Cursor]:
-        """One IMMEDIATE transaction: committed on success, rolled back on any exception."""
+        """One IMMEDIATE transaction: committed on success, rolled back on any exception.
+
+        Storage failures (read-only, disk full, I/O error, lock timeout), at BEGIN, in a statement
+        or at COMMIT, raise StorageUnavailable; nothing of the transaction is then stored.
+        """
         with self._lock:
-            if self._conn is None:
+            conn = self._conn
+            if conn is None:
                 raise RuntimeError(f"catalog {self.path} is closed")
-            cur = self._conn.cursor()
-            cur.execute("BEGIN IMMEDIATE")
             try:
-                yield cur
-            except BaseException:
-                cur.execute("ROLLBACK")
-                raise
-            cur.execute("COMMIT")
+                cur = conn.cursor()
+                cur.execute("BEGIN IMMEDIATE")
+                try:
+                    yield cur
+                    cur.execute("COMMIT")  # inside the try: a failed COMMIT is rolled back too
+                except BaseException:
+                    self._rollback(conn)
+                    raise
+            except sqlite3.Error as exc:
+                reason = self._storage_reason(exc, "write")
+                if reason is None:
+                    raise
+                self.write_error, self.write_error_at = reason, time.monotonic()
+                raise StorageUnavailable(
+                    f"the map catalog cannot be written: {reason}; reads still work, "
+                    "retry the write later"
+                ) from exc
+            self.write_error = None
+
+    @staticmethod
+    def _rollback(conn: sqlite3.Connection) -> None:
+        """Roll back what is still open, keeping the original error in flight."""
+        # SQLite rolls back by itself after some failures (disk full, I/O error): a second
+        # ROLLBACK would then raise "no transaction is active" and hide the real cause.
+        if not conn.in_transaction:
+            return
+        try:
+            conn.execute("ROLLBACK")
+        except sqlite3.Error:
+            log.exception("rollback failed")
+
+    def _storage_reason(self, exc: sqlite3.Error, what: str) -> str | None:
+        """Short reason of an SQLite storage failure (logged with the path), None for others."""
+        code = getattr(exc, "sqlite_errorcode", None)
+        reason = None if code is None else _STORAGE_FAILURES.get(code & 0xFF)
+        if reason is not None:
+            name = getattr(exc, "sqlite_errorname", code)
+            log.error("catalog %s failed on %s: %s (%s)", what, self.path, exc, name)
+        return reason
+
+    def probe_write(self) -> bool:
+        """Try a tiny write transaction; True (and ``write_error`` cleared) if writes work again.
+
+        Meant for readiness checks: it neither waits for a writer of this process nor long for
+        another process's, and changes only a meta row (no change-log entry).
+        """
+        conn = self._conn
+        if conn is None or not self._lock.acquire(blocking=False):
+            return self.write_error is None
+        try:
+            conn.execute(f"PRAGMA busy_timeout={_PROBE_BUSY_TIMEOUT_MS}")
+            try:
+                with self._write() as cur:
+                    now = repr(time.time())
+                    cur.execute("INSERT OR REPLACE INTO meta VALUES ('write_probe', ?)", (now,))
+            finally:
+                conn.execute(f"PRAGMA busy_timeout={_BUSY_TIMEOUT_MS}")
+        except StorageUnavailable:
+            return False
+        finally:
+            self._lock.release()
+        return True
 
     # --- writes -----------------------------------------------------------------------------------
     def put(
@@ -590,16 +689,19 @@ class Catalog:
         desc = None
         if len(row) > 13:
             desc = np.frombuffer(row[13], dtype=np.float32).copy()
+        tags = json.loads(row[8])
         return SubmapRecord(
-            id=row[1],
+            id=renderable(row[1]),
             int_id=int(row[0]),
             northing=row[2],
             easting=row[3],
             lat=row[4],
             lon=row[5],
-            run=row[6],
-            timestamp=row[7],
-            tags=json.loads(row[8]),
+            run=None if row[6] is None else renderable(row[6]),
+            timestamp=None if row[7] is None else renderable(row[7]),
+            tags={renderable(str(k)): renderable(str(v)) for k, v in tags.items()}
+            if isinstance(tags, dict)
+            else {},
             model_sha=row[9],
             created_at=float(row[10]),
             updated_at=float(row[11]),
@@ -662,10 +764,8 @@ class Catalog:
             raise InvalidInput("lat must be in [-90, 90] and lon in [-180, 180]", field="lat")
         for key in ("run", "timestamp"):
             value = item.get(key)
-            if value is not None and (not isinstance(value, str) or len(value) > MAX_TAG_LEN):
-                raise InvalidInput(f"{key} must be a string of <= {MAX_TAG_LEN} chars", field=key)
-            r[key] = value
-        r["tags"] = _check_tags(item.get("tags"))
+            r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
+        r["tags"] = check_tags(item.get("tags"))
         r["cloud"] = _check_cloud(item.get("cloud"))
         return r
 
@@ -677,7 +777,37 @@ def _check_id(value: Any) -> str:
         raise InvalidInput(
             "id must not contain control characters or surrounding whitespace", field="id"
         )
+    return check_text(value, "id", MAX_ID_LEN)
+
+
+def check_text(value: Any, name: str, max_len: int, *, min_len: int = 0) -> str:
+    """A string the API can always render: Unicode scalar values only, no control characters.
+
+    A lone surrogate (valid in JSON, ``"\\ud800"``) cannot be encoded as UTF-8; stored, it would
+    make every later read of the record fail, so it is refused here, before anything is written.
+    """
+    if not isinstance(value, str):
+        raise InvalidInput(f"{name} must be a string", field=name)
+    if not min_len <= len(value) <= max_len:
+        raise InvalidInput(f"{name} must be {min_len}..{max_len} characters", field=name)
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InvalidInput(
+            f"{name} must be valid Unicode (no lone surrogates)", field=name
+        ) from None
+    if any(unicodedata.category(c) == "Cc" for c in value):
+        raise InvalidInput(f"{name} must not contain control characters", field=name)
     return value
+
+
+def renderable(value: str) -> str:
+    """Lone surrogates of rows written before validation existed -> U+FFFD, so reads never fail."""
+    try:
+        value.encode("utf-8")
+        return value
+    except UnicodeEncodeError:
+        return value.encode("utf-16", "surrogatepass").decode("utf-16", "replace")
 
 
 def _check_float(value: Any, name: str) -> float | None:
@@ -694,7 +824,8 @@ def _check_float(value: Any, name: str) -> float | None:
     return out
 
 
-def _check_tags(value: Any) -> dict[str, str]:
+def check_tags(value: Any) -> dict[str, str]:
+    """A flat string -> string map within the limits, every string renderable."""
     if value is None:
         return {}
     if not isinstance(value, dict) or len(value) > MAX_TAGS:
@@ -702,8 +833,8 @@ def _check_tags(value: Any) -> dict[str, str]:
     for k, v in value.items():
         if not isinstance(k, str) or not isinstance(v, str):
             raise InvalidInput("tags must map strings to strings", field="tags")
-        if not k or len(k) > MAX_TAG_LEN or len(v) > MAX_TAG_LEN:
-            raise InvalidInput(f"tag keys/values must be 1..{MAX_TAG_LEN} chars", field="tags")
+        check_text(k, "tags", MAX_TAG_KEY_LEN, min_len=1)
+        check_text(v, "tags", MAX_TAG_LEN)
     return dict(value)
 
 

@@ -15,6 +15,7 @@ import logging
 import os
 import re
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -22,15 +23,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from service.errors import InvalidInput, ModelMismatch, NotReady
+from service.errors import InvalidInput, ModelMismatch, NotReady, StorageUnavailable
 from service.index.catalog import Catalog, SubmapRecord
-from service.index.store import CheckpointError, VectorStore
+from service.index.store import CheckpointError, VectorStore, fsync_dir
 
 log = logging.getLogger(__name__)
 
 CATALOG_FILE = "catalog.sqlite3"
 CHECKPOINT_FILE = "vectors.faiss"
 _TMP_RE = re.compile(re.escape(CHECKPOINT_FILE) + r"\.tmp-(\d+)-[0-9a-f]+$")
+CHECKPOINT_RETRY_S = 30.0  # after a failed automatic checkpoint, wait this long before the next
+WRITE_PROBE_INTERVAL_S = 5.0  # write_health() re-tests a failing catalog at most this often
 
 Match = tuple[SubmapRecord, float]
 
@@ -75,6 +78,11 @@ class MapIndex:
         self._since_checkpoint = 0
         self.reindex_skipped: list[str] = []  # ids the last reindex could not recompute
         self.opened_from: str | None = None  # "checkpoint", "checkpoint+replay" or "rebuild"
+        self.checkpoint_set_aside: Path | None = None  # where an unreadable checkpoint went
+        self.write_probe_interval_s = WRITE_PROBE_INTERVAL_S
+        self._checkpoint_error: str | None = None  # why the last checkpoint failed, if it did
+        self._checkpoint_retry_at = 0.0  # time.monotonic() before which no automatic retry
+        self._last_probe = 0.0
 
     @property
     def catalog_path(self) -> Path:
@@ -110,7 +118,10 @@ class MapIndex:
                 self._rebuild(catalog)
                 self.opened_from = "rebuild"
                 if catalog.count():
-                    self.checkpoint()
+                    try:
+                        self.checkpoint()
+                    except StorageUnavailable as exc:  # serve anyway: the checkpoint is derived
+                        log.warning("no checkpoint after the rebuild: %s", exc.detail)
             log.info(
                 "map index open: %d submaps, %s store, generation %d, model %s",
                 self._require_store().ntotal,
@@ -162,19 +173,22 @@ class MapIndex:
             if m and _pid_alive(int(m.group(1))) and int(m.group(1)) != os.getpid():
                 continue
             log.info("removing stale checkpoint temp file %s", path)
-            path.unlink(missing_ok=True)
+            try:
+                path.unlink(missing_ok=True)
+            except OSError as exc:  # a directory of that name, a read-only dir: not fatal
+                log.warning("cannot remove %s: %s", path, exc)
 
     def _load_checkpoint(self, catalog: Catalog) -> bool:
         """Adopt the checkpoint when it belongs to this catalog and can be replayed forward."""
         path = self.checkpoint_path
-        if not path.exists():
+        if not os.path.lexists(path):
             log.info("no checkpoint at %s: rebuilding the vector store from SQLite", path)
             return False
         args = {k: v for k, v in self._store_args.items() if k not in ("hnsw_m", "threads")}
         try:
             store, gen = VectorStore.load(path, threads=self.threads, **args)
         except CheckpointError as exc:
-            log.warning("ignoring checkpoint: %s", exc)
+            self._set_aside(path, exc)
             return False
         catalog_gen = catalog.generation()
         reason = None
@@ -207,6 +221,29 @@ class MapIndex:
         self.opened_from = "checkpoint+replay" if replayed else "checkpoint"
         log.info("loaded checkpoint at generation %d, replayed %d changes", gen, replayed)
         return True
+
+    def _set_aside(self, path: Path, exc: CheckpointError) -> None:
+        """Move an unreadable checkpoint out of the way (kept for a post-mortem), never fail."""
+        # Renamed, not deleted or overwritten in place: a directory or FIFO there would also make
+        # every later checkpoint fail, and the bytes may tell what went wrong.
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        dest = path.with_name(f"{path.name}.corrupt-{stamp}")
+        n = 1
+        while os.path.lexists(dest):
+            dest = path.with_name(f"{path.name}.corrupt-{stamp}-{n}")
+            n += 1
+        try:
+            os.rename(path, dest)
+        except OSError as err:
+            log.error("unreadable checkpoint (%s) cannot be moved aside: %s", exc, err)
+            return
+        fsync_dir(path.parent)
+        self.checkpoint_set_aside = dest
+        log.warning(
+            "unreadable checkpoint (%s): moved to %s, rebuilding the vector store from SQLite",
+            exc,
+            dest.name,
+        )
 
     def _rebuild(self, catalog: Catalog) -> None:
         """Build the store from every descriptor in the catalog."""
@@ -263,10 +300,17 @@ class MapIndex:
             log.exception("vector store update failed after commit (will be replayed)")
             return
         if 0 < self.checkpoint_every <= self._since_checkpoint:
+            if time.monotonic() < self._checkpoint_retry_at:
+                return  # the last one failed: do not rewrite the whole index on every write
             try:
                 self.checkpoint()
-            except Exception:
-                log.exception("checkpoint failed; the next start replays SQLite")
+            except Exception as exc:
+                # the write is committed and must answer success; the next start replays SQLite
+                self._checkpoint_retry_at = time.monotonic() + CHECKPOINT_RETRY_S
+                if isinstance(exc, StorageUnavailable):
+                    log.warning("checkpoint failed (%s); the next start replays SQLite", exc)
+                else:
+                    log.exception("checkpoint failed; the next start replays SQLite")
 
     def checkpoint(self) -> None:
         """Write the store atomically with the catalog generation it reflects."""
@@ -275,11 +319,41 @@ class MapIndex:
             self._sync_locked()
             catalog = self.catalog
             store.extra = {"catalog_uuid": catalog.uuid, "model_sha": self.model_sha}
-            store.save(self.checkpoint_path, generation=self._applied_gen)
+            try:
+                store.save(self.checkpoint_path, generation=self._applied_gen)
+            except OSError as exc:
+                reason = exc.strerror or type(exc).__name__  # no path: it may reach an answer
+                self._checkpoint_error = reason
+                log.error("cannot write checkpoint %s: %s", self.checkpoint_path, exc)
+                raise StorageUnavailable(
+                    f"the index checkpoint cannot be written: {reason}"
+                ) from exc
+            self._checkpoint_error = None
             self._checkpoint_gen = self._applied_gen
             self._since_checkpoint = 0
             catalog.prune_changes(self._applied_gen)
             log.debug("checkpoint written at generation %d", self._applied_gen)
+
+    def write_health(self) -> tuple[bool, str | None]:
+        """(True, None) while the data dir takes writes, else (False, a short reason).
+
+        Catalog writes failing for a storage reason come first; then failing checkpoints (writes
+        still work, but a restart replays more). ``write_probe_interval_s`` after the last failed
+        write (and after the last probe) a tiny write re-tests the catalog, so this clears once
+        the fault is gone even if no client writes; any later failing write sets it again.
+        """
+        catalog = self._catalog
+        if catalog is not None and catalog.write_error is not None:
+            now = time.monotonic()
+            if now - max(catalog.write_error_at, self._last_probe) >= self.write_probe_interval_s:
+                self._last_probe = now
+                catalog.probe_write()
+            error = catalog.write_error
+            if error is not None:
+                return False, f"storage-unavailable: writes are failing ({error})"
+        if self._checkpoint_error is not None:
+            return False, f"checkpoint-failing: index checkpoints fail ({self._checkpoint_error})"
+        return True, None
 
     # --- mutations --------------------------------------------------------------------------------
     def add(
@@ -397,6 +471,12 @@ class MapIndex:
             out.append([(records[i], d) for d, i in pairs if i in records])
         return out
 
+    @property
+    def size(self) -> int:
+        """Vectors in the store (no I/O: safe for metrics and after a committed write)."""
+        store = self._store
+        return store.ntotal if store is not None else 0
+
     def stats(self) -> dict[str, Any]:
         """Size, backend, generations and model of the index."""
         catalog = self.catalog
@@ -414,6 +494,8 @@ class MapIndex:
             "model_shas": catalog.model_shas(),
             "open": store is not None,
             "opened_from": self.opened_from,
+            "write_error": catalog.write_error,
+            "checkpoint_error": self._checkpoint_error,
         }
 
     # --- reindex ----------------------------------------------------------------------------------

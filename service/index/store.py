@@ -15,6 +15,7 @@ import json
 import logging
 import os
 import secrets
+import stat
 import struct
 import threading
 import zlib
@@ -35,6 +36,12 @@ KINDS = ("flat", "hnsw")
 _MAGIC = b"PCANVS\x00\x01"
 _PREFIX = struct.Struct("<8sQQI")  # magic, header length, payload length, payload crc32
 FORMAT_VERSION = 1
+# Bounds a checkpoint's header must respect before anything it claims is believed or allocated.
+MAX_HEADER_BYTES = 256 << 20  # tombstones of a ~10^8-vector HNSW graph fit
+_MAX_DIM = 1 << 16
+_MAX_PARAM = 1 << 20  # hnsw_m, ef_search, ef_construction
+_MAX_INT64 = (1 << 63) - 1
+_CHUNK = 1 << 20
 
 
 class CheckpointError(Exception):
@@ -364,6 +371,8 @@ class VectorStore:
                     "extra": self.extra,
                 }
                 raw = json.dumps(header).encode()
+                if len(raw) > MAX_HEADER_BYTES:  # load would refuse it: fail here, not at start-up
+                    raise ValueError(f"checkpoint header of {len(raw)} bytes is too large")
                 f.write(_PREFIX.pack(_MAGIC, len(raw), 0, 0) + raw)
                 sink = _CrcWriter(f)
                 writer = faiss.PyCallbackIOWriter(sink.write)
@@ -383,46 +392,145 @@ class VectorStore:
     def load(
         cls, path: str | Path, *, threads: int = 1, **overrides: Any
     ) -> tuple[VectorStore, int]:
-        """Read a checkpoint written by ``save``: (store, generation); CheckpointError if bad."""
+        """Read a checkpoint written by ``save``: (store, generation); CheckpointError if bad.
+
+        The file is untrusted input: only a regular file is read (a FIFO or a device would block
+        or never end), every header field is type- and range-checked, lengths must add up to the
+        file size and the payload checksum is verified before faiss parses a byte of it. Any
+        failure at all is a CheckpointError: the checkpoint is derived, the caller rebuilds.
+        """
         path = Path(path)
         try:
-            with open(path, "rb") as f:
-                magic, hlen, plen, crc = _PREFIX.unpack(_read_exact(f, _PREFIX.size))
-                if magic != _MAGIC:
-                    raise CheckpointError(f"{path}: not a vector store checkpoint")
-                header = json.loads(_read_exact(f, hlen))
-                if header.get("format_version") != FORMAT_VERSION:
-                    version = header.get("format_version")
-                    raise CheckpointError(f"{path}: unsupported format version {version}")
-                source = _CrcReader(f, plen)
-                reader = faiss.PyCallbackIOReader(source.read)
-                index = faiss.read_index(reader)
-                del reader
-                if source.length != plen or source.crc != crc or f.read(1):
-                    raise CheckpointError(f"{path}: checksum mismatch (corrupt checkpoint)")
+            return cls._load(path, threads, overrides)
         except CheckpointError:
             raise
-        except (OSError, ValueError, RuntimeError, struct.error, KeyError) as exc:
-            raise CheckpointError(f"{path}: unreadable checkpoint ({exc})") from exc
+        except Exception as exc:  # MemoryError, faiss RuntimeError, ...: all mean "unreadable"
+            raise CheckpointError(
+                f"{path}: unreadable checkpoint ({type(exc).__name__}: {exc})"
+            ) from exc
+
+    @classmethod
+    def _load(cls, path: Path, threads: int, overrides: dict[str, Any]) -> tuple[VectorStore, int]:
+        with _open_regular(path) as f:
+            size = os.fstat(f.fileno()).st_size
+            magic, hlen, plen, crc = _PREFIX.unpack(_read_exact(f, _PREFIX.size))
+            if magic != _MAGIC:
+                raise CheckpointError(f"{path}: not a vector store checkpoint")
+            if hlen > MAX_HEADER_BYTES or _PREFIX.size + hlen + plen != size:
+                raise CheckpointError(
+                    f"{path}: header ({hlen}) and payload ({plen}) lengths do not add up to the "
+                    f"file size ({size})"
+                )
+            header = _check_header(json.loads(_read_exact(f, hlen)), path)
+            start = f.tell()
+            if _crc_of(f, plen) != crc:
+                raise CheckpointError(f"{path}: checksum mismatch (corrupt checkpoint)")
+            f.seek(start)
+            source = _LimitedReader(f, plen)  # faiss must not read past the payload
+            reader = faiss.PyCallbackIOReader(source.read)
+            index = faiss.read_index(reader)
+            del reader
+            if source.length != plen:
+                raise CheckpointError(f"{path}: payload length does not match the index")
         params = {
             "hnsw_m": header["hnsw_m"],
             "ef_search": header["ef_search"],
             "ef_construction": header["ef_construction"],
             **overrides,
         }
-        store = cls(int(header["dim"]), header["kind"], threads=threads, **params)
+        store = cls(header["dim"], header["kind"], threads=threads, **params)
+        inner_type = faiss.IndexFlat if store.kind == "flat" else faiss.IndexHNSWFlat
+        inner = faiss.downcast_index(index.index) if isinstance(index, faiss.IndexIDMap2) else None
         if (
-            not isinstance(index, faiss.IndexIDMap2)
+            not isinstance(inner, inner_type)
+            or inner.metric_type != faiss.METRIC_INNER_PRODUCT
             or index.d != store.dim
-            or index.ntotal - len(header["tombstones"]) != header["ntotal"]
+        ):
+            raise CheckpointError(f"{path}: index does not match its header")
+        ids = np.sort(faiss.vector_to_array(index.id_map).astype(np.int64, copy=False))
+        tombstones = np.unique(np.asarray(header["tombstones"], dtype=np.int64))
+        if (
+            len(ids) != index.ntotal
+            or (len(ids) > 1 and (ids[1:] == ids[:-1]).any())  # duplicate ids
+            or (store.kind == "flat" and len(tombstones))  # flat removes for real
+            or not _sorted_contains(ids, tombstones).all()
+            or index.ntotal - len(tombstones) != header["ntotal"]
         ):
             raise CheckpointError(f"{path}: index does not match its header")
         if store.kind == "hnsw":
-            faiss.downcast_index(index.index).hnsw.efSearch = store.ef_search
+            inner.hnsw.efSearch = store.ef_search
         store._index = index
-        store._tombstones = {int(i) for i in header["tombstones"]}
-        store.extra = dict(header.get("extra") or {})
-        return store, int(header["generation"])
+        store._ids_cache = ids
+        store._tombstones = set(tombstones.tolist())
+        store.extra = header["extra"]
+        return store, header["generation"]
+
+
+def _open_regular(path: Path) -> BinaryIO:
+    """Open ``path`` for reading only if it is a regular file (never blocks on a FIFO)."""
+    # O_NONBLOCK: opening a FIFO without a writer returns at once instead of hanging start-up
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise CheckpointError(f"{path}: not a regular file")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _check_header(header: Any, path: Path) -> dict[str, Any]:
+    """The checkpoint header with every field type- and range-checked; CheckpointError if not."""
+
+    def bad(what: str) -> CheckpointError:
+        return CheckpointError(f"{path}: bad checkpoint header ({what})")
+
+    def integer(name: str, lo: int, hi: int) -> int:
+        value = header.get(name)
+        # bool is an int subclass: true/false are not sizes
+        if type(value) is not int or not lo <= value <= hi:
+            raise bad(f"{name} must be an integer in [{lo}, {hi}], got {value!r:.40}")
+        return value
+
+    if not isinstance(header, dict):
+        raise bad(f"a JSON object was expected, got {type(header).__name__}")
+    if header.get("format_version") != FORMAT_VERSION:
+        version = header.get("format_version")
+        raise CheckpointError(f"{path}: unsupported format version {version!r:.40}")
+    kind = header.get("kind")
+    if kind not in KINDS:
+        raise bad(f"kind must be one of {KINDS}, got {kind!r:.40}")
+    out: dict[str, Any] = {"kind": kind}
+    out["dim"] = integer("dim", 1, _MAX_DIM)
+    for name in ("hnsw_m", "ef_search", "ef_construction"):
+        out[name] = integer(name, 1, _MAX_PARAM)
+    out["generation"] = integer("generation", 0, _MAX_INT64)
+    out["ntotal"] = integer("ntotal", 0, _MAX_INT64)
+    tombstones = header.get("tombstones")
+    if not isinstance(tombstones, list) or not all(
+        type(t) is int and 0 <= t <= _MAX_INT64 for t in tombstones
+    ):
+        raise bad("tombstones must be a list of non-negative integers")
+    out["tombstones"] = tombstones
+    extra = header.get("extra")
+    extra = {} if extra is None else extra
+    if not isinstance(extra, dict):
+        raise bad("extra must be an object")
+    out["extra"] = dict(extra)
+    return out
+
+
+def _crc_of(f: BinaryIO, n: int) -> int:
+    """crc32 of the next ``n`` bytes of ``f``, read in chunks; CheckpointError if fewer."""
+    crc, left = 0, n
+    while left:
+        data = f.read(min(left, _CHUNK))
+        if not data:
+            raise CheckpointError(f"truncated checkpoint ({n - left} of {n} payload bytes)")
+        crc = zlib.crc32(data, crc)
+        left -= len(data)
+    return crc
 
 
 class _CrcWriter:
@@ -440,19 +548,17 @@ class _CrcWriter:
         return len(data)
 
 
-class _CrcReader:
-    """File source limited to the payload that counts and checksums what faiss reads."""
+class _LimitedReader:
+    """File source limited to the payload that counts what faiss reads (crc checked before)."""
 
     def __init__(self, f: BinaryIO, limit: int) -> None:
         self.f = f
         self.limit = limit
         self.length = 0
-        self.crc = 0
 
     def read(self, n: int) -> bytes:
         data = self.f.read(min(n, self.limit - self.length))
         self.length += len(data)
-        self.crc = zlib.crc32(data, self.crc)
         return data
 
 

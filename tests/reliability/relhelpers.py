@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import os
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from hypothesis import strategies as st
 from pydantic import SecretStr
 
 from service.pointcloud.formats import to_bytes
@@ -60,3 +62,38 @@ def route_kind(method: str, path: str) -> str:
     if path.startswith("/v1/query") or path.startswith("/v1/submaps") or path == "/v1/info":
         return "read"
     return "open"
+
+
+# --- hostile metadata (issue 11: one write must never break later reads) ---------------------
+HOSTILE_TAGS = {
+    "lone surrogate": '{"a": "\\ud800"}',
+    "lone low surrogate key": '{"\\udfff": "v"}',
+    "nested 1000 deep": '{"a": ' + "{" * 1000 + "}" * 1000 + "}",
+    "list nested 100k deep": "[" * 100_000 + "]" * 100_000,
+    "object nested 50k deep": '{"a":' * 50_000 + "1" + "}" * 50_000,
+    "huge integer": '{"a": ' + "9" * 5000 + "}",
+    "NUL in value": '{"a": "x\\u0000y"}',
+    "escape in key": '{"\\u001b[31m": "red"}',
+    "newline in value": '{"a": "line\\nbreak"}',
+    "non-string value": '{"a": 1}',
+    "nested value": '{"a": {"b": "c"}}',
+    "list": '["a"]',
+    "empty key": '{"": "v"}',
+    "long key": json.dumps({"k" * 129: "v"}),
+    "long value": json.dumps({"k": "v" * 1025}),
+    "65 tags": json.dumps({f"k{i}": "v" for i in range(65)}),
+    "over the byte limit": json.dumps({"k": "v"}) + " " * 300_000,
+    "not json": "{a: b}",
+}
+
+
+# Any code point, surrogates and controls included; keys and values of any length near the limits.
+ANY_CHAR = st.characters(min_codepoint=0, max_codepoint=0x10FFFF, exclude_categories=())
+TEXT = st.text(ANY_CHAR, max_size=40) | st.text(st.sampled_from("ab\ud800\x00 é"), max_size=4)
+TAGS = st.dictionaries(TEXT, TEXT, max_size=6) | st.dictionaries(
+    TEXT, st.recursive(TEXT, lambda c: st.lists(c) | st.dictionaries(TEXT, c), max_leaves=5)
+)
+
+
+# What the fuzzers send as the ``tags`` form field: the red team's shapes and generated objects.
+TAGS_FIELD = st.sampled_from(list(HOSTILE_TAGS.values())) | st.builds(json.dumps, TAGS)

@@ -22,10 +22,12 @@ from pathlib import Path
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from hypothesis.errors import Unsatisfiable
 from relhelpers import (
     COUNTS,
     READ_KEY,
+    TAGS_FIELD,
     WRITE_KEY,
     WRONG_KEY,
     fuzz_examples,
@@ -127,6 +129,29 @@ def send_variants(case, fuzz: Fuzz) -> None:
             assert fuzz.snapshot() == before, f"{where} changed the stored map"
 
 
+# The red team's archives (bombs, lying headers, ../ and duplicate members), sent as bulk files.
+ARCHIVE_DIR = Path(__file__).resolve().parents[1] / "data" / "hostile" / "archives"
+_ARCHIVES = sorted(
+    p for p in ARCHIVE_DIR.glob("*") if p.is_file() and p.suffix not in (".py", ".md", ".json")
+)
+HOSTILE_ARCHIVES = (
+    st.sampled_from([p.read_bytes() for p in _ARCHIVES]) if _ARCHIVES else st.nothing()
+)
+
+
+def with_hostile_field(case, hostile: str | bytes | None) -> None:
+    """Swap a generated ``tags`` field or bulk ``file`` for a hostile one (issue 11's shapes)."""
+    if hostile is None or not isinstance(case.body, dict) or case.method not in ("POST", "PUT"):
+        return
+    path = case.operation.path
+    if isinstance(hostile, str) and path in ("/v1/submaps", "/v1/submaps/{submap_id}"):
+        case.body["tags"] = hostile
+        COUNTS["api fuzz hostile tags"] += 1
+    elif isinstance(hostile, bytes) and path == "/v1/submaps/bulk":
+        case.body["file"] = hostile
+        COUNTS["api fuzz hostile archives"] += 1
+
+
 def problem_body(response, where: str) -> None:
     """Every error is one problem-JSON shape, with the status it was sent with."""
     ctype = (response.headers.get("content-type") or [""])[0]
@@ -142,8 +167,12 @@ def fuzz_operation(api_schema, fuzz: Fuzz, method: str, path: str, examples: int
     for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE):
 
         @settings(max_examples=examples, **SETTINGS)
-        @given(case=operation.as_strategy(generation_mode=mode))
-        def run(case) -> None:
+        @given(
+            case=operation.as_strategy(generation_mode=mode),
+            hostile=st.none() | TAGS_FIELD | HOSTILE_ARCHIVES,
+        )
+        def run(case, hostile) -> None:
+            with_hostile_field(case, hostile)
             send_variants(case, fuzz)
 
         try:

@@ -14,30 +14,9 @@ import pytest
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from relhelpers import COUNTS, W, fuzz_examples, make_settings, pnv_bytes
+from relhelpers import COUNTS, HOSTILE_TAGS, TAGS, TEXT, W, fuzz_examples, make_settings, pnv_bytes
 
 from service.api.app import create_app
-
-HOSTILE_TAGS = {
-    "lone surrogate": '{"a": "\\ud800"}',
-    "lone low surrogate key": '{"\\udfff": "v"}',
-    "nested 1000 deep": '{"a": ' + "{" * 1000 + "}" * 1000 + "}",
-    "list nested 100k deep": "[" * 100_000 + "]" * 100_000,
-    "object nested 50k deep": '{"a":' * 50_000 + "1" + "}" * 50_000,
-    "huge integer": '{"a": ' + "9" * 5000 + "}",
-    "NUL in value": '{"a": "x\\u0000y"}',
-    "escape in key": '{"\\u001b[31m": "red"}',
-    "newline in value": '{"a": "line\\nbreak"}',
-    "non-string value": '{"a": 1}',
-    "nested value": '{"a": {"b": "c"}}',
-    "list": '["a"]',
-    "empty key": '{"": "v"}',
-    "long key": json.dumps({"k" * 129: "v"}),
-    "long value": json.dumps({"k": "v" * 1025}),
-    "65 tags": json.dumps({f"k{i}": "v" for i in range(65)}),
-    "over the byte limit": json.dumps({"k": "v"}) + " " * 300_000,
-    "not json": "{a: b}",
-}
 
 
 @pytest.fixture(scope="module")
@@ -122,20 +101,12 @@ def test_a_legacy_poisoned_row_is_still_readable(client: TestClient) -> None:
     assert client.delete("/v1/submaps/legacy-1", headers=W).status_code == 204
 
 
-# Any code point, surrogates and controls included; keys and values of any length near the limits.
-_ANY_CHAR = st.characters(min_codepoint=0, max_codepoint=0x10FFFF, exclude_categories=())
-_TEXT = st.text(_ANY_CHAR, max_size=40) | st.text(st.sampled_from("ab\ud800\x00 é"), max_size=4)
-_TAGS = st.dictionaries(_TEXT, _TEXT, max_size=6) | st.dictionaries(
-    _TEXT, st.recursive(_TEXT, lambda c: st.lists(c) | st.dictionaries(_TEXT, c), max_leaves=5)
-)
-
-
 @settings(
     max_examples=fuzz_examples(40),
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
-@given(tags=_TAGS, run=st.none() | _TEXT)
+@given(tags=TAGS, run=st.none() | TEXT)
 def test_no_accepted_write_makes_a_later_read_fail(client: TestClient, tags, run) -> None:
     COUNTS["poison writes"] += 1
     form = {"tags": json.dumps(tags)}  # ensure_ascii: surrogates travel as \ud800 escapes

@@ -2,45 +2,122 @@
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import math
+import time
 from collections.abc import Callable
 from typing import TypeVar
 
 import anyio
 from fastapi import HTTPException, Request
 
+from service.api.admission import TrackedCall, WorkKind
 from service.api.schemas import Position, PreprocessInfo, Submap
 from service.errors import InvalidInput
 from service.index.catalog import SubmapRecord
+from service.pipeline import Cancelled, CancelToken
 from service.pointcloud.preprocess import Prepared
 
 T = TypeVar("T")
 
 
 async def run_cpu(
-    request: Request, fn: Callable[..., T], *args, deadline: bool = True, **kwargs
+    request: Request,
+    fn: Callable[..., T],
+    *args,
+    kind: WorkKind | None = None,
+    deadline: bool = True,
+    cancellable: bool = False,
+    **kwargs,
 ) -> T:
-    """Run ``fn`` in the worker pool; 504 when it outlives the request timeout.
+    """Run ``fn`` in the worker pool of its ``kind``; 504 when it outlives the request deadline.
+
+    ``kind`` defaults to the one the request was admitted as (query when not admitted).
+
+    The deadline counts from admission (``service.api.admission``), queue time included. With
+    ``cancellable``, ``fn`` gets ``cancel=`` a token that is cancelled at the deadline or when the
+    client disconnects, so an abandoned thread stops at its next stage boundary instead of using
+    a core for the rest of the query.
 
     Writes pass ``deadline=False``: an abandoned thread would still store the submap after the
-    client was told 504, so map changes always run to completion.
+    client was told 504, so map changes always run to completion once started; they are only
+    refused *before* they start, when the client has gone.
     """
     settings = request.app.state.settings
-    limiter = request.app.state.cpu_limiter
-    if not deadline:
-        return await anyio.to_thread.run_sync(
-            functools.partial(fn, *args, **kwargs), limiter=limiter
-        )
+    metrics = request.app.state.metrics
+    ticket = getattr(request.state, "admission", None)
+    # the admission middleware already knows the kind from the route; a caller may say it too
+    kind = kind or (ticket.kind if ticket is not None else "query")
+    token = (
+        ticket.token
+        if ticket is not None
+        else CancelToken(time.monotonic() + settings.api.request_timeout_s)
+    )
+    if token.reason is None and await request.is_disconnected():
+        token.cancel("disconnect")
+    # A query past its deadline is refused; a write only when its client is gone (a slow upload
+    # of a big archive may legitimately outlast the request timeout).
+    reason = token.stopped if deadline else token.reason
+    if reason is not None:
+        what = "the client went away" if reason == "disconnect" else "the deadline passed"
+        raise Cancelled(f"refused before it started: {what}", reason=reason, stage="decode",
+                        done=())  # fmt: skip
+    if cancellable:
+        kwargs["cancel"] = token
+    work = TrackedCall(functools.partial(fn, *args, **kwargs), ticket, metrics, kind)
+    admission = getattr(request.app.state, "admission", None)
     try:
-        with anyio.fail_after(settings.api.request_timeout_s):
-            return await anyio.to_thread.run_sync(
-                functools.partial(fn, *args, **kwargs), limiter=limiter, abandon_on_cancel=True
-            )
+        if kind == "bulk" and admission is not None:
+            # bulk ingest's own low-priority thread: it never takes a query's worker
+            future = admission.bulk_executor.submit(work)
+            return await asyncio.wrap_future(future)
+        limiter = request.app.state.cpu_limiter
+        if not deadline:
+            return await anyio.to_thread.run_sync(work, limiter=limiter)
+        return await _until_deadline(request, work, token, limiter)
+    finally:
+        work.give_up()  # the thread had not started: it never will
+
+
+async def _until_deadline(request: Request, work, token: CancelToken, limiter):
+    """The thread's result; 504 at the deadline, ``Cancelled`` when the client disconnects."""
+    timeout_s = token.remaining()
+    outcome: tuple | None = None
+    try:
+        with anyio.fail_after(max(0.0, timeout_s)):
+            async with anyio.create_task_group() as tg:
+                tg.start_soon(_watch_disconnect, request, token, tg.cancel_scope)
+                outcome = await _capture(
+                    anyio.to_thread.run_sync(work, limiter=limiter, abandon_on_cancel=True)
+                )
+                tg.cancel_scope.cancel()
     except TimeoutError as exc:
-        raise HTTPException(
-            504, f"request took longer than {settings.api.request_timeout_s:g} s"
-        ) from exc
+        token.cancel("timeout")  # the abandoned thread stops at its next stage boundary
+        timeout = request.app.state.settings.api.request_timeout_s
+        raise HTTPException(504, f"request took longer than {timeout:g} s") from exc
+    if outcome is None:  # the watcher saw the client go
+        raise Cancelled("the client went away", reason="disconnect", stage="decode", done=())
+    result, error = outcome
+    if error is not None:
+        raise error
+    return result
+
+
+async def _capture(awaitable) -> tuple:
+    """(result, None) or (None, exception): keeps errors out of the task group's ExceptionGroup."""
+    try:
+        return await awaitable, None
+    except Exception as exc:
+        return None, exc
+
+
+async def _watch_disconnect(request: Request, token: CancelToken, scope: anyio.CancelScope):
+    """After the body is read, the next ASGI message can only be ``http.disconnect``."""
+    message = await request.receive()
+    if message["type"] == "http.disconnect":
+        token.cancel("disconnect")
+        scope.cancel()
 
 
 def submap_out(rec: SubmapRecord) -> Submap:

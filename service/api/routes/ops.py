@@ -25,15 +25,28 @@ def healthz() -> Health:
     operation_id="readyz",
     response_model=Health,
     responses={
-        503: {"model": Health, "description": "Model or index not loaded (with the reason)."}
+        200: {
+            "description": 'Ready (`"ready"`), or serving reads while the data directory fails '
+            'writes (`"degraded"`, detail `storage-unavailable: ...` or `checkpoint-failing: ...`).'
+        },
+        503: {"model": Health, "description": "Model or index not loaded (with the reason)."},
     },
     summary="Model and index are loaded",
 )
 def readyz(request: Request) -> Response:
-    """200 once the model and the map index are loaded; 503 with the reason before."""
-    if getattr(request.app.state, "pipeline", None) is None:
+    """200 once the model and the map index are loaded; 503 with the reason before.
+
+    While the data directory fails writes (read-only, full, I/O errors), the answer stays 200 so
+    a load balancer keeps routing reads, with status "degraded" and the reason; writes answer
+    503 storage-unavailable meanwhile, and it turns "ready" again once writes work.
+    """
+    pipeline = getattr(request.app.state, "pipeline", None)
+    if pipeline is None:
         reason = getattr(request.app.state, "not_ready_reason", "still starting")
         return JSONResponse(Health(status="not-ready", detail=reason).model_dump(), status_code=503)
+    writable, reason = pipeline.index.write_health()
+    if not writable:
+        return JSONResponse(Health(status="degraded", detail=reason).model_dump())
     return JSONResponse(Health(status="ready").model_dump())
 
 
@@ -43,9 +56,6 @@ def readyz(request: Request) -> Response:
 def metrics(request: Request) -> Response:
     """Prometheus text exposition."""
     m = request.app.state.metrics
-    pipeline = getattr(request.app.state, "pipeline", None)
-    if pipeline is not None:
-        m.index_size.set(pipeline.index.stats()["size"])
     return Response(generate_latest(m.registry), media_type=CONTENT_TYPE_LATEST)
 
 

@@ -21,7 +21,12 @@ _ERRORS = {
     413: {"model": Problem, "description": "Body or point count over the limit."},
     415: {"model": Problem, "description": "Unknown point-cloud format."},
     422: {"model": Problem, "description": "Bad cloud (truncated, NaN, too few points) or fields."},
-    503: {"model": Problem, "description": "Model or index not loaded yet."},
+    408: {"model": Problem, "description": "The body arrived too slowly (connection closed)."},
+    503: {
+        "model": Problem,
+        "description": "Model or index not loaded yet, or the query queue is full "
+        "(overloaded: retry after the Retry-After seconds).",
+    },
     504: {"model": Problem, "description": "Took longer than the request timeout."},
 }
 _MULTIPART_ERRORS = {
@@ -76,6 +81,8 @@ async def _query(
         prepared=prepared,
         top_k=top_k,
         near=near,
+        kind="query",
+        cancellable=True,
     )
     metrics = request.app.state.metrics
     metrics.observe_stages(result.timings_ms)

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import re
-import tarfile
-import zipfile
 from pathlib import PurePosixPath
-from typing import Annotated
+from typing import Annotated, BinaryIO
 
 import numpy as np
 from fastapi import APIRouter, File, Form, Path, Query, Request, Response, UploadFile
@@ -18,7 +15,9 @@ from service.api.deps import PipelineDep, ReadAuth, WriteAuth
 from service.api.errors import Problem
 from service.api.routes.common import parse_near, preprocess_out, run_cpu, submap_out
 from service.api.schemas import BulkAnswer, BulkItemResult, IngestAnswer, Submap, SubmapPage
+from service.archive import ArchiveContents, ArchiveLimits, read_archive
 from service.errors import InvalidInput, NotFound, PcanError
+from service.index.catalog import check_tags
 from service.pipeline import Pipeline
 
 router = APIRouter(prefix="/v1/submaps", tags=["submaps"])
@@ -32,25 +31,34 @@ _ERR = {
     413: {"model": Problem, "description": "Body or point count over the limit."},
     415: {"model": Problem, "description": "Unknown point-cloud format."},
     422: {"model": Problem, "description": "Bad cloud or metadata."},
-    503: {"model": Problem, "description": "Model or index not loaded yet."},
+    408: {"model": Problem, "description": "The body arrived too slowly (connection closed)."},
+    503: {
+        "model": Problem,
+        "description": "Model or index not loaded yet, or the write queue is full "
+        "(overloaded: retry after the Retry-After seconds).",
+    },
 }
 MAX_BULK_ITEMS = 5000
 
 
+MAX_TAGS_JSON_BYTES = 256 * 1024  # 64 tags of 128 + 1024 chars, with room for \u escapes
+
+
 def _tags(raw: str | None) -> dict[str, str]:
+    """The ``tags`` form field: a flat JSON object of strings, checked as the catalog stores it."""
     if raw is None or raw == "":
         return {}
+    if len(raw) > MAX_TAGS_JSON_BYTES:
+        raise InvalidInput(f"tags must be at most {MAX_TAGS_JSON_BYTES} bytes", field="tags")
+    if not raw.lstrip().startswith("{"):
+        raise InvalidInput("tags must be a JSON object", field="tags")
     try:
         tags = json.loads(raw)
     except json.JSONDecodeError as exc:
         raise InvalidInput(f"tags must be a JSON object: {exc.msg}", field="tags") from exc
-    if not isinstance(tags, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in tags.items()
-    ):
-        raise InvalidInput("tags must be a JSON object of string values", field="tags")
-    if len(tags) > 64 or any(len(k) > 128 or len(v) > 1024 for k, v in tags.items()):
-        raise InvalidInput("at most 64 tags, keys <= 128 and values <= 1024 chars", field="tags")
-    return tags
+    except (ValueError, RecursionError) as exc:  # 5,000-digit integers, nesting past the stack
+        raise InvalidInput("tags must be a flat JSON object of strings", field="tags") from exc
+    return check_tags(tags)
 
 
 def _check_id(submap_id: str | None) -> None:
@@ -125,6 +133,7 @@ async def _create(request, pipeline, file, fmt, prepared, meta, upsert) -> Inges
             meta,
             upsert,
             store,
+            kind="ingest",
             deadline=False,
         )
     except PcanError:
@@ -132,7 +141,6 @@ async def _create(request, pipeline, file, fmt, prepared, meta, upsert) -> Inges
         raise
     metrics.ingests.labels(result="stored").inc()
     metrics.observe_stages(timings)
-    metrics.index_size.set(pipeline.index.stats()["size"])
     return IngestAnswer(
         submap=submap_out(rec),
         preprocess=preprocess_out(prep, int(cloud.xyz.shape[0])),
@@ -245,7 +253,6 @@ def delete_submap(
 ) -> Response:
     """Gone from the catalog and the vector index."""
     pipeline.index.delete(submap_id)
-    request.app.state.metrics.index_size.set(pipeline.index.stats()["size"])
     return Response(status_code=204)
 
 
@@ -275,75 +282,62 @@ def list_submaps(
 
 
 # --- bulk ----------------------------------------------------------------------------------------
-def _archive_members(data: bytes) -> dict[str, bytes]:
-    """Regular files of a tar(.gz) or zip archive, by POSIX path; no links, no absolute paths."""
-    files: dict[str, bytes] = {}
-    if data[:4] == b"PK\x03\x04":
-        try:
-            zf = zipfile.ZipFile(io.BytesIO(data))
-            infos = [i for i in zf.infolist() if not i.is_dir()]
-            if len(infos) > 2 * MAX_BULK_ITEMS + 10:
-                raise InvalidInput(
-                    f"archive holds more than {MAX_BULK_ITEMS} submaps", field="file"
-                )
-            total = sum(i.file_size for i in infos)
-            if total > 8 * len(data) + (64 << 20):
-                raise InvalidInput("archive expands too much (zip bomb?)", field="file")
-            for info in infos:
-                files[info.filename] = zf.read(info)
-        except (zipfile.BadZipFile, OSError, EOFError, RuntimeError) as exc:
-            raise InvalidInput(f"not a readable zip archive: {exc}", field="file") from exc
-        return files
-    try:
-        with tarfile.open(fileobj=io.BytesIO(data), mode="r:*") as tf:
-            total = 0
-            for member in tf:
-                if not member.isfile():
-                    continue
-                total += member.size
-                if len(files) > 2 * MAX_BULK_ITEMS + 10 or total > 8 * len(data) + (64 << 20):
-                    raise InvalidInput("archive too large when expanded", field="file")
-                fh = tf.extractfile(member)
-                if fh is not None:
-                    files[member.name] = fh.read()
-    except (tarfile.TarError, OSError, EOFError) as exc:
-        raise InvalidInput(f"not a readable tar or zip archive: {exc}", field="file") from exc
-    return files
+MAX_BULK_REPORTED = 100  # failures listed in a bulk answer, and at most as many created ids
+_BULK_ERR = {
+    **_ERR,
+    413: {"model": Problem, "description": "Body, point count or archive expansion over a limit."},
+    422: {"model": Problem, "description": "Bad archive, member name, CSV or metadata."},
+    429: {
+        "model": Problem,
+        "description": "A bulk ingest is already running (retry after the Retry-After seconds).",
+    },
+}
 
 
-def _parse_run_archive(files: dict[str, bytes]) -> tuple[list[dict], dict[str, bytes]]:
+def _archive_limits(max_body_bytes: int) -> ArchiveLimits:
+    """Archive limits of a bulk request: MAX_BULK_ITEMS rows, expansion bounded by the body."""
+    return ArchiveLimits.for_body_limit(
+        max_body_bytes, max_members=2 * MAX_BULK_ITEMS + 10, max_csv_rows=MAX_BULK_ITEMS
+    )
+
+
+def _archive_members(
+    source: bytes | BinaryIO, limits: ArchiveLimits | None = None
+) -> ArchiveContents:
+    """Regular members and parsed CSVs of a tar (plain/gz/bz2/xz) or zip, read within limits."""
+    return read_archive(source, limits or _archive_limits(32 << 20))
+
+
+def _parse_run_archive(contents: ArchiveContents) -> tuple[list[dict], dict[str, bytes]]:
     """Find the locations CSV (timestamp,northing,easting) and map each row to its cloud file."""
-    csvs = [n for n in files if n.endswith(".csv") and "locations" in PurePosixPath(n).name]
-    csvs = csvs or [n for n in files if n.endswith(".csv")]
+    tables = contents.tables
+    csvs = [n for n in tables if "locations" in PurePosixPath(n).name]
+    csvs = csvs or list(tables)
     if len(csvs) != 1:
         raise InvalidInput(
             f"the archive must hold exactly one locations CSV (found {len(csvs)})", field="file"
         )
-    try:
-        lines = files[csvs[0]].decode("utf-8").strip().splitlines()
-    except UnicodeDecodeError as exc:
-        raise InvalidInput("the locations CSV is not UTF-8 text", field="file") from exc
-    header = [h.strip() for h in lines[0].split(",")] if lines else []
-    if header[:3] != ["timestamp", "northing", "easting"]:
+    table = tables[csvs[0]]
+    if table.header[:3] != ["timestamp", "northing", "easting"]:
         raise InvalidInput(
             "the CSV header must start with timestamp,northing,easting", field="file"
         )
     by_stem: dict[str, str] = {}
-    for name in files:
-        if name != csvs[0]:
-            stem = PurePosixPath(name).name.split(".")[0]
-            if not name.endswith(".npy") or "labels" not in name:
-                by_stem.setdefault(stem, name)
+    for name in contents.files:
+        if not name.endswith(".npy") or "labels" not in name:
+            by_stem.setdefault(PurePosixPath(name).name.split(".")[0], name)
     rows = []
-    for i, line in enumerate(lines[1:], start=2):
-        parts = [p.strip() for p in line.split(",")]
+    for fields, line in zip(table.rows, table.lines, strict=True):
+        parts = [p.strip() for p in fields]
         if len(parts) < 3:
-            raise InvalidInput(f"CSV line {i}: expected timestamp,northing,easting", field="file")
+            raise InvalidInput(
+                f"CSV line {line}: expected timestamp,northing,easting", field="file"
+            )
         try:
             northing, easting = float(parts[1]), float(parts[2])
         except ValueError as exc:
             raise InvalidInput(
-                f"CSV line {i}: northing/easting are not numbers", field="file"
+                f"CSV line {line}: northing/easting are not numbers", field="file"
             ) from exc
         rows.append(
             {
@@ -351,11 +345,10 @@ def _parse_run_archive(files: dict[str, bytes]) -> tuple[list[dict], dict[str, b
                 "northing": northing,
                 "easting": easting,
                 "file": by_stem.get(parts[0]),
+                "line": line,
             }
         )
-    if len(rows) > MAX_BULK_ITEMS:
-        raise InvalidInput(f"at most {MAX_BULK_ITEMS} submaps per bulk request", field="file")
-    return rows, files
+    return rows, contents.files
 
 
 def _existing_ids(pipeline: Pipeline, ids: list[str]) -> set[str]:
@@ -369,35 +362,87 @@ def _existing_ids(pipeline: Pipeline, ids: list[str]) -> set[str]:
     return found
 
 
+def _clip(text: str | None, n: int) -> str | None:
+    return text if text is None or len(text) <= n else text[: n - 3] + "..."
+
+
+class _BulkReport:
+    """Counts of every row; per-row results only for the first MAX_BULK_REPORTED failures."""
+
+    def __init__(self, rows: int) -> None:
+        self.rows = rows
+        self.failed = 0
+        self.by_status: dict[str, int] = {}
+        self.failures: list[BulkItemResult] = []
+
+    def fail(self, sid: str, status: int, detail: str, row: dict) -> None:
+        self.failed += 1
+        self.by_status[str(status)] = self.by_status.get(str(status), 0) + 1
+        if len(self.failures) < MAX_BULK_REPORTED:
+            self.failures.append(_item(sid, status, detail, row))
+
+    def answer(self, created: list[tuple[str, dict]]) -> BulkAnswer:
+        listed = [_item(sid, 201, None, row) for sid, row in created[:MAX_BULK_REPORTED]]
+        return BulkAnswer(
+            created=len(created),
+            failed=self.failed,
+            rows=self.rows,
+            failed_by_status=self.by_status,
+            results=self.failures + listed,
+            results_truncated=len(self.failures) + len(listed) < self.failed + len(created),
+        )
+
+
+def _item(sid: str, status: int, detail: str | None, row: dict) -> BulkItemResult:
+    return BulkItemResult(
+        id=_clip(sid, 160),
+        status=status,
+        detail=_clip(detail, 500),
+        member=_clip(row["file"], 300),
+        line=row["line"],
+    )
+
+
 def _bulk_ingest(
     pipeline: Pipeline,
-    data: bytes,
+    source: bytes | BinaryIO,
     run: str | None,
     fmt: str | None,
     prepared,
     upsert: bool,
     store_cloud: bool,
-):
-    rows, files = _parse_run_archive(_archive_members(data))
-    results: list[BulkItemResult] = []
+    limits: ArchiveLimits | None = None,
+) -> BulkAnswer:
+    rows, files = _parse_run_archive(_archive_members(source, limits))
+    report = _BulkReport(len(rows))
     ready: list[tuple[dict, np.ndarray]] = []
-    for row in rows:
-        sid = f"{run}_{row['timestamp']}" if run else row["timestamp"]
+    row_of: dict[str, dict] = {}
+    sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
+    # ids already stored answer 409 before their clouds are decoded and embedded
+    stored = set() if upsert else _existing_ids(pipeline, [s for s in sids if _ID_RE.match(s)])
+    for sid, row in zip(sids, rows, strict=True):
         if not _ID_RE.match(sid):
-            results.append(BulkItemResult(id=sid, status=422, detail=f"id must match {ID_PATTERN}"))
+            report.fail(sid, 422, f"id must match {ID_PATTERN}", row)
             continue
+        if sid in row_of:
+            earlier = row_of[sid]["line"]
+            report.fail(sid, 422, f"an earlier CSV row (line {earlier}) has this id", row)
+            continue
+        row_of[sid] = row
         if row["file"] is None:
-            results.append(
-                BulkItemResult(id=sid, status=422, detail="no cloud file for this CSV row")
-            )
+            report.fail(sid, 422, "no cloud file for this CSV row", row)
+            continue
+        if sid in stored:
+            report.fail(sid, 409, "exists (upsert=true replaces)", row)
             continue
         try:
             _check_position(northing=row["northing"], easting=row["easting"])
+            # each member serves one id (same stem, same id): drop its bytes once decoded
             _cloud, prep, _t = pipeline.prepare_bytes(
-                files[row["file"]], fmt, filename=row["file"], prepared=prepared
+                files.pop(row["file"], b""), fmt, filename=row["file"], prepared=prepared
             )
         except PcanError as exc:
-            results.append(BulkItemResult(id=sid, status=exc.status, detail=exc.detail))
+            report.fail(sid, exc.status, exc.detail, row)
             continue
         meta = dict(
             id=sid,
@@ -421,30 +466,25 @@ def _bulk_ingest(
                     "cloud": points if store_cloud else None,
                 }
             )
-    created = 0
+    created: list[tuple[str, dict]] = []
     if items:
-        # Existing ids are reported as 409 (unless upsert) and the rest stored in one transaction.
+        # Ids stored meanwhile are 409 too (unless upsert); the rest is one transaction.
         if not upsert:
             existing = _existing_ids(pipeline, [it["id"] for it in items])
             for it in [it for it in items if it["id"] in existing]:
-                results.append(
-                    BulkItemResult(id=it["id"], status=409, detail="exists (upsert=true replaces)")
-                )
+                report.fail(it["id"], 409, "exists (upsert=true replaces)", row_of[it["id"]])
             items = [it for it in items if it["id"] not in existing]
         if items:
             records = pipeline.index.add_many(items, upsert=upsert)
-            created = len(records)
-            results.extend(BulkItemResult(id=r.id, status=201) for r in records)
-    return BulkAnswer(
-        created=created, failed=sum(r.status >= 400 for r in results), results=results
-    )
+            created = [(r.id, row_of[r.id]) for r in records]
+    return report.answer(created)
 
 
 @router.post(
     "/bulk",
     operation_id="bulk_ingest",
     response_model=BulkAnswer,
-    responses=_ERR,
+    responses=_BULK_ERR,
     dependencies=[WriteAuth],
     summary="Ingest a whole run: a tar/zip of a PointNetVLAD-format run folder",
 )
@@ -452,7 +492,11 @@ async def bulk_ingest(
     request: Request,
     pipeline: PipelineDep,
     file: Annotated[
-        UploadFile, File(description="tar, tar.gz or zip: locations CSV + one file per row.")
+        UploadFile,
+        File(
+            description="tar (plain, .gz, .bz2, .xz) or zip: a locations CSV "
+            f"(at most {MAX_BULK_ITEMS} rows) + one cloud file per row."
+        ),
     ],
     run: Annotated[
         str | None, Form(max_length=200, description="Run name; ids become RUN_TIMESTAMP.")
@@ -465,23 +509,29 @@ async def bulk_ingest(
         bool, Form(description="Replace existing ids instead of reporting 409.")
     ] = False,
 ) -> BulkAnswer:
-    """Per-row results; valid rows are stored together, bad rows reported and skipped."""
-    data = await file.read()
-    store = request.app.state.settings.index.store_clouds
+    """Counts of every row, per-row results for the first failures; valid rows stored together.
+
+    The archive is read in pieces with its limits checked while reading (members, expanded
+    bytes per member and in total, CSV rows); links, absolute, `..` and duplicate member names
+    are refused.
+    """
+    settings = request.app.state.settings
+    limits = _archive_limits(settings.api.max_body_bytes)
     answer = await run_cpu(
         request,
         _bulk_ingest,
         pipeline,
-        data,
+        file.file,  # the spooled upload, read in pieces (not copied into one bytes object)
         run,
         format or None,
         prepared,
         upsert,
-        store,
+        settings.index.store_clouds,
+        limits,
+        kind="bulk",
         deadline=False,
     )
     metrics = request.app.state.metrics
     metrics.ingests.labels(result="stored").inc(answer.created)
     metrics.ingests.labels(result="rejected").inc(answer.failed)
-    metrics.index_size.set(pipeline.index.stats()["size"])
     return answer
