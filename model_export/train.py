@@ -114,6 +114,12 @@ class TrainConfig:
     device: str = "auto"  # auto | cpu | cuda[:i]
     checkpoint_every: int = 500  # steps; 0 = only at epoch end
     eval_every: int = 1  # epochs; 0 = only at the end
+    # Learning curves (issue 12): every N global steps (and once before the first step), log
+    # the loss, recall@1 on training places, on the held-out eval runs and on the real Oxford
+    # submaps. 0 = off. Each point costs a few hundred embeddings.
+    curve_every_steps: int = 0
+    curve_train_submaps: int = 300  # training submaps scored for "recall on training places"
+    curve_real: bool = True  # include the real Oxford cross-run recall when the data is there
     eval_batch: int = 8  # clouds per forward when embedding
     log_every: int = 50  # steps between loss log lines; 0 = none
     progress: bool = True
@@ -132,6 +138,8 @@ class TrainConfig:
             "max_steps_per_epoch",
             "checkpoint_every",
             "eval_every",
+            "curve_every_steps",
+            "curve_train_submaps",
             "threads",
             "log_every",
         ):
@@ -549,6 +557,48 @@ class Trainer:
             progress=self.cfg.progress,
         )
 
+    def curve_point(self, window_loss: float | None) -> dict[str, Any]:
+        """One learning-curve point -> a line of out/curve.jsonl (and the dict)."""
+        from model_export.real_eval import cross_run_recall, evaluate_real, load_oxford
+
+        assert self.ts is not None
+        t0 = time.perf_counter()
+        point: dict[str, Any] = {"global_step": self.state.global_step, "loss": window_loss}
+        # recall on training places: a fixed spread of training submaps, cross-run, 25 m
+        subs = self.ts.submaps
+        pick = np.linspace(0, len(subs) - 1, min(self.cfg.curve_train_submaps, len(subs)))
+        picked = [subs[int(i)] for i in np.unique(pick.astype(int))]
+        desc = embed_inputs(self.model, [self.cloud(s) for s in picked], self.names, self.device, 8)
+        tr = cross_run_recall(
+            desc,
+            tuple(s.run for s in picked),
+            np.array([(s.northing, s.easting) for s in picked]),
+        )
+        point["train_recall@1"] = tr["recall@1"]
+        result = self.evaluate()
+        point["eval_ar@1"], point["eval_ar@1%"] = result.ar1, result.ar1p
+        if self.cfg.curve_real:
+            try:
+                real = load_oxford(num_points=self.cfg.num_points)
+            except FileNotFoundError:
+                real = None
+            if real is not None:
+                was = self.model.training
+                self.model.eval()
+                try:
+                    from model_export.network_embed import embed_clouds
+
+                    with torch.inference_mode():
+                        r = evaluate_real(lambda c: embed_clouds(self.model, c)[0], real)
+                finally:
+                    self.model.train(was)
+                point["real_recall@1"], point["real_recall@5"] = r["recall@1"], r["recall@5"]
+        point["seconds"] = round(time.perf_counter() - t0, 1)
+        with open(self.out / "curve.jsonl", "a") as f:
+            f.write(json.dumps(point) + "\n")
+        logger.info("curve %s", point)
+        return point
+
     def _log_eval(self, result: Any, epoch: int, mean_loss: float | None) -> None:
         """Append a metrics.jsonl line; keep best.pt by AR@1%."""
         line = {
@@ -680,6 +730,9 @@ class Trainer:
             torch.get_num_threads(),
         )
 
+        if cfg.curve_every_steps and st.global_step == 0:
+            self.curve_point(None)  # the untrained network, in the same curve
+        curve_window: list[float] = []
         while st.epoch < cfg.epochs:
             epoch = st.epoch
             for group in self.optimizer.param_groups:
@@ -719,6 +772,10 @@ class Trainer:
                     st.epoch_loss_n += 1
                     done += 1
                     window.append(loss)
+                    curve_window.append(loss)
+                    if cfg.curve_every_steps and st.global_step % cfg.curve_every_steps == 0:
+                        self.curve_point(float(np.mean(curve_window)))
+                        curve_window = []
                     rate = done * tuple_clouds / max(time.perf_counter() - t0, 1e-9)
                     bar.set_postfix(loss=f"{loss:.4f}", clouds_s=f"{rate:.2f}")
                     bar.update()

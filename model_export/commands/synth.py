@@ -25,14 +25,22 @@ def register(app: typer.Typer) -> None:
         dataset: str = typer.Option("town", "--dataset", help="Dataset folder name."),
         workers: int = typer.Option(2, "--workers", help="Worker processes (output is identical)."),
         plot: bool = typer.Option(True, "--plot/--no-plot", help="Write overview.png."),
+        sensor: str = typer.Option(
+            "spinning",
+            "--sensor",
+            help="spinning (16-beam, 360 deg every 3 m) | pushbroom (a vertical 2D fan every "
+            "0.25 m, like Oxford RobotCar's SICK LMS-151).",
+        ),
     ) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
 
-        from model_export.synth.generate import SIZES, generate
+        from model_export.synth.generate import SENSORS, SIZES, generate
 
         if size not in SIZES:
             raise typer.BadParameter(f"choose one of {', '.join(SIZES)}", param_hint="--size")
+        if sensor not in SENSORS:
+            raise typer.BadParameter(f"choose one of {', '.join(SENSORS)}", param_hint="--sensor")
         command = " ".join(["pcan", *sys.argv[1:]]) if sys.argv else "pcan synth"
         with tqdm(desc=f"synth {size}", unit="submap") as bar:
 
@@ -50,6 +58,7 @@ def register(app: typer.Typer) -> None:
                 plot=plot,
                 command=command,
                 progress=progress,
+                sensor=sensor,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -29,7 +29,7 @@ from model_export.layout import (
     TRAIN_FOLDER,
     DatasetInfo,
 )
-from model_export.synth.lidar import Lidar, LidarParams
+from model_export.synth.lidar import Lidar, LidarParams, pushbroom_params
 from model_export.synth.traversal import Traversal, make_traversal, submap_centres
 from model_export.synth.world import Scene, Town, TownParams, build_scene, build_town
 
@@ -56,6 +56,20 @@ class SizeSpec:
     test_half_width_m: float = 60.0
     test_fraction: float = 0.25
     chunk_m: float = 150.0  # route length per worker task
+    pushbroom_step_m: float = 0.25  # pushbroom: one fan line every 0.25 m (LMS-151 at 50 Hz)
+
+
+SENSORS = ("spinning", "pushbroom")
+
+
+def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
+    """(lidar parameters, metres between scans) of ``sensor`` in a ``size`` town."""
+    spec = SIZES[size]
+    if sensor == "spinning":
+        return spec.lidar, spec.scan_step_m
+    if sensor == "pushbroom":
+        return pushbroom_params(), spec.pushbroom_step_m
+    raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
 
 
 SIZES: dict[str, SizeSpec] = {
@@ -100,27 +114,34 @@ def get_town(seed: int, size: str) -> Town:
     return _TOWNS[key]
 
 
-def _run_context(seed: int, size: str, run: int) -> tuple[Traversal, Scene, Lidar, dict]:
+def _run_context(
+    seed: int, size: str, run: int, sensor: str = "spinning"
+) -> tuple[Traversal, Scene, Lidar, dict]:
     """(traversal, scene, lidar, scan cache) of one run, built once per process and run."""
-    key = (seed, size, run)
+    key = (seed, size, run, sensor)
     if _RUN.get("key") != key:
         town = get_town(seed, size)
         trav = make_traversal(town, seed, run)
         scene = build_scene(town, seed, run, trav.xy, trav.yaw)
         _RUN.clear()
-        _RUN.update(key=key, ctx=(trav, scene, Lidar(scene, SIZES[size].lidar), {}))
+        params, _ = sensor_setup(size, sensor)
+        _RUN.update(key=key, ctx=(trav, scene, Lidar(scene, params), {}))
     return _RUN["ctx"]  # type: ignore[return-value]
 
 
-def _scan(seed: int, size: str, run: int, k: int) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
+def _scan(
+    seed: int, size: str, run: int, k: int, sensor: str = "spinning"
+) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
     """Scan number ``k`` of a run -> (world points (M, 3) float32, classes (M,))."""
-    trav, _, lidar, cache = _run_context(seed, size, run)
+    trav, _, lidar, cache = _run_context(seed, size, run, sensor)
     if k not in cache:
-        spec = SIZES[size]
-        rng = np.random.default_rng([seed, 2, run, k])
-        xy, yaw = trav.at(np.array([k * spec.scan_step_m]))
+        params, step = sensor_setup(size, sensor)
+        # the spinning streams keep their old seeds, so existing towns keep their bytes
+        stream = [seed, 2, run, k] if sensor == "spinning" else [seed, 8, run, k]
+        rng = np.random.default_rng(stream)
+        xy, yaw = trav.at(np.array([k * step]))
         town = get_town(seed, size)
-        z = float(town.ground.height(xy[0, 0], xy[0, 1])) + spec.lidar.mount_height_m
+        z = float(town.ground.height(xy[0, 0], xy[0, 1])) + params.mount_height_m
         cache[k] = lidar.scan(np.array([xy[0, 0], xy[0, 1], z]), float(yaw[0]), rng)
     return cache[k]
 
@@ -138,6 +159,7 @@ class Task:
     run_name: str
     out: str  # <root>/<dataset>
     items: tuple[tuple[int, int, float], ...]  # (folder index, submap index, centre arc length)
+    sensor: str = "spinning"
 
 
 def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
@@ -171,13 +193,16 @@ def _submap(
     from service.errors import TooFewPoints
 
     spec = SIZES[task.size]
-    trav, _, _, cache = _run_context(task.seed, task.size, task.run)
+    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor)
+    _, step = sensor_setup(task.size, task.sensor)
     # 1. accumulate the scans of the trajectory window in the world frame
-    k0 = int(np.ceil((s_c - spec.window_m / 2) / spec.scan_step_m - 1e-9))
-    k1 = int(np.floor((s_c + spec.window_m / 2) / spec.scan_step_m + 1e-9))
+    k0 = int(np.ceil((s_c - spec.window_m / 2) / step - 1e-9))
+    k1 = int(np.floor((s_c + spec.window_m / 2) / step + 1e-9))
     for k in [k for k in cache if k < k0 - 1]:  # forget scans behind the window
         del cache[k]
-    scans = [_scan(task.seed, task.size, task.run, k) for k in range(max(k0, 0), k1 + 1)]
+    scans = [
+        _scan(task.seed, task.size, task.run, k, task.sensor) for k in range(max(k0, 0), k1 + 1)
+    ]
     xyz = np.concatenate([s[0] for s in scans])
     lab = np.concatenate([s[1] for s in scans])
     # 2. centre on the submap's true position (ground height at the centre as z = 0)
@@ -198,7 +223,7 @@ def _submap(
 def _work(task: Task) -> list[tuple[int, int, int, float, float, float, float]]:
     """Write a task's submaps -> rows (folder, index, timestamp, north, east, true n, true e)."""
     spec = SIZES[task.size]
-    trav, _, _, _ = _run_context(task.seed, task.size, task.run)
+    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor)
     out = Path(task.out) / task.run_name
     rows = []
     for folder, idx, s_c in task.items:
@@ -276,12 +301,14 @@ def generate(
     plot: bool = True,
     command: str = "",
     progress: Callable[[int, int], object] | None = None,
+    sensor: str = "spinning",
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps."""
     if size not in SIZES:
         raise ValueError(f"size must be one of {sorted(SIZES)}, got {size!r}")
     if runs < 2:
         raise ValueError("need at least 2 runs (queries and database come from different runs)")
+    lidar_params, scan_step = sensor_setup(size, sensor)
     t0 = time.perf_counter()
     spec = SIZES[size]
     out = Path(root) / dataset
@@ -306,7 +333,7 @@ def generate(
         for c in range(int(trav.length // spec.chunk_m) + 1):
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
-                tasks.append(Task(seed, size, r, names[r], str(out), part))
+                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor))
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
             d.mkdir(parents=True, exist_ok=True)
@@ -360,8 +387,9 @@ def generate(
             "reversed_runs": [names[t.run] for t in travs if t.reversed],
             "gps_sigma_m": spec.gps_sigma_m,
             "crop_radius_m": spec.crop_radius_m,
-            "scan_step_m": spec.scan_step_m,
-            "lidar": {k: v for k, v in vars(spec.lidar).items()},
+            "sensor": sensor,
+            "scan_step_m": scan_step,
+            "lidar": {k: v for k, v in vars(lidar_params).items()},
             "true_positions": TRUE_CSV,
         },
     )

@@ -1,4 +1,4 @@
-"""A spinning multi-beam LiDAR simulated by ray casting (Embree through trimesh when available)."""
+"""Spinning multi-beam and push-broom 2D LiDARs simulated by ray casting (Embree via trimesh)."""
 
 from __future__ import annotations
 
@@ -28,6 +28,19 @@ class LidarParams:
     leaf_dropout: float = 0.35  # extra loss on vegetation ("leaves")
     leaf_jitter_m: float = 0.12
     mount_height_m: float = 1.8
+    # "spinning": a multi-beam unit sweeping 360 degrees per scan. "pushbroom": a 2D scanner
+    # (Oxford RobotCar's SICK LMS-151) whose fan lies in the vertical plane across the
+    # direction of travel; the car's motion sweeps it through the scene, one line per scan.
+    kind: str = "spinning"
+    fan_deg: tuple[float, float] = (-45.0, 225.0)  # pushbroom: from the right, over the top
+    fan_step_deg: float = 0.5
+    pitch_deg: float = 0.0  # pushbroom: fan tilted backwards by this much
+
+
+def pushbroom_params(**changes: float) -> LidarParams:
+    """The push-broom sensor: 270-degree fan at 0.5 degrees (LMS-151), 50 m range, 2 m mount."""
+    base = dict(kind="pushbroom", max_range_m=50.0, min_range_m=1.0, mount_height_m=2.0)
+    return LidarParams(**{**base, **changes})
 
 
 def _intersector(mesh: trimesh.Trimesh):  # noqa: ANN202 - trimesh intersector classes
@@ -49,20 +62,39 @@ class Lidar:
         self.params = params
         self.face_class = scene.face_class
         self._rays = _intersector(scene.mesh)
+        if params.kind not in ("spinning", "pushbroom"):
+            raise ValueError(f"lidar kind must be spinning or pushbroom, got {params.kind!r}")
         el = np.deg2rad(np.linspace(params.vfov_deg[0], params.vfov_deg[1], params.beams))
         az = np.deg2rad(np.arange(0.0, 360.0, params.azimuth_step_deg))
         E, A = np.meshgrid(el, az, indexing="ij")
         self._el, self._az = E.ravel(), A.ravel()
+        lo, hi = params.fan_deg
+        self._fan = np.deg2rad(np.arange(lo, hi + 1e-9, params.fan_step_deg))
+
+    def _directions(self, yaw: float, rng: np.random.Generator) -> NDArray[np.float64]:
+        """Unit ray directions (R, 3) of one scan for a vehicle heading ``yaw``."""
+        p = self.params
+        if p.kind == "spinning":
+            az = self._az + yaw + rng.uniform(0, np.deg2rad(p.azimuth_step_deg))
+            return np.stack(
+                [np.cos(self._el) * np.cos(az), np.cos(self._el) * np.sin(az), np.sin(self._el)],
+                1,
+            )
+        fwd = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        right = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
+        pitch = np.deg2rad(p.pitch_deg)
+        up = np.array([0.0, 0.0, 1.0]) * np.cos(pitch) - fwd * np.sin(pitch)
+        theta = self._fan + rng.uniform(0, np.deg2rad(p.fan_step_deg))
+        return np.cos(theta)[:, None] * right + np.sin(theta)[:, None] * up
 
     def scan(
         self, origin: NDArray[np.float64], yaw: float, rng: np.random.Generator
     ) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
-        """One sweep from ``origin`` (3,) -> (world points (M, 3) float32, class ids (M,) uint8)."""
+        """One scan from ``origin`` (3,) -> (world points (M, 3) float32, class ids (M,) uint8).
+
+        Spinning: a 360-degree sweep; pushbroom: one line of the vertical fan."""
         p = self.params
-        az = self._az + yaw + rng.uniform(0, np.deg2rad(p.azimuth_step_deg))
-        d = np.stack(
-            [np.cos(self._el) * np.cos(az), np.cos(self._el) * np.sin(az), np.sin(self._el)], 1
-        )
+        d = self._directions(yaw, rng)
         o = np.broadcast_to(np.asarray(origin, np.float64), d.shape)
         loc, ray, tri = self._rays.intersects_location(o, d, multiple_hits=False)
         if len(loc) == 0:

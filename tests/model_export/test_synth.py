@@ -118,3 +118,40 @@ def test_cli_help() -> None:
 
     res = CliRunner().invoke(app, ["synth", "--help"])
     assert res.exit_code == 0 and "--runs" in res.output and "--size" in res.output
+
+
+def test_pushbroom_sensor_sweeps_a_vertical_fan_across_the_heading() -> None:
+    """One push-broom scan lies in the vertical plane across the direction of travel."""
+    from model_export.synth.generate import _run_context, _scan, sensor_setup
+
+    params, step = sensor_setup("small", "pushbroom")
+    assert params.kind == "pushbroom" and step == pytest.approx(0.25)
+    trav, _, _, _ = _run_context(0, "small", 0, "pushbroom")
+    k = 200
+    pts, cls = _scan(0, "small", 0, k, "pushbroom")
+    again, _ = _scan(0, "small", 0, k, "pushbroom")
+    assert len(pts) > 50 and np.array_equal(pts, again)
+    xy, yaw = trav.at(np.array([k * step]))
+    fwd = np.array([np.cos(yaw[0]), np.sin(yaw[0])])
+    along = (pts[:, :2] - xy[0]) @ fwd  # distance of each return along the heading
+    from model_export.synth.world import VEG
+
+    hard = cls != VEG  # leaves flutter by design
+    assert np.abs(along[hard]).max() < 0.05, "the fan must be the plane across the heading"
+    assert pts[:, 2].max() - pts[:, 2].min() > 2.0  # it sees up the walls, not one ring
+
+
+def test_pushbroom_town_is_deterministic_and_differs_from_the_spinning_one(
+    tmp_path: Path,
+) -> None:
+    from model_export.synth.generate import generate
+
+    a = generate(tmp_path / "a", size="small", seed=3, workers=1, plot=False, sensor="pushbroom")
+    b = generate(tmp_path / "b", size="small", seed=3, workers=2, plot=False, sensor="pushbroom")
+    assert a.generator["sensor"] == "pushbroom" and a.generator["scan_step_m"] == 0.25
+    fa = sorted((tmp_path / "a" / "town").rglob("*.bin"))
+    fb = sorted((tmp_path / "b" / "town").rglob("*.bin"))
+    assert len(fa) > 20 and [p.name for p in fa] == [p.name for p in fb]
+    assert all(x.read_bytes() == y.read_bytes() for x, y in zip(fa, fb, strict=True))
+    with pytest.raises(ValueError, match="sensor"):
+        generate(tmp_path / "c", size="small", sensor="flash")
