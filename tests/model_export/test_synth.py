@@ -147,7 +147,7 @@ def test_pushbroom_town_is_deterministic_and_differs_from_the_spinning_one(
     from model_export.synth.generate import generate
 
     a = generate(tmp_path / "a", size="small", seed=3, workers=1, plot=False, sensor="pushbroom")
-    b = generate(tmp_path / "b", size="small", seed=3, workers=2, plot=False, sensor="pushbroom")
+    generate(tmp_path / "b", size="small", seed=3, workers=2, plot=False, sensor="pushbroom")
     assert a.generator["sensor"] == "pushbroom" and a.generator["scan_step_m"] == 0.25
     fa = sorted((tmp_path / "a" / "town").rglob("*.bin"))
     fb = sorted((tmp_path / "b" / "town").rglob("*.bin"))
