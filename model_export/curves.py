@@ -1,0 +1,70 @@
+"""Learning curves of training runs (``curve.jsonl``, written when ``curve_every_steps`` > 0).
+
+``python -m model_export.curves runs/a runs/b --out curves.png`` draws, against global steps, the
+loss, recall@1 on training places, held-out AR@1 and real Oxford recall@1 of every run; each
+run's step-0 point (the untrained network, same preprocessing) is a dashed line of its colour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+PANELS = (
+    ("loss", "training loss (mean since last point)", 1.0),
+    ("train_recall@1", "recall@1, training places (%)", 100.0),
+    ("eval_ar@1", "AR@1, held-out runs (%)", 1.0),
+    ("real_recall@1", "recall@1, real Oxford cross-run (%)", 100.0),
+)
+
+
+def read_curve(run: Path) -> list[dict]:
+    """The points of one run, in step order."""
+    path = Path(run) / "curve.jsonl"
+    points = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return sorted(points, key=lambda p: p["global_step"])
+
+
+def plot_curves(runs: list[Path], out: Path, title: str = "") -> Path:
+    """One PNG with a panel per metric and a line per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
+    for i, run in enumerate(runs):
+        points = read_curve(run)
+        colour = f"C{i}"
+        for ax, (key, label, scale) in zip(axes, PANELS, strict=True):
+            xs = [p["global_step"] for p in points if p.get(key) is not None]
+            ys = [p[key] * scale for p in points if p.get(key) is not None]
+            if not xs:
+                continue
+            ax.plot(xs, ys, "o-", color=colour, label=Path(run).name, ms=3)
+            if xs[0] == 0 and key != "loss":
+                ax.axhline(ys[0], color=colour, ls="--", lw=0.8)
+            ax.set_title(label, fontsize=9)
+            ax.set_xlabel("step")
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders holding curve.jsonl")
+    parser.add_argument("--out", type=Path, default=Path("runs/curves.png"))
+    parser.add_argument("--title", default="")
+    args = parser.parse_args(argv)
+    print(plot_curves(args.runs, args.out, args.title))
+
+
+if __name__ == "__main__":
+    main()
