@@ -5,8 +5,9 @@ time (batch 1, like ``POST /v1/submaps``). Three paths, submaps/s, measured in o
 
 1. model only: ``Pipeline.prepare_bytes`` + ``embed_prepared`` (decode, pass-through preprocess,
    grouping, model);
-2. ingest in process: the route's ``_ingest_one``, i.e. (1) + ``MapIndex.add`` (SQLite WAL with
-   synchronous=FULL, the cloud stored, faiss add, checkpoints every ``--checkpoint-every`` changes);
+2. ingest in process: ``service.ingest.ingest`` (what the route calls), i.e. (1) +
+   ``MapIndex.add_many`` (SQLite WAL with synchronous=FULL, the cloud stored, faiss add,
+   checkpoints every ``--checkpoint-every`` changes);
 3. ingest over HTTP: ``pcan ingest`` of the same submaps as a PointNetVLAD-layout run folder into
    ``pcan serve`` on 127.0.0.1 (upload, multipart parse, (2), JSON answer).
 
@@ -30,10 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from bench.stages import cpu_model
-from service.index.map_index import MapIndex
-from service.model.engine import Engine
+from service.factory import get_pipeline
 from service.pipeline import Pipeline
-from service.pointcloud.preprocess import PreprocessParams
+from service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "service/model/demo/model.onnx"
@@ -56,13 +56,13 @@ def model_only(pipeline: Pipeline, blobs: list[bytes]) -> float:
 
 
 def ingest_in_process(pipeline: Pipeline, blobs: list[bytes]) -> float:
-    """The route's own ingest function (``POST /v1/submaps`` without HTTP), clouds stored."""
-    from service.api.routes.submaps import _ingest_one, _meta
+    """The data plane's ingest (what ``POST /v1/submaps`` calls, without HTTP), clouds stored."""
+    from service.ingest import SubmapMeta, ingest
 
     t0 = time.perf_counter()
     for i, b in enumerate(blobs):
-        meta = _meta(f"bench-{i}", float(i), 0.0, None, None, "bench", None, None)
-        _ingest_one(pipeline, b, "pnv-bin", None, None, meta, False, True)
+        meta = SubmapMeta(id=f"bench-{i}", northing=float(i), easting=0.0, run="bench")
+        ingest(pipeline, b, meta, fmt="pnv-bin", store_cloud=True)
     return len(blobs) / (time.perf_counter() - t0)
 
 
@@ -120,15 +120,15 @@ def main() -> None:
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
     print(f"{args.n} prepared submaps, batch 1, ORT threads {args.threads}, faiss 1 thread\n")
     blobs = load_clouds(args.n)
-    engine = Engine(MODEL, threads=args.threads, max_batch=1)
     with tempfile.TemporaryDirectory(prefix="pcan-ingest-") as tmp_s:
         tmp = Path(tmp_s)
-        index = MapIndex(
-            tmp / "inproc", model_sha=engine.sha, dim=engine.descriptor_dim, kind="flat",
-            checkpoint_every=args.checkpoint_every, threads=1,
-        )  # fmt: skip
-        index.open()
-        pipeline = Pipeline(engine, index, PreprocessParams(num_points=engine.num_points))
+        settings = Settings()
+        settings.model.path, settings.model.threads = MODEL, args.threads
+        settings.model.max_batch = 1
+        settings.index.data_dir, settings.index.kind = tmp / "inproc", "flat"
+        settings.index.checkpoint_every, settings.index.threads = args.checkpoint_every, 1
+        pipeline = get_pipeline(settings)
+        index = pipeline.index
         model_only(pipeline, blobs[:4])  # warm-up
         rates = {"model only": model_only(pipeline, blobs)}
         rates["ingest, in process"] = ingest_in_process(pipeline, blobs)

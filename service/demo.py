@@ -29,21 +29,20 @@ OXFORD_MAP_RUN = "2015-03-10-14-18-10"
 
 
 def _ingest_prepared(pipeline, ids, clouds, northing, easting, run, tag) -> int:
+    from service.ingest import SubmapMeta
+
     stored = 0
     for start in range(0, len(ids), 16):
         chunk = np.asarray(clouds[start : start + 16], dtype=np.float32)
         descs, _att, _t = pipeline.embed_prepared(chunk)
         items = [
-            {
-                "id": str(ids[start + j]),
-                "descriptor": descs[j],
-                "model_sha": pipeline.engine.sha,
-                "northing": float(northing[start + j]),
-                "easting": float(easting[start + j]),
-                "run": run,
-                "tags": {"map": tag},
-                "cloud": chunk[j],
-            }
+            SubmapMeta(
+                id=str(ids[start + j]),
+                northing=float(northing[start + j]),
+                easting=float(easting[start + j]),
+                run=run,
+                tags={"map": tag},
+            ).item(descs[j], pipeline.engine.sha, chunk[j])
             for j in range(len(chunk))
         ]
         stored += len(pipeline.index.add_many(items))

@@ -7,7 +7,7 @@ Stage classes take plain arguments; small factories turn these sections into the
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -28,11 +28,54 @@ class ModelSettings(BaseModel):
 
 
 class PreprocessSettings(BaseModel):
-    crop_radius_m: float | None = Field(25.0, gt=0, description="XY crop radius around the sensor.")
-    ground: Literal["ransac", "none"] = "ransac"
-    ground_threshold_m: float = Field(0.5, gt=0)
-    min_points: int = Field(1024, ge=16, description="Fewest usable points after crop/ground.")
+    """Overrides of the model manifest's ``preprocess`` block (``PreprocessParams``' fields).
+
+    A field left unset takes the manifest's value (what the model was exported with); a set field
+    wins, ``null`` included where null means "off" (``crop_radius_m``, ``crop_box_m``,
+    ``ground_max_tilt_deg``, ``ground_seed_cell_m``): ``PCAN_PREPROCESS__CROP_RADIUS_M=null``.
+    ``num_points`` is the model's input size (``manifest.num_points``), not a setting. The
+    effective values are logged at start and shown in ``/v1/info`` (``preprocess``).
+    """
+
+    crop_radius_m: float | None = Field(
+        None, gt=0, description="XY crop radius around the sensor (null: off)."
+    )
+    crop_box_m: tuple[float, float, float, float, float, float] | None = Field(
+        None, description="Crop box xmin, xmax, ymin, ymax, zmin, zmax in metres (null: off)."
+    )
+    ground: Literal["ransac", "ransac_tiles", "none"] | None = None
+    ground_threshold_m: float | None = Field(None, gt=0, description="Ground inlier band.")
+    ransac_iterations: int | None = Field(None, ge=1)
+    ground_max_tilt_deg: float | None = Field(None, ge=0, le=90)
+    ground_below_penalty: float | None = Field(None, ge=0)
+    ground_seed_cell_m: float | None = Field(None, gt=0)
+    ransac_score_points: int | None = Field(None, ge=1)
+    ground_tile_m: float | None = Field(None, gt=0)
+    ground_tile_max_offset_m: float | None = Field(None, gt=0)
+    leaf_start_m: float | None = Field(None, gt=0)
+    leaf_step_m: float | None = Field(None, gt=0)
+    min_points: int | None = Field(
+        None, ge=16, description="Fewest usable points after crop/ground."
+    )
+    mean_radius: float | None = Field(None, gt=0, lt=1)
+    flip_sign: bool | None = None
+    kdtree_workers: int | None = Field(None, ge=-1, le=256)
     seed: int = Field(0, description="Seed of the random fill (deterministic answers).")
+
+    def overrides(self) -> dict[str, Any]:
+        """The ``PreprocessParams`` fields these settings set (unset and None: the manifest's)."""
+        out = {}
+        for name in self.model_fields_set - {"seed"}:
+            value = getattr(self, name)
+            if value is not None or name in NULLABLE_PREPROCESS:
+                out[name] = value
+        return out
+
+
+# PreprocessParams fields where None is a value ("off"), so an explicit null overrides
+NULLABLE_PREPROCESS = frozenset(
+    {"crop_radius_m", "crop_box_m", "ground_max_tilt_deg", "ground_seed_cell_m"}
+)
 
 
 class IndexSettings(BaseModel):
@@ -114,7 +157,11 @@ class AuthSettings(BaseModel):
 
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(
-        env_prefix="PCAN_", env_nested_delimiter="__", env_file=".env", extra="ignore"
+        env_prefix="PCAN_",
+        env_nested_delimiter="__",
+        env_file=".env",
+        extra="ignore",
+        env_parse_none_str="null",
     )
 
     model: ModelSettings = ModelSettings()

@@ -241,6 +241,7 @@ class AdmissionController:
     def __init__(self, api, metrics=None) -> None:
         self.request_timeout_s = api.request_timeout_s
         self.queue_timeout_s = api.queue_timeout_s
+        self.bulk_nice = api.bulk_nice
         self.metrics = metrics
         self.pools: dict[str, Pool] = {
             "query": Pool("query", api.worker_threads, api.query_queue, 503, metrics),
@@ -252,7 +253,7 @@ class AdmissionController:
             max_workers=api.bulk_slots,
             thread_name_prefix="pcan-bulk",
             initializer=_lower_priority,
-            initargs=(api.bulk_nice,),
+            initargs=(self.bulk_nice,),
         )
         if metrics is not None:  # every series from the closed label sets, present from the start
             for kind in WORK_KINDS:

@@ -18,39 +18,10 @@ from service.api.middleware import (
     RequestContextMiddleware,
 )
 from service.api.routes import ops, query, submaps
+from service.factory import effective_preprocess, get_pipeline
 from service.settings import Settings
 
 log = logging.getLogger(__name__)
-
-
-def build_pipeline(settings: Settings):
-    """Load the ONNX engine and open the map index described by ``settings``."""
-    from service.index.map_index import MapIndex
-    from service.model.engine import Engine
-    from service.pipeline import Pipeline
-    from service.pointcloud.preprocess import PreprocessParams
-
-    engine = Engine(
-        settings.model.path, threads=settings.model.threads, max_batch=settings.model.max_batch
-    )
-    index = MapIndex(
-        settings.index.data_dir,
-        model_sha=engine.sha,
-        dim=engine.descriptor_dim,
-        kind=settings.index.kind,
-        checkpoint_every=settings.index.checkpoint_every,
-        threads=settings.index.threads,
-    )
-    index.open()
-    p = settings.preprocess
-    params = PreprocessParams(
-        num_points=engine.num_points,
-        crop_radius_m=p.crop_radius_m,
-        ground=p.ground,
-        ground_threshold_m=p.ground_threshold_m,
-        min_points=p.min_points,
-    )
-    return Pipeline(engine, index, params, max_points=settings.api.max_points, seed=p.seed)
 
 
 def not_ready_reason(exc: BaseException) -> str:
@@ -66,6 +37,13 @@ def not_ready_reason(exc: BaseException) -> str:
     return "load-failed: the model or the map index cannot be loaded (see the server log)"
 
 
+def effective_settings(settings: Settings, pipeline) -> dict:
+    """Settings without secrets, ``preprocess`` as applied (manifest + overrides, and the seed)."""
+    data = settings.public_dict()
+    data["preprocess"] = effective_preprocess(pipeline)
+    return data
+
+
 def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     """The app; the lifespan loads model + index unless a ready ``pipeline`` is given."""
     settings = settings or Settings()
@@ -78,13 +56,13 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         owned = None
         if app.state.pipeline is None:
             try:
-                owned = await anyio.to_thread.run_sync(build_pipeline, settings)
+                owned = await anyio.to_thread.run_sync(get_pipeline, settings)
                 app.state.pipeline = owned
             except Exception as exc:  # keep serving /healthz and a 503 /readyz with the reason
                 log.exception("could not load model/index")
                 app.state.not_ready_reason = not_ready_reason(exc)
         if app.state.pipeline is not None:
-            log.info("ready: settings %s", settings.public_dict())
+            log.info("ready: settings %s", effective_settings(settings, app.state.pipeline))
         try:
             yield
         finally:

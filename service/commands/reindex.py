@@ -17,8 +17,7 @@ def register(app: typer.Typer) -> None:
         """Re-embed the stored prepared clouds with a new model (run with the service stopped)."""
         from tqdm import tqdm
 
-        from service.index.map_index import MapIndex
-        from service.model.engine import Engine
+        from service.factory import get_engine, get_index
         from service.settings import Settings
 
         settings = Settings()
@@ -26,14 +25,9 @@ def register(app: typer.Typer) -> None:
             settings.index.data_dir = data_dir
         if model is not None:
             settings.model.path = model
-        engine = Engine(settings.model.path, threads=settings.model.threads)
-        index = MapIndex(
-            settings.index.data_dir,
-            model_sha=engine.sha,
-            dim=engine.descriptor_dim,
-            kind=settings.index.kind,
-            threads=settings.index.threads,
-        )
+        engine = get_engine(settings)
+        # not opened: reindex replaces the descriptors another model left
+        index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim, open=False)
         bar = tqdm(desc="reindex", unit="submap")
 
         def progress(done: int, total: int) -> None:

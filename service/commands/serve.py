@@ -64,6 +64,8 @@ def guarded_h11_protocol(api, metrics=None):
     class GuardedH11Protocol(H11Protocol):
         _guard = None  # the running timer (asyncio.TimerHandle)
         _guard_kind = ""
+        # the limits it enforces, for reading (tests/api/test_settings_reach.py)
+        header_timeout_s, drain_timeout_s, max_connections = header_s, drain_s, max_conns
 
         def _arm(self, kind: str, seconds: float) -> None:
             self._disarm()
@@ -182,11 +184,11 @@ def register(app: typer.Typer) -> None:
                 )
         pipeline = None
         if demo:
-            from service.api.app import build_pipeline
             from service.errors import PcanError
+            from service.factory import get_pipeline
 
             try:
-                pipeline = build_pipeline(settings)
+                pipeline = get_pipeline(settings)
             except PcanError as exc:
                 typer.echo(f"error: {exc.title}: {exc.detail}", err=True)
                 raise typer.Exit(2) from None

@@ -326,38 +326,19 @@ class Catalog:
     def put(
         self,
         *,
-        id: str | None,
         descriptor: ArrayLike,
         model_sha: str,
-        northing: float | None = None,
-        easting: float | None = None,
-        lat: float | None = None,
-        lon: float | None = None,
-        run: str | None = None,
-        timestamp: str | None = None,
-        tags: dict[str, str] | None = None,
         cloud: ArrayLike | None = None,
         upsert: bool = False,
+        **meta: Any,
     ) -> SubmapRecord:
-        """Insert one submap (or replace it when ``upsert``); committed when this returns."""
-        return self.put_many(
-            [
-                {
-                    "id": id,
-                    "descriptor": descriptor,
-                    "model_sha": model_sha,
-                    "northing": northing,
-                    "easting": easting,
-                    "lat": lat,
-                    "lon": lon,
-                    "run": run,
-                    "timestamp": timestamp,
-                    "tags": tags,
-                    "cloud": cloud,
-                }
-            ],
-            upsert=upsert,
-        )[0]
+        """Insert one submap (or replace it when ``upsert``); committed when this returns.
+
+        ``meta``: the fields of ``service.ingest.SubmapMeta`` (id, northing, easting, lat, lon,
+        run, timestamp, tags).
+        """
+        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+        return self.put_many([item], upsert=upsert)[0]
 
     def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
         """Insert many submaps in one transaction: all are stored or none is."""
@@ -494,6 +475,15 @@ class Catalog:
         if row is None:
             raise NotFound(f"submap {id!r} does not exist", field="id")
         return self._record(row)
+
+    def existing(self, ids: Sequence[str]) -> set[str]:
+        """Which of ``ids`` are stored: one query for the whole set (SQLite's json_each)."""
+        wanted = sorted({str(i) for i in ids})
+        if not wanted:
+            return set()
+        with self._read() as cur:
+            sql = "SELECT id FROM submaps WHERE id IN (SELECT value FROM json_each(?))"
+            return {row[0] for row in cur.execute(sql, (json.dumps(wanted),))}
 
     def get_by_int_ids(
         self, int_ids: Sequence[int] | NDArray[np.int64], *, with_descriptor: bool = False

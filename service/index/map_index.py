@@ -359,33 +359,18 @@ class MapIndex:
     def add(
         self,
         *,
-        id: str | None = None,
         descriptor: ArrayLike,
         model_sha: str | None = None,
-        northing: float | None = None,
-        easting: float | None = None,
-        lat: float | None = None,
-        lon: float | None = None,
-        run: str | None = None,
-        timestamp: str | None = None,
-        tags: dict[str, str] | None = None,
         cloud: ArrayLike | None = None,
         upsert: bool = False,
+        **meta: Any,
     ) -> SubmapRecord:
-        """Ingest one submap; durable in SQLite and searchable when this returns."""
-        item = {
-            "id": id,
-            "descriptor": descriptor,
-            "model_sha": model_sha,
-            "northing": northing,
-            "easting": easting,
-            "lat": lat,
-            "lon": lon,
-            "run": run,
-            "timestamp": timestamp,
-            "tags": tags,
-            "cloud": cloud,
-        }
+        """Ingest one submap; durable in SQLite and searchable when this returns.
+
+        ``meta``: the fields of ``service.ingest.SubmapMeta`` (id, northing, easting, lat, lon,
+        run, timestamp, tags).
+        """
+        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
         return self.add_many([item], upsert=upsert)[0]
 
     def add_many(

@@ -36,7 +36,12 @@ _MAX_LEAF_M = 1.0e4
 
 @dataclass(frozen=True)
 class PreprocessParams:
-    """Preprocessing parameters; the defaults fit a 20-25 m submap around the sensor / origin."""
+    """Preprocessing parameters; the defaults fit a 20-25 m submap around the sensor / origin.
+
+    The crop is ``crop_radius_m`` (xy, off by default) and ``crop_box_m`` (on by default: x, y
+    +-25 m, z -5..20 m); both apply when both are set. An exported model records these values in
+    its manifest's ``preprocess`` block, which the service applies (``service/factory.py``).
+    """
 
     num_points: int = 4096
     # xy radius around the origin (None = off); applied together with the box when both are set

@@ -42,7 +42,8 @@ from schemathesis.specs.openapi.checks import (
     status_code_conformance,
 )
 
-from service.api.app import build_pipeline, create_app
+from service.api.app import create_app
+from service.factory import get_pipeline
 from service.settings import Settings
 
 HANG_GUARD_S = 30.0
@@ -70,7 +71,7 @@ class Fuzz:
 @pytest.fixture(scope="module")
 def fuzz(tiny_model: Path, tmp_path_factory) -> Iterator[Fuzz]:
     cfg = make_settings(tiny_model, tmp_path_factory.mktemp("fuzz") / "data", read_keys=True)
-    pipeline = build_pipeline(cfg)
+    pipeline = get_pipeline(cfg)
     app = create_app(cfg, pipeline=pipeline)
     with asgi.get_client(app) as c:
         for i in range(SEEDED):

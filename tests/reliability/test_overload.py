@@ -24,8 +24,9 @@ import pytest
 import uvicorn
 from relhelpers import WRITE_KEY, make_settings, pnv_bytes
 
-from service.api.app import build_pipeline, create_app
+from service.api.app import create_app
 from service.commands.serve import uvicorn_options
+from service.factory import get_pipeline
 from service.pipeline import Cancelled, CancelToken
 
 WAIT_S = 30.0  # bound of every wait for a state; never an expected duration
@@ -192,8 +193,8 @@ def test_bulk_ingest_has_its_own_slot_and_does_not_block_queries(
 ) -> None:
     from service.api.routes import submaps
 
-    gate = Gate(submaps._bulk_ingest)
-    monkeypatch.setattr(submaps, "_bulk_ingest", gate)
+    gate = Gate(submaps.ingest_run)
+    monkeypatch.setattr(submaps, "ingest_run", gate)
     with live(tiny_model, tmp_path, worker_threads=1, query_queue=0) as srv:
         archive = bulk_archive()
         results: list[httpx.Response] = []
@@ -245,7 +246,7 @@ def test_pipeline_stops_at_the_next_stage_boundary(
 ) -> None:
     import service.pipeline as pl
 
-    pipeline = build_pipeline(make_settings(tiny_model, tmp_path / "data"))
+    pipeline = get_pipeline(make_settings(tiny_model, tmp_path / "data"))
     try:
         runs, searches = [], []
         session = pipeline.engine.session

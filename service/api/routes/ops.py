@@ -72,6 +72,7 @@ def metrics(request: Request) -> Response:
 )
 def info(request: Request) -> Info:
     """What this instance serves."""
+    from service.api.app import effective_settings
     from service.api.deps import get_pipeline
 
     pipeline = get_pipeline(request)
@@ -81,5 +82,5 @@ def info(request: Request) -> Info:
         version=__version__,
         model=pipeline.engine.manifest.model_dump(mode="json"),
         index=pipeline.index.stats(),
-        settings=settings.public_dict(),
+        settings=effective_settings(settings, pipeline),
     )

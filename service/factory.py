@@ -1,0 +1,96 @@
+"""Stage factories: ``Settings`` -> engine, map index, preprocessing, pipeline.
+
+The one place where settings become objects, used by ``pcan serve``, ``pcan reindex``, the
+benchmarks and the tests, so a setting that exists reaches the code (tests/test_settings_reach.py
+checks every leaf). Preprocessing starts from the model manifest's ``preprocess`` block (what
+the model was exported with); ``PCAN_PREPROCESS__*`` settings only override.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import TYPE_CHECKING, Any
+
+from service.settings import Settings
+
+if TYPE_CHECKING:
+    from service.index.map_index import MapIndex
+    from service.model.engine import Engine
+    from service.model.manifest import Manifest
+    from service.pipeline import Pipeline
+    from service.pointcloud.preprocess import PreprocessParams
+
+log = logging.getLogger(__name__)
+
+
+def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
+    """The ONNX engine of ``settings.model``."""
+    from service.model.engine import Engine
+
+    m = settings.model
+    return Engine(m.path, threads=m.threads, max_batch=m.max_batch, warmup=warmup)
+
+
+def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True) -> MapIndex:  # noqa: A002
+    """The map index of ``settings.index`` for a model (opened unless ``open=False``)."""
+    from service.index.map_index import MapIndex
+
+    s = settings.index
+    index = MapIndex(
+        s.data_dir,
+        model_sha=model_sha,
+        dim=dim,
+        kind=s.kind,
+        checkpoint_every=s.checkpoint_every,
+        threads=s.threads,
+        hnsw_m=s.hnsw_m,
+        ef_search=s.ef_search,
+    )
+    if open:
+        index.open()
+    return index
+
+
+def manifest_preprocess(manifest: Manifest) -> dict[str, Any]:
+    """The manifest's ``preprocess`` block as ``PreprocessParams`` keyword arguments."""
+    from service.pointcloud.preprocess import PreprocessParams
+
+    names = {f.name for f in dataclasses.fields(PreprocessParams)}
+    block = dict(manifest.preprocess)
+    unknown = sorted(set(block) - names)
+    if unknown:
+        log.warning("manifest preprocess keys this service does not know, ignored: %s", unknown)
+    out = {k: v for k, v in block.items() if k in names}
+    if out.get("crop_box_m") is not None:
+        out["crop_box_m"] = tuple(float(v) for v in out["crop_box_m"])
+    out["num_points"] = manifest.num_points
+    return out
+
+
+def get_preprocess(settings: Settings, manifest: Manifest) -> PreprocessParams:
+    """The manifest's preprocessing with the settings' overrides applied."""
+    from service.pointcloud.preprocess import PreprocessParams
+
+    return PreprocessParams(**{**manifest_preprocess(manifest), **settings.preprocess.overrides()})
+
+
+def get_pipeline(settings: Settings) -> Pipeline:
+    """Load the ONNX engine and open the map index described by ``settings``."""
+    from service.pipeline import Pipeline
+
+    engine = get_engine(settings)
+    index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
+    params = get_preprocess(settings, engine.manifest)
+    return Pipeline(
+        engine, index, params, max_points=settings.api.max_points, seed=settings.preprocess.seed
+    )
+
+
+def effective_preprocess(pipeline: Pipeline) -> dict[str, Any]:
+    """The preprocessing a pipeline applies (one block: /v1/info, the start-up log)."""
+    out = dataclasses.asdict(pipeline.preprocess_params)
+    out["seed"] = pipeline.seed
+    if out["crop_box_m"] is not None:
+        out["crop_box_m"] = list(out["crop_box_m"])
+    return out

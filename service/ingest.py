@@ -1,0 +1,300 @@
+"""The write half of the data plane, free of HTTP: cloud bytes + metadata -> stored submaps.
+
+``ingest`` stores one submap (decode, preprocess, embed, ``MapIndex.add_many``); ``ingest_run``
+a whole PointNetVLAD-layout run from a tar/zip (rows checked, ids already stored answered 409
+with one catalog query, every valid cloud embedded in batches, one transaction). Both return
+dataclasses; the routes (``service/api/routes/submaps.py``) only parse forms and map answers.
+
+``SubmapMeta`` is the one typed metadata model of a submap. It is validated once, before any
+work, with the catalog's limits (``service/index/catalog.py``: ``MAX_ID_LEN``, ``MAX_TEXT_LEN``,
+``check_text``/``check_tags``); ids follow ``ID_PATTERN``, the API's id grammar.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import PurePosixPath
+from typing import Any, BinaryIO
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from service.archive import ArchiveContents, ArchiveLimits, read_archive
+from service.errors import InvalidInput, PcanError
+from service.index.catalog import (
+    MAX_ID_LEN,
+    MAX_TEXT_LEN,
+    SubmapRecord,
+    check_tags,
+    check_text,
+)
+from service.pipeline import Pipeline
+from service.pointcloud.preprocess import Prepared
+
+ID_PATTERN = rf"^[A-Za-z0-9._:-]{{1,{MAX_ID_LEN}}}$"
+_ID_RE = re.compile(ID_PATTERN)
+MAX_TAGS_JSON_BYTES = 256 * 1024  # 64 tags of 128 + 1024 chars, with room for \u escapes
+MAX_BULK_ITEMS = 5000  # CSV rows of one bulk ingest
+
+
+def check_id(submap_id: str | None) -> str | None:
+    """An id in the API's grammar (None: the catalog generates one)."""
+    if submap_id is not None and not _ID_RE.match(submap_id):
+        raise InvalidInput(f"id must match {ID_PATTERN}", field="id")
+    return submap_id
+
+
+def parse_tags(raw: str | None) -> dict[str, str]:
+    """The ``tags`` text of a form: a flat JSON object of strings, checked as the catalog stores
+    it."""
+    if raw is None or raw == "":
+        return {}
+    if len(raw) > MAX_TAGS_JSON_BYTES:
+        raise InvalidInput(f"tags must be at most {MAX_TAGS_JSON_BYTES} bytes", field="tags")
+    if not raw.lstrip().startswith("{"):
+        raise InvalidInput("tags must be a JSON object", field="tags")
+    try:
+        tags = json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise InvalidInput(f"tags must be a JSON object: {exc.msg}", field="tags") from exc
+    except (ValueError, RecursionError) as exc:  # 5,000-digit integers, nesting past the stack
+        raise InvalidInput("tags must be a flat JSON object of strings", field="tags") from exc
+    return check_tags(tags)
+
+
+class SubmapMeta(BaseModel):
+    """What a submap is stored with besides its descriptor and cloud (validated on creation)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    id: str | None = None
+    northing: float | None = None
+    easting: float | None = None
+    lat: float | None = None
+    lon: float | None = None
+    run: str | None = None
+    timestamp: str | None = None
+    tags: dict[str, str] = {}
+
+    @model_validator(mode="after")
+    def _check(self) -> SubmapMeta:
+        check_id(self.id)
+        for name in ("northing", "easting", "lat", "lon"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(v):
+                raise InvalidInput(f"{name} must be finite", field=name)
+        if self.lat is not None and not -90 <= self.lat <= 90:
+            raise InvalidInput("lat must be within [-90, 90]", field="lat")
+        if self.lon is not None and not -180 <= self.lon <= 180:
+            raise InvalidInput("lon must be within [-180, 180]", field="lon")
+        if (self.northing is None) != (self.easting is None):
+            raise InvalidInput("give northing and easting together", field="easting")
+        for name in ("run", "timestamp"):
+            v = getattr(self, name)
+            if v is not None:
+                check_text(v, name, MAX_TEXT_LEN)
+        check_tags(self.tags)
+        return self
+
+    def item(
+        self, descriptor: NDArray[np.float32], model_sha: str, cloud: NDArray | None
+    ) -> dict[str, Any]:
+        """The catalog item (``MapIndex.add_many``) of this submap."""
+        meta = self.model_dump()
+        return {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+
+
+# --- one submap ----------------------------------------------------------------------------------
+@dataclass
+class Ingested:
+    record: SubmapRecord
+    prepared: Prepared
+    input_points: int  # points of the decoded cloud
+    timings_ms: dict[str, float]
+
+
+def ingest(
+    pipeline: Pipeline,
+    data: bytes,
+    meta: SubmapMeta,
+    *,
+    fmt: str | None = None,
+    filename: str | None = None,
+    prepared: bool | None = None,
+    upsert: bool = False,
+    store_cloud: bool = True,
+) -> Ingested:
+    """Decode, preprocess, embed and store one submap; durable when this returns."""
+    cloud, prep, timings = pipeline.prepare_bytes(data, fmt, filename=filename, prepared=prepared)
+    desc, _att, t_model = pipeline.embed_prepared(prep.points[None])
+    timings.update(t_model)
+    item = meta.item(desc[0], pipeline.engine.sha, prep.points if store_cloud else None)
+    (record,) = pipeline.index.add_many([item], upsert=upsert)
+    return Ingested(record, prep, int(cloud.xyz.shape[0]), timings)
+
+
+# --- a whole run ---------------------------------------------------------------------------------
+@dataclass
+class RowResult:
+    """One CSV row's outcome: 201 stored, else the status and why."""
+
+    id: str
+    status: int
+    detail: str | None
+    member: str | None  # the archive member of the row's cloud
+    line: int  # the CSV line
+
+
+@dataclass
+class RunIngested:
+    """Counts of every row; ``failures`` and ``created`` hold at most ``max_reported`` rows each."""
+
+    rows: int
+    created: int = 0
+    failed: int = 0
+    failed_by_status: dict[str, int] = field(default_factory=dict)
+    failures: list[RowResult] = field(default_factory=list)
+    created_rows: list[RowResult] = field(default_factory=list)
+    max_reported: int = 100
+
+    def fail(self, sid: str, status: int, detail: str, row: dict) -> None:
+        self.failed += 1
+        self.failed_by_status[str(status)] = self.failed_by_status.get(str(status), 0) + 1
+        if len(self.failures) < self.max_reported:
+            self.failures.append(RowResult(sid, status, detail, row["file"], row["line"]))
+
+    def stored(self, sid: str, row: dict) -> None:
+        self.created += 1
+        if len(self.created_rows) < self.max_reported:
+            self.created_rows.append(RowResult(sid, 201, None, row["file"], row["line"]))
+
+    @property
+    def truncated(self) -> bool:
+        return len(self.failures) + len(self.created_rows) < self.failed + self.created
+
+
+def archive_limits(max_body_bytes: int) -> ArchiveLimits:
+    """Archive limits of a bulk ingest: MAX_BULK_ITEMS rows, expansion bounded by the body."""
+    return ArchiveLimits.for_body_limit(
+        max_body_bytes, max_members=2 * MAX_BULK_ITEMS + 10, max_csv_rows=MAX_BULK_ITEMS
+    )
+
+
+def _parse_run_archive(contents: ArchiveContents) -> tuple[list[dict], dict[str, bytes]]:
+    """Find the locations CSV (timestamp,northing,easting) and map each row to its cloud file."""
+    tables = contents.tables
+    csvs = [n for n in tables if "locations" in PurePosixPath(n).name]
+    csvs = csvs or list(tables)
+    if len(csvs) != 1:
+        raise InvalidInput(
+            f"the archive must hold exactly one locations CSV (found {len(csvs)})", field="file"
+        )
+    table = tables[csvs[0]]
+    if table.header[:3] != ["timestamp", "northing", "easting"]:
+        raise InvalidInput(
+            "the CSV header must start with timestamp,northing,easting", field="file"
+        )
+    by_stem: dict[str, str] = {}
+    for name in contents.files:
+        if not name.endswith(".npy") or "labels" not in name:
+            by_stem.setdefault(PurePosixPath(name).name.split(".")[0], name)
+    rows = []
+    for fields, line in zip(table.rows, table.lines, strict=True):
+        parts = [p.strip() for p in fields]
+        if len(parts) < 3:
+            raise InvalidInput(
+                f"CSV line {line}: expected timestamp,northing,easting", field="file"
+            )
+        try:
+            northing, easting = float(parts[1]), float(parts[2])
+        except ValueError as exc:
+            raise InvalidInput(
+                f"CSV line {line}: northing/easting are not numbers", field="file"
+            ) from exc
+        rows.append(
+            {
+                "timestamp": parts[0],
+                "northing": northing,
+                "easting": easting,
+                "file": by_stem.get(parts[0]),
+                "line": line,
+            }
+        )
+    return rows, contents.files
+
+
+def ingest_run(
+    pipeline: Pipeline,
+    source: bytes | BinaryIO,
+    *,
+    run: str | None = None,
+    fmt: str | None = None,
+    prepared: bool | None = None,
+    upsert: bool = False,
+    store_cloud: bool = True,
+    limits: ArchiveLimits | None = None,
+    max_reported: int = 100,
+) -> RunIngested:
+    """Store the valid rows of a run archive in one transaction; every row counted."""
+    rows, files = _parse_run_archive(read_archive(source, limits or archive_limits(32 << 20)))
+    report = RunIngested(rows=len(rows), max_reported=max_reported)
+    sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
+    catalog = pipeline.index.catalog
+    # ids already stored answer 409 before their clouds are decoded and embedded
+    stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.match(s)])
+    row_of: dict[str, dict] = {}
+    ready: list[tuple[SubmapMeta, NDArray[np.float32]]] = []
+    for sid, row in zip(sids, rows, strict=True):
+        if not _ID_RE.match(sid):
+            report.fail(sid, 422, f"id must match {ID_PATTERN}", row)
+            continue
+        if sid in row_of:
+            earlier = row_of[sid]["line"]
+            report.fail(sid, 422, f"an earlier CSV row (line {earlier}) has this id", row)
+            continue
+        row_of[sid] = row
+        if row["file"] is None:
+            report.fail(sid, 422, "no cloud file for this CSV row", row)
+            continue
+        if sid in stored:
+            report.fail(sid, 409, "exists (upsert=true replaces)", row)
+            continue
+        try:
+            meta = SubmapMeta(
+                id=sid,
+                northing=row["northing"],
+                easting=row["easting"],
+                run=run,
+                timestamp=row["timestamp"],
+            )
+            # each member serves one id (same stem, same id): drop its bytes once decoded
+            _cloud, prep, _t = pipeline.prepare_bytes(
+                files.pop(row["file"], b""), fmt, filename=row["file"], prepared=prepared
+            )
+        except PcanError as exc:
+            report.fail(sid, exc.status, exc.detail, row)
+            continue
+        ready.append((meta, prep.points))
+    if not ready:
+        return report
+    descs, _att, _t = pipeline.embed_prepared(np.stack([p for _, p in ready]))
+    sha = pipeline.engine.sha
+    items = [
+        meta.item(desc, sha, points if store_cloud else None)
+        for (meta, points), desc in zip(ready, descs, strict=True)
+    ]
+    # Ids stored meanwhile are 409 too (unless upsert); the rest is one transaction.
+    if not upsert:
+        existing = catalog.existing([it["id"] for it in items])
+        for it in items:
+            if it["id"] in existing:
+                report.fail(it["id"], 409, "exists (upsert=true replaces)", row_of[it["id"]])
+        items = [it for it in items if it["id"] not in existing]
+    if items:
+        for record in pipeline.index.add_many(items, upsert=upsert):
+            report.stored(record.id, row_of[record.id])
+    return report

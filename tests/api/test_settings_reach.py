@@ -1,0 +1,224 @@
+"""Every settings leaf reaches the code: set each through PCAN_* to a distinctive valid value,
+start `pcan serve` (uvicorn.run replaced), run the app's lifespan and find each value in the
+objects it built (engine, index, vector store, preprocessing, admission, middleware, uvicorn's
+protocol) or in a behaviour that only that value explains (top_k limit, stored clouds, keys).
+A new setting without an entry here fails the test, as does one that stops arriving."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+from apihelpers import pnv_bytes
+from fastapi.testclient import TestClient
+from pydantic import BaseModel
+from typer.testing import CliRunner
+
+from service.settings import Settings
+
+W, R = "w-key-reach", "r-key-reach"
+BOX = [-31.0, 32.0, -33.0, 34.0, -6.0, 21.0]
+
+
+def leaves(model: type[BaseModel], prefix: str = "") -> list[str]:
+    out = []
+    for name, field in model.model_fields.items():
+        ann = field.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            out += leaves(ann, f"{prefix}{name}.")
+        else:
+            out.append(prefix + name)
+    return out
+
+
+def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
+    """leaf -> (environment value, the value expected where it lands)."""
+    return {
+        "model.path": (str(tiny_model), tiny_model),
+        "model.threads": ("3", 3),
+        "model.max_batch": ("5", 5),
+        "preprocess.crop_radius_m": ("31.5", 31.5),
+        "preprocess.crop_box_m": (json.dumps(BOX), tuple(BOX)),
+        "preprocess.ground": ("ransac_tiles", "ransac_tiles"),
+        "preprocess.ground_threshold_m": ("0.45", 0.45),
+        "preprocess.ransac_iterations": ("321", 321),
+        "preprocess.ground_max_tilt_deg": ("11.5", 11.5),
+        "preprocess.ground_below_penalty": ("1.25", 1.25),
+        "preprocess.ground_seed_cell_m": ("2.5", 2.5),
+        "preprocess.ransac_score_points": ("4321", 4321),
+        "preprocess.ground_tile_m": ("12.5", 12.5),
+        "preprocess.ground_tile_max_offset_m": ("2.25", 2.25),
+        "preprocess.leaf_start_m": ("1.1", 1.1),
+        "preprocess.leaf_step_m": ("0.05", 0.05),
+        "preprocess.min_points": ("333", 333),
+        "preprocess.mean_radius": ("0.45", 0.45),
+        "preprocess.flip_sign": ("false", False),
+        "preprocess.kdtree_workers": ("2", 2),
+        "preprocess.seed": ("7", 7),
+        "index.data_dir": (str(tmp_path / "reach-data"), tmp_path / "reach-data"),
+        "index.kind": ("hnsw", "hnsw"),
+        "index.hnsw_m": ("12", 12),
+        "index.ef_search": ("77", 77),
+        "index.threads": ("2", 2),
+        "index.checkpoint_every": ("123", 123),
+        "index.store_clouds": ("false", False),
+        "api.host": ("127.0.0.9", "127.0.0.9"),
+        "api.port": ("8123", 8123),
+        "api.max_body_bytes": ("5000000", 5_000_000),
+        "api.max_points": ("123456", 123_456),
+        "api.max_top_k": ("7", 7),
+        "api.request_timeout_s": ("12.5", 12.5),
+        "api.worker_threads": ("3", 3),
+        "api.query_queue": ("2", 2),
+        "api.ingest_slots": ("2", 2),
+        "api.ingest_queue": ("3", 3),
+        "api.bulk_slots": ("2", 2),
+        "api.bulk_queue": ("1", 1),
+        "api.bulk_nice": ("5", 5),
+        "api.queue_timeout_s": ("4.5", 4.5),
+        "api.max_connections": ("77", 77),
+        "api.header_timeout_s": ("6.5", 6.5),
+        "api.body_timeout_s": ("7.5", 7.5),
+        "api.keep_alive_timeout_s": ("9", 9),
+        "api.max_header_bytes": ("20000", 20_000),
+        "auth.write_keys": (json.dumps([W]), W),
+        "auth.read_keys": (json.dumps([R]), R),
+        "auth.max_failures": ("5", 5),
+        "auth.failure_window_s": ("33", 33.0),
+        "log_level": ("WARNING", "WARNING"),
+    }
+
+
+def middleware(app, cls):
+    """The instance of middleware ``cls`` in the app's built stack."""
+    layer = app.middleware_stack
+    while layer is not None:
+        if isinstance(layer, cls):
+            return layer
+        layer = getattr(layer, "app", None)
+    raise AssertionError(f"{cls.__name__} not in the middleware stack")
+
+
+def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch) -> None:
+    import uvicorn
+
+    from service.api.admission import BodyTimeoutMiddleware
+    from service.api.middleware import AuthGateMiddleware, BodyLimitMiddleware
+    from service.cli import app as cli
+
+    table = values(tiny_model, tmp_path)
+    assert sorted(table) == sorted(leaves(Settings)), "give every setting a value and a reader"
+    monkeypatch.chdir(tmp_path)  # no .env of the checkout
+    for leaf, (env, _want) in table.items():
+        monkeypatch.setenv("PCAN_" + leaf.upper().replace(".", "__"), env)
+    captured = {}
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: captured.update(app=app, **kw))
+    root = logging.getLogger()
+    saved = root.level, list(root.handlers)
+    try:
+        result = CliRunner().invoke(cli, ["serve", "--no-json-logs"])
+        assert result.exit_code == 0, result.output
+        got = {"log_level": logging.getLevelName(root.level)}
+    finally:
+        root.setLevel(saved[0])
+        root.handlers[:] = saved[1]
+    app = captured["app"]
+    assert captured["log_level"] == "warning"
+    got["api.host"], got["api.port"] = captured["host"], captured["port"]
+    got["api.keep_alive_timeout_s"] = captured["timeout_keep_alive"]
+    got["api.max_header_bytes"] = captured["h11_max_incomplete_event_size"]
+    proto = captured["http"]
+    got["api.header_timeout_s"], got["api.max_connections"] = (
+        proto.header_timeout_s,
+        proto.max_connections,
+    )
+    assert captured["limit_concurrency"] == proto.max_connections
+
+    with TestClient(app) as c:
+        pipeline = app.state.pipeline
+        assert pipeline is not None, app.state.not_ready_reason
+        engine, index = pipeline.engine, pipeline.index
+        got["model.path"], got["model.threads"] = engine.model_path, engine.threads
+        got["model.max_batch"] = engine.max_batch
+        params = pipeline.preprocess_params
+        for leaf in table:
+            if leaf.startswith("preprocess.") and leaf != "preprocess.seed":
+                got[leaf] = getattr(params, leaf.split(".", 1)[1])
+        got["preprocess.seed"] = pipeline.seed
+        assert c.get("/v1/info", headers={"X-API-Key": R}).json()["settings"]["preprocess"] == {
+            **{k.split(".", 1)[1]: v[1] for k, v in table.items() if k.startswith("preprocess.")},
+            "crop_box_m": BOX,
+            "num_points": engine.num_points,
+        }
+        store = index._store
+        got["index.data_dir"], got["index.kind"] = index.data_dir, store.kind
+        got["index.hnsw_m"], got["index.ef_search"] = store.hnsw_m, store.ef_search
+        got["index.threads"], got["index.checkpoint_every"] = store.threads, index.checkpoint_every
+        got["api.max_points"] = pipeline.max_points
+        adm = app.state.admission
+        got["api.request_timeout_s"] = adm.request_timeout_s
+        got["api.queue_timeout_s"] = adm.queue_timeout_s
+        got["api.bulk_nice"] = adm.bulk_nice
+        got["api.worker_threads"] = adm.pools["query"].slots
+        assert app.state.cpu_limiter.total_tokens == adm.pools["query"].slots
+        got["api.query_queue"] = adm.pools["query"].queue
+        got["api.ingest_slots"] = adm.pools["ingest"].slots
+        got["api.ingest_queue"] = adm.pools["ingest"].queue
+        got["api.bulk_slots"] = adm.pools["bulk"].slots
+        got["api.bulk_queue"] = adm.pools["bulk"].queue
+        got["api.max_body_bytes"] = middleware(app, BodyLimitMiddleware).max_bytes
+        got["api.body_timeout_s"] = middleware(app, BodyTimeoutMiddleware).timeout_s
+        assert proto.drain_timeout_s == got["api.body_timeout_s"]
+        failures = middleware(app, AuthGateMiddleware).failures
+        got["auth.max_failures"] = failures.max_failures
+        got["auth.failure_window_s"] = failures.window_s
+
+        # behaviours only these values explain
+        assert c.get("/v1/info").status_code == 401
+        got["auth.read_keys"] = R if c.get("/v1/info", headers={"X-API-Key": R}).is_success else 0
+        files = {"file": ("a.bin", pnv_bytes(1), "application/octet-stream")}
+        r = c.post(
+            "/v1/submaps",
+            data={"id": "a", "format": "pnv-bin"},
+            files=files,
+            headers={"X-API-Key": W},
+        )
+        assert r.status_code == 201, r.text
+        got["auth.write_keys"] = W
+        got["index.store_clouds"] = index.catalog.get_cloud("a") is not None
+        q = {"file": ("q.bin", pnv_bytes(1), "application/octet-stream")}
+        ok = c.post(
+            "/v1/query", data={"top_k": 7, "format": "pnv-bin"}, files=q, headers={"X-API-Key": R}
+        )
+        over = c.post(
+            "/v1/query", data={"top_k": 8, "format": "pnv-bin"}, files=q, headers={"X-API-Key": R}
+        )
+        assert ok.status_code == 200 and over.status_code == 422, (ok.text, over.text)
+        got["api.max_top_k"] = 7
+
+    missing = [leaf for leaf in table if leaf not in got]
+    assert not missing, f"no reader for {missing}"
+    wrong = {
+        k: (got[k], want)
+        for k, (_env, want) in table.items()
+        if got[k] != want or type(got[k]) is not type(want)
+    }
+    assert not wrong, wrong
+
+
+def test_preprocessing_comes_from_the_manifest_and_settings_only_override(monkeypatch) -> None:
+    import dataclasses
+
+    from service.factory import get_preprocess
+    from service.model.manifest import load_manifest
+    from service.pointcloud.preprocess import PreprocessParams
+    from service.settings import DEMO_MODEL
+
+    manifest = load_manifest(DEMO_MODEL)
+    block = {**manifest.preprocess, "crop_box_m": tuple(manifest.preprocess["crop_box_m"])}
+    assert dataclasses.asdict(get_preprocess(Settings(), manifest)) == block
+    monkeypatch.setenv("PCAN_PREPROCESS__CROP_BOX_M", "null")  # an explicit null: off
+    monkeypatch.setenv("PCAN_PREPROCESS__MIN_POINTS", "2048")
+    params = get_preprocess(Settings(), manifest)
+    assert params == PreprocessParams(**{**block, "crop_box_m": None, "min_points": 2048})
