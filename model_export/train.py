@@ -120,6 +120,10 @@ class TrainConfig:
     curve_every_steps: int = 0
     curve_train_submaps: int = 300  # training submaps scored for "recall on training places"
     curve_real: bool = True  # include the real Oxford cross-run recall when the data is there
+    # NetVLAD centres: "random" (PointNetVLAD's and PCAN's released code) or "kmeans" (the
+    # NetVLAD paper: k-means of the untrained backbone's features on vlad_init_clouds clouds)
+    vlad_init: str = "random"
+    vlad_init_clouds: int = 48
     eval_batch: int = 8  # clouds per forward when embedding
     log_every: int = 50  # steps between loss log lines; 0 = none
     progress: bool = True
@@ -129,6 +133,8 @@ class TrainConfig:
             raise ValueError(f"sampling must be tuple or inbatch, got {self.sampling!r}")
         if self.sampling == "inbatch" and (self.places_per_step < 3 or self.views_per_place < 2):
             raise ValueError("inbatch sampling needs places_per_step >= 3, views_per_place >= 2")
+        if self.vlad_init not in ("random", "kmeans"):
+            raise ValueError(f"vlad_init must be random or kmeans, got {self.vlad_init!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("batch", "positives", "negatives", "epochs", "eval_batch", "num_points"):
@@ -557,6 +563,37 @@ class Trainer:
             progress=self.cfg.progress,
         )
 
+    def init_vlad_kmeans(self, max_features: int = 50_000) -> None:
+        """NetVLAD centres and assignment directions from k-means of backbone features."""
+        from scipy.cluster.vq import kmeans2
+
+        assert self.ts is not None
+        subs = self.ts.submaps
+        pick = np.unique(np.linspace(0, len(subs) - 1, self.cfg.vlad_init_clouds).astype(int))
+        clouds = [self.cloud(subs[int(i)]) for i in pick]
+        vlad = self.model.vlad
+        was = self.model.training
+        self.model.eval()
+        feats = []
+        with torch.inference_mode():
+            for i in range(0, len(clouds), 8):
+                points = stack_inputs(clouds[i : i + 8], self.names, self.device)[0]
+                f = torch.nn.functional.normalize(self.model.backbone(points), dim=-1)
+                feats.append(f.reshape(-1, f.shape[-1]).float().cpu())
+        self.model.train(was)
+        x = torch.cat(feats)
+        g = torch.Generator().manual_seed(self.cfg.seed)
+        x = x[torch.randperm(len(x), generator=g)[:max_features]].numpy().astype(np.float64)
+        k = vlad.centers.shape[0]
+        c, _ = kmeans2(x, k, minit="++", seed=self.cfg.seed, iter=20)
+        c /= np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-12)
+        centres = torch.from_numpy(c).float().to(vlad.centers.device)
+        with torch.no_grad():
+            vlad.centers.copy_(centres)
+            # unit features and centres: the logit of cluster k is alpha * <f, c_k> (+ const)
+            vlad.cluster_weights.copy_(centres.T * 10.0)
+        logger.info("NetVLAD centres from k-means of %d features of %d clouds", len(x), len(clouds))
+
     def curve_point(self, window_loss: float | None) -> dict[str, Any]:
         """One learning-curve point -> a line of out/curve.jsonl (and the dict)."""
         from model_export.real_eval import cross_run_recall, evaluate_real, load_oxford
@@ -730,6 +767,12 @@ class Trainer:
             torch.get_num_threads(),
         )
 
+        if (
+            cfg.vlad_init == "kmeans"
+            and st.global_step == 0
+            and self.model.config.variant != "pn_max"
+        ):
+            self.init_vlad_kmeans()
         if cfg.curve_every_steps and st.global_step == 0:
             self.curve_point(None)  # the untrained network, in the same curve
         curve_window: list[float] = []

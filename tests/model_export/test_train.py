@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from model_export.benchmark import build_training_set, read_submap
 from model_export.grouping_cache import GroupingCache, compute_inputs
+from model_export.real_eval import OXFORD_DIR
 from model_export.toybench import make_toy_benchmark
 from model_export.train import (
     TrainConfig,
@@ -286,3 +287,36 @@ def test_cli_help_and_config_file(toy, tmp_path):
     assert res.exit_code == 0, res.output
     res = runner.invoke(app, ["train", "--config", str(recipe), "--set", "epochz=1"])
     assert res.exit_code == 2 and "unknown TrainConfig keys" in res.output
+
+
+def test_kmeans_vlad_init_and_learning_curve_points(toy, tmp_path):
+    """vlad_init=kmeans puts unit centres on the features; curve.jsonl starts at step 0."""
+    cfg = small_config(
+        toy,
+        tmp_path / "curve",
+        vlad_init="kmeans",
+        vlad_init_clouds=6,
+        curve_every_steps=2,
+        curve_train_submaps=12,
+        epochs=1,
+    )
+    trainer = Trainer(cfg)
+    before = trainer.model.vlad.centers.detach().clone()
+    trainer.run()
+    points = [
+        json.loads(x) for x in (tmp_path / "curve" / "curve.jsonl").read_text().split("\n") if x
+    ]
+    assert [p["global_step"] for p in points] == [0, 2]
+    assert points[0]["loss"] is None and points[1]["loss"] > 0
+    for p in points:
+        assert 0 <= p["train_recall@1"] <= 1 and 0 <= p["eval_ar@1"] <= 100
+        assert ("real_recall@1" in p) == OXFORD_DIR.is_dir()
+    # k-means ran before the first step: unit-norm centres, not the random draw
+    fresh = Trainer(small_config(toy, tmp_path / "again", vlad_init="kmeans", vlad_init_clouds=6))
+    fresh.load_data()
+    fresh.init_vlad_kmeans()
+    norms = fresh.model.vlad.centers.detach().norm(dim=1)
+    assert torch.allclose(norms, torch.ones_like(norms), atol=1e-5)
+    assert not torch.allclose(fresh.model.vlad.centers, before)
+    with pytest.raises(ValueError, match="vlad_init"):
+        TrainConfig(vlad_init="pca")
