@@ -21,6 +21,11 @@ from numpy.typing import NDArray
 
 from model_export.benchmark import Submap, load_info, load_run, read_labels, read_submap
 
+# PCAN's claim (CVPR 2019): attention is lower on what changes between traversals.
+GROUPS = {
+    "stable": ("building", "pole_sign"),
+    "unstable": ("vehicle", "pedestrian", "vegetation"),
+}
 AttentionFn = Callable[[NDArray[np.float32]], NDArray[np.float32]]  # (B, N, 3) -> (B, N)
 
 
@@ -97,12 +102,26 @@ def attention_report(
             for i, name in enumerate(classes)
         },
     }
+    # the paper's claim: lower attention on what changes between traversals
+    for group, names in GROUPS.items():
+        idx = [i for i, n in enumerate(classes) if n in names]
+        n = counts[idx].sum()
+        table[f"{group}_mean_attention"] = float(sums[idx].sum() / n) if n else None
+    st, un = table["stable_mean_attention"], table["unstable_mean_attention"]
+    table["stable_minus_unstable"] = None if st is None or un is None else st - un
     (out / "attention_by_class.json").write_text(json.dumps(table, indent=2) + "\n")
     lines = ["| class | mean attention | share of points |", "|---|---|---|"]
     for name, row in table["by_class"].items():
         m = "-" if row["mean_attention"] is None else f"{row['mean_attention']:.3f}"
         lines.append(f"| {name} | {m} | {100 * row['share_of_points']:.1f}% |")
     lines.append(f"| all | {table['attention_mean']:.3f} (std {table['attention_std']:.3f}) | |")
+    for group in GROUPS:
+        v = table[f"{group}_mean_attention"]
+        lines.append(
+            f"| {group} ({', '.join(GROUPS[group])}) | {'-' if v is None else f'{v:.3f}'} | |"
+        )
+    d = table["stable_minus_unstable"]
+    lines.append(f"| stable - unstable | {'-' if d is None else f'{d:+.3f}'} | |")
     (out / "attention_by_class.md").write_text("\n".join(lines) + "\n")
     return table
 
@@ -134,3 +153,48 @@ def _picture(cloud, att, labels, classes, path: Path, s: Submap) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def real_attention_pictures(attention: AttentionFn, out_dir: str | Path, count: int = 2) -> list:
+    """Real Oxford submaps (both runs of one place) coloured by attention -> PNG paths."""
+    import matplotlib
+
+    from model_export.real_eval import load_oxford
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = load_oxford()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    # the closest cross-run pair first: the same place seen eight months apart
+    a_idx = [i for i, r in enumerate(data.runs) if r == data.runs[0]]
+    b_idx = [i for i, r in enumerate(data.runs) if r != data.runs[0]]
+    d = np.hypot(*(data.xy[a_idx][:, None] - data.xy[b_idx][None]).transpose(2, 0, 1))
+    ia, ib = np.unravel_index(np.argmin(d), d.shape)
+    picks = [a_idx[ia], b_idx[ib], *[i for i in a_idx if i != a_idx[ia]][: max(0, count - 2)]]
+    att = attention(data.clouds[picks])
+    paths = []
+    fig, axes = plt.subplots(2, len(picks), figsize=(5 * len(picks), 9), squeeze=False)
+    for col, (i, a) in enumerate(zip(picks, att, strict=True)):
+        cloud = data.clouds[i]
+        order = np.argsort(a)
+        sc = axes[0, col].scatter(cloud[order, 0], cloud[order, 1], c=a[order], s=2)
+        axes[0, col].set_title(f"{data.files[i]}\ntop view", fontsize=9)
+        axes[1, col].scatter(cloud[order, 0], cloud[order, 2], c=a[order], s=2)
+        axes[1, col].set_title("side view (x, z)", fontsize=9)
+        fig.colorbar(sc, ax=axes[0, col], fraction=0.046)
+        for ax in axes[:, col]:
+            ax.set_aspect("equal")
+            ax.set_xlim(-1, 1)
+    fig.suptitle(
+        "Real Oxford RobotCar submaps (DH3D, CC BY-NC-SA 4.0) coloured by attention; "
+        f"the first two are one place {d[ia, ib]:.1f} m apart, eight months apart",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    path = out / "attention_oxford.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    paths.append(path)
+    return paths
