@@ -123,6 +123,10 @@ class TrainConfig:
     # NetVLAD centres: "random" (PointNetVLAD's and PCAN's released code) or "kmeans" (the
     # NetVLAD paper: k-means of the untrained backbone's features on vlad_init_clouds clouds)
     vlad_init: str = "random"
+    # BN during training: "train" (batch statistics, running averages updated: the released
+    # code) or "frozen" (every BN uses its running statistics and keeps them: an affine layer,
+    # so training and embedding compute the same function)
+    bn_mode: str = "train"
     vlad_init_clouds: int = 48
     eval_batch: int = 8  # clouds per forward when embedding
     log_every: int = 50  # steps between loss log lines; 0 = none
@@ -133,6 +137,8 @@ class TrainConfig:
             raise ValueError(f"sampling must be tuple or inbatch, got {self.sampling!r}")
         if self.sampling == "inbatch" and (self.places_per_step < 3 or self.views_per_place < 2):
             raise ValueError("inbatch sampling needs places_per_step >= 3, views_per_place >= 2")
+        if self.bn_mode not in ("train", "frozen"):
+            raise ValueError(f"bn_mode must be train or frozen, got {self.bn_mode!r}")
         if self.vlad_init not in ("random", "kmeans"):
             raise ValueError(f"vlad_init must be random or kmeans, got {self.vlad_init!r}")
         if self.loss not in LOSSES:
@@ -713,7 +719,7 @@ class Trainer:
         if cfg.rotation > 0:
             angles = self.rng.uniform(-cfg.rotation, cfg.rotation, len(clouds))
             inputs[0] = rotate_points(inputs[0], angles)
-        self.model.train()
+        self._train_mode()
         desc, _ = self.model(*inputs)
         loss = inbatch_lazy_quadruplet_loss(
             desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
@@ -726,7 +732,7 @@ class Trainer:
     def step_on_inputs(self, inputs: Sequence[Tensor]) -> float:
         """Forward, loss, backward and Adam on batched contract inputs (B * T clouds)."""
         cfg = self.cfg
-        self.model.train()
+        self._train_mode()
         desc, _ = self.model(*inputs)
         q, pos, neg, other = split_tuples(desc, cfg.positives, cfg.negatives, cfg.other_negative)
         if other is None:
@@ -737,6 +743,14 @@ class Trainer:
         loss.backward()
         self.optimizer.step()
         return float(loss.detach())
+
+    def _train_mode(self) -> None:
+        """Train mode, with BN frozen to its running statistics when bn_mode is "frozen"."""
+        self.model.train()
+        if self.cfg.bn_mode == "frozen":
+            for m in self.model.modules():
+                if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                    m.eval()
 
     def _hard(self, epoch: int) -> bool:
         return self.cfg.hard_mining and epoch >= self.cfg.hard_from_epoch

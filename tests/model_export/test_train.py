@@ -320,3 +320,21 @@ def test_kmeans_vlad_init_and_learning_curve_points(toy, tmp_path):
     assert not torch.allclose(fresh.model.vlad.centers, before)
     with pytest.raises(ValueError, match="vlad_init"):
         TrainConfig(vlad_init="pca")
+
+
+def test_frozen_bn_keeps_running_statistics_and_still_learns(toy, tmp_path):
+    cfg = small_config(toy, tmp_path / "bnf", bn_mode="frozen", lr=1e-3)
+    trainer = Trainer(cfg)
+    trainer.load_data()
+    bns = [m for m in trainer.model.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+    before = [b.running_mean.clone() for b in bns]
+    t = sample_tuple(trainer.ts, int(trainer.queries[0]), cfg, np.random.default_rng(0))
+    from model_export.train import stack_inputs
+
+    clouds = [trainer.cloud(trainer.ts.submaps[i]) for i in t.all()]
+    inputs = stack_inputs(clouds, trainer.names, trainer.device)
+    losses = [trainer.step_on_inputs(inputs) for _ in range(6)]
+    assert all(torch.equal(b.running_mean, m) for b, m in zip(bns, before, strict=True))
+    assert np.mean(losses[-3:]) < losses[0], losses
+    with pytest.raises(ValueError, match="bn_mode"):
+        TrainConfig(bn_mode="ghost")
