@@ -7,14 +7,14 @@ and prints the fraction of (cropped) points removed as ground, and the time per 
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
+from service.paths import SHARED_DATA
 from service.pointcloud.formats import read_path
 from service.pointcloud.preprocess import PreprocessParams, preprocess
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+DATA = SHARED_DATA
 
 
 def main() -> None:

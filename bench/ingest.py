@@ -32,6 +32,7 @@ import numpy as np
 
 from bench.stages import cpu_model
 from service.factory import get_pipeline
+from service.layout import CSV_HEADER, EVAL_CSV, EVAL_FOLDER, read_run
 from service.pipeline import Pipeline
 from service.settings import Settings
 
@@ -68,14 +69,15 @@ def ingest_in_process(pipeline: Pipeline, blobs: list[bytes]) -> float:
 
 def write_run_folder(folder: Path, blobs: list[bytes]) -> None:
     """A PointNetVLAD-layout run: pointcloud_20m/<ts>.bin + pointcloud_locations_20m.csv."""
-    sub = folder / "pointcloud_20m"
+    sub = folder / EVAL_FOLDER
     sub.mkdir(parents=True)
-    lines = ["timestamp,northing,easting"]
+    lines = [",".join(CSV_HEADER)]
     for i, b in enumerate(blobs):
         ts = 1_600_000_000_000_000 + i * 1_000_000
         (sub / f"{ts}.bin").write_bytes(b)
         lines.append(f"{ts},{5_735_000 + 20.0 * i:.3f},620000.000")
-    (folder / "pointcloud_locations_20m.csv").write_text("\n".join(lines) + "\n")
+    (folder / EVAL_CSV).write_text("\n".join(lines) + "\n")
+    assert len(read_run(folder).rows) == len(blobs)  # the layout the service reads
 
 
 def ingest_http(blobs: list[bytes], tmp: Path, threads: int, checkpoint_every: int) -> float:

@@ -329,18 +329,20 @@ BULK_ROUTE = "/v1/submaps/bulk"
 
 def bulk_archive(rows: int, seed0: int = 1000) -> bytes:
     """A PointNetVLAD-style run folder as a tar: locations CSV + one prepared .bin per row."""
+    from service.layout import CSV_HEADER, EVAL_CSV, EVAL_FOLDER  # the names the service reads
+
     buf = io.BytesIO()
     with tarfile.open(fileobj=buf, mode="w") as tf:
-        lines = ["timestamp,northing,easting"]
+        lines = [",".join(CSV_HEADER)]
         for i in range(rows):
             ts = str(1_600_000_000_000 + i)
             lines.append(f"{ts},{float(i)},{float(-i)}")
             data = cloud_bytes(seed0 + i)
-            info = tarfile.TarInfo(f"bulk/pointcloud_20m/{ts}.bin")
+            info = tarfile.TarInfo(f"bulk/{EVAL_FOLDER}/{ts}.bin")
             info.size = len(data)
             tf.addfile(info, io.BytesIO(data))
         csv = ("\n".join(lines) + "\n").encode()
-        info = tarfile.TarInfo("bulk/pointcloud_locations_20m.csv")
+        info = tarfile.TarInfo(f"bulk/{EVAL_CSV}")
         info.size = len(csv)
         tf.addfile(info, io.BytesIO(csv))
     return buf.getvalue()

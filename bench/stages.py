@@ -22,13 +22,14 @@ import numpy as np
 
 from service.index.store import VectorStore
 from service.model.engine import OUTPUT_NAMES, Engine
+from service.paths import KITTI_ODOMETRY
 from service.pointcloud.formats import read_cloud
 from service.pointcloud.grouping import group_batch
 from service.pointcloud.preprocess import PreprocessParams, preprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "service/model/demo/model.onnx"
-KITTI = ROOT.parent / "shared/data/kitti_odometry/sequences/00/velodyne/000000.bin"
+KITTI = KITTI_ODOMETRY / "sequences/00/velodyne/000000.bin"
 STAGES = ("decode", "preprocess", "grouping", "model", "search")
 
 

@@ -7,13 +7,11 @@ centres), the same radius rules and the same pickle structures. The layout is in
 
 from __future__ import annotations
 
-import csv
 import logging
 import pickle
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,28 +20,20 @@ from scipy.spatial import cKDTree
 from model_export.layout import (
     CSV_HEADER,
     DATASET_JSON,
-    EVAL_CSV,
-    EVAL_FOLDER,
     LABELS_SUFFIX,
-    TRAIN_CSV,
-    TRAIN_FOLDER,
     TRAIN_NEGATIVE_M,
     TRAIN_POSITIVE_M,
     TRUE_NEIGHBOUR_M,
     DatasetInfo,
 )
 from service.errors import CorruptFile, InvalidInput, NonFiniteValues, NotFound
+from service.layout import SUBMAP_POINTS, Split, check_split, finite, read_run
+from service.pointcloud.formats import read_path
 
 logger = logging.getLogger(__name__)
 
-POINTS_PER_SUBMAP = 4096
+POINTS_PER_SUBMAP = SUBMAP_POINTS
 SUBMAP_BYTES = POINTS_PER_SUBMAP * 3 * 8  # float64 x, y, z
-
-Split = Literal["eval", "train"]
-_SPLITS: dict[str, tuple[str, str]] = {
-    "eval": (EVAL_FOLDER, EVAL_CSV),
-    "train": (TRAIN_FOLDER, TRAIN_CSV),
-}
 
 
 @dataclass(frozen=True)
@@ -101,47 +91,33 @@ def load_run(
     root: Path | str, dataset: str, run: str, split: Split = "eval", *, check_files: bool = True
 ) -> list[Submap]:
     """Read one run's location CSV (``eval``: pointcloud_20m, ``train``: 10 m overlap)."""
-    if split not in _SPLITS:
-        raise InvalidInput(f"split must be one of {sorted(_SPLITS)}, not {split!r}", field="split")
-    folder, csv_name = _SPLITS[split]
+    folder, csv_name = check_split(split)
     run_dir = _dataset_dir(root, dataset) / run
     if not run_dir.is_dir():
         raise NotFound(f"run folder {run_dir} is missing", field="runs")
     csv_path = run_dir / csv_name
     if not csv_path.is_file():
         raise NotFound(f"location file {csv_path} is missing", field="runs")
-    submap_dir = run_dir / folder
-
+    table = read_run(csv_path, split=split)  # the service's reader (service/layout.py)
+    if table.layout != "pnv":
+        raise InvalidInput(f"{csv_path}: header lacks {list(CSV_HEADER)} (a file column instead)")
     submaps: list[Submap] = []
-    with csv_path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in CSV_HEADER if c not in (reader.fieldnames or [])]
-        if missing:
-            raise InvalidInput(
-                f"{csv_path}: header {reader.fieldnames} lacks {missing} (want {CSV_HEADER})"
-            )
-        for line_no, row in enumerate(reader, start=2):
-            ts = (row["timestamp"] or "").strip()
-            try:
-                northing, easting = float(row["northing"]), float(row["easting"])
-            except (TypeError, ValueError) as exc:
-                raise InvalidInput(f"{csv_path}:{line_no}: bad position ({exc})") from exc
-            if not ts or not np.isfinite(northing) or not np.isfinite(easting):
-                raise InvalidInput(f"{csv_path}:{line_no}: empty timestamp or non-finite position")
-            submaps.append(Submap(submap_dir / f"{ts}.bin", run, ts, northing, easting))
-
-    if check_files:
-        absent = [s.path for s in submaps if not s.path.is_file()]
-        if absent:
-            raise NotFound(
-                f"{len(absent)} of {len(submaps)} submaps listed in {csv_path} are missing, "
-                f"e.g. {absent[0]}"
-            )
+    for row in table.rows:
+        if not row.timestamp or not finite(row):
+            raise InvalidInput(f"{csv_path}:{row.line}: empty timestamp or non-finite position")
+        submaps.append(Submap(Path(row.file), run, row.timestamp, row.northing, row.easting))
+    if check_files and table.missing:
+        absent = table.missing
+        raise NotFound(
+            f"{len(absent)} of {len(submaps)} submaps listed in {csv_path} are missing, "
+            f"e.g. {absent[0].file}"
+        )
     return submaps
 
 
 def read_submap(path: Path | str) -> NDArray[np.float32]:
-    """Read a benchmark ``.bin`` (float64 x, y, z) as float32 (4096, 3)."""
+    """Read a benchmark ``.bin`` (float64 x, y, z) as float32 (4096, 3), with the service's
+    ``pnv-bin`` reader (``service/pointcloud/formats.py``)."""
     path = Path(path)
     if not path.is_file():
         raise NotFound(f"submap {path} is missing")
@@ -151,10 +127,27 @@ def read_submap(path: Path | str) -> NDArray[np.float32]:
             f"{path}: {size} bytes, a benchmark submap is {SUBMAP_BYTES} "
             f"({POINTS_PER_SUBMAP} x 3 float64)"
         )
-    xyz = np.fromfile(path, dtype="<f8").reshape(POINTS_PER_SUBMAP, 3)
-    if not np.isfinite(xyz).all():
-        raise NonFiniteValues(f"{path} contains NaN or infinite coordinates")
-    return np.ascontiguousarray(xyz, dtype=np.float32)
+    try:
+        return read_path(path, "pnv-bin").xyz
+    except NonFiniteValues as exc:
+        raise NonFiniteValues(f"{path}: {exc.detail}") from exc
+
+
+def onnx_embed(
+    model_path: str | Path, *, threads: int = 2, batch_size: int = 8
+) -> Callable[[Sequence[Submap]], NDArray[np.float32]]:
+    """A descriptor function over benchmark submaps through the serving engine (``pcan
+    evaluate --onnx``)."""
+    from service.model.engine import Engine
+
+    engine = Engine(model_path, threads=threads, max_batch=batch_size)
+
+    def embed(submaps: Sequence[Submap]) -> NDArray[np.float32]:
+        clouds = np.stack([read_submap(s.path) for s in submaps])
+        return engine.embed(clouds).descriptors
+
+    embed.engine = engine  # type: ignore[attr-defined]
+    return embed
 
 
 def read_labels(submap: Submap) -> NDArray[np.uint8] | None:

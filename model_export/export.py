@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from service.model.manifest import Manifest, TensorSpec, sha256_file
+from service.paths import OXFORD_DH3D, REPO_ROOT
 from service.pointcloud.grouping import contract_names
 
 if TYPE_CHECKING:
@@ -45,8 +46,7 @@ MODEL_NAME = "model.onnx"
 OUTPUT_NAMES: tuple[str, ...] = ("descriptor", "attention")
 WEIGHT_VARIANTS: tuple[str, ...] = ("fp32", "fp16", "int8-fc")
 EXPORTERS: tuple[str, ...] = ("torchscript", "dynamo")
-REPO_ROOT = Path(__file__).resolve().parents[1]
-OXFORD_DIR = REPO_ROOT.parent / "shared" / "data" / "oxford_robotcar_dh3d"
+OXFORD_DIR = OXFORD_DH3D
 
 # Weights with at least this many elements get the smaller storage; BN vectors etc. stay fp32.
 _SMALL_STORAGE_MIN = 4096

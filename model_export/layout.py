@@ -12,7 +12,9 @@
 Evaluation uses ``pointcloud_20m`` (disjoint ~20 m submaps) of the evaluation runs: the database is
 every submap of a run, the queries are the submaps inside the square test regions. Training uses
 ``pointcloud_20m_10overlap`` outside the test regions. Positions are the *recorded* ones (GPS-like
-noise included), exactly as a real benchmark's CSVs.
+noise included), exactly as a real benchmark's CSVs. The file names and the reader
+(``read_run``) are the service's, ``service/layout.py``; this module adds the dataset description
+and the protocol constants of the training side.
 """
 
 from __future__ import annotations
@@ -21,13 +23,18 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-EVAL_FOLDER = "pointcloud_20m"
-EVAL_CSV = "pointcloud_locations_20m.csv"
-TRAIN_FOLDER = "pointcloud_20m_10overlap"
-TRAIN_CSV = "pointcloud_locations_20m_10overlap.csv"
-DATASET_JSON = "dataset.json"
-LABELS_SUFFIX = ".labels.npy"
-CSV_HEADER = ("timestamp", "northing", "easting")
+# The file layout is the service's (service/layout.py, its one reader); re-exported here.
+from service.layout import (  # noqa: F401
+    CSV_HEADER,
+    DATASET_JSON,
+    EVAL_CSV,
+    EVAL_FOLDER,
+    LABELS_SUFFIX,
+    TRAIN_CSV,
+    TRAIN_FOLDER,
+    TRUE_EVAL_CSV,
+    TRUE_TRAIN_CSV,
+)
 
 # Per-point semantic classes of the synthetic benchmark (uint8 ids in the .labels.npy sidecars).
 CLASS_NAMES: tuple[str, ...] = (

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from service.settings import REPO_ROOT
+from service.paths import OXFORD_DH3D
 
 log = logging.getLogger(__name__)
 
 DEMO_DIR = Path(__file__).resolve().parent / "model" / "demo"
 DEMO_MAP = DEMO_DIR / "demo_map.npz"
-OXFORD_DIR = REPO_ROOT / ".." / "shared" / "data" / "oxford_robotcar_dh3d"
+OXFORD_DIR = OXFORD_DH3D
 OXFORD_MAP_RUN = "2015-03-10-14-18-10"
 
 

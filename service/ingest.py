@@ -1,7 +1,8 @@
 """The write half of the data plane, free of HTTP: cloud bytes + metadata -> stored submaps.
 
 ``ingest`` stores one submap (decode, preprocess, embed, ``MapIndex.add_many``); ``ingest_run``
-a whole PointNetVLAD-layout run from a tar/zip (rows checked, ids already stored answered 409
+a whole PointNetVLAD-layout run from a tar/zip (its CSV chosen and read by
+``service.layout.read_run``, rows checked, ids already stored answered 409
 with one catalog query, every valid cloud embedded in batches, one transaction). Both return
 dataclasses; the routes (``service/api/routes/submaps.py``) only parse forms and map answers.
 
@@ -16,14 +17,13 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import PurePosixPath
 from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from service.archive import ArchiveContents, ArchiveLimits, read_archive
+from service.archive import ArchiveLimits, read_archive
 from service.errors import InvalidInput, PcanError
 from service.index.catalog import (
     MAX_ID_LEN,
@@ -32,6 +32,7 @@ from service.index.catalog import (
     check_tags,
     check_text,
 )
+from service.layout import read_run
 from service.pipeline import Pipeline
 from service.pointcloud.preprocess import Prepared
 
@@ -154,6 +155,7 @@ class RunIngested:
     """Counts of every row; ``failures`` and ``created`` hold at most ``max_reported`` rows each."""
 
     rows: int
+    csv: str | None = None  # the archive member read as the locations CSV
     created: int = 0
     failed: int = 0
     failed_by_status: dict[str, int] = field(default_factory=dict)
@@ -184,49 +186,6 @@ def archive_limits(max_body_bytes: int) -> ArchiveLimits:
     )
 
 
-def _parse_run_archive(contents: ArchiveContents) -> tuple[list[dict], dict[str, bytes]]:
-    """Find the locations CSV (timestamp,northing,easting) and map each row to its cloud file."""
-    tables = contents.tables
-    csvs = [n for n in tables if "locations" in PurePosixPath(n).name]
-    csvs = csvs or list(tables)
-    if len(csvs) != 1:
-        raise InvalidInput(
-            f"the archive must hold exactly one locations CSV (found {len(csvs)})", field="file"
-        )
-    table = tables[csvs[0]]
-    if table.header[:3] != ["timestamp", "northing", "easting"]:
-        raise InvalidInput(
-            "the CSV header must start with timestamp,northing,easting", field="file"
-        )
-    by_stem: dict[str, str] = {}
-    for name in contents.files:
-        if not name.endswith(".npy") or "labels" not in name:
-            by_stem.setdefault(PurePosixPath(name).name.split(".")[0], name)
-    rows = []
-    for fields, line in zip(table.rows, table.lines, strict=True):
-        parts = [p.strip() for p in fields]
-        if len(parts) < 3:
-            raise InvalidInput(
-                f"CSV line {line}: expected timestamp,northing,easting", field="file"
-            )
-        try:
-            northing, easting = float(parts[1]), float(parts[2])
-        except ValueError as exc:
-            raise InvalidInput(
-                f"CSV line {line}: northing/easting are not numbers", field="file"
-            ) from exc
-        rows.append(
-            {
-                "timestamp": parts[0],
-                "northing": northing,
-                "easting": easting,
-                "file": by_stem.get(parts[0]),
-                "line": line,
-            }
-        )
-    return rows, contents.files
-
-
 def ingest_run(
     pipeline: Pipeline,
     source: bytes | BinaryIO,
@@ -238,10 +197,27 @@ def ingest_run(
     store_cloud: bool = True,
     limits: ArchiveLimits | None = None,
     max_reported: int = 100,
+    split: str = "eval",
 ) -> RunIngested:
     """Store the valid rows of a run archive in one transaction; every row counted."""
-    rows, files = _parse_run_archive(read_archive(source, limits or archive_limits(32 << 20)))
-    report = RunIngested(rows=len(rows), max_reported=max_reported)
+    contents = read_archive(source, limits or archive_limits(32 << 20))
+    table = read_run(contents, split=split)
+    if table.layout != "pnv":
+        raise InvalidInput(
+            f"{table.csv}: the CSV header must hold timestamp,northing,easting", field="file"
+        )
+    files = contents.files
+    rows = [
+        {
+            "timestamp": r.timestamp,
+            "northing": r.northing,
+            "easting": r.easting,
+            "file": r.file if r.present else None,
+            "line": r.line,
+        }
+        for r in table.rows
+    ]
+    report = RunIngested(rows=len(rows), csv=table.csv, max_reported=max_reported)
     sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
     catalog = pipeline.index.catalog
     # ids already stored answer 409 before their clouds are decoded and embedded

@@ -12,7 +12,6 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
 
 

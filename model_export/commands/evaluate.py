@@ -68,11 +68,11 @@ def register(app: typer.Typer) -> None:
             make_embed, source, name = checkpoint_embed, checkpoint, checkpoint.stem
         else:
             try:
-                from service.model.engine import onnx_embed
+                import service.model.engine  # noqa: F401 - the serving engine (onnxruntime)
             except ImportError as exc:
-                raise _fail(
-                    f"--onnx needs service.model.engine.onnx_embed (not built yet): {exc}"
-                ) from exc
+                raise _fail(f"--onnx needs service.model.engine (onnxruntime): {exc}") from exc
+            from model_export.benchmark import onnx_embed
+
             make_embed, source, name = onnx_embed, onnx, onnx.stem
 
         # 2. Sets, descriptors, protocol, report.

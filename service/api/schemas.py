@@ -86,6 +86,11 @@ class BulkAnswer(BaseModel):
     created: int
     failed: int
     rows: int = Field(0, description="Data rows of the locations CSV.")
+    csv: str | None = Field(
+        None,
+        description="The archive member read as the locations CSV (a `pcan synth` run holds "
+        "four CSVs: pointcloud_locations_20m.csv is the one read).",
+    )
     failed_by_status: dict[str, int] = Field(
         default_factory=dict, description="Failed rows counted by status code."
     )

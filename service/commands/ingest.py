@@ -8,12 +8,56 @@ state file next to the CSV skips them without a request.
 from __future__ import annotations
 
 import json
+import re
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
 
-from service.layout_csv import find_rows
+from service.errors import PcanError
+from service.layout import read_run
+
+_SAFE = re.compile(r"[^A-Za-z0-9._:-]")
+
+
+@dataclass
+class Row:
+    """One submap to ingest."""
+
+    id: str
+    path: Path
+    northing: float | None
+    easting: float | None
+    run: str | None
+    timestamp: str | None
+    format: str | None = None  # the layout's own format, when it has one
+
+
+def find_rows(folder: Path, *, run: str | None = None, split: str = "eval"):
+    """(csv_path, [Row]) of a run folder or CSV (``service.layout.read_run``); ids RUN_KEY."""
+    table = read_run(folder, split=split)
+    if table.missing:
+        raise FileNotFoundError(
+            f"{len(table.missing)} cloud files listed in {table.csv} are missing, "
+            f"e.g. {table.missing[0].file}"
+        )
+    csv_path = Path(table.csv)
+    rows = []
+    for r in table.rows:
+        run_name = run or r.run or csv_path.parent.name
+        rows.append(
+            Row(
+                id=_SAFE.sub("-", f"{run_name}_{r.key}")[:128],
+                path=Path(r.file),
+                northing=r.northing,
+                easting=r.easting,
+                run=run_name,
+                timestamp=r.timestamp,
+                format=r.format,
+            )
+        )
+    return csv_path, rows
 
 
 def _state_path(csv_path: Path, url: str) -> Path:
@@ -60,7 +104,7 @@ def register(app: typer.Typer) -> None:
 
         try:
             csv_path, rows = find_rows(folder, run=run, split=split)
-        except (FileNotFoundError, ValueError) as exc:
+        except (FileNotFoundError, ValueError, PcanError) as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
         if limit is not None:

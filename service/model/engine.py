@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -165,19 +164,3 @@ def _warmup_cloud(n: int) -> NDArray[np.float32]:
     """A fixed non-degenerate cloud for the warm-up run."""
     rng = np.random.default_rng(0)
     return rng.uniform(-0.5, 0.5, size=(n, 3)).astype(np.float32)
-
-
-def onnx_embed(
-    model_path: str | Path, *, threads: int = 2, batch_size: int = 8
-) -> Callable[[Sequence], NDArray[np.float32]]:
-    """A descriptor function over benchmark submaps (for ``pcan evaluate --onnx``)."""
-    from model_export.benchmark import read_submap
-
-    engine = Engine(model_path, threads=threads, max_batch=batch_size)
-
-    def embed(submaps: Sequence) -> NDArray[np.float32]:
-        clouds = np.stack([read_submap(s.path) for s in submaps])
-        return engine.embed(clouds).descriptors
-
-    embed.engine = engine  # type: ignore[attr-defined]
-    return embed

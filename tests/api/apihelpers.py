@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 from pydantic import SecretStr
 
+from service.paths import OXFORD_DH3D
 from service.pointcloud.formats import to_bytes
 from service.settings import Settings
 
-SHARED = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
-OXFORD = SHARED / "oxford_robotcar_dh3d"
+OXFORD = OXFORD_DH3D
 WRITE_KEY = "test-write-key"
 READ_KEY = "test-read-key"
 W = {"X-API-Key": WRITE_KEY}

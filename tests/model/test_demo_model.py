@@ -11,6 +11,7 @@ import pytest
 from service.demo import DEMO_DIR, DEMO_MAP
 from service.model.engine import Engine
 from service.model.manifest import load_manifest, sha256_file
+from service.paths import OXFORD_DH3D
 
 MODEL = DEMO_DIR / "model.onnx"
 pytestmark = pytest.mark.skipif(not MODEL.is_file(), reason="no demo model committed yet")
@@ -61,7 +62,7 @@ def test_demo_examples_readme_lists_every_example() -> None:
         assert path.name in text
 
 
-OXFORD = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "oxford_robotcar_dh3d"
+OXFORD = OXFORD_DH3D
 
 
 @pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")

@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from service import errors
+from service.paths import SHARED_DATA
 from service.pointcloud.formats import (
     FORMAT_NAMES,
     Cloud,
@@ -25,7 +26,6 @@ from service.pointcloud.formats import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
-SHARED_DATA = ROOT / ".." / "shared" / "data"
 KITTI_SCAN = SHARED_DATA / "kitti_odometry" / "sequences" / "00" / "velodyne" / "000000.bin"
 DH3D_SUBMAP = SHARED_DATA / "oxford_robotcar_dh3d" / "2015-03-10-14-18-10" / "22.bin"
 HOSTILE = ROOT / "tests" / "data" / "hostile"

@@ -10,6 +10,7 @@ import pytest
 from numpy.typing import NDArray
 
 from service.errors import EmptyCloud, InvalidInput, NonFiniteValues, TooFewPoints
+from service.paths import SHARED_DATA
 from service.pointcloud.preprocess import (
     Prepared,
     PreprocessParams,
@@ -25,7 +26,7 @@ from service.pointcloud.preprocess import (
     voxel_downsample,
 )
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+DATA = SHARED_DATA
 OXFORD = DATA / "oxford_robotcar_dh3d"
 KITTI = DATA / "kitti_odometry" / "sequences" / "00" / "velodyne" / "000000.bin"
 

@@ -303,6 +303,7 @@ async def bulk_ingest(
         created=done.created,
         failed=done.failed,
         rows=done.rows,
+        csv=_clip(done.csv, 300),
         failed_by_status=done.failed_by_status,
         results=[_item(r) for r in done.failures + done.created_rows],
         results_truncated=done.truncated,
