@@ -7,6 +7,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
+RUNTIME_VENV := .venv-runtime
+
 .PHONY: serve test lint format install install-runtime clean bench
 
 $(BIN)/python:
@@ -19,6 +21,16 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# The serving half alone (no train extra, no dev tools), as the runtime Docker image has it.
+install-runtime:
+	$(PY) -m venv $(RUNTIME_VENV)
+	$(RUNTIME_VENV)/bin/pip install -q --upgrade pip setuptools wheel
+	$(RUNTIME_VENV)/bin/pip install -q .
+
+# Per-stage latency on this machine (bench/stages.py); the other benchmarks: README "Performance".
+bench: $(STAMP)
+	$(BIN)/python -m bench.stages
 
 test: $(STAMP)
 	@# pytest exit code 5 = no tests collected: that is a failure here, not a pass.
@@ -37,4 +49,4 @@ serve: $(STAMP)
 	$(BIN)/pcan serve --demo
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(RUNTIME_VENV) .pytest_cache .ruff_cache

@@ -9,10 +9,9 @@ COPY pyproject.toml README.md ./
 RUN python -c "import tomllib; d=tomllib.load(open('pyproject.toml','rb')); print('\n'.join(d['project']['dependencies']))" > /tmp/req.txt \
     && pip install -r /tmp/req.txt
 
-# App layer.
+# App layer: the serving half only (no model_export, no bench; `pcan --help` says the training
+# commands are not available here).
 COPY service ./service
-COPY model_export ./model_export
-COPY bench ./bench
 RUN pip install --no-deps . \
     && useradd --create-home --uid 10001 pcan \
     && mkdir -p /data && chown pcan /data

@@ -3,3 +3,17 @@
 Command modules must stay light at import time: heavy imports (torch, onnxruntime, faiss)
 happen inside the command functions, so ``pcan --help`` is instant.
 """
+
+from __future__ import annotations
+
+import importlib
+
+import typer
+
+MODULES = ("cloud", "serve", "ingest", "reindex")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the serving half's commands (``pcan.commands`` entry point ``service``)."""
+    for name in MODULES:
+        importlib.import_module(f"{__name__}.{name}").register(app)

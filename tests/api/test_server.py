@@ -150,9 +150,11 @@ def test_dockerfile_copies_existing_paths_and_entry_runs() -> None:
     text = (REPO / "docker" / "Dockerfile").read_text()
     copies = re.findall(r"^COPY\s+(?:--\S+\s+)*(.+?)\s+\S+$", text, flags=re.M)
     assert copies
-    for line in copies:
-        for src in line.split():
-            assert (REPO / src).exists(), f"Dockerfile copies missing path {src}"
+    sources = [src for line in copies for src in line.split()]
+    for src in sources:
+        assert (REPO / src).exists(), f"Dockerfile copies missing path {src}"
+    # the runtime image holds the serving half only (tests/test_halves.py: it needs no other)
+    assert sorted(sources) == ["README.md", "pyproject.toml", "service"], sources
     assert "USER pcan" in text and "/readyz" in text
     assert "torch" not in text.split("dependencies")[0] or "No torch" in text
     cmd = json.loads(re.search(r"^CMD\s+(\[.*\])$", text, flags=re.M).group(1))
