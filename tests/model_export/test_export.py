@@ -1,4 +1,4 @@
-"""Tests of the ONNX export (model_export/export.py, `pcan export`) on a tiny PCAN."""
+"""Tests of the ONNX export (model_export/export/, `pcan export`) on a tiny PCAN."""
 
 from __future__ import annotations
 
