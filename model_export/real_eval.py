@@ -21,10 +21,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from service.paths import OXFORD_DH3D
+
 logger = logging.getLogger(__name__)
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-OXFORD_DIR = REPO_ROOT.parent / "shared" / "data" / "oxford_robotcar_dh3d"
+OXFORD_DIR = OXFORD_DH3D
 TRUE_M = 25.0
 EmbedFn = Callable[[NDArray[np.float32]], NDArray[np.float32]]  # (B, N, 3) -> (B, D)
 
