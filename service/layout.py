@@ -92,6 +92,8 @@ def check_split(split: str) -> tuple[str, str]:
 
 def _layout_of(header: list[str]) -> Literal["pnv", "file"] | None:
     names = set(header)
+    if tuple(header[:3]) == CSV_HEADER:  # PointNetVLAD's own order wins over a file column
+        return "pnv"
     if "file" in names and {"northing", "easting"} <= names:
         return "file"
     if set(CSV_HEADER) <= names:

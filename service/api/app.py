@@ -10,6 +10,7 @@ from fastapi import FastAPI
 
 from service import __version__
 from service.api.admission import AdmissionController, AdmissionMiddleware, BodyTimeoutMiddleware
+from service.api.auth_rules import AuthRules
 from service.api.errors import install_error_handlers
 from service.api.metrics import Metrics
 from service.api.middleware import (
@@ -42,6 +43,14 @@ def effective_settings(settings: Settings, pipeline) -> dict:
     data = settings.public_dict()
     data["preprocess"] = effective_preprocess(pipeline)
     return data
+
+
+ROUTERS = (query.router, submaps.router, ops.router)  # included without a prefix
+
+
+def route_rules() -> AuthRules:
+    """Which route needs which key: one table from the routes' dependencies (auth_rules.py)."""
+    return AuthRules.from_routes(route for router in ROUTERS for route in router.routes)
 
 
 def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
@@ -86,9 +95,8 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     app.state.pipeline = pipeline
     app.state.not_ready_reason = "starting: model and index not loaded yet"
     install_error_handlers(app)
-    app.include_router(query.router)
-    app.include_router(submaps.router)
-    app.include_router(ops.router)
+    for router in ROUTERS:
+        app.include_router(router)
     # Outermost first: request id + metrics, the auth gate (before any body is read), the limit.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.api.max_body_bytes)
     # after the auth gate, before any body is read: admit or shed, then time the body's chunks
@@ -96,6 +104,6 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         BodyTimeoutMiddleware, timeout_s=settings.api.body_timeout_s, metrics=metrics
     )
     app.add_middleware(AdmissionMiddleware)
-    app.add_middleware(AuthGateMiddleware, auth=settings.auth)
+    app.add_middleware(AuthGateMiddleware, auth=settings.auth, rules=route_rules())
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
     return app

@@ -19,6 +19,7 @@ from collections import OrderedDict, deque
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.api.auth_rules import AuthRules
 from service.api.errors import PROBLEM_MEDIA_TYPE
 from service.api.metrics import Metrics
 
@@ -229,19 +230,16 @@ class AuthGateMiddleware:
     dependencies check the same rules again (and document them in OpenAPI).
     """
 
-    def __init__(self, app: ASGIApp, auth) -> None:
+    def __init__(self, app: ASGIApp, auth, rules: AuthRules) -> None:
         self.app = app
         self.auth = auth
+        self.rules = rules  # built once from the routes (service/api/auth_rules.py)
         self.failures = FailureLimiter(auth.max_failures, auth.failure_window_s)
 
-    @staticmethod
-    def _needs(method: str, path: str) -> bool | None:
+    def _needs(self, method: str, path: str) -> bool | None:
         """True: write key, False: read key, None: open route."""
-        if path.startswith("/v1/submaps"):
-            return method in ("POST", "PUT", "DELETE", "PATCH")
-        if path.startswith("/v1/query") or path == "/v1/info":
-            return False
-        return None
+        kind = self.rules.kind(method, path)
+        return None if kind is None else kind == "write"
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         from service.api.deps import check_key

@@ -104,3 +104,11 @@ def test_folder_with_a_file_column_csv(tmp_path: Path) -> None:
     assert table.layout == "file" and not table.missing
     (row,) = table.rows
     assert row.key == "7" and row.run == "r" and Path(row.file) == (tmp_path / "clouds/22.bin")
+
+
+def test_pnv_order_wins_over_a_file_column(tmp_path: Path) -> None:
+    (tmp_path / EVAL_FOLDER).mkdir()
+    (tmp_path / EVAL_FOLDER / "5.bin").write_bytes(pnv_bytes(0))
+    (tmp_path / EVAL_CSV).write_text("timestamp,northing,easting,file\n5,1,2,other.bin\n")
+    table = read_run(tmp_path)
+    assert table.layout == "pnv" and not table.missing and table.rows[0].key == "5"

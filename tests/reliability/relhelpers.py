@@ -1,18 +1,23 @@
-"""Shared helpers of the reliability tests (keys, settings, clouds, generated-request counts)."""
+"""Helpers of the reliability tests: this suite's keys, generated-request counts and the route
+table; settings, clouds and hostile tags are ``tests/helpers.py``."""
 
 from __future__ import annotations
 
-import json
 import os
 from collections import Counter
+from functools import cache
 from pathlib import Path
 
-import numpy as np
-from hypothesis import strategies as st
-from pydantic import SecretStr
+import helpers
+from helpers import ANY_CHAR, HOSTILE_TAGS, TAGS, TAGS_FIELD, TEXT, pnv_bytes, prepared_cloud
 
-from service.pointcloud.formats import to_bytes
 from service.settings import Settings
+
+__all__ = [
+    "ANY_CHAR", "COUNTS", "HOSTILE_TAGS", "READ_KEY", "TAGS", "TAGS_FIELD", "TEXT", "W",
+    "WRITE_KEY", "WRONG_KEY", "fuzz_examples", "make_settings", "pnv_bytes", "prepared_cloud",
+    "route_kind",
+]  # fmt: skip
 
 WRITE_KEY = "rel-write-key"
 READ_KEY = "rel-read-key"
@@ -31,69 +36,19 @@ def fuzz_examples(default: int) -> int:
 
 def make_settings(model: Path, data_dir: Path, *, read_keys: bool = False) -> Settings:
     """Settings for a test app: tiny model, one thread, a write key, optionally a read key."""
-    s = Settings()
-    s.model.path = model
-    s.model.threads = 1
-    s.index.data_dir = data_dir
-    s.auth.write_keys = [SecretStr(WRITE_KEY)]
-    s.auth.read_keys = [SecretStr(READ_KEY)] if read_keys else []
-    # These suites send wrong keys by the thousand on purpose; test_hardening tests the limiter.
-    s.auth.max_failures = 1_000_000
-    return s
+    return helpers.make_settings(
+        model, data_dir, write_key=WRITE_KEY, read_key=READ_KEY if read_keys else None
+    )
 
 
-def prepared_cloud(seed: int) -> np.ndarray:
-    """A benchmark-style submap: 4096 points in [-1, 1]^3 with some structure."""
-    rng = np.random.default_rng(seed)
-    centres = rng.uniform(-0.7, 0.7, size=(12, 3))
-    pts = centres[rng.integers(0, 12, 4096)] + rng.normal(0, 0.08, size=(4096, 3))
-    return np.clip(pts, -1, 1).astype(np.float32)
+@cache
+def _rules():
+    from service.api.app import route_rules
 
-
-def pnv_bytes(seed: int) -> bytes:
-    """A prepared submap as PointNetVLAD .bin bytes."""
-    return to_bytes(prepared_cloud(seed), "pnv-bin")
+    return route_rules()
 
 
 def route_kind(method: str, path: str) -> str:
-    """'write' (needs a write key), 'read' (needs a read key when configured) or 'open'."""
-    if path.startswith("/v1/submaps") and method.upper() in ("POST", "PUT", "DELETE"):
-        return "write"
-    if path.startswith("/v1/query") or path.startswith("/v1/submaps") or path == "/v1/info":
-        return "read"
-    return "open"
-
-
-# --- hostile metadata (issue 11: one write must never break later reads) ---------------------
-HOSTILE_TAGS = {
-    "lone surrogate": '{"a": "\\ud800"}',
-    "lone low surrogate key": '{"\\udfff": "v"}',
-    "nested 1000 deep": '{"a": ' + "{" * 1000 + "}" * 1000 + "}",
-    "list nested 100k deep": "[" * 100_000 + "]" * 100_000,
-    "object nested 50k deep": '{"a":' * 50_000 + "1" + "}" * 50_000,
-    "huge integer": '{"a": ' + "9" * 5000 + "}",
-    "NUL in value": '{"a": "x\\u0000y"}',
-    "escape in key": '{"\\u001b[31m": "red"}',
-    "newline in value": '{"a": "line\\nbreak"}',
-    "non-string value": '{"a": 1}',
-    "nested value": '{"a": {"b": "c"}}',
-    "list": '["a"]',
-    "empty key": '{"": "v"}',
-    "long key": json.dumps({"k" * 129: "v"}),
-    "long value": json.dumps({"k": "v" * 1025}),
-    "65 tags": json.dumps({f"k{i}": "v" for i in range(65)}),
-    "over the byte limit": json.dumps({"k": "v"}) + " " * 300_000,
-    "not json": "{a: b}",
-}
-
-
-# Any code point, surrogates and controls included; keys and values of any length near the limits.
-ANY_CHAR = st.characters(min_codepoint=0, max_codepoint=0x10FFFF, exclude_categories=())
-TEXT = st.text(ANY_CHAR, max_size=40) | st.text(st.sampled_from("ab\ud800\x00 é"), max_size=4)
-TAGS = st.dictionaries(TEXT, TEXT, max_size=6) | st.dictionaries(
-    TEXT, st.recursive(TEXT, lambda c: st.lists(c) | st.dictionaries(TEXT, c), max_leaves=5)
-)
-
-
-# What the fuzzers send as the ``tags`` form field: the red team's shapes and generated objects.
-TAGS_FIELD = st.sampled_from(list(HOSTILE_TAGS.values())) | st.builds(json.dumps, TAGS)
+    """'write' (needs a write key), 'read' (needs a read key when configured) or 'open': the
+    service's own table (``service/api/auth_rules.py``)."""
+    return _rules().kind(method, path) or "open"

@@ -69,6 +69,21 @@ def test_every_route_is_classified() -> None:
     for method, path in ROUTES:
         assert (route_kind(method, path) == "open") == (path in OPEN), (method, path)
     assert {route_kind(m, p) for m, p in ROUTES} == {"open", "read", "write"}
+    # the table comes from the routes' dependencies; what it must say, written out once here
+    writes = {(m, p) for m, p in ROUTES if route_kind(m, p) == "write"}
+    assert writes == {
+        ("POST", "/v1/submaps"),
+        ("POST", "/v1/submaps/bulk"),
+        ("PUT", "/v1/submaps/{submap_id}"),
+        ("DELETE", "/v1/submaps/{submap_id}"),
+    }
+    # requests no route matches, under a protected path: judged by their family, not open
+    assert route_kind("PATCH", "/v1/submaps/x") == "write"
+    assert route_kind("POST", "/v1/submaps/x/y") == "write"
+    assert route_kind("GET", "/v1/submaps/x/y") == "read"
+    assert route_kind("POST", "/v1/query/nope") == "read"
+    assert route_kind("POST", "/v1/info") == "read"
+    assert route_kind("GET", "/nope") == "open" and route_kind("GET", "/docs") == "open"
 
 
 @pytest.mark.parametrize(("method", "path"), ROUTES)
