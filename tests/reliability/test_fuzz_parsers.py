@@ -30,6 +30,9 @@ PROPS = settings(
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     database=None,
+    # Fixed examples per test: one random draw once spent 15+ minutes inside Hypothesis itself
+    # (sizing a huge integer while generating), which would stall CI; `-m slow` draws more.
+    derandomize=True,
 )
 FORMATS = [*FORMAT_NAMES, None]
 PLY_TYPES = ["char", "uchar", "short", "ushort", "int", "uint", "float", "double", "float32",
