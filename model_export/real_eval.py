@@ -141,3 +141,43 @@ def handcrafted_embed(name: str) -> EmbedFn:
 
     fn = HANDCRAFTED[name]
     return lambda clouds: np.stack([fn(c) for c in clouds]).astype(np.float32)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m model_export.real_eval``: real Oxford cross-run recall of one descriptor."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description=main.__doc__)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--onnx", type=Path, help="an exported model (served through the engine)")
+    g.add_argument("--checkpoint", type=Path, help="a torch training checkpoint")
+    g.add_argument("--untrained", metavar="VARIANT", help="a fresh network: pcan, pointnetvlad")
+    g.add_argument("--descriptor", help="height-hist or a handcrafted benchmark descriptor")
+    p.add_argument("--seed", type=int, default=0, help="torch seed of --untrained")
+    p.add_argument("--threads", type=int, default=1)
+    args = p.parse_args(argv)
+    if args.onnx:
+        embed = onnx_embed(args.onnx, threads=args.threads)
+    elif args.descriptor:
+        embed = handcrafted_embed(args.descriptor)
+    else:
+        import torch
+
+        torch.set_num_threads(args.threads)
+        if args.checkpoint:
+            from model_export.network_embed import load_checkpoint
+
+            model = load_checkpoint(args.checkpoint)[0]
+        else:
+            from model_export.network import NetworkConfig, build_network
+
+            torch.manual_seed(args.seed)
+            model = build_network(NetworkConfig(variant=args.untrained)).eval()
+        embed = torch_embed(model)
+    r = evaluate_real(embed)
+    print(json.dumps({k: r[k] for k in ("queries", "recall@1", "recall@5")}))
+
+
+if __name__ == "__main__":
+    main()
