@@ -16,9 +16,8 @@ from numpy.typing import NDArray
 from service.errors import InvalidInput, PcanError
 from service.index.catalog import SubmapRecord
 from service.index.map_index import MapIndex
-from service.model.engine import OUTPUT_NAMES, Engine
+from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
-from service.pointcloud.grouping import group_batch
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
 
 AttentionMode = Literal["none", "points", "input"]
@@ -161,40 +160,8 @@ class Pipeline:
         self, clouds: NDArray[np.float32], *, cancel: CancelToken | None = None
     ) -> tuple[NDArray, NDArray, dict]:
         """Prepared submaps (B, N, 3) -> descriptors (B, D), attention (B, N), timings."""
-        if cancel is None:
-            result = self.engine.embed(clouds)
-            return result.descriptors, result.attention, result.timings_ms
-        return self._embed_cancellable(clouds, cancel)
-
-    def _embed_cancellable(self, clouds: NDArray[np.float32], cancel: CancelToken):
-        """``Engine.embed`` with a cancel check between grouping and the model run.
-
-        The engine has no hook between its two halves, so this repeats its loop over
-        ``max_batch`` chunks through the same grouping parameters and ORT session.
-        """
-        eng = self.engine
-        clouds = np.ascontiguousarray(clouds, dtype=np.float32)
-        if clouds.ndim != 3 or clouds.shape[1:] != (eng.num_points, 3):
-            raise InvalidInput(f"expected (B, {eng.num_points}, 3) points, got {clouds.shape}")
-        descs, atts = [], []
-        t_group = t_model = 0.0
-        for start in range(0, clouds.shape[0], eng.max_batch):
-            cancel.check("grouping")
-            t0 = time.perf_counter()
-            feeds = group_batch(clouds[start : start + eng.max_batch], eng.grouping)
-            t1 = time.perf_counter()
-            cancel.check("model")
-            desc, att = eng.session.run(list(OUTPUT_NAMES), feeds)
-            t2 = time.perf_counter()
-            t_group += t1 - t0
-            t_model += t2 - t1
-            descs.append(desc)
-            atts.append(att)
-        return (
-            np.concatenate(descs).astype(np.float32, copy=False),
-            np.concatenate(atts).astype(np.float32, copy=False),
-            {"grouping": t_group * 1e3, "model": t_model * 1e3},
-        )
+        result = self.engine.embed(clouds, check=None if cancel is None else cancel.check)
+        return result.descriptors, result.attention, result.timings_ms
 
     def query(
         self,

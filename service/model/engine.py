@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -135,8 +136,13 @@ class Engine:
             threads,
         )
 
-    def embed(self, points: NDArray[np.float32]) -> EmbedResult:
-        """Prepared submaps (B, N, 3) float32 -> descriptors (B, D) and attention (B, N)."""
+    def embed(
+        self, points: NDArray[np.float32], *, check: Callable[[str], None] | None = None
+    ) -> EmbedResult:
+        """Prepared submaps (B, N, 3) float32 -> descriptors (B, D) and attention (B, N).
+
+        ``check(stage)`` runs before each chunk's "grouping" and "model" halves (a cancel token
+        raises there, so abandoned work stops at a stage boundary)."""
         points = np.ascontiguousarray(points, dtype=np.float32)
         if points.ndim != 3 or points.shape[1:] != (self.num_points, 3):
             raise InvalidInput(f"expected (B, {self.num_points}, 3) points, got {points.shape}")
@@ -144,9 +150,13 @@ class Engine:
         t_group = t_model = 0.0
         for start in range(0, points.shape[0], self.max_batch):
             chunk = points[start : start + self.max_batch]
+            if check is not None:
+                check("grouping")
             t0 = time.perf_counter()
             feeds = group_batch(chunk, self.grouping)
             t1 = time.perf_counter()
+            if check is not None:
+                check("model")
             desc, att = self.session.run(list(OUTPUT_NAMES), feeds)
             t2 = time.perf_counter()
             t_group += t1 - t0

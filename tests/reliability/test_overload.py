@@ -276,7 +276,11 @@ def test_pipeline_stops_at_the_next_stage_boundary(
         # the client going away is seen the same way, before the model
         token = CancelToken()
         monkeypatch.setattr(pl, "preprocess", real_preprocess)
-        monkeypatch.setattr(pl, "group_batch", lambda *a: token.cancel("disconnect") or {})
+        import service.model.engine as engine_module  # grouping runs inside Engine.embed
+
+        monkeypatch.setattr(
+            engine_module, "group_batch", lambda *a: token.cancel("disconnect") or {}
+        )
         with pytest.raises(Cancelled) as err:
             pipeline.query(pnv_bytes(3), "pnv-bin", cancel=token)
         assert err.value.stage == "model" and err.value.status == 499
