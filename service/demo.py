@@ -28,7 +28,9 @@ OXFORD_DIR = OXFORD_DH3D
 OXFORD_MAP_RUN = "2015-03-10-14-18-10"
 
 
-def _ingest_prepared(pipeline, ids, clouds, northing, easting, run, tag) -> int:
+def _ingest_prepared(
+    pipeline, ids, clouds, northing, easting, run, tag, metric=None, upsert=False
+) -> int:
     from service.ingest import SubmapMeta
 
     stored = 0
@@ -42,16 +44,32 @@ def _ingest_prepared(pipeline, ids, clouds, northing, easting, run, tag) -> int:
                 easting=float(easting[start + j]),
                 run=run,
                 tags={"map": tag},
-            ).item(descs[j], pipeline.engine.sha, chunk[j])
+            ).item(
+                descs[j],
+                pipeline.engine.sha,
+                chunk[j],
+                None if metric is None else metric[start + j],
+            )
             for j in range(len(chunk))
         ]
-        stored += len(pipeline.index.add_many(items))
+        stored += len(pipeline.index.add_many(items, upsert=upsert))
     return stored
 
 
+def _oxford_needs_metric(pipeline) -> bool:
+    """A demo map built before verification existed: its Oxford submaps have no metric cloud."""
+    records, _total = pipeline.index.list(offset=0, limit=1, run=OXFORD_MAP_RUN)
+    return bool(records) and not pipeline.index.metric_clouds_for([records[0].int_id])
+
+
 def build_demo_map(pipeline) -> dict[str, int]:
-    """Fill an empty map index with the demo maps; a no-op when it already holds submaps."""
+    """Fill an empty map index with the demo maps; a no-op when it already holds submaps
+    (except that Oxford submaps stored without a metric cloud get one, for verification)."""
     if pipeline.index.count() > 0:
+        if OXFORD_DIR.joinpath("locations.csv").is_file() and _oxford_needs_metric(pipeline):
+            n = _add_oxford(pipeline, upsert=True)
+            log.info("demo map: %d Oxford submaps re-stored with metric clouds", n)
+            return {"oxford": n}
         return {}
     counts: dict[str, int] = {}
     if DEMO_MAP.is_file():
@@ -62,26 +80,32 @@ def build_demo_map(pipeline) -> dict[str, int]:
             )
     else:
         log.warning("%s missing: no synthetic demo map", DEMO_MAP)
-    locations = OXFORD_DIR / "locations.csv"
-    if locations.is_file():
-        from service.pointcloud.formats import read_path
-        from service.pointcloud.preprocess import preprocess
-
-        ids, clouds, north, east = [], [], [], []
-        with open(locations, newline="") as fh:
-            for row in csv.DictReader(fh):
-                if row["run"] != OXFORD_MAP_RUN:
-                    continue
-                cloud = read_path(OXFORD_DIR / row["file"], "xyz32-bin")
-                prep = preprocess(cloud.xyz, pipeline.preprocess_params, seed=pipeline.seed)
-                ids.append(f"oxford_{row['run']}_{row['index']}")
-                clouds.append(prep.points)
-                north.append(float(row["northing"]))
-                east.append(float(row["easting"]))
-        counts["oxford"] = _ingest_prepared(
-            pipeline, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, "oxford"
-        )
+    if (OXFORD_DIR / "locations.csv").is_file():
+        counts["oxford"] = _add_oxford(pipeline)
     else:
         log.warning("%s missing: no Oxford demo map", OXFORD_DIR)
     log.info("demo map built: %s", counts)
     return counts
+
+
+def _add_oxford(pipeline, upsert: bool = False) -> int:
+    """The Oxford map run, preprocessed like raw uploads, with metric clouds."""
+    from service.pipeline import metric_points
+    from service.pointcloud.formats import read_path
+    from service.pointcloud.preprocess import preprocess
+
+    ids, clouds, metric, north, east = [], [], [], [], []
+    with open(OXFORD_DIR / "locations.csv", newline="") as fh:
+        for row in csv.DictReader(fh):
+            if row["run"] != OXFORD_MAP_RUN:
+                continue
+            cloud = read_path(OXFORD_DIR / row["file"], "xyz32-bin")
+            prep = preprocess(cloud.xyz, pipeline.preprocess_params, seed=pipeline.seed)
+            ids.append(f"oxford_{row['run']}_{row['index']}")
+            clouds.append(prep.points)
+            metric.append(metric_points(cloud, prep))
+            north.append(float(row["northing"]))
+            east.append(float(row["easting"]))
+    return _ingest_prepared(
+        pipeline, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, "oxford", metric, upsert
+    )

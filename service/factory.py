@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from service.model.manifest import Manifest
     from service.pipeline import Pipeline
     from service.pointcloud.preprocess import PreprocessParams
+    from service.pointcloud.registration import VerifyParams
 
 log = logging.getLogger(__name__)
 
@@ -83,8 +84,21 @@ def get_pipeline(settings: Settings) -> Pipeline:
     index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
     params = get_preprocess(settings, engine.manifest)
     return Pipeline(
-        engine, index, params, max_points=settings.api.max_points, seed=settings.preprocess.seed
+        engine,
+        index,
+        params,
+        max_points=settings.api.max_points,
+        seed=settings.preprocess.seed,
+        verify_params=get_verify(settings),
     )
+
+
+def get_verify(settings: Settings) -> VerifyParams:
+    """The verification parameters of ``settings.verify``."""
+    from service.pointcloud.registration import VerifyParams
+
+    v = settings.verify
+    return VerifyParams(min_score=v.min_score, inlier_m=v.inlier_m, threads=v.threads)
 
 
 def effective_preprocess(pipeline: Pipeline) -> dict[str, Any]:

@@ -33,7 +33,7 @@ from service.index.catalog import (
     check_text,
 )
 from service.layout import read_run
-from service.pipeline import Pipeline
+from service.pipeline import Pipeline, metric_points
 from service.pointcloud.preprocess import Prepared
 
 ID_PATTERN = rf"^[A-Za-z0-9._:-]{{1,{MAX_ID_LEN}}}$"
@@ -102,11 +102,19 @@ class SubmapMeta(BaseModel):
         return self
 
     def item(
-        self, descriptor: NDArray[np.float32], model_sha: str, cloud: NDArray | None
+        self,
+        descriptor: NDArray[np.float32],
+        model_sha: str,
+        cloud: NDArray | None,
+        metric_cloud: NDArray | None = None,
     ) -> dict[str, Any]:
-        """The catalog item (``MapIndex.add_many``) of this submap."""
+        """The catalog item (``MapIndex.add_many``) of this submap; ``metric_cloud`` (the same
+        points in metres, for verification) is stored only with ``cloud``."""
         meta = self.model_dump()
-        return {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+        if cloud is not None and metric_cloud is not None:
+            item["metric_cloud"] = metric_cloud
+        return item
 
 
 # --- one submap ----------------------------------------------------------------------------------
@@ -133,7 +141,12 @@ def ingest(
     cloud, prep, timings = pipeline.prepare_bytes(data, fmt, filename=filename, prepared=prepared)
     desc, _att, t_model = pipeline.embed_prepared(prep.points[None])
     timings.update(t_model)
-    item = meta.item(desc[0], pipeline.engine.sha, prep.points if store_cloud else None)
+    item = meta.item(
+        desc[0],
+        pipeline.engine.sha,
+        prep.points if store_cloud else None,
+        metric_points(cloud, prep) if store_cloud else None,
+    )
     (record,) = pipeline.index.add_many([item], upsert=upsert)
     return Ingested(record, prep, int(cloud.xyz.shape[0]), timings)
 
@@ -248,20 +261,20 @@ def ingest_run(
                 timestamp=row["timestamp"],
             )
             # each member serves one id (same stem, same id): drop its bytes once decoded
-            _cloud, prep, _t = pipeline.prepare_bytes(
+            cloud, prep, _t = pipeline.prepare_bytes(
                 files.pop(row["file"], b""), fmt, filename=row["file"], prepared=prepared
             )
         except PcanError as exc:
             report.fail(sid, exc.status, exc.detail, row)
             continue
-        ready.append((meta, prep.points))
+        ready.append((meta, prep.points, metric_points(cloud, prep)))
     if not ready:
         return report
-    descs, _att, _t = pipeline.embed_prepared(np.stack([p for _, p in ready]))
+    descs, _att, _t = pipeline.embed_prepared(np.stack([r[1] for r in ready]))
     sha = pipeline.engine.sha
     items = [
-        meta.item(desc, sha, points if store_cloud else None)
-        for (meta, points), desc in zip(ready, descs, strict=True)
+        meta.item(desc, sha, points if store_cloud else None, metric)
+        for (meta, points, metric), desc in zip(ready, descs, strict=True)
     ]
     # Ids stored meanwhile are 409 too (unless upsert); the rest is one transaction.
     if not upsert:

@@ -19,9 +19,11 @@ from service.index.map_index import MapIndex
 from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
+from service.pointcloud.registration import Alignment, QueryFrame, VerifyParams
 
 AttentionMode = Literal["none", "points", "input"]
-STAGES = ("decode", "preprocess", "grouping", "model", "search")
+VerifyMode = Literal["auto", "on", "off"]
+STAGES = ("decode", "preprocess", "grouping", "model", "search", "verify")
 
 
 class Cancelled(PcanError):
@@ -77,6 +79,15 @@ class CancelToken:
         self.done.append(stage)
 
 
+def metric_points(cloud: Cloud, prep: Prepared) -> NDArray[np.float32] | None:
+    """(num_points, 3) kept points in the upload's own frame (metres): what verification aligns
+    and what ingest stores beside the normalised cloud. None for a pass-through (already
+    normalised) cloud, which has no metric frame."""
+    if prep.was_prepared:
+        return None
+    return np.ascontiguousarray(cloud.xyz[prep.kept_index, :3], np.float32)
+
+
 @dataclass
 class Embedded:
     cloud: Cloud
@@ -85,12 +96,45 @@ class Embedded:
     attention: NDArray[np.float32]  # (num_points,)
     timings_ms: dict[str, float] = field(default_factory=dict)
 
+    def metric_points(self) -> NDArray[np.float32] | None:
+        """The kept points in metres (``metric_points``), or None for a pass-through cloud."""
+        return metric_points(self.cloud, self.prepared)
+
+
+@dataclass
+class Verification:
+    """What geometric verification said about a query's top candidates."""
+
+    status: str  # verified | not_in_map | unknown | off | unavailable
+    checked: int = 0  # candidates aligned
+    verified: int = 0
+    top: int = 0  # candidates asked for
+    min_score: float = 0.0
+    detail: str | None = None
+    # one entry per returned match, in the returned order: an Alignment, or None = not checked
+    # or unknown (no metric cloud stored for that submap)
+    alignments: list[Alignment | None] = field(default_factory=list)
+    unknown: list[bool] = field(default_factory=list)
+
+    @property
+    def confidence(self) -> float | None:
+        """The first match's overlap score when it verified, 0 when nothing verified, None when
+        verification did not run or could not decide."""
+        if self.status == "verified":
+            first = self.alignments[0] if self.alignments else None
+            return round(first.score, 4) if first is not None and first.verified else 0.0
+        if self.status == "not_in_map":
+            return 0.0
+        return None
+
 
 @dataclass
 class QueryResult:
     embedded: Embedded
     matches: list[tuple[SubmapRecord, float]]  # (record, L2 descriptor distance), best first
     timings_ms: dict[str, float]
+    verification: Verification = field(default_factory=lambda: Verification("off"))
+    descriptor_ranks: list[int] = field(default_factory=list)  # 1-based, before re-ranking
 
 
 class Pipeline:
@@ -104,12 +148,14 @@ class Pipeline:
         *,
         max_points: int = 2_000_000,
         seed: int = 0,
+        verify_params: VerifyParams | None = None,
     ) -> None:
         self.engine = engine
         self.index = index
         self.preprocess_params = preprocess_params
         self.max_points = max_points
         self.seed = seed
+        self.verify_params = verify_params or VerifyParams()
 
     def embed_bytes(
         self,
@@ -173,22 +219,107 @@ class Pipeline:
         top_k: int = 5,
         near: tuple[float, float, float] | None = None,
         cancel: CancelToken | None = None,
+        verify: VerifyMode = "off",
+        verify_top: int = 5,
     ) -> QueryResult:
-        """Embed an uploaded cloud and search the map.
+        """Embed an uploaded cloud, search the map and verify the top candidates geometrically.
 
         With ``cancel``, the token is checked before each stage (decode, preprocess, grouping,
-        model, search): a query whose deadline passed or whose client left raises ``Cancelled``
-        instead of running the rest (a stage already running is not interrupted).
+        model, search) and before each verified candidate: a query whose deadline passed or
+        whose client left raises ``Cancelled`` instead of running the rest (a stage already
+        running is not interrupted).
         """
         emb = self.embed_bytes(data, fmt, filename=filename, prepared=prepared, cancel=cancel)
-        if cancel is not None:
-            cancel.check("search")
+        query_metric = emb.metric_points()
+        if verify == "on" and query_metric is None:
+            raise InvalidInput(
+                "verify=on needs a cloud in metres: this one was passed through as an already "
+                "normalised (prepared) submap, which has no metric frame; send the raw scan or "
+                "use verify=auto",
+                field="verify",
+            )
+        check = cancel.check if cancel is not None else _go_on
+        check("search")
         t0 = time.perf_counter()
-        # 5. search (optionally restricted to submaps near a position prior)
-        matches = self.index.search(emb.descriptor[None], top_k, near=near)[0]
+        # 5. search (optionally restricted to submaps near a position prior); verification
+        # looks at verify_top candidates even when fewer are returned
+        want = max(top_k, verify_top) if verify != "off" else top_k
+        matches = self.index.search(emb.descriptor[None], want, near=near)[0]
         timings = dict(emb.timings_ms)
         timings["search"] = (time.perf_counter() - t0) * 1e3
-        return QueryResult(embedded=emb, matches=matches, timings_ms=timings)
+        ranks = list(range(1, len(matches) + 1))
+        # 6. verify: align the query onto each candidate's metric cloud, re-rank
+        if verify == "off":
+            ver = Verification("off")
+        elif query_metric is None:
+            ver = Verification(
+                "unavailable",
+                top=verify_top,
+                min_score=self.verify_params.min_score,
+                detail="the query was a pass-through cloud with no metric frame",
+            )
+        else:
+            t1 = time.perf_counter()
+            order, ver = self._verify(query_metric, matches, verify_top, check)
+            matches = [matches[i] for i in order]
+            ranks = [ranks[i] for i in order]
+            timings["verify"] = (time.perf_counter() - t1) * 1e3
+        ver.alignments = ver.alignments[:top_k]
+        ver.unknown = ver.unknown[:top_k]
+        return QueryResult(
+            embedded=emb,
+            matches=matches[:top_k],
+            timings_ms=timings,
+            verification=ver,
+            descriptor_ranks=ranks[:top_k],
+        )
+
+    def _verify(
+        self,
+        query_metric: NDArray[np.float32],
+        matches: list[tuple[SubmapRecord, float]],
+        top: int,
+        check,  # noqa: ANN001 - CancelToken.check or _go_on
+    ) -> tuple[list[int], Verification]:
+        """Verify the first ``top`` matches -> (new order of every match, what was found):
+        verified ones move to the front by score, the rest keep their descriptor order."""
+        params = self.verify_params
+        head, tail = matches[:top], matches[top:]
+        clouds = self.index.metric_clouds_for([rec.int_id for rec, _ in head])
+        frame = QueryFrame(query_metric, params)
+        results: list[Alignment | None] = []
+        for rec, _d in head:
+            check("verify")
+            cloud = clouds.get(rec.int_id)
+            results.append(None if cloud is None else frame.verify(cloud))
+        order = sorted(
+            range(len(head)),
+            key=lambda i: (
+                0 if results[i] is not None and results[i].verified else 1,
+                -results[i].score if results[i] is not None and results[i].verified else 0.0,
+                i,
+            ),
+        )
+        checked = sum(r is not None for r in results)
+        n_ok = sum(r is not None and r.verified for r in results)
+        if n_ok:
+            status = "verified"
+        elif checked == len(head) and head:
+            status = "not_in_map"  # every candidate was aligned and none verified
+        else:
+            status = "unknown"  # some candidates have no metric cloud (or no candidates)
+        ver = Verification(
+            status,
+            checked=checked,
+            verified=n_ok,
+            top=top,
+            min_score=params.min_score,
+            alignments=[results[i] for i in order] + [None] * len(tail),
+            unknown=[results[i] is None for i in order] + [False] * len(tail),
+        )
+        if status == "unknown" and head:
+            ver.detail = f"{len(head) - checked} of {len(head)} candidates have no metric cloud"
+        return order + list(range(len(head), len(head) + len(tail))), ver
 
 
 def _go_on(stage: str) -> None:

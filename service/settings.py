@@ -154,6 +154,27 @@ class AuthSettings(BaseModel):
     failure_window_s: float = Field(60.0, gt=0, description="Window of max_failures.")
 
 
+class VerifySettings(BaseModel):
+    """Geometric verification of the top matches (``service/pointcloud/registration.py``)."""
+
+    mode: Literal["auto", "on", "off"] = Field(
+        "auto",
+        description="Default of a query's `verify`: auto = when the query and the candidates "
+        "have metric clouds; on = also refuse (422) a query that cannot be verified; off.",
+    )
+    top: int = Field(5, ge=1, le=50, description="Default of a query's `verify_top`.")
+    max_top: int = Field(20, ge=1, le=200, description="Largest `verify_top` a query may ask.")
+    min_score: float = Field(
+        0.45,
+        ge=0,
+        le=1,
+        description="A candidate is verified when this fraction of the query's points lies "
+        "within inlier_m of it after alignment (0.45: 100 % precision on the Oxford queries).",
+    )
+    inlier_m: float = Field(0.5, gt=0, le=10)
+    threads: int = Field(1, ge=1, le=64, description="Threads of one verification (explicit).")
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(
         env_prefix="PCAN_",
@@ -168,6 +189,7 @@ class Settings(BaseSettings):
     index: IndexSettings = IndexSettings()
     api: ApiSettings = ApiSettings()
     auth: AuthSettings = AuthSettings()
+    verify: VerifySettings = VerifySettings()
     log_level: str = "INFO"
 
     def public_dict(self) -> dict:

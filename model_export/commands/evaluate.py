@@ -19,11 +19,48 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+def _verify_eval(root: Path, onnx: Path | None, top: int, threads: int, out: Path) -> None:
+    import json
+
+    from model_export.verify_eval import oxford, plot_pr, summary
+    from service.factory import get_engine, get_preprocess, get_verify
+    from service.pipeline import Pipeline
+    from service.settings import Settings
+
+    if not (root / "locations.csv").is_file():
+        raise _fail(
+            f"--verify needs metric submaps: {root}/locations.csv is missing (columns file, "
+            "run, northing, easting; the layout of ../shared/data/oxford_robotcar_dh3d). "
+            "PointNetVLAD benchmark clouds are normalised and have no metric frame."
+        )
+    settings = Settings()
+    if onnx is not None:
+        settings.model.path = onnx
+    settings.model.threads = settings.verify.threads = threads
+    engine = get_engine(settings)
+    pipeline = Pipeline(engine, None, get_preprocess(settings, engine.manifest))
+    params = get_verify(settings)
+    ox = oxford(pipeline, params, top, root)
+    typer.echo("\n".join(summary(ox, top, params.min_score)))
+    out.mkdir(parents=True, exist_ok=True)
+    report = {k: v for k, v in ox.items() if k not in ("decisions", "first")}
+    report["decisions"] = [[s, bool(t)] for s, t in ox["decisions"]]
+    (out / "verify.json").write_text(json.dumps(report, indent=1))
+    png = plot_pr(ox["decisions"], out / "verify_pr.png", top, params.min_score)
+    typer.echo(f"report: {out / 'verify.json'}  plot: {png}")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("evaluate")
     def evaluate_cmd(
-        root: Path = typer.Argument(..., help="Benchmark root: <root>/<dataset>/<run>/..."),
-        dataset: str = typer.Option(..., "--dataset", "-d", help="Dataset folder under ROOT."),
+        root: Path = typer.Argument(
+            ...,
+            help="Benchmark root <root>/<dataset>/<run>/..., or a folder of metric submaps with "
+            "a locations.csv (the Oxford DH3D layout of ../shared/data) for --verify.",
+        ),
+        dataset: str | None = typer.Option(
+            None, "--dataset", "-d", help="Dataset folder under ROOT (benchmark layout)."
+        ),
         descriptor: str | None = typer.Option(
             None, "--descriptor", help="Handcrafted descriptor: range-height, ring-key, ring-fft."
         ),
@@ -39,8 +76,23 @@ def register(app: typer.Typer) -> None:
         ),
         batch_size: int = typer.Option(16, "--batch-size", min=1, help="Submaps per embed call."),
         progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar."),
+        verify: bool = typer.Option(
+            False,
+            "--verify",
+            help="Cross-run recall@1 with and without geometric verification of the top "
+            "--verify-top, and the precision/recall curve of `verified` (PNG), on metric "
+            "submaps (ROOT with locations.csv; --onnx, default the shipped demo model).",
+        ),
+        verify_top: int = typer.Option(5, "--verify-top", min=1, max=50),
+        threads: int = typer.Option(1, "--threads", min=1, help="Model and verify threads."),
     ) -> None:
-        """Average recall (AR@1, AR@5, AR@1%) over all run pairs, PointNetVLAD protocol."""
+        """Average recall (AR@1, AR@5, AR@1%) over all run pairs, PointNetVLAD protocol; with
+        --verify, recall with and without geometric verification on metric submaps."""
+        if verify:
+            _verify_eval(root, onnx, verify_top, threads, out)
+            return
+        if dataset is None:
+            raise _fail("--dataset is required (or --verify on a folder with locations.csv)")
         from model_export.benchmark import build_eval_sets
         from model_export.evaluate import evaluate, write_report
         from service.errors import PcanError

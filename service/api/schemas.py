@@ -33,6 +33,15 @@ class SubmapPage(BaseModel):
     limit: int
 
 
+class Pose(BaseModel):
+    """The query's pose in the matched submap's frame: p_submap = matrix @ p_query."""
+
+    matrix: list[list[float]] = Field(description="4x4 homogeneous transform, row-major.")
+    translation: list[float] = Field(description="x, y, z in metres.")
+    yaw_deg: float = Field(description="Rotation about z, degrees.")
+    quaternion: list[float] = Field(description="w, x, y, z of the rotation.")
+
+
 class Match(BaseModel):
     rank: int
     distance: float = Field(description="L2 distance between the unit descriptors, in [0, 2].")
@@ -40,6 +49,33 @@ class Match(BaseModel):
     distance_m: float | None = Field(
         None, description="Metres from the position prior, when one was given."
     )
+    descriptor_rank: int | None = Field(
+        None, description="Rank by descriptor distance alone (before verification re-ranked)."
+    )
+    verified: bool | None = Field(
+        None,
+        description="true: the query aligns onto this submap (score >= min_score); false: it "
+        "was aligned and does not; null: not checked, or the submap has no metric cloud.",
+    )
+    score: float | None = Field(
+        None, description="Verification overlap: fraction of query points within inlier_m."
+    )
+    rmse_m: float | None = Field(None, description="RMSE of the inlier distances, metres.")
+    pose: Pose | None = None
+
+
+class VerificationInfo(BaseModel):
+    status: Literal["verified", "not_in_map", "unknown", "off", "unavailable"] = Field(
+        description="verified: at least one candidate verified (the first match is the best "
+        "verified one); not_in_map: every candidate was aligned and none verified; unknown: "
+        "nothing verified and some candidates had no metric cloud; off: not asked; "
+        "unavailable: the query has no metric frame (a pass-through prepared cloud)."
+    )
+    checked: int = 0
+    verified: int = 0
+    top: int = 0
+    min_score: float | None = None
+    detail: str | None = None
 
 
 class Attention(BaseModel):
@@ -62,6 +98,12 @@ class PreprocessInfo(BaseModel):
 
 class QueryAnswer(BaseModel):
     matches: list[Match]
+    confidence: float | None = Field(
+        None,
+        description="The first match's verification score when it verified, 0 when no "
+        "candidate verified (not in the map), null when verification did not decide.",
+    )
+    verification: VerificationInfo
     model: str = Field(description="sha256 of the ONNX model that made the descriptor.")
     preprocess: PreprocessInfo
     attention: Attention | None = None

@@ -35,7 +35,7 @@ from service.errors import (
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: clouds.metric (verification's metric cloud); 1 is migrated on open
 # One set of limits for every write path (the HTTP routes check the same ones).
 MAX_ID_LEN = 128
 MAX_TAGS = 64
@@ -88,7 +88,8 @@ CREATE INDEX IF NOT EXISTS submaps_model ON submaps (model_sha);
 CREATE TABLE IF NOT EXISTS clouds (
     int_id   INTEGER PRIMARY KEY REFERENCES submaps (int_id) ON DELETE CASCADE,
     n_points INTEGER NOT NULL,
-    cloud    BLOB NOT NULL
+    cloud    BLOB NOT NULL,
+    metric   BLOB
 );
 CREATE TABLE IF NOT EXISTS changes (
     seq    INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -115,6 +116,7 @@ _PUT_KEYS = frozenset(
         "timestamp",
         "tags",
         "cloud",
+        "metric_cloud",
     }
 )
 
@@ -205,6 +207,12 @@ class Catalog:
         if row is None:
             cur.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
             cur.execute("INSERT INTO meta VALUES ('catalog_uuid', ?)", (uuid.uuid4().hex,))
+        elif int(row[0]) == 1:
+            # v1 -> v2: the metric cloud verification aligns; v1 rows keep NULL ("unknown")
+            cols = {r[1] for r in cur.execute("PRAGMA table_info(clouds)")}
+            if "metric" not in cols:
+                cur.execute("ALTER TABLE clouds ADD COLUMN metric BLOB")
+            cur.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", ("2",))
         elif int(row[0]) != SCHEMA_VERSION:
             raise RuntimeError(
                 f"{self.path}: catalog schema version {row[0]}, this code reads {SCHEMA_VERSION}"
@@ -329,6 +337,7 @@ class Catalog:
         descriptor: ArrayLike,
         model_sha: str,
         cloud: ArrayLike | None = None,
+        metric_cloud: ArrayLike | None = None,
         upsert: bool = False,
         **meta: Any,
     ) -> SubmapRecord:
@@ -338,6 +347,8 @@ class Catalog:
         run, timestamp, tags).
         """
         item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+        if metric_cloud is not None:
+            item["metric_cloud"] = metric_cloud
         return self.put_many([item], upsert=upsert)[0]
 
     def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
@@ -385,9 +396,15 @@ class Catalog:
                 )
                 int_id = int(cur.lastrowid)  # type: ignore[arg-type]
                 if r["cloud"] is not None:
+                    metric = r["metric_cloud"]
                     cur.execute(
-                        "INSERT INTO clouds (int_id, n_points, cloud) VALUES (?, ?, ?)",
-                        (int_id, r["cloud"].shape[0], r["cloud"].tobytes()),
+                        "INSERT INTO clouds (int_id, n_points, cloud, metric) VALUES (?, ?, ?, ?)",
+                        (
+                            int_id,
+                            r["cloud"].shape[0],
+                            r["cloud"].tobytes(),
+                            None if metric is None else metric.tobytes(),
+                        ),
                     )
                 cur.execute("INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
                 out.append(
@@ -620,6 +637,24 @@ class Catalog:
                     out[int(int_id)] = np.frombuffer(blob, dtype=np.float32).reshape(n, 3).copy()
         return out
 
+    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+        """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
+        one (no cloud stored, a pass-through cloud, or written before schema 2) are left out."""
+        wanted = [int(i) for i in int_ids]
+        out: dict[int, NDArray[np.float32]] = {}
+        with self._read() as cur:
+            for start in range(0, len(wanted), _IN_CHUNK):
+                chunk = wanted[start : start + _IN_CHUNK]
+                marks = ",".join("?" * len(chunk))
+                sql = (
+                    f"SELECT int_id, n_points, metric FROM clouds WHERE int_id IN ({marks})"
+                    " AND metric IS NOT NULL"
+                )
+                for int_id, n, blob in cur.execute(sql, chunk):
+                    if len(blob) == n * 12:  # anything else was not written by this code
+                        out[int(int_id)] = np.frombuffer(blob, np.float32).reshape(n, 3).copy()
+        return out
+
     def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
         """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
         with self._read() as cur:
@@ -757,6 +792,11 @@ class Catalog:
             r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
         r["tags"] = check_tags(item.get("tags"))
         r["cloud"] = _check_cloud(item.get("cloud"))
+        r["metric_cloud"] = _check_cloud(item.get("metric_cloud"), "metric_cloud", max_abs=1e7)
+        if r["metric_cloud"] is not None and (
+            r["cloud"] is None or r["metric_cloud"].shape != r["cloud"].shape
+        ):
+            raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
         return r
 
 
@@ -828,15 +868,19 @@ def check_tags(value: Any) -> dict[str, str]:
     return dict(value)
 
 
-def _check_cloud(value: Any) -> NDArray[np.float32] | None:
+def _check_cloud(
+    value: Any, field: str = "cloud", max_abs: float | None = None
+) -> NDArray[np.float32] | None:
     if value is None:
         return None
     try:
         arr = np.ascontiguousarray(value, dtype=np.float32)
     except (TypeError, ValueError):
-        raise InvalidInput("cloud must be a numeric (N, 3) array", field="cloud") from None
+        raise InvalidInput(f"{field} must be a numeric (N, 3) array", field=field) from None
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise InvalidInput(f"cloud must have shape (N, 3), got {arr.shape}", field="cloud")
+        raise InvalidInput(f"{field} must have shape (N, 3), got {arr.shape}", field=field)
     if not np.isfinite(arr).all():
-        raise InvalidInput("cloud contains NaN or infinite values", field="cloud")
+        raise InvalidInput(f"{field} contains NaN or infinite values", field=field)
+    if max_abs is not None and float(np.abs(arr).max()) > max_abs:
+        raise InvalidInput(f"{field} has coordinates beyond {max_abs:g}", field=field)
     return arr

@@ -421,6 +421,10 @@ class MapIndex:
         """The stored prepared cloud (N, 3) of a submap, or None."""
         return self.catalog.get_cloud(id)
 
+    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+        """Metric clouds (N, 3) of these submaps (those without one are left out)."""
+        return self.catalog.metric_clouds_for(int_ids)
+
     def count(self) -> int:
         """Number of submaps in the catalog."""
         return self.catalog.count()

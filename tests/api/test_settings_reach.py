@@ -86,6 +86,12 @@ def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
         "auth.read_keys": (json.dumps([R]), R),
         "auth.max_failures": ("5", 5),
         "auth.failure_window_s": ("33", 33.0),
+        "verify.mode": ("off", "off"),
+        "verify.top": ("4", 4),
+        "verify.max_top": ("9", 9),
+        "verify.min_score": ("0.55", 0.55),
+        "verify.inlier_m": ("0.65", 0.65),
+        "verify.threads": ("2", 2),
         "log_level": ("WARNING", "WARNING"),
     }
 
@@ -196,6 +202,17 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
         )
         assert ok.status_code == 200 and over.status_code == 422, (ok.text, over.text)
         got["api.max_top_k"] = 7
+        vp = pipeline.verify_params
+        got["verify.min_score"], got["verify.inlier_m"] = vp.min_score, vp.inlier_m
+        got["verify.threads"] = vp.threads
+        got["verify.mode"] = ok.json()["verification"]["status"]  # the default when unset
+        h = {"X-API-Key": R}
+        v = c.post("/v1/query", data={"format": "pnv-bin", "verify": "auto"}, files=q, headers=h)
+        got["verify.top"] = v.json()["verification"]["top"]
+        v9 = c.post("/v1/query", data={"format": "pnv-bin", "verify_top": 9}, files=q, headers=h)
+        v10 = c.post("/v1/query", data={"format": "pnv-bin", "verify_top": 10}, files=q, headers=h)
+        assert v9.status_code == 200 and v10.status_code == 422, (v9.text, v10.text)
+        got["verify.max_top"] = 9
 
     missing = [leaf for leaf in table if leaf not in got]
     assert not missing, f"no reader for {missing}"

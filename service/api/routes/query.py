@@ -10,9 +10,10 @@ from fastapi import APIRouter, File, Form, Query, Request, UploadFile
 from service.api.deps import PipelineDep, ReadAuth
 from service.api.errors import Problem
 from service.api.routes.common import parse_near, preprocess_out, run_cpu, submap_out
-from service.api.schemas import Attention, Match, QueryAnswer
+from service.api.schemas import Attention, Match, Pose, QueryAnswer, VerificationInfo
 from service.errors import InvalidInput
-from service.pipeline import Pipeline, QueryResult, attention_for
+from service.pipeline import Pipeline, QueryResult, VerifyMode, attention_for
+from service.pointcloud.registration import Alignment
 
 router = APIRouter(prefix="/v1", tags=["query"])
 
@@ -37,18 +38,63 @@ FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file
 AttentionMode = Literal["none", "points", "input"]
 
 
+VERIFY_HELP = (
+    "auto (default): re-rank the top verify_top candidates by geometric alignment when the "
+    "query and the candidates have metric clouds; on: the same, and 422 for a query without a "
+    "metric frame; off: descriptor ranking only."
+)
+
+
+def _pose(a: Alignment) -> Pose:
+    T = a.transform
+    return Pose(
+        matrix=[[round(float(x), 6) for x in row] for row in T],
+        translation=[round(float(x), 4) for x in T[:3, 3]],
+        yaw_deg=round(a.yaw_deg, 4),
+        quaternion=[round(x, 6) for x in a.quaternion()],
+    )
+
+
 def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) -> QueryAnswer:
     matches = []
+    ver = result.verification
     for rank, (rec, dist) in enumerate(result.matches, start=1):
         dm = None
         if near is not None and rec.northing is not None and rec.easting is not None:
             dm = math.hypot(rec.northing - near[0], rec.easting - near[1])
+        a = ver.alignments[rank - 1] if rank - 1 < len(ver.alignments) else None
+        extra = {}
+        if a is not None:
+            extra = {
+                "verified": a.verified,
+                "score": round(a.score, 4),
+                "rmse_m": round(a.rmse_m, 4) if math.isfinite(a.rmse_m) else None,
+                "pose": _pose(a) if a.score > 0 else None,
+            }
         matches.append(
-            Match(rank=rank, distance=float(dist), submap=submap_out(rec), distance_m=dm)
+            Match(
+                rank=rank,
+                distance=float(dist),
+                submap=submap_out(rec),
+                distance_m=dm,
+                descriptor_rank=(
+                    result.descriptor_ranks[rank - 1] if result.descriptor_ranks else rank
+                ),
+                **extra,
+            )
         )
     att = attention_for(result.embedded, mode)
     return QueryAnswer(
         matches=matches,
+        confidence=ver.confidence,
+        verification=VerificationInfo(
+            status=ver.status,
+            checked=ver.checked,
+            verified=ver.verified,
+            top=ver.top,
+            min_score=ver.min_score if ver.status != "off" else None,
+            detail=ver.detail,
+        ),
         model=pipeline.engine.sha,
         preprocess=preprocess_out(
             result.embedded.prepared, int(result.embedded.cloud.xyz.shape[0])
@@ -68,10 +114,16 @@ async def _query(
     prepared: bool | None,
     near,
     attention: AttentionMode,
+    verify: VerifyMode | None,
+    verify_top: int | None,
 ) -> QueryAnswer:
     settings = request.app.state.settings
     if top_k > settings.api.max_top_k:
         raise InvalidInput(f"top_k must be <= {settings.api.max_top_k}", field="top_k")
+    verify = verify or settings.verify.mode
+    verify_top = settings.verify.top if verify_top is None else verify_top
+    if verify_top > settings.verify.max_top:
+        raise InvalidInput(f"verify_top must be <= {settings.verify.max_top}", field="verify_top")
     result = await run_cpu(
         request,
         pipeline.query,
@@ -81,6 +133,8 @@ async def _query(
         prepared=prepared,
         top_k=top_k,
         near=near,
+        verify=verify,
+        verify_top=verify_top,
         kind="query",
         cancellable=True,
     )
@@ -112,12 +166,26 @@ async def query(
     easting: Annotated[float | None, Form()] = None,
     radius_m: Annotated[float | None, Form(description="Search only submaps this close.")] = None,
     attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
+    verify: Annotated[VerifyMode | None, Form(description=VERIFY_HELP)] = None,
+    verify_top: Annotated[
+        int | None, Form(ge=1, description="Candidates to verify (default 5).")
+    ] = None,
 ) -> QueryAnswer:
-    """Multipart upload; answers ranked matches, attention, model id and stage timings."""
+    """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
     data = await file.read()
     near = parse_near(northing, easting, radius_m)
     return await _query(
-        request, pipeline, data, file.filename, format, top_k, prepared, near, attention
+        request,
+        pipeline,
+        data,
+        file.filename,
+        format,
+        top_k,
+        prepared,
+        near,
+        attention,
+        verify,
+        verify_top,
     )
 
 
@@ -148,8 +216,22 @@ async def query_raw(
     easting: Annotated[float | None, Query()] = None,
     radius_m: Annotated[float | None, Query()] = None,
     attention: Annotated[AttentionMode, Query()] = "none",
+    verify: Annotated[VerifyMode | None, Query(description=VERIFY_HELP)] = None,
+    verify_top: Annotated[int | None, Query(ge=1)] = None,
 ) -> QueryAnswer:
     """For clients that cannot send multipart."""
     data = await request.body()
     near = parse_near(northing, easting, radius_m)
-    return await _query(request, pipeline, data, filename, format, top_k, prepared, near, attention)
+    return await _query(
+        request,
+        pipeline,
+        data,
+        filename,
+        format,
+        top_k,
+        prepared,
+        near,
+        attention,
+        verify,
+        verify_top,
+    )

@@ -1,0 +1,206 @@
+"""Geometric verification of a retrieved place: coarse yaw + translation, then one fine GICP.
+
+Both clouds are metric (metres, z up) in their own frames. The answer is the rigid transform
+``T`` (4x4) with ``p_candidate = T @ p_query`` and a score: the fraction of query points that have
+a candidate point within ``inlier_m`` after alignment (the overlap), plus the RMSE of those.
+
+Coarse stage (no registration from many starts): each cloud becomes a bird's-eye occupancy
+image; the query's image is rasterised once per query for every yaw in ``yaw_step_deg`` steps
+(``QueryFrame``), and one batch of FFT cross-correlations against a candidate gives, per yaw, the
+translation that best overlaps the two images. The best (yaw, translation) seeds one small_gicp
+GICP run (two correspondence distances, coarse then fine). Work per candidate is bounded: clouds
+are voxel-downsampled and capped in points, GICP iterations are capped, threads are explicit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+import small_gicp
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class VerifyParams:
+    """Settings of one verification; defaults measured on the Oxford and KITTI data."""
+
+    cell_m: float = 1.0  # BEV cell of the coarse search
+    extent_m: float = 32.0  # BEV half-width (padding makes the correlation non-circular)
+    yaw_step_deg: float = 10.0
+    z_min_m: float = -1e9  # BEV keeps points above this (relative to each cloud's median z)
+    voxel_m: float = 0.3  # downsampling before GICP
+    max_points: int = 8192  # cap after downsampling (bounded time per candidate)
+    coarse_corr_m: float = 2.0  # GICP correspondence distance, first pass
+    fine_corr_m: float = 0.6  # second pass
+    max_iterations: int = 15
+    gicp_points: int = 512  # query points GICP aligns (a fixed stride); all score the overlap
+    inlier_m: float = 0.5  # a query point is an inlier when a candidate point is this close
+    min_score: float = 0.45  # verified when the inlier fraction reaches this
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        if not (self.cell_m > 0 and self.extent_m > 2 * self.cell_m and self.voxel_m > 0):
+            raise ValueError("cell_m, voxel_m must be > 0 and extent_m > 2 * cell_m")
+        if not 0 < self.yaw_step_deg <= 90:
+            raise ValueError(f"yaw_step_deg must be in (0, 90], got {self.yaw_step_deg}")
+        if self.max_points < 16 or self.max_iterations < 1 or self.threads < 1:
+            raise ValueError("max_points >= 16, max_iterations >= 1, threads >= 1")
+        if not 0 <= self.min_score <= 1:
+            raise ValueError(f"min_score must be in [0, 1], got {self.min_score}")
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """The result of verifying one candidate."""
+
+    transform: NDArray[np.float64]  # (4, 4) p_candidate = T @ p_query
+    score: float  # inlier fraction of the query points, 0..1
+    rmse_m: float  # RMSE of the inlier distances (inf when none)
+    coarse_score: float  # normalised BEV correlation peak of the coarse stage
+    verified: bool
+
+    @property
+    def translation(self) -> NDArray[np.float64]:
+        return self.transform[:3, 3]
+
+    @property
+    def yaw_deg(self) -> float:
+        return math.degrees(math.atan2(self.transform[1, 0], self.transform[0, 0]))
+
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """(w, x, y, z) of the rotation."""
+        from scipy.spatial.transform import Rotation
+
+        x, y, z, w = Rotation.from_matrix(self.transform[:3, :3]).as_quat()
+        return float(w), float(x), float(y), float(z)
+
+
+def _clean(points: NDArray[np.floating], params: VerifyParams) -> NDArray[np.float64]:
+    """(M, >=3) -> finite xyz, voxel-downsampled, at most max_points (deterministic stride)."""
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] < 3:
+        return np.zeros((0, 3))
+    p = p[:, :3]
+    p = p[np.isfinite(p).all(axis=1) & (np.abs(p) < 1e6).all(axis=1)]
+    if len(p) == 0:
+        return p
+    vox = small_gicp.voxelgrid_sampling(p, params.voxel_m, num_threads=params.threads)
+    p = np.asarray(vox.points())[:, :3]
+    if len(p) > params.max_points:
+        p = p[np.linspace(0, len(p) - 1, params.max_points).astype(np.int64)]
+    return np.ascontiguousarray(p)
+
+
+def _bev(xy: NDArray[np.float64], params: VerifyParams, size: int) -> NDArray[np.float32]:
+    """(M, 2) centred points -> (size, size) occupancy image (1 per occupied cell)."""
+    half = size // 2
+    ij = np.floor(xy / params.cell_m).astype(np.int64) + half
+    ok = ((ij >= 0) & (ij < size)).all(axis=1)
+    img = np.zeros((size, size), np.float32)
+    img[ij[ok, 0], ij[ok, 1]] = 1.0
+    return img
+
+
+class _Prepared:
+    """One cloud made ready for GICP: downsampled points, covariances, k-d tree."""
+
+    def __init__(
+        self, points: NDArray[np.floating], params: VerifyParams, source: bool = False
+    ) -> None:
+        self.points = _clean(points, params)
+        self.ok = len(self.points) >= 16
+        if self.ok:
+            # already downsampled: preprocess_points only estimates covariances + builds the tree
+            self.cloud, self.tree = small_gicp.preprocess_points(
+                self.points, params.voxel_m * 0.5, num_neighbors=10, num_threads=params.threads
+            )
+            if source and len(self.points) > params.gicp_points:
+                # covariances from the full cloud, GICP over a stride of it (cost ~ source size)
+                keep = np.linspace(0, len(self.points) - 1, params.gicp_points).astype(np.int64)
+                self.cloud = small_gicp.PointCloud(self.points[keep])
+                small_gicp.estimate_covariances(self.cloud, num_neighbors=10)
+
+
+class QueryFrame:
+    """A query cloud prepared once for verifying any number of candidates."""
+
+    def __init__(self, points: NDArray[np.floating], params: VerifyParams) -> None:
+        self.params = params
+        self.query = _Prepared(points, params, source=True)
+        self.points = self.query.points
+        self.size = 2 * int(math.ceil(params.extent_m / params.cell_m))
+        self.fft_shape = (2 * self.size, 2 * self.size)  # zero padding: linear correlation
+        self.yaws = np.deg2rad(np.arange(0.0, 360.0, params.yaw_step_deg))
+        self.centre = self.points[:, :2].mean(axis=0) if len(self.points) else np.zeros(2)
+        self._spectra: NDArray[np.complex64] | None = None
+        self.energy = np.zeros(len(self.yaws))
+
+    def _query_spectra(self) -> NDArray[np.complex64]:
+        """rFFTs of the query's BEV rotated by every yaw (computed once, on first use)."""
+        if self._spectra is None:
+            xy = self.points[:, :2] - self.centre
+            imgs = np.empty((len(self.yaws), self.size, self.size), np.float32)
+            for k, yaw in enumerate(self.yaws):
+                c, s = math.cos(yaw), math.sin(yaw)
+                imgs[k] = _bev(xy @ np.array([[c, s], [-s, c]]), self.params, self.size)
+            self.energy = imgs.reshape(len(imgs), -1).sum(axis=1).astype(np.float64)
+            self._spectra = sfft.rfft2(imgs, s=self.fft_shape, workers=self.params.threads)
+        return self._spectra
+
+    def coarse(self, cand: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        """Best rigid 2-D guess (4x4) of p_cand = T p_query, and its normalised peak (0..1)."""
+        p = self.params
+        spectra = self._query_spectra()
+        cc = cand[:, :2].mean(axis=0)
+        img = _bev(cand[:, :2] - cc, p, self.size)
+        spec = sfft.rfft2(img, s=self.fft_shape, workers=p.threads)
+        # corr[k, u, v] = sum_x q_k(x) c(x + (u, v)): the shift taking the rotated query onto c
+        corr = sfft.irfft2(np.conj(spectra) * spec[None], s=self.fft_shape, workers=p.threads)
+        flat = corr.reshape(len(self.yaws), -1)
+        best = flat.argmax(axis=1)
+        peaks = flat[np.arange(len(self.yaws)), best].astype(np.float64)
+        norm = peaks / np.sqrt(np.maximum(self.energy * float(img.sum()), 1e-9))
+        k = int(np.argmax(norm))
+        shift = np.array(np.unravel_index(int(best[k]), self.fft_shape), np.float64)
+        shift[shift >= self.fft_shape[0] // 2] -= self.fft_shape[0]
+        yaw = self.yaws[k]
+        rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        T = np.eye(4)
+        T[:2, :2] = rot
+        # p_c - cc = rot (p_q - cq) + shift * cell (cell centres: the shift is in whole cells)
+        T[:2, 3] = cc + shift * p.cell_m - rot @ self.centre
+        T[2, 3] = float(np.median(cand[:, 2]) - np.median(self.points[:, 2]))
+        return T, float(norm[k])
+
+    def verify(self, candidate: NDArray[np.floating]) -> Alignment:
+        """Align the query onto one candidate cloud (metres) and score the overlap."""
+        p = self.params
+        cand = _Prepared(candidate, p)
+        if not (cand.ok and self.query.ok):
+            return Alignment(np.eye(4), 0.0, math.inf, 0.0, False)
+        T0, coarse = self.coarse(cand.points)
+        T = T0
+        for corr_m in (p.coarse_corr_m, p.fine_corr_m):
+            res = small_gicp.align(
+                cand.cloud,
+                self.query.cloud,
+                cand.tree,
+                T,
+                registration_type="GICP",
+                max_correspondence_distance=corr_m,
+                num_threads=p.threads,
+                max_iterations=p.max_iterations,
+            )
+            T = np.asarray(res.T_target_source, dtype=np.float64)
+        if not np.isfinite(T).all():
+            T = T0
+        moved = self.points @ T[:3, :3].T + T[:3, 3]
+        d, _ = cKDTree(cand.points).query(moved, k=1, distance_upper_bound=p.inlier_m, workers=1)
+        inl = np.isfinite(d)
+        score = float(inl.mean())
+        rmse = float(np.sqrt(np.mean(d[inl] ** 2))) if inl.any() else math.inf
+        return Alignment(T, score, rmse, coarse, score >= p.min_score)
