@@ -87,3 +87,27 @@ def inbatch_lazy_quadruplet_loss(
     excluded = same | (place[None, :] == other_place[:, None])
     second = torch.relu(m2 + d_pos[:, None] - d_other).masked_fill(excluded, 0).max(dim=1).values
     return triplet.mean() + second.mean()
+
+
+def inbatch_contrastive_loss(
+    descriptors: Tensor, places: int, views: int, temperature: float = 0.1
+) -> Tensor:
+    """Supervised contrastive (multi-positive InfoNCE) loss of a place-major batch.
+
+    descriptors (places * views, D), unit rows. For anchor i: positives = the other views of
+    its place, the denominator = every other cloud. Unlike the margins of the lazy losses this is
+    scale-free: it ranks cosine similarities, so it has a gradient even when the untrained
+    descriptors are collapsed (their spread is 25x below the quadruplet margins, LEARNING.md).
+    """
+    if places < 2 or views < 2 or descriptors.shape[0] != places * views:
+        raise ValueError(f"need (places>=2 * views>=2, D), got {tuple(descriptors.shape)}")
+    if not temperature > 0:
+        raise ValueError(f"temperature must be > 0, got {temperature}")
+    n = descriptors.shape[0]
+    logits = descriptors @ descriptors.T / temperature
+    eye = torch.eye(n, dtype=torch.bool, device=descriptors.device)
+    logits = logits.masked_fill(eye, float("-inf"))
+    place = torch.arange(n, device=descriptors.device) // views
+    same = (place[:, None] == place[None, :]) & ~eye
+    log_prob = logits - torch.logsumexp(logits, dim=1, keepdim=True)
+    return -(log_prob.masked_fill(~same, 0).sum(dim=1) / same.sum(dim=1)).mean()

@@ -37,6 +37,7 @@ from model_export.benchmark import EvalSets, Submap, TrainingSet
 from model_export.grouping_cache import DEFAULT_CACHE_FOLDER, CloudInputs, GroupingCache
 from model_export.layout import TRAIN_NEGATIVE_M, TRAIN_POSITIVE_M
 from model_export.loss import (
+    inbatch_contrastive_loss,
     inbatch_lazy_quadruplet_loss,
     lazy_quadruplet_loss,
     lazy_triplet_loss,
@@ -54,7 +55,7 @@ from model_export.network_embed import load_checkpoint, save_checkpoint
 
 logger = logging.getLogger(__name__)
 
-LOSSES = ("quadruplet", "triplet")
+LOSSES = ("quadruplet", "triplet", "contrastive")
 CHECKPOINT_FORMAT = 1
 
 
@@ -80,9 +81,10 @@ class TrainConfig:
     batch: int = 1  # queries per step (PCAN: 1, PointNetVLAD: 2)
     positives: int = 2
     negatives: int = 8  # PointNetVLAD: 18
-    loss: str = "quadruplet"  # quadruplet (+ other negative) | triplet
+    loss: str = "quadruplet"  # quadruplet (+ other negative) | triplet | contrastive (inbatch)
     margin1: float = 0.5
     margin2: float = 0.2
+    temperature: float = 0.1  # contrastive loss (inbatch sampling only)
     rotation: float = math.pi / 2  # max |angle| about the up axis; 0 = no augmentation
     # "tuple": released PCAN tuples (1 query, P pos, Nn neg, other) per batch entry;
     # "inbatch": places_per_step places x views_per_place views, every cloud a query, the other
@@ -143,6 +145,10 @@ class TrainConfig:
             raise ValueError(f"vlad_init must be random or kmeans, got {self.vlad_init!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
+        if self.loss == "contrastive" and self.sampling != "inbatch":
+            raise ValueError("loss contrastive needs sampling inbatch")
+        if not self.temperature > 0:
+            raise ValueError(f"temperature must be > 0, got {self.temperature}")
         for name in ("batch", "positives", "negatives", "epochs", "eval_batch", "num_points"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -721,9 +727,14 @@ class Trainer:
             inputs[0] = rotate_points(inputs[0], angles)
         self._train_mode()
         desc, _ = self.model(*inputs)
-        loss = inbatch_lazy_quadruplet_loss(
-            desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
-        )
+        if cfg.loss == "contrastive":
+            loss = inbatch_contrastive_loss(
+                desc, cfg.places_per_step, cfg.views_per_place, cfg.temperature
+            )
+        else:
+            loss = inbatch_lazy_quadruplet_loss(
+                desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
+            )
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

@@ -92,3 +92,33 @@ def test_inbatch_quadruplet_matches_a_loop_over_queries() -> None:
     assert abs(float(got) - want) < 1e-5
     with pytest.raises(ValueError):
         inbatch_lazy_quadruplet_loss(desc[:4], 2, 2)
+
+
+def test_inbatch_contrastive_matches_a_loop_and_has_a_gradient_when_collapsed() -> None:
+    import math
+
+    from model_export.loss import inbatch_contrastive_loss
+
+    torch.manual_seed(0)
+    places, views, tau = 3, 3, 0.1
+    desc = torch.nn.functional.normalize(torch.randn(places * views, 8), dim=1)
+    got = float(inbatch_contrastive_loss(desc, places, views, tau))
+    n, terms = places * views, []
+    for i in range(n):
+        sims = {j: float(desc[i] @ desc[j]) / tau for j in range(n) if j != i}
+        log_z = math.log(sum(math.exp(v) for v in sims.values()))
+        pos = [j for j in sims if j // views == i // views]
+        terms.append(-sum(sims[j] - log_z for j in pos) / len(pos))
+    assert abs(got - sum(terms) / n) < 1e-4
+    # collapsed descriptors (every row equal up to 1e-3): loss = log(n - 1), gradient non-zero
+    base = torch.nn.functional.normalize(torch.ones(1, 8), dim=1).repeat(n, 1)
+    x = (base + 1e-3 * torch.randn(n, 8)).requires_grad_(True)
+    loss = inbatch_contrastive_loss(torch.nn.functional.normalize(x, dim=1), places, views, tau)
+    assert abs(float(loss) - math.log(n - 1)) < 0.05
+    loss.backward()
+    assert float(x.grad.abs().max()) > 1e-3
+    # separated places, views of a place equal: its floor log(views - 1)
+    sep = torch.eye(8)[:places].repeat_interleave(views, dim=0)
+    assert abs(float(inbatch_contrastive_loss(sep, places, views, tau)) - math.log(2)) < 1e-3
+    with pytest.raises(ValueError):
+        inbatch_contrastive_loss(desc[:4], 3, 3)
