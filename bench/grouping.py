@@ -1,7 +1,8 @@
-"""Time the NumPy grouping at N=4096, S=256 against library references (`python -m bench.grouping`).
+"""Time the compiled grouping at N=4096, S=256 against references (`python -m bench.grouping`).
 
 Thread counts are set through the environment before NumPy is imported, so run this as a module
-and pass ``--threads``; the figures are medians over ``--repeats`` runs on one seeded cloud.
+and pass ``--threads``; the figures are medians over ``--repeats`` runs on one seeded cloud. The
+NumPy grouping it replaced (``tests/pointcloud/legacy_grouping.py``) is timed in the same run.
 """
 
 from __future__ import annotations
@@ -42,6 +43,22 @@ def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     return 1e3 * sorted(wall)[repeats // 2], 1e3 * sorted(cpu)[repeats // 2]
 
 
+def _legacy_grouping():
+    """The NumPy grouping that the kernels replaced, from the test tree (None when absent)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tests" / "pointcloud" / "legacy_grouping.py"
+    if not path.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location("legacy_grouping", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up there
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=1, help="OMP/BLAS threads (default 1)")
@@ -52,6 +69,7 @@ def main() -> None:
         os.environ[var] = str(args.threads)
 
     # heavy imports only after the thread variables are set
+    import numba
     import numpy as np
     from scipy.spatial import cKDTree
 
@@ -67,10 +85,8 @@ def main() -> None:
     g = G.group(pts, params)
     cen = pts[g.centroid_idx]
     pt = np.ascontiguousarray(pts.T)
-    d2 = np.empty((S, N), np.float32)
-    G._fps(pt, S, d2)
-    r2s = [G._check_radius(r) for r in params.radii]
-    hits = G._hits(d2, max(r2s))
+    r2s, ks = G._radii(params.radii, params.samples)
+    none_r, none_k = G._NO_RADII, G._NO_SAMPLES
     R = args.repeats
     scales = list(zip(params.radii, params.samples, strict=True))
 
@@ -87,15 +103,10 @@ def main() -> None:
     wall, cpu = median_ms(lambda: G.group_batch(batch, params), max(3, R // 4))
     ours[f"total per cloud (group_batch B={args.batch})"] = (wall / args.batch, cpu / args.batch)
     stages = {
-        "  fps + (S,N) d2 rows": median_ms(lambda: G._fps(pt, S, d2.copy()), R),
-        "  hit list of widest ball": median_ms(lambda: G._hits(d2, max(r2s)), R),
-        "  first-K x3 from hits": median_ms(
-            lambda: [G._first_k(hits, S, r2, k) for r2, k in zip(r2s, params.samples, strict=True)],
-            R,
-        ),
-        "  3-NN from hits + weights": median_ms(
-            lambda: G._weights(G._nearest_from_hits(hits, pts, cen, 3)[1]), R
-        ),
+        "  kernel: fps alone": median_ms(lambda: G._group_kernel(pt, S, none_r, none_k, 0), R),
+        "  kernel: fps + balls": median_ms(lambda: G._group_kernel(pt, S, r2s, ks, 0), R),
+        "  kernel: fps + 3-NN": median_ms(lambda: G._group_kernel(pt, S, none_r, none_k, 3), R),
+        "  kernel: fps + balls + 3-NN": median_ms(lambda: G._group_kernel(pt, S, r2s, ks, 3), R),
     }
 
     # references, timed in the same run; "exact" = identical indices on this cloud
@@ -134,6 +145,20 @@ def main() -> None:
             False,
         )
     )
+    legacy = _legacy_grouping()
+    if legacy is not None:
+        same = all(
+            np.array_equal(a, b)
+            for a, b in zip(legacy.group(pts, params).group_idx, g.group_idx, strict=True)
+        )
+        refs.append(
+            (
+                "total (group)",
+                "NumPy grouping (before numba)",
+                median_ms(lambda: legacy.group(pts, params), R),
+                same,
+            )
+        )
     try:
         import fpsample
 
@@ -154,8 +179,8 @@ def main() -> None:
         f"threads={args.threads} ({', '.join(THREAD_VARS)})"
     )
     print(
-        f"numpy {np.__version__}; N={N}, S={S}, radii={params.radii}, K={params.samples}; "
-        f"median of {R} runs"
+        f"numpy {np.__version__}, numba {numba.__version__}; N={N}, S={S}, "
+        f"radii={params.radii}, K={params.samples}; median of {R} runs"
     )
     print()
     print(f"{'stage':44s} {'wall ms':>8s} {'cpu ms':>8s}")

@@ -10,9 +10,11 @@ RUN python -c "import tomllib; d=tomllib.load(open('pyproject.toml','rb')); prin
     && pip install -r /tmp/req.txt
 
 # App layer: the serving half only (no model_export, no bench; `pcan --help` says the training
-# commands are not available here).
+# commands are not available here). The grouping kernels are compiled once here (numba caches the
+# machine code beside the installed module), so a container does not compile them at every start.
 COPY service ./service
 RUN pip install --no-deps . \
+    && cd / && python -c "import numpy as np; from service.pointcloud.grouping import group; group(np.random.default_rng(0).uniform(-1, 1, (4096, 3)).astype(np.float32))" \
     && useradd --create-home --uid 10001 pcan \
     && mkdir -p /data && chown pcan /data
 

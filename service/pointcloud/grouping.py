@@ -1,4 +1,4 @@
-"""PCAN grouping in NumPy: farthest point sampling, ball query and 3-NN interpolation weights.
+"""PCAN grouping, compiled: farthest point sampling, ball query and 3-NN interpolation weights.
 
 The grouping depends only on xyz, so it is computed here and fed to the network as ONNX inputs
 (see ARCHITECTURE.md). Every index must be reproducible bit for bit, so the arithmetic is fixed:
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -97,130 +98,227 @@ def _as_xyz(points: object, name: str = "points") -> NDArray[np.float32]:
     return np.ascontiguousarray(points)
 
 
-# --- arithmetic -----------------------------------------------------------------------------------
-def _sq_dist(a: NDArray[np.float32], b: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Squared distances (A, B) between a (A, 3) and b (B, 3) by the contract formula."""
-    at, bt = a.T, np.ascontiguousarray(b.T)  # contiguous rows keep the broadcast inner loop fast
-    d2 = np.subtract(bt[0], at[0, :, None])
-    np.multiply(d2, d2, out=d2)
-    t = np.subtract(bt[1], at[1, :, None])
-    np.multiply(t, t, out=t)
-    np.add(d2, t, out=d2)
-    np.subtract(bt[2], at[2, :, None], out=t)
-    np.multiply(t, t, out=t)
-    np.add(d2, t, out=d2)
-    return d2
+# --- compiled kernels -----------------------------------------------------------------------------
+# numba compiles these on first use (the engine's warm-up) and caches the machine code beside the
+# module. No fastmath: every float32 operation is rounded as written, without FMA contraction or
+# reordering, so the kernels compute the contract's d2 bit for bit. nogil: request threads group
+# in parallel. Clouds come in as (3, N) rows, so the inner loops read contiguous memory, and one
+# centroid's d2 row at a time feeds FPS, every ball and the 3-NN while it is in the L1 cache.
+_JIT = {"cache": True, "nogil": True}
+_INF_BITS = 0x7F800000  # +inf as int32: above every finite non-negative float32's bits
 
 
-def _fps(pt: NDArray[np.float32], n: int, rows: NDArray[np.float32] | None) -> NDArray[np.int64]:
-    """FPS over pt (3, N) from index 0; stores d2 (centroid i, every point) in rows[i] if given."""
-    out = np.empty(n, np.int64)
-    min_d2 = np.full(pt.shape[1], np.inf, np.float32)
-    diff = np.empty_like(pt)
-    scratch = np.empty(pt.shape[1], np.float32)
-    last = 0
-    for i in range(n):
-        out[i] = last
-        if rows is None and i == n - 1:
-            break
-        row = scratch if rows is None else rows[i]
-        np.subtract(pt, pt[:, last, None], out=diff)
-        np.multiply(diff, diff, out=diff)
-        np.add(diff[0], diff[1], out=row)
-        np.add(row, diff[2], out=row)
-        if i < n - 1:
-            np.minimum(min_d2, row, out=min_d2)
-            last = int(min_d2.argmax())  # ties -> lowest index
-    return out
+@numba.njit(**_JIT)
+def _d2_row(pt, c, row) -> None:
+    """row (N,) = d2 from the point c (3,) to every point of pt (3, N): p - c per axis."""
+    x, y, z = pt[0], pt[1], pt[2]
+    cx, cy, cz = c[0], c[1], c[2]
+    for j in range(len(row)):
+        dx = x[j] - cx
+        dy = y[j] - cy
+        dz = z[j] - cz
+        row[j] = (dx * dx + dy * dy) + dz * dz
 
 
-@dataclass(frozen=True)
-class _Hits:
-    """All (centroid, point) pairs inside the widest ball, sorted by centroid then point."""
+@numba.njit(**_JIT)
+def _fps_step(row, min_bits) -> int:
+    """Fold a d2 row into the running minimum; -> the lowest index of its maximum.
 
-    s: NDArray[np.signedinteger]  # (H,) centroid; int32 where it fits: halves memory traffic
-    n: NDArray[np.signedinteger]  # (H,) point
-    d2: NDArray[np.float32]  # (H,)
-
-
-def _hits(d2: NDArray[np.float32], r2: np.float32) -> _Hits:
-    """Pairs of d2 (S, N) with d2 < r2; flat C order is (centroid, point) order for free."""
-    flat = np.flatnonzero(d2 < r2)
-    itype = np.int32 if d2.size < 2**31 else np.int64
-    s, n = np.divmod(flat.astype(itype), itype(d2.shape[1]))
-    return _Hits(s, n, d2.reshape(-1)[flat])
-
-
-def _first_k(hits: _Hits, S: int, r2: np.float32, k: int) -> NDArray[np.int64]:
-    """First k hits per centroid with d2 < r2, padded with the first hit -> (S, k)."""
-    sel = hits.d2 < r2
-    s, n = hits.s[sel], hits.n[sel]
-    counts = np.bincount(s, minlength=S)
-    if not counts.all():
-        raise InvalidInput(f"centroid {int(np.argmin(counts))} has no point in its ball")
-    starts = np.cumsum(counts) - counts
-    # rank of each hit within its centroid: hits of one centroid are contiguous and in index order
-    pos = np.arange(len(s), dtype=s.dtype) - np.repeat(starts.astype(s.dtype), counts)
-    keep = pos < k
-    idx = np.repeat(n[starts].astype(np.int64)[:, None], k, axis=1)  # padding: the first hit
-    idx.reshape(-1)[(s * k + pos)[keep]] = n[keep]
-    return idx
-
-
-def _weights(d2: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Inverse squared distance weights (N, k) from d2 (N, k), rows summing to 1."""
-    w = np.float32(1.0) / np.maximum(d2, _EPS_D2)
-    total = w[:, 0].copy()
-    for j in range(1, w.shape[1]):  # fixed left-to-right order, as in the reference
-        total += w[:, j]
-    w /= total[:, None]
-    return w
-
-
-def _nearest(d2: NDArray[np.float32], k: int) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
-    """k smallest per row of d2 (N, S) -> (idx, d2) (N, k), ties to lower index; overwrites d2."""
-    rows = np.arange(d2.shape[0])
-    idx = np.empty((d2.shape[0], k), np.int64)
-    dist = np.empty((d2.shape[0], k), np.float32)
-    for j in range(k):
-        a = np.argmin(d2, axis=1)
-        idx[:, j] = a
-        dist[:, j] = d2[rows, a]
-        d2[rows, a] = np.inf  # real d2 stay below inf thanks to MAX_ABS_COORD
-    return idx, dist
-
-
-def _nearest_from_hits(
-    hits: _Hits, pts: NDArray[np.float32], cen: NDArray[np.float32], k: int
-) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
-    """k nearest centroids (N, k) of every point, searched among the widest-ball hits.
-
-    A point with >= k hits has its k nearest among them (every other centroid is at d2 >= r2);
-    the few points with fewer hits fall back to a dense search over all centroids.
+    Non-negative float32 values order like their int32 bits, so the minimum and the maximum run
+    on integers, which vectorise (float min/max reductions would need fastmath).
     """
-    N, S = len(pts), len(cen)
-    sbits = max(S - 1, 1).bit_length()
-    big = np.iinfo(np.int64).max
-    # key = (d2 bits, centroid): non-negative float32 bits order like the floats, and the low bits
-    # break ties towards the lower centroid index
-    key = (hits.d2.view(np.int32).astype(np.int64) << sbits) | hits.s
-    by_point = hits.n.astype(np.uint16) if N <= 1 << 16 else hits.n  # 16 bit: radix sort
-    key = np.append(key[np.argsort(by_point, kind="stable")], big)  # sentinel for reduceat
-    counts = np.bincount(hits.n, minlength=N)
-    starts = np.cumsum(counts) - counts
+    bits = row.view(np.int32)
+    best = np.int32(0)
+    for j in range(len(row)):
+        m = min(min_bits[j], bits[j])
+        min_bits[j] = m
+        best = max(best, m)
+    for j in range(len(row)):
+        if min_bits[j] == best:
+            return j
+    return 0
+
+
+@numba.njit(**_JIT)
+def _ball_row(row, r2s, ks, offs, out, cnt) -> bool:
+    """out[offs[i]:offs[i + 1]] = first ks[i] indices with row < r2s[i], padded; False if empty.
+
+    All radii in one scan in index order (cnt (R,): hits so far); a point is looked at radius by
+    radius only when it is inside the widest ball still open, and the scan stops once every
+    ball is full.
+    """
+    R = len(r2s)
+    widest = np.float32(-1.0)
+    for i in range(R):
+        cnt[i] = 0
+        widest = max(widest, r2s[i])
+    n_open = R
+    for j in range(len(row)):
+        d = row[j]
+        if d < widest:
+            for i in range(R):
+                c = cnt[i]
+                if c < ks[i] and d < r2s[i]:
+                    out[offs[i] + c] = j
+                    cnt[i] = c + 1
+                    if c + 1 == ks[i]:  # ball i is full: narrow the filter
+                        n_open -= 1
+                        widest = np.float32(-1.0)
+                        for m in range(R):
+                            if cnt[m] < ks[m]:
+                                widest = max(widest, r2s[m])
+            if n_open == 0:
+                break
+    for i in range(R):
+        if cnt[i] == 0:
+            return False
+        for m in range(cnt[i], ks[i]):
+            out[offs[i] + m] = out[offs[i]]
+    return True
+
+
+@numba.njit(**_JIT)
+def _knn_update(row, s, td, ti) -> None:
+    """Insert row s (N,) into the ascending k smallest per column, td / ti (k, N).
+
+    A value goes in only before strictly larger ones, so among equal distances the row seen first
+    (the lower index) stays first. k = 3 (PCAN's) runs branch-free over three separate slot
+    arrays, which vectorises; other k insert point by point.
+    """
+    k = td.shape[0]
+    si = np.int32(s)
+    if k == 3:
+        _knn3_update(row, si, td[0], td[1], td[2], ti[0], ti[1], ti[2])
+        return
+    last = td[k - 1]
+    for j in range(len(row)):
+        d = row[j]
+        if d < last[j]:
+            m = k - 1
+            while m > 0 and d < td[m - 1, j]:
+                td[m, j] = td[m - 1, j]
+                ti[m, j] = ti[m - 1, j]
+                m -= 1
+            td[m, j] = d
+            ti[m, j] = si
+
+
+@numba.njit(**_JIT)
+def _knn3_update(row, si, t0, t1, t2, i0, i1, i2) -> None:
+    """_knn_update for k = 3, the slots as separate (N,) arrays."""
+    for j in range(len(row)):
+        d = row[j]
+        a0, a1, a2 = t0[j], t1[j], t2[j]
+        b0, b1, b2 = i0[j], i1[j], i2[j]
+        c0, c1, c2 = d < a0, d < a1, d < a2
+        t2[j] = a1 if c1 else (d if c2 else a2)
+        i2[j] = b1 if c1 else (si if c2 else b2)
+        t1[j] = a0 if c0 else (d if c1 else a1)
+        i1[j] = b0 if c0 else (si if c1 else b1)
+        t0[j] = d if c0 else a0
+        i0[j] = si if c0 else b0
+
+
+@numba.njit(**_JIT)
+def _group_kernel(pt, S, r2s, ks, k):
+    """FPS of S centroids from index 0 over pt (3, N), their balls and every point's k-NN.
+
+    -> (centroid idx (S,), balls (S, sum(ks)) with radius i in columns sum(ks[:i]) ...,
+    k-NN idx (k, N) int32, k-NN d2 (k, N)); S = 0 and k = 0 / empty r2s skip the parts.
+    """
+    N = pt.shape[1]
+    offs = np.zeros(len(ks) + 1, np.int64)
+    for i in range(len(ks)):
+        offs[i + 1] = offs[i] + ks[i]
+    cidx = np.empty(S, np.int64)
+    balls = np.empty((S, offs[-1]), np.int64)
+    td = np.full((k, N), np.inf, np.float32)
+    ti = np.zeros((k, N), np.int32)
+    min_bits = np.full(N, _INF_BITS, np.int32)
+    row = np.empty(N, np.float32)
+    cnt = np.empty(len(ks), np.int64)
+    c = np.empty(3, np.float32)
+    last = 0
+    for i in range(S):
+        cidx[i] = last
+        c[0], c[1], c[2] = pt[0, last], pt[1, last], pt[2, last]
+        if i == S - 1 and len(r2s) == 0 and k == 0:
+            break
+        _d2_row(pt, c, row)
+        if len(r2s):
+            _ball_row(row, r2s, ks, offs, balls[i], cnt)  # a centroid's own point is a hit
+        if k:
+            _knn_update(row, i, td, ti)
+        if i < S - 1:
+            last = _fps_step(row, min_bits)
+    return cidx, balls, ti, td
+
+
+@numba.njit(**_JIT)
+def _balls_kernel(pt, ct, r2s, ks):
+    """Balls of the centroids ct (3, S) over pt (3, N) -> ((S, sum(ks)), first empty row or -1)."""
+    offs = np.zeros(len(ks) + 1, np.int64)
+    for i in range(len(ks)):
+        offs[i + 1] = offs[i] + ks[i]
+    S = ct.shape[1]
+    balls = np.empty((S, offs[-1]), np.int64)
+    row = np.empty(pt.shape[1], np.float32)
+    cnt = np.empty(len(ks), np.int64)
+    for s in range(S):
+        _d2_row(pt, ct[:, s].copy(), row)
+        if not _ball_row(row, r2s, ks, offs, balls[s], cnt):
+            return balls, s
+    return balls, -1
+
+
+@numba.njit(**_JIT)
+def _knn_kernel(pt, ct, k):
+    """k nearest of the centroids ct (3, S) for every point of pt (3, N) -> (k, N) idx, d2."""
+    N = pt.shape[1]
+    td = np.full((k, N), np.inf, np.float32)
+    ti = np.zeros((k, N), np.int32)
+    row = np.empty(N, np.float32)
+    for s in range(ct.shape[1]):
+        _d2_row(pt, ct[:, s].copy(), row)
+        _knn_update(row, s, td, ti)
+    return ti, td
+
+
+@numba.njit(**_JIT)
+def _interp(ti, td):
+    """k-NN (k, N) from the kernels -> idx (N, k) int64, inverse-d2 weights (N, k) float32.
+
+    w = 1 / max(d2, 1e-10), each row divided by its sum taken left to right, all in float32.
+    """
+    k, N = td.shape
     idx = np.empty((N, k), np.int64)
-    dist = np.empty((N, k), np.float32)
-    for j in range(k):
-        m = np.minimum.reduceat(key, starts)
-        idx[:, j] = m & ((1 << sbits) - 1)
-        dist[:, j] = (m >> sbits).astype(np.int32).view(np.float32)
-        if j < k - 1:
-            body = key[:-1]
-            body[body == np.repeat(m, counts)] = big  # keys are unique: drops exactly one
-    few = np.flatnonzero(counts < k)
-    if len(few):
-        idx[few], dist[few] = _nearest(_sq_dist(pts[few], cen), k)
-    return idx, dist
+    w = np.empty((N, k), np.float32)
+    for j in range(N):
+        total = np.float32(0.0)
+        for m in range(k):
+            idx[j, m] = ti[m, j]
+            w[j, m] = np.float32(1.0) / max(td[m, j], _EPS_D2)
+            total = w[j, m] if m == 0 else total + w[j, m]
+        for m in range(k):
+            w[j, m] = w[j, m] / total
+    return idx, w
+
+
+def _radii(
+    radii: tuple[float, ...], samples: tuple[int, ...]
+) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """Contract r^2 (R,) float32 and K (R,) int64 arrays for the kernels."""
+    return np.array([_check_radius(r) for r in radii], np.float32), np.array(samples, np.int64)
+
+
+def _split(balls: NDArray[np.int64], samples: tuple[int, ...]) -> tuple[NDArray[np.int64], ...]:
+    """(S, sum K) -> one C-contiguous (S, K_i) per radius."""
+    cuts = np.cumsum(samples)[:-1]
+    return tuple(np.ascontiguousarray(b) for b in np.split(balls, cuts, axis=1))
+
+
+_NO_RADII = np.empty(0, np.float32)
+_NO_SAMPLES = np.empty(0, np.int64)
 
 
 # --- primitives -----------------------------------------------------------------------------------
@@ -229,7 +327,7 @@ def farthest_point_sample(points: NDArray[np.float32], n: int) -> NDArray[np.int
     pts = _as_xyz(points)
     if not 1 <= n <= len(pts):
         raise TooFewPoints(f"cannot sample {n} centroids from {len(pts)} points", field="points")
-    return _fps(np.ascontiguousarray(pts.T), n, None)
+    return _group_kernel(np.ascontiguousarray(pts.T), n, _NO_RADII, _NO_SAMPLES, 0)[0]
 
 
 def ball_query(
@@ -241,10 +339,13 @@ def ball_query(
     if k < 1:
         raise InvalidInput(f"k must be >= 1, got {k}", field="k")
     try:
-        r2 = _check_radius(radius)
+        r2s, ks = _radii((radius,), (k,))
     except ValueError as e:
         raise InvalidInput(str(e), field="radius") from None
-    return _first_k(_hits(_sq_dist(cen, pts), r2), len(cen), r2, k)
+    balls, bad = _balls_kernel(np.ascontiguousarray(pts.T), np.ascontiguousarray(cen.T), r2s, ks)
+    if bad >= 0:
+        raise InvalidInput(f"centroid {bad} has no point in its ball")
+    return balls
 
 
 def three_nn(
@@ -256,8 +357,7 @@ def three_nn(
     if not 1 <= k <= len(cen):
         raise InvalidInput(f"k must be in [1, {len(cen)}], got {k}", field="k")
     # (p - c)^2 == (c - p)^2 bit for bit, so the roles may swap without changing any d2
-    idx, d2 = _nearest(_sq_dist(pts, cen), k)
-    return idx, _weights(d2)
+    return _interp(*_knn_kernel(np.ascontiguousarray(pts.T), np.ascontiguousarray(cen.T), k))
 
 
 # --- one cloud, a batch ---------------------------------------------------------------------------
@@ -267,16 +367,11 @@ def group(points: NDArray[np.float32], params: GroupingParams = GroupingParams()
     S = params.num_centroids
     if len(pts) < S:
         raise TooFewPoints(f"need at least {S} points for grouping, got {len(pts)}", field="points")
-    # 1. FPS from index 0; its d2 rows are the (S, N) centroid-to-point matrix, kept for free
-    d2 = np.empty((S, len(pts)), np.float32)
-    centroid_idx = _fps(np.ascontiguousarray(pts.T), S, d2)
-    # 2. one hit list of the widest ball serves every radius
-    r2s = [_check_radius(r) for r in params.radii]
-    hits = _hits(d2, max(r2s))
-    group_idx = tuple(_first_k(hits, S, r2, k) for r2, k in zip(r2s, params.samples, strict=True))
-    # 3. nearest centroids of every point and their weights
-    interp_idx, nn_d2 = _nearest_from_hits(hits, pts, pts[centroid_idx], params.num_interp)
-    return Grouping(centroid_idx, group_idx, interp_idx, _weights(nn_d2))
+    r2s, ks = _radii(params.radii, params.samples)
+    # one pass over the centroids in FPS order: each d2 row serves FPS, the balls and the 3-NN
+    cidx, balls, ti, td = _group_kernel(np.ascontiguousarray(pts.T), S, r2s, ks, params.num_interp)
+    interp_idx, interp_weight = _interp(ti, td)
+    return Grouping(cidx, _split(balls, params.samples), interp_idx, interp_weight)
 
 
 def contract_names(params: GroupingParams = GroupingParams()) -> tuple[str, ...]:
