@@ -26,9 +26,11 @@ from pydantic import BaseModel, ConfigDict, model_validator
 from service.archive import ArchiveLimits, read_archive
 from service.errors import InvalidInput, PcanError
 from service.index.catalog import (
+    DEFAULT_MAP,
     MAX_ID_LEN,
     MAX_TEXT_LEN,
     SubmapRecord,
+    check_map_name,
     check_tags,
     check_text,
 )
@@ -80,10 +82,12 @@ class SubmapMeta(BaseModel):
     run: str | None = None
     timestamp: str | None = None
     tags: dict[str, str] = {}
+    map: str = DEFAULT_MAP
 
     @model_validator(mode="after")
     def _check(self) -> SubmapMeta:
         check_id(self.id)
+        check_map_name(self.map)
         for name in ("northing", "easting", "lat", "lon"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(v):
@@ -211,6 +215,7 @@ def ingest_run(
     limits: ArchiveLimits | None = None,
     max_reported: int = 100,
     split: str = "eval",
+    map: str = DEFAULT_MAP,
 ) -> RunIngested:
     """Store the valid rows of a run archive in one transaction; every row counted."""
     contents = read_archive(source, limits or archive_limits(32 << 20))
@@ -259,6 +264,7 @@ def ingest_run(
                 easting=row["easting"],
                 run=run,
                 timestamp=row["timestamp"],
+                map=map,
             )
             # each member serves one id (same stem, same id): drop its bytes once decoded
             cloud, prep, _t = pipeline.prepare_bytes(

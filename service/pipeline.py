@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from service.errors import InvalidInput, PcanError
-from service.index.catalog import SubmapRecord
+from service.index.catalog import Filters, SubmapRecord
 from service.index.map_index import MapIndex
 from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
@@ -218,6 +218,7 @@ class Pipeline:
         prepared: bool | None = None,
         top_k: int = 5,
         near: tuple[float, float, float] | None = None,
+        where: Filters | None = None,
         cancel: CancelToken | None = None,
         verify: VerifyMode = "off",
         verify_top: int = 5,
@@ -244,7 +245,7 @@ class Pipeline:
         # 5. search (optionally restricted to submaps near a position prior); verification
         # looks at verify_top candidates even when fewer are returned
         want = max(top_k, verify_top) if verify != "off" else top_k
-        matches = self.index.search(emb.descriptor[None], want, near=near)[0]
+        matches = self.index.search(emb.descriptor[None], want, near=near, where=where)[0]
         timings = dict(emb.timings_ms)
         timings["search"] = (time.perf_counter() - t0) * 1e3
         ranks = list(range(1, len(matches) + 1))

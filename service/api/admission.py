@@ -27,6 +27,7 @@ import json
 import logging
 import math
 import os
+import re
 import threading
 import time
 from collections import deque
@@ -52,8 +53,13 @@ _PROBLEM = b"application/problem+json"
 _EWMA = 0.2  # weight of the newest slot hold time in the Retry-After estimate
 
 
+_MAP_PREFIX = re.compile(r"^/v1/maps/[^/]+(?=/)")
+
+
 def work_kind(method: str, path: str) -> WorkKind | None:
-    """The kind of work a request will do, from its method and path (None: not admitted)."""
+    """The kind of work a request will do, from its method and path (None: not admitted).
+    ``/v1/maps/{map}/...`` routes are the same work as their default-map twins."""
+    path = _MAP_PREFIX.sub("/v1", path, count=1)
     if method == "POST" and path in ("/v1/query", "/v1/query/raw"):
         return "query"
     if method == "POST" and path == "/v1/submaps/bulk":

@@ -18,8 +18,9 @@ from service.api.middleware import (
     BodyLimitMiddleware,
     RequestContextMiddleware,
 )
-from service.api.routes import ops, query, submaps
+from service.api.routes import maps, ops, query, submaps
 from service.factory import effective_preprocess, get_pipeline
+from service.index.lock import DataDirLock
 from service.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -28,7 +29,13 @@ log = logging.getLogger(__name__)
 def not_ready_reason(exc: BaseException) -> str:
     """A reason code and a short message for anyone to read; paths and details go to the log."""
     from service.errors import ManifestError, ModelMismatch
+    from service.index.lock import DataDirBusy
 
+    if isinstance(exc, DataDirBusy):
+        return (
+            "data-dir-busy: another process (pcan reindex, or a second pcan serve) holds the "
+            "data directory"
+        )
     if isinstance(exc, ModelMismatch):
         return "index-model-mismatch: the map was built by another model (run `pcan reindex`)"
     if isinstance(exc, ManifestError):
@@ -45,7 +52,14 @@ def effective_settings(settings: Settings, pipeline) -> dict:
     return data
 
 
-ROUTERS = (query.router, submaps.router, ops.router)  # included without a prefix
+ROUTERS = (  # included without a prefix
+    query.router,
+    submaps.router,
+    maps.router,
+    maps.submaps_router,
+    maps.query_router,
+    ops.router,
+)
 
 
 def route_rules() -> AuthRules:
@@ -63,8 +77,11 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         app.state.cpu_limiter = anyio.CapacityLimiter(settings.api.worker_threads)
         app.state.admission = AdmissionController(settings.api, metrics)
         owned = None
+        lock = None
         if app.state.pipeline is None:
             try:
+                # one process per data directory (pcan reindex takes the same lock)
+                lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
                 owned = await anyio.to_thread.run_sync(get_pipeline, settings)
                 app.state.pipeline = owned
             except Exception as exc:  # keep serving /healthz and a 503 /readyz with the reason
@@ -79,6 +96,8 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
             await anyio.to_thread.run_sync(app.state.admission.close)
             if owned is not None:
                 owned.index.close()
+            if lock is not None:
+                lock.release()
 
     app = FastAPI(
         title="pcan-service",

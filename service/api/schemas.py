@@ -20,6 +20,7 @@ class Submap(BaseModel):
     run: str | None = None
     timestamp: str | None = None
     tags: dict[str, str] = Field(default_factory=dict)
+    map: str = Field("default", description="The named map this submap belongs to.")
     model_sha: str
     has_cloud: bool
     created_at: float
@@ -31,6 +32,13 @@ class SubmapPage(BaseModel):
     total: int
     offset: int
     limit: int
+
+
+class SubmapCloud(BaseModel):
+    id: str
+    frame: Literal["normalised", "metric"]
+    count: int
+    points: list[list[float]] = Field(description="(count, 3) x, y, z.")
 
 
 class Pose(BaseModel):
@@ -108,6 +116,31 @@ class QueryAnswer(BaseModel):
     preprocess: PreprocessInfo
     attention: Attention | None = None
     timings_ms: dict[str, float]
+
+
+class DeletedAnswer(BaseModel):
+    deleted: int = Field(description="Submaps deleted (in one catalog transaction).")
+
+
+class MapInfo(BaseModel):
+    name: str
+    description: str = ""
+    created_at: float
+    count: int
+    bbox: dict[str, list[float]] | None = Field(
+        None, description="northing / easting [min, max] of positioned submaps (describe only)."
+    )
+    runs: dict[str, int] | None = Field(None, description="Submaps per run (describe only).")
+    model_shas: list[str] | None = None
+
+
+class MapList(BaseModel):
+    items: list[MapInfo]
+
+
+class MapCreate(BaseModel):
+    name: str = Field(description="1-64 of a-z 0-9 _ -, starting with a letter or digit.")
+    description: str = ""
 
 
 class IngestAnswer(BaseModel):

@@ -18,6 +18,7 @@ def register(app: typer.Typer) -> None:
         from tqdm import tqdm
 
         from service.factory import get_engine, get_index
+        from service.index.lock import DataDirBusy, DataDirLock
         from service.settings import Settings
 
         settings = Settings()
@@ -26,6 +27,11 @@ def register(app: typer.Typer) -> None:
         if model is not None:
             settings.model.path = model
         engine = get_engine(settings)
+        try:
+            lock = DataDirLock(settings.index.data_dir, "pcan reindex").acquire()
+        except DataDirBusy as exc:
+            typer.echo(f"pcan reindex: {exc.detail}", err=True)
+            raise typer.Exit(2) from None
         # not opened: reindex replaces the descriptors another model left
         index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim, open=False)
         bar = tqdm(desc="reindex", unit="submap")
@@ -49,5 +55,7 @@ def register(app: typer.Typer) -> None:
                 f"(e.g. {index.reindex_skipped[0]}): re-ingest or delete them",
                 err=True,
             )
+            lock.release()
             raise typer.Exit(1)
         index.close()
+        lock.release()

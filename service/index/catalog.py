@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import re
 import secrets
 import sqlite3
 import threading
@@ -35,7 +36,10 @@ from service.errors import (
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 2  # 2: clouds.metric (verification's metric cloud); 1 is migrated on open
+SCHEMA_VERSION = 3  # 2: clouds.metric (verification); 3: named maps. Older ones migrate on open
+DEFAULT_MAP = "default"
+MAP_NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
+_MAP_NAME = re.compile(MAP_NAME_PATTERN)
 # One set of limits for every write path (the HTTP routes check the same ones).
 MAX_ID_LEN = 128
 MAX_TAGS = 64
@@ -80,11 +84,18 @@ CREATE TABLE IF NOT EXISTS submaps (
     created_at REAL NOT NULL,
     updated_at REAL NOT NULL,
     has_cloud  INTEGER NOT NULL DEFAULT 0,
-    descriptor BLOB NOT NULL
+    descriptor BLOB NOT NULL,
+    map        TEXT NOT NULL DEFAULT 'default'
+);
+CREATE TABLE IF NOT EXISTS maps (
+    name        TEXT PRIMARY KEY,
+    description TEXT NOT NULL DEFAULT '',
+    created_at  REAL NOT NULL
 );
 CREATE INDEX IF NOT EXISTS submaps_position ON submaps (northing, easting);
 CREATE INDEX IF NOT EXISTS submaps_run ON submaps (run);
 CREATE INDEX IF NOT EXISTS submaps_model ON submaps (model_sha);
+CREATE INDEX IF NOT EXISTS submaps_map_run ON submaps (map, run);
 CREATE TABLE IF NOT EXISTS clouds (
     int_id   INTEGER PRIMARY KEY REFERENCES submaps (int_id) ON DELETE CASCADE,
     n_points INTEGER NOT NULL,
@@ -100,7 +111,7 @@ CREATE TABLE IF NOT EXISTS changes (
 
 _RECORD_COLS = (
     "int_id, id, northing, easting, lat, lon, run, timestamp, tags, model_sha, "
-    "created_at, updated_at, has_cloud"
+    "created_at, updated_at, has_cloud, map"
 )
 
 _PUT_KEYS = frozenset(
@@ -117,6 +128,7 @@ _PUT_KEYS = frozenset(
         "tags",
         "cloud",
         "metric_cloud",
+        "map",
     }
 )
 
@@ -139,6 +151,7 @@ class SubmapRecord:
     updated_at: float
     has_cloud: bool
     descriptor: NDArray[np.float32] | None = field(default=None, compare=False, repr=False)
+    map: str = DEFAULT_MAP
 
 
 def new_submap_id() -> str:
@@ -173,10 +186,15 @@ class Catalog:
         self._conn.execute("PRAGMA synchronous=FULL")
         self._conn.execute("PRAGMA foreign_keys=ON")
         with self._write() as cur:
+            self._migrate(cur)
             for stmt in _SCHEMA.split(";"):
                 if stmt.strip():
                     cur.execute(stmt)
             self._init_meta(cur)
+            cur.execute(
+                "INSERT OR IGNORE INTO maps (name, description, created_at) VALUES (?, ?, ?)",
+                (DEFAULT_MAP, "the map of the routes without /maps/{map}", time.time()),
+            )
 
     # --- lifecycle --------------------------------------------------------------------------------
     def close(self) -> None:
@@ -202,17 +220,29 @@ class Catalog:
         assert value is not None  # written by _init_meta
         return value
 
+    @staticmethod
+    def _migrate(cur: sqlite3.Cursor) -> None:
+        """Columns added by later schemas, on a catalog written by an earlier one (idempotent;
+        the version row is set by _init_meta)."""
+        tables = {r[0] for r in cur.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if "submaps" not in tables:
+            return  # a new catalog
+        clouds = {r[1] for r in cur.execute("PRAGMA table_info(clouds)")}
+        if "metric" not in clouds:  # schema 1 -> 2: rows keep NULL ("unknown" to verification)
+            cur.execute("ALTER TABLE clouds ADD COLUMN metric BLOB")
+        submaps = {r[1] for r in cur.execute("PRAGMA table_info(submaps)")}
+        if "map" not in submaps:  # schema 2 -> 3: every existing submap is in the default map
+            cur.execute("ALTER TABLE submaps ADD COLUMN map TEXT NOT NULL DEFAULT 'default'")
+
     def _init_meta(self, cur: sqlite3.Cursor) -> None:
         row = cur.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
         if row is None:
             cur.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
             cur.execute("INSERT INTO meta VALUES ('catalog_uuid', ?)", (uuid.uuid4().hex,))
-        elif int(row[0]) == 1:
-            # v1 -> v2: the metric cloud verification aligns; v1 rows keep NULL ("unknown")
-            cols = {r[1] for r in cur.execute("PRAGMA table_info(clouds)")}
-            if "metric" not in cols:
-                cur.execute("ALTER TABLE clouds ADD COLUMN metric BLOB")
-            cur.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", ("2",))
+        elif int(row[0]) < SCHEMA_VERSION:  # columns added by _migrate
+            cur.execute(
+                "UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),)
+            )
         elif int(row[0]) != SCHEMA_VERSION:
             raise RuntimeError(
                 f"{self.path}: catalog schema version {row[0]}, this code reads {SCHEMA_VERSION}"
@@ -364,20 +394,28 @@ class Catalog:
         now = time.time()
         out: list[SubmapRecord] = []
         with self._write() as cur:
+            for m in sorted({r["map"] for r in rows}):
+                self._require_map(cur, m)
             for r in rows:
                 created = now
                 old = cur.execute(
-                    "SELECT int_id, created_at FROM submaps WHERE id = ?", (r["id"],)
+                    "SELECT int_id, created_at, map FROM submaps WHERE id = ?", (r["id"],)
                 ).fetchone()
                 if old is not None:
+                    if old[2] != r["map"]:
+                        raise AlreadyExists(
+                            f"submap id {r['id']!r} is taken by map {renderable(old[2])!r} "
+                            "(ids are unique across maps)",
+                            field="id",
+                        )
                     if not upsert:
                         raise AlreadyExists(f"submap {r['id']!r} already exists", field="id")
                     created = old[1]
                     self._delete_row(cur, old[0])
                 cur.execute(
                     "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
-                    " model_sha, created_at, updated_at, has_cloud, descriptor)"
-                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    " model_sha, created_at, updated_at, has_cloud, descriptor, map)"
+                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                     (
                         r["id"],
                         r["northing"],
@@ -392,6 +430,7 @@ class Catalog:
                         now,
                         int(r["cloud"] is not None),
                         r["descriptor"].tobytes(),
+                        r["map"],
                     ),
                 )
                 int_id = int(cur.lastrowid)  # type: ignore[arg-type]
@@ -423,16 +462,114 @@ class Catalog:
                         updated_at=now,
                         has_cloud=r["cloud"] is not None,
                         descriptor=r["descriptor"],
+                        map=r["map"],
                     )
                 )
         return out
 
-    def delete(self, id: str) -> SubmapRecord:
-        """Delete one submap by id and return what was deleted; NotFound when absent."""
+    def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
+        """Delete one submap by id (in ``map`` when given); NotFound when absent."""
         with self._write() as cur:
-            rec = self._get(cur, id, with_descriptor=False)
+            rec = self._get(cur, id, with_descriptor=False, map=map)
             self._delete_row(cur, rec.int_id)
         return rec
+
+    def delete_where(self, where: Filters) -> int:
+        """Delete every submap matching ``where`` in one transaction; how many."""
+        sql, params = where.sql()
+        with self._write() as cur:
+            ids = [int(r[0]) for r in cur.execute(f"SELECT int_id FROM submaps{sql}", params)]
+            for int_id in ids:
+                self._delete_row(cur, int_id)
+        return len(ids)
+
+    # --- maps -------------------------------------------------------------------------------------
+    @staticmethod
+    def _require_map(cur: sqlite3.Cursor, name: str) -> None:
+        if cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is None:
+            raise NotFound(
+                f"map {name!r} does not exist (create it with POST /v1/maps)", field="map"
+            )
+
+    def create_map(self, name: str, description: str = "") -> dict[str, Any]:
+        """A new, empty map; AlreadyExists when the name is taken."""
+        name = check_map_name(name)
+        description = check_text(description or "", "description", MAX_TEXT_LEN)
+        with self._write() as cur:
+            if cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone():
+                raise AlreadyExists(f"map {name!r} already exists", field="map")
+            cur.execute(
+                "INSERT INTO maps (name, description, created_at) VALUES (?, ?, ?)",
+                (name, description, time.time()),
+            )
+        return self.describe_map(name)
+
+    def has_map(self, name: str) -> bool:
+        """Whether map ``name`` exists."""
+        with self._read() as cur:
+            return cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is not None
+
+    def maps(self) -> list[dict[str, Any]]:
+        """Every map with its submap count, by name."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT m.name, m.description, m.created_at, COUNT(s.int_id) FROM maps m"
+                " LEFT JOIN submaps s ON s.map = m.name GROUP BY m.name ORDER BY m.name"
+            ).fetchall()
+        return [
+            {"name": r[0], "description": renderable(r[1]), "created_at": r[2], "count": r[3]}
+            for r in rows
+        ]
+
+    def describe_map(self, name: str) -> dict[str, Any]:
+        """Count, bounding box, runs (with counts) and model shas of one map."""
+        with self._read() as cur:
+            row = cur.execute(
+                "SELECT name, description, created_at FROM maps WHERE name = ?", (name,)
+            ).fetchone()
+            if row is None:
+                raise NotFound(f"map {name!r} does not exist", field="map")
+            agg = cur.execute(
+                "SELECT COUNT(*), MIN(northing), MAX(northing), MIN(easting), MAX(easting)"
+                " FROM submaps WHERE map = ?",
+                (name,),
+            ).fetchone()
+            runs = cur.execute(
+                "SELECT run, COUNT(*) FROM submaps WHERE map = ? GROUP BY run ORDER BY run",
+                (name,),
+            ).fetchall()
+            shas = cur.execute(
+                "SELECT DISTINCT model_sha FROM submaps WHERE map = ? ORDER BY model_sha", (name,)
+            ).fetchall()
+        bbox = None
+        if agg[1] is not None:
+            bbox = {"northing": [agg[1], agg[2]], "easting": [agg[3], agg[4]]}
+        return {
+            "name": row[0],
+            "description": renderable(row[1]),
+            "created_at": row[2],
+            "count": int(agg[0]),
+            "bbox": bbox,
+            "runs": {("" if r is None else renderable(r)): int(n) for r, n in runs},
+            "model_shas": [r[0] for r in shas],
+        }
+
+    def delete_map(self, name: str) -> int:
+        """Delete a map and all its submaps in one transaction; how many submaps went."""
+        if name == DEFAULT_MAP:
+            raise AlreadyExists(
+                "the default map cannot be deleted (delete its submaps by filter instead)",
+                field="map",
+            )
+        with self._write() as cur:
+            self._require_map(cur, name)
+            ids = [
+                int(r[0]) for r in cur.execute("SELECT int_id FROM submaps WHERE map = ?", (name,))
+            ]
+            for int_id in ids:
+                self._delete_row(cur, int_id)
+            cur.execute("DELETE FROM maps WHERE name = ?", (name,))
+        return len(ids)
 
     def set_descriptors(
         self, int_ids: Sequence[int], descriptors: NDArray[np.float32], *, model_sha: str
@@ -481,16 +618,21 @@ class Catalog:
         cur.execute("INSERT INTO changes (op, int_id) VALUES ('remove', ?)", (int_id,))
 
     # --- reads ------------------------------------------------------------------------------------
-    def get(self, id: str, *, with_descriptor: bool = False) -> SubmapRecord:
-        """One submap by id; NotFound when absent."""
+    def get(
+        self, id: str, *, with_descriptor: bool = False, map: str | None = None
+    ) -> SubmapRecord:
+        """One submap by id (in ``map`` when given); NotFound when absent."""
         with self._read() as cur:
-            return self._get(cur, id, with_descriptor=with_descriptor)
+            return self._get(cur, id, with_descriptor=with_descriptor, map=map)
 
-    def _get(self, cur: sqlite3.Cursor, id: str, *, with_descriptor: bool) -> SubmapRecord:
+    def _get(
+        self, cur: sqlite3.Cursor, id: str, *, with_descriptor: bool, map: str | None = None
+    ) -> SubmapRecord:
         cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
         row = cur.execute(f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
-        if row is None:
-            raise NotFound(f"submap {id!r} does not exist", field="id")
+        if row is None or (map is not None and row[13] != map):
+            where = "" if map is None else f" in map {map!r}"
+            raise NotFound(f"submap {id!r} does not exist{where}", field="id")
         return self._record(row)
 
     def existing(self, ids: Sequence[str]) -> set[str]:
@@ -526,11 +668,15 @@ class Catalog:
         limit: int = 100,
         run: str | None = None,
         near: tuple[float, float, float] | None = None,
+        where: Filters | None = None,
     ) -> tuple[list[SubmapRecord], int]:
-        """A page of records ordered by int id, and the total matching the filters."""
+        """A page of records ordered by int id, and the total matching the filters
+        (``where``, or the ``run`` / ``near`` shorthands over every map)."""
         if offset < 0 or limit < 0:
             raise InvalidInput("offset and limit must be >= 0", field="offset")
-        where, params = self._filters(run=run, near=near)
+        if where is None:
+            where = Filters(run=run, near=near)
+        where, params = where.sql()
         with self._read() as cur:
             total = cur.execute(f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
             rows = cur.execute(
@@ -541,39 +687,30 @@ class Catalog:
 
     def int_ids_near(self, northing: float, easting: float, radius_m: float) -> NDArray[np.int64]:
         """Int ids (n,) of submaps within ``radius_m`` of (northing, easting), ascending."""
-        where, params = self._filters(run=None, near=(northing, easting, radius_m))
+        return self.int_ids_where(Filters(near=(northing, easting, radius_m)))
+
+    def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
+        """Int ids (n,) of the submaps matching ``where``, ascending."""
+        sql, params = where.sql()
         with self._read() as cur:
             rows = cur.execute(
-                f"SELECT int_id FROM submaps{where} ORDER BY int_id", params
+                f"SELECT int_id FROM submaps{sql} ORDER BY int_id", params
             ).fetchall()
         return np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
 
-    @staticmethod
-    def _filters(
-        *, run: str | None, near: tuple[float, float, float] | None
-    ) -> tuple[str, list[Any]]:
-        clauses: list[str] = []
-        params: list[Any] = []
-        if run is not None:
-            clauses.append("run = ?")
-            params.append(run)
-        if near is not None:
-            try:
-                n, e, r = (float(v) for v in near)
-            except (TypeError, ValueError):
-                raise InvalidInput(
-                    "near must be (northing, easting, radius_m)", field="near"
-                ) from None
-            if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(r)) or r < 0:
-                raise InvalidInput("near needs finite coordinates and a radius >= 0", field="near")
-            # bounding box first (uses the (northing, easting) index), then the exact circle
-            clauses.append(
-                "northing BETWEEN ? AND ? AND easting BETWEEN ? AND ?"
-                " AND (northing - ?) * (northing - ?) + (easting - ?) * (easting - ?) <= ?"
-            )
-            params += [n - r, n + r, e - r, e + r, n, n, e, e, r * r]
-        where = (" WHERE " + " AND ".join(clauses)) if clauses else ""
-        return where, params
+    def other_maps_used(self, name: str) -> bool:
+        """Whether any submap lies outside map ``name`` (uses the (map, run) index)."""
+        with self._read() as cur:
+            row = cur.execute(
+                "SELECT 1 FROM submaps WHERE map < ? OR map > ? LIMIT 1", (name, name)
+            ).fetchone()
+        return row is not None
+
+    def count_where(self, where: Filters) -> int:
+        """How many submaps match ``where``."""
+        sql, params = where.sql()
+        with self._read() as cur:
+            return int(cur.execute(f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0])
 
     def all_descriptors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
         """All int ids (n,) ascending and their descriptors (n, D)."""
@@ -712,8 +849,8 @@ class Catalog:
 
     def _record(self, row: Sequence[Any]) -> SubmapRecord:
         desc = None
-        if len(row) > 13:
-            desc = np.frombuffer(row[13], dtype=np.float32).copy()
+        if len(row) > 14:
+            desc = np.frombuffer(row[14], dtype=np.float32).copy()
         tags = json.loads(row[8])
         return SubmapRecord(
             id=renderable(row[1]),
@@ -732,6 +869,7 @@ class Catalog:
             updated_at=float(row[11]),
             has_cloud=bool(row[12]),
             descriptor=desc,
+            map=renderable(row[13]),
         )
 
     # --- validation -------------------------------------------------------------------------------
@@ -791,6 +929,7 @@ class Catalog:
             value = item.get(key)
             r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
         r["tags"] = check_tags(item.get("tags"))
+        r["map"] = check_map_name(item.get("map", DEFAULT_MAP))
         r["cloud"] = _check_cloud(item.get("cloud"))
         r["metric_cloud"] = _check_cloud(item.get("metric_cloud"), "metric_cloud", max_abs=1e7)
         if r["metric_cloud"] is not None and (
@@ -798,6 +937,77 @@ class Catalog:
         ):
             raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
         return r
+
+
+def check_map_name(value: Any) -> str:
+    """A map name: 1-64 of a-z 0-9 _ -, starting with a letter or digit."""
+    if not isinstance(value, str) or not _MAP_NAME.match(value):
+        raise InvalidInput(
+            f"map name must match {MAP_NAME_PATTERN} (1-64 lower-case letters, digits, _ -)",
+            field="map",
+        )
+    return value
+
+
+@dataclass(frozen=True)
+class Filters:
+    """Which submaps a list, search or delete covers; every given field must match.
+
+    ``tags``: equality of each key; ``time_from`` / ``time_to``: the submap's timestamp, compared
+    as text, both inclusive (use one fixed-width format in a map: ISO 8601 or fixed-digit epoch).
+    """
+
+    map: str | None = None
+    run: str | None = None
+    near: tuple[float, float, float] | None = None
+    tags: dict[str, str] | None = None
+    time_from: str | None = None
+    time_to: str | None = None
+
+    def beyond_map(self) -> bool:
+        """Whether anything narrows the set below one whole map."""
+        return any(
+            v is not None and v != {}
+            for v in (self.run, self.near, self.tags, self.time_from, self.time_to)
+        )
+
+    def sql(self) -> tuple[str, list[Any]]:
+        """(" WHERE ..." or "", parameters)."""
+        clauses: list[str] = []
+        params: list[Any] = []
+        if self.map is not None:
+            clauses.append("map = ?")
+            params.append(self.map)
+        if self.run is not None:
+            clauses.append("run = ?")
+            params.append(self.run)
+        for key, value in sorted((self.tags or {}).items()):
+            clauses.append(
+                "EXISTS (SELECT 1 FROM json_each(submaps.tags) WHERE key = ? AND value = ?)"
+            )
+            params += [key, value]
+        if self.time_from is not None:
+            clauses.append("timestamp >= ?")
+            params.append(self.time_from)
+        if self.time_to is not None:
+            clauses.append("timestamp <= ?")
+            params.append(self.time_to)
+        if self.near is not None:
+            try:
+                n, e, r = (float(v) for v in self.near)
+            except (TypeError, ValueError):
+                raise InvalidInput(
+                    "near must be (northing, easting, radius_m)", field="near"
+                ) from None
+            if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(r)) or r < 0:
+                raise InvalidInput("near needs finite coordinates and a radius >= 0", field="near")
+            # bounding box first (uses the (northing, easting) index), then the exact circle
+            clauses.append(
+                "northing BETWEEN ? AND ? AND easting BETWEEN ? AND ?"
+                " AND (northing - ?) * (northing - ?) + (easting - ?) * (easting - ?) <= ?"
+            )
+            params += [n - r, n + r, e - r, e + r, n, n, e, e, r * r]
+        return (" WHERE " + " AND ".join(clauses)) if clauses else "", params
 
 
 def _check_id(value: Any) -> str:

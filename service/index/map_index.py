@@ -17,6 +17,7 @@ import re
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from service.errors import InvalidInput, ModelMismatch, NotReady, StorageUnavailable
-from service.index.catalog import Catalog, SubmapRecord
+from service.index.catalog import Catalog, Filters, SubmapRecord
 from service.index.store import CheckpointError, VectorStore, fsync_dir
 
 log = logging.getLogger(__name__)
@@ -393,18 +394,36 @@ class MapIndex:
             self._after_write()
         return records
 
-    def delete(self, id: str) -> SubmapRecord:
-        """Delete one submap from the catalog and the store; NotFound when absent."""
+    def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
+        """Delete one submap (of ``map`` when given) from the catalog and the store."""
         self._require_store()
         with self._lock:
-            record = self.catalog.delete(id)
+            record = self.catalog.delete(id, map=map)
             self._after_write()
         return record
 
+    def delete_where(self, where: Filters) -> int:
+        """Delete every submap matching ``where`` (one catalog transaction); how many."""
+        self._require_store()
+        with self._lock:
+            n = self.catalog.delete_where(where)
+            self._after_write()
+        return n
+
+    def delete_map(self, name: str) -> int:
+        """Delete a map and its submaps (one catalog transaction); how many submaps."""
+        self._require_store()
+        with self._lock:
+            n = self.catalog.delete_map(name)
+            self._after_write()
+        return n
+
     # --- reads ------------------------------------------------------------------------------------
-    def get(self, id: str, *, with_descriptor: bool = False) -> SubmapRecord:
-        """One submap by id; NotFound when absent."""
-        return self.catalog.get(id, with_descriptor=with_descriptor)
+    def get(
+        self, id: str, *, with_descriptor: bool = False, map: str | None = None
+    ) -> SubmapRecord:
+        """One submap by id (in ``map`` when given); NotFound when absent."""
+        return self.catalog.get(id, with_descriptor=with_descriptor, map=map)
 
     def list(
         self,
@@ -413,9 +432,10 @@ class MapIndex:
         limit: int = 100,
         run: str | None = None,
         near: tuple[float, float, float] | None = None,
+        where: Filters | None = None,
     ) -> tuple[list[SubmapRecord], int]:
         """A page of submaps ordered by int id and the total matching."""
-        return self.catalog.list(offset=offset, limit=limit, run=run, near=near)
+        return self.catalog.list(offset=offset, limit=limit, run=run, near=near, where=where)
 
     def get_cloud(self, id: str) -> NDArray[np.float32] | None:
         """The stored prepared cloud (N, 3) of a submap, or None."""
@@ -435,8 +455,10 @@ class MapIndex:
         k: int,
         *,
         near: tuple[float, float, float] | None = None,
+        where: Filters | None = None,
     ) -> list[list[Match]]:
-        """Top-k (record, L2 distance) per query descriptor (Q, D) or (D,), nearest first."""
+        """Top-k (record, L2 distance) per query descriptor (Q, D) or (D,), nearest first,
+        among the submaps matching ``where`` (map, run, tags, time) and ``near``."""
         store = self._require_store()
         q = np.asarray(descriptors, dtype=np.float32)
         if q.ndim == 1:
@@ -448,7 +470,13 @@ class MapIndex:
             )
         subset = None
         if near is not None:
-            subset = self.catalog.int_ids_near(*near)
+            where = replace(where or Filters(), near=near)
+        # a map filter needs a subset only when other maps hold submaps
+        if where is not None and (
+            where.beyond_map()
+            or (where.map is not None and self.catalog.other_maps_used(where.map))
+        ):
+            subset = self.catalog.int_ids_where(where)
             if not len(subset):
                 return [[] for _ in range(q.shape[0])]
         dist, ids = store.search(q, k, subset=subset)

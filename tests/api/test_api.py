@@ -408,6 +408,26 @@ def test_reindex_switches_the_map_to_a_new_model(tiny_model, tmp_path) -> None:
         assert top["submap"]["model_sha"] == c.get("/v1/info").json()["model"]["sha256"]
 
 
+def test_reindex_refuses_a_data_dir_that_a_live_service_holds(tiny_model, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    s = make_settings(tiny_model, tmp_path / "d")
+    with TestClient(create_app(s)) as c:
+        assert _ingest(c, "r0", 0).status_code == 201
+        cmd = [sys.executable, "-m", "service.cli", "reindex", "--data-dir", str(tmp_path / "d"),
+               "--model", str(tiny_model)]  # fmt: skip
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        assert out.returncode == 2 and "in use by pcan serve" in out.stderr, out.stderr
+        # a second service on the same directory does not start serving it either
+        with TestClient(create_app(s)) as c2:
+            r = c2.get("/readyz")
+            assert r.status_code == 503 and "data-dir-busy" in r.text
+        assert c.get("/v1/submaps/r0").status_code == 200  # the first one is unaffected
+    out = subprocess.run(cmd, capture_output=True, text=True)  # released at shutdown
+    assert out.returncode == 0, out.stderr
+
+
 def test_unparseable_multipart_is_a_documented_400(client: TestClient) -> None:
     """Found by the long schemathesis run: a broken multipart body is the client's mistake."""
     body = b"--b0\r\n\xb3\xf0\x9b\x8c\xa4!8--b0--\r\n"  # a part without headers

@@ -158,5 +158,8 @@ def test_a_schema_1_catalog_is_migrated_and_old_rows_verify_as_unknown(
         body = _query(c, _kitti("000001"), "kitti-bin", top_k=2).json()
         assert body["matches"][0]["submap"]["id"] == "new" and body["matches"][0]["verified"]
     db = sqlite3.connect(tmp_path / "data" / "catalog.sqlite3")
-    assert db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() == ("2",)
+    from service.index.catalog import SCHEMA_VERSION
+
+    row = db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
+    assert row == (str(SCHEMA_VERSION),)
     db.close()

@@ -7,15 +7,17 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Annotated, TypeVar
 
 import anyio
-from fastapi import HTTPException, Request
+from fastapi import Depends, HTTPException, Path, Query, Request
 
 from service.api.admission import TrackedCall, WorkKind
+from service.api.deps import PipelineDep
+from service.api.errors import Problem
 from service.api.schemas import Position, PreprocessInfo, Submap
-from service.errors import InvalidInput
-from service.index.catalog import SubmapRecord
+from service.errors import InvalidInput, NotFound
+from service.index.catalog import DEFAULT_MAP, MAP_NAME_PATTERN, Filters, SubmapRecord
 from service.pipeline import Cancelled, CancelToken
 from service.pointcloud.preprocess import Prepared
 
@@ -128,6 +130,7 @@ def submap_out(rec: SubmapRecord) -> Submap:
         run=rec.run,
         timestamp=rec.timestamp,
         tags=rec.tags,
+        map=rec.map,
         model_sha=rec.model_sha,
         has_cloud=rec.has_cloud,
         created_at=rec.created_at,
@@ -160,3 +163,86 @@ def parse_near(
     if not all(math.isfinite(v) for v in (northing, easting, radius_m)) or radius_m <= 0:
         raise InvalidInput("northing/easting must be finite and radius_m > 0", field="radius_m")
     return (northing, easting, radius_m)
+
+
+# --- named maps: which map a route works on, and the filters of lists / deletes ------------------
+MAP_404 = {"model": Problem, "description": "No such map."}
+
+
+def default_map() -> str:
+    """The map of the routes without /maps/{map_name}."""
+    return DEFAULT_MAP
+
+
+def path_map(
+    pipeline: PipelineDep,
+    map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN, description="Map name.")],
+) -> str:
+    """The map named in the path; 404 when it does not exist."""
+    if not pipeline.index.catalog.has_map(map_name):
+        raise NotFound(f"map {map_name!r} does not exist (POST /v1/maps creates it)", field="map")
+    return map_name
+
+
+DefaultMap = Annotated[str, Depends(default_map)]
+PathMap = Annotated[str, Depends(path_map)]
+
+
+def parse_tag_filters(tags: list[str] | None) -> dict[str, str] | None:
+    """``key:value`` pairs (the first colon splits) -> {key: value}."""
+    if not tags:
+        return None
+    out: dict[str, str] = {}
+    for t in tags:
+        key, sep, value = t.partition(":")
+        if not sep or not key:
+            raise InvalidInput(f"tag filter {t[:80]!r} must be key:value", field="tag")
+        out[key] = value
+    return out
+
+
+def filters(
+    map_name: str,
+    run: str | None,
+    tag: list[str] | None,
+    time_from: str | None,
+    time_to: str | None,
+    northing: float | None,
+    easting: float | None,
+    radius_m: float | None,
+) -> Filters:
+    """The filters of one request (validated)."""
+    return Filters(
+        map=map_name,
+        run=run,
+        near=parse_near(northing, easting, radius_m),
+        tags=parse_tag_filters(tag),
+        time_from=time_from,
+        time_to=time_to,
+    )
+
+
+def _filters_dep(map_dep: Callable[..., str]) -> Callable[..., Filters]:
+    def dep(  # noqa: B008 - Depends as a default: the annotation cannot name a local
+        map_name: str = Depends(map_dep),
+        run: Annotated[str | None, Query(max_length=256)] = None,
+        tag: Annotated[
+            list[str] | None, Query(description="key:value tag equality (repeatable).")
+        ] = None,
+        time_from: Annotated[
+            str | None, Query(max_length=256, description="timestamp >= this (as text).")
+        ] = None,
+        time_to: Annotated[
+            str | None, Query(max_length=256, description="timestamp <= this (as text).")
+        ] = None,
+        northing: Annotated[float | None, Query()] = None,
+        easting: Annotated[float | None, Query()] = None,
+        radius_m: Annotated[float | None, Query(gt=0)] = None,
+    ) -> Filters:
+        return filters(map_name, run, tag, time_from, time_to, northing, easting, radius_m)
+
+    return dep
+
+
+DefaultMapFilters = Annotated[Filters, Depends(_filters_dep(default_map))]
+PathMapFilters = Annotated[Filters, Depends(_filters_dep(path_map))]

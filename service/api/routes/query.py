@@ -1,21 +1,28 @@
 """``POST /v1/query``: which mapped places does this cloud look like."""
 
-from __future__ import annotations
+# no `from __future__ import annotations`: the routes are defined inside add_routes, and
+# FastAPI must resolve their annotations (MapName, FiltersDep are locals there) at definition.
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, File, Form, Query, Request, UploadFile
 
 from service.api.deps import PipelineDep, ReadAuth
 from service.api.errors import Problem
-from service.api.routes.common import parse_near, preprocess_out, run_cpu, submap_out
+from service.api.routes.common import (
+    DefaultMap,
+    filters,
+    parse_near,
+    preprocess_out,
+    run_cpu,
+    submap_out,
+)
 from service.api.schemas import Attention, Match, Pose, QueryAnswer, VerificationInfo
 from service.errors import InvalidInput
+from service.index.catalog import Filters
 from service.pipeline import Pipeline, QueryResult, VerifyMode, attention_for
 from service.pointcloud.registration import Alignment
-
-router = APIRouter(prefix="/v1", tags=["query"])
 
 _ERRORS = {
     401: {"model": Problem, "description": "Missing or unknown API key."},
@@ -116,6 +123,7 @@ async def _query(
     attention: AttentionMode,
     verify: VerifyMode | None,
     verify_top: int | None,
+    where: Filters | None = None,
 ) -> QueryAnswer:
     settings = request.app.state.settings
     if top_k > settings.api.max_top_k:
@@ -133,6 +141,7 @@ async def _query(
         prepared=prepared,
         top_k=top_k,
         near=near,
+        where=where,
         verify=verify,
         verify_top=verify_top,
         kind="query",
@@ -144,94 +153,125 @@ async def _query(
     return _answer(result, attention, pipeline, near)
 
 
-@router.post(
-    "/query",
-    operation_id="query",
-    response_model=QueryAnswer,
-    responses=_MULTIPART_ERRORS,
-    dependencies=[ReadAuth],
-    summary="Find the mapped places an uploaded point cloud resembles",
-)
-async def query(
-    request: Request,
-    pipeline: PipelineDep,
-    file: Annotated[UploadFile, File(description="The point cloud.")],
-    format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,  # noqa: A002
-    top_k: Annotated[int, Form(ge=1, description="How many matches (bounded by settings).")] = 5,
-    prepared: Annotated[
-        bool | None,
-        Form(description="true: a 4096-point benchmark submap; false: a raw scan; unset: detect."),
-    ] = None,
-    northing: Annotated[float | None, Form(description="Position prior (metric frame).")] = None,
-    easting: Annotated[float | None, Form()] = None,
-    radius_m: Annotated[float | None, Form(description="Search only submaps this close.")] = None,
-    attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
-    verify: Annotated[VerifyMode | None, Form(description=VERIFY_HELP)] = None,
-    verify_top: Annotated[
-        int | None, Form(ge=1, description="Candidates to verify (default 5).")
-    ] = None,
-) -> QueryAnswer:
-    """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
-    data = await file.read()
-    near = parse_near(northing, easting, radius_m)
-    return await _query(
-        request,
-        pipeline,
-        data,
-        file.filename,
-        format,
-        top_k,
-        prepared,
-        near,
-        attention,
-        verify,
-        verify_top,
+def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
+    """The query routes on ``router`` for the map ``MapName`` resolves (the default map under
+    /v1/query, the path's map under /v1/maps/{map_name}/query)."""
+
+    @router.post(
+        "/query",
+        operation_id="query" + suffix,
+        response_model=QueryAnswer,
+        responses=_MULTIPART_ERRORS,
+        dependencies=[ReadAuth],
+        summary="Find the mapped places an uploaded point cloud resembles",
     )
+    async def query(
+        request: Request,
+        pipeline: PipelineDep,
+        map_name: MapName,
+        file: Annotated[UploadFile, File(description="The point cloud.")],
+        format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,  # noqa: A002
+        top_k: Annotated[
+            int, Form(ge=1, description="How many matches (bounded by settings).")
+        ] = 5,
+        prepared: Annotated[
+            bool | None,
+            Form(
+                description="true: a 4096-point benchmark submap; false: a raw scan; unset: detect."
+            ),
+        ] = None,
+        northing: Annotated[
+            float | None, Form(description="Position prior (metric frame).")
+        ] = None,
+        easting: Annotated[float | None, Form()] = None,
+        radius_m: Annotated[
+            float | None, Form(description="Search only submaps this close.")
+        ] = None,
+        attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
+        verify: Annotated[VerifyMode | None, Form(description=VERIFY_HELP)] = None,
+        verify_top: Annotated[
+            int | None, Form(ge=1, description="Candidates to verify (default 5).")
+        ] = None,
+        run: Annotated[str | None, Form(max_length=256, description="Only this run.")] = None,
+        tag: Annotated[
+            list[str] | None, Form(description="key:value tag equality (repeatable).")
+        ] = None,
+        time_from: Annotated[str | None, Form(max_length=256)] = None,
+        time_to: Annotated[str | None, Form(max_length=256)] = None,
+    ) -> QueryAnswer:
+        """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
+        data = await file.read()
+        near = parse_near(northing, easting, radius_m)
+        where = filters(map_name, run, tag, time_from, time_to, None, None, None)
+        return await _query(
+            request,
+            pipeline,
+            data,
+            file.filename,
+            format,
+            top_k,
+            prepared,
+            near,
+            attention,
+            verify,
+            verify_top,
+            where,
+        )
+
+    @router.post(
+        "/query/raw",
+        operation_id="query_raw" + suffix,
+        response_model=QueryAnswer,
+        responses=_ERRORS,
+        dependencies=[ReadAuth],
+        summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
+        openapi_extra={
+            "requestBody": {
+                "required": True,
+                "content": {
+                    "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
+                },
+            }
+        },
+    )
+    async def query_raw(
+        request: Request,
+        pipeline: PipelineDep,
+        map_name: MapName,
+        format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,  # noqa: A002
+        filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
+        top_k: Annotated[int, Query(ge=1)] = 5,
+        prepared: Annotated[bool | None, Query()] = None,
+        northing: Annotated[float | None, Query()] = None,
+        easting: Annotated[float | None, Query()] = None,
+        radius_m: Annotated[float | None, Query()] = None,
+        attention: Annotated[AttentionMode, Query()] = "none",
+        verify: Annotated[VerifyMode | None, Query(description=VERIFY_HELP)] = None,
+        verify_top: Annotated[int | None, Query(ge=1)] = None,
+        run: Annotated[str | None, Query(max_length=256)] = None,
+        tag: Annotated[list[str] | None, Query()] = None,
+        time_from: Annotated[str | None, Query(max_length=256)] = None,
+        time_to: Annotated[str | None, Query(max_length=256)] = None,
+    ) -> QueryAnswer:
+        """For clients that cannot send multipart."""
+        data = await request.body()
+        near = parse_near(northing, easting, radius_m)
+        where = filters(map_name, run, tag, time_from, time_to, None, None, None)
+        return await _query(
+            request,
+            pipeline,
+            data,
+            filename,
+            format,
+            top_k,
+            prepared,
+            near,
+            attention,
+            verify,
+            verify_top,
+            where,
+        )
 
 
-@router.post(
-    "/query/raw",
-    operation_id="query_raw",
-    response_model=QueryAnswer,
-    responses=_ERRORS,
-    dependencies=[ReadAuth],
-    summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
-    openapi_extra={
-        "requestBody": {
-            "required": True,
-            "content": {
-                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
-            },
-        }
-    },
-)
-async def query_raw(
-    request: Request,
-    pipeline: PipelineDep,
-    format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,  # noqa: A002
-    filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
-    top_k: Annotated[int, Query(ge=1)] = 5,
-    prepared: Annotated[bool | None, Query()] = None,
-    northing: Annotated[float | None, Query()] = None,
-    easting: Annotated[float | None, Query()] = None,
-    radius_m: Annotated[float | None, Query()] = None,
-    attention: Annotated[AttentionMode, Query()] = "none",
-    verify: Annotated[VerifyMode | None, Query(description=VERIFY_HELP)] = None,
-    verify_top: Annotated[int | None, Query(ge=1)] = None,
-) -> QueryAnswer:
-    """For clients that cannot send multipart."""
-    data = await request.body()
-    near = parse_near(northing, easting, radius_m)
-    return await _query(
-        request,
-        pipeline,
-        data,
-        filename,
-        format,
-        top_k,
-        prepared,
-        near,
-        attention,
-        verify,
-        verify_top,
-    )
+router = APIRouter(prefix="/v1", tags=["query"])
+add_routes(router, DefaultMap)

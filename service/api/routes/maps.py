@@ -1,0 +1,94 @@
+"""Named maps: create, list, describe and delete them, and the submap and query routes of one
+map under ``/v1/maps/{map_name}/...`` (the routes without it work on the ``default`` map).
+
+Submap ids are unique across maps (a second map cannot reuse an id: 409 names the map that has
+it), so ``/v1/submaps/{id}`` style links stay unambiguous.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Response
+
+from service.api.deps import PipelineDep, ReadAuth, WriteAuth
+from service.api.errors import Problem
+from service.api.routes import query as query_routes
+from service.api.routes import submaps as submap_routes
+from service.api.routes.common import MAP_404, PathMap, PathMapFilters
+from service.api.schemas import MapCreate, MapInfo, MapList
+from service.index.catalog import MAP_NAME_PATTERN
+
+router = APIRouter(prefix="/v1/maps", tags=["maps"])
+_AUTH = {401: {"model": Problem, "description": "Missing or unknown API key."}}
+_WRITE = {**_AUTH, 403: {"model": Problem, "description": "The key may not change maps."}}
+
+
+@router.post(
+    "",
+    operation_id="create_map",
+    status_code=201,
+    response_model=MapInfo,
+    responses={
+        **_WRITE,
+        409: {"model": Problem, "description": "The name is taken."},
+        422: {"model": Problem, "description": "Bad name."},
+    },
+    dependencies=[WriteAuth],
+    summary="Create an empty named map",
+)
+def create_map(pipeline: PipelineDep, body: MapCreate, response: Response) -> MapInfo:
+    info = pipeline.index.catalog.create_map(body.name, body.description)
+    response.headers["Location"] = f"/v1/maps/{info['name']}"
+    return MapInfo(**info)
+
+
+@router.get(
+    "",
+    operation_id="list_maps",
+    response_model=MapList,
+    responses=_AUTH,
+    dependencies=[ReadAuth],
+    summary="Every map with its submap count",
+)
+def list_maps(pipeline: PipelineDep) -> MapList:
+    return MapList(items=[MapInfo(**m) for m in pipeline.index.catalog.maps()])
+
+
+@router.get(
+    "/{map_name}",
+    operation_id="describe_map",
+    response_model=MapInfo,
+    responses={**_AUTH, 404: MAP_404},
+    dependencies=[ReadAuth],
+    summary="One map: count, bounding box, runs, model shas",
+)
+def describe_map(
+    pipeline: PipelineDep, map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)]
+) -> MapInfo:
+    return MapInfo(**pipeline.index.catalog.describe_map(map_name))
+
+
+@router.delete(
+    "/{map_name}",
+    operation_id="delete_map",
+    status_code=204,
+    responses={
+        **_WRITE,
+        404: MAP_404,
+        409: {"model": Problem, "description": "The default map cannot be deleted."},
+    },
+    dependencies=[WriteAuth],
+    summary="Delete a map and all its submaps (one transaction)",
+)
+def delete_map(
+    pipeline: PipelineDep, map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)]
+) -> Response:
+    pipeline.index.delete_map(map_name)
+    return Response(status_code=204)
+
+
+submaps_router = APIRouter(prefix="/v1/maps/{map_name}/submaps", tags=["maps"])
+submap_routes.add_routes(submaps_router, PathMap, PathMapFilters, suffix="_in_map")
+query_router = APIRouter(prefix="/v1/maps/{map_name}", tags=["maps"])
+query_routes.add_routes(query_router, PathMap, suffix="_in_map")

@@ -1,0 +1,147 @@
+"""Named maps (issue 15): create / list / describe / delete, map-scoped ingest, get, list, query
+and delete by filter, ids unique across maps, the default map behind the old routes.
+
+Oxford RobotCar submaps (DH3D) from ../shared/data, CC BY-NC-SA 4.0."""
+
+from __future__ import annotations
+
+import pytest
+from apihelpers import OXFORD, W, pnv_bytes
+from fastapi.testclient import TestClient
+
+MARCH, NOV = "2015-03-10-14-18-10", "2015-11-13-10-28-08"
+
+
+def _ox_file(name: str):
+    return (name.split("/")[-1], (OXFORD / name).read_bytes(), "application/octet-stream")
+
+
+def _put(client, map_name, sid, file, fmt, **form):
+    data = {"id": sid, "format": fmt, **form}
+    return client.post(f"/v1/maps/{map_name}/submaps", data=data, files={"file": file}, headers=W)
+
+
+@pytest.fixture
+def two_maps(client: TestClient) -> TestClient:
+    for name in ("oxford", "town"):
+        r = client.post("/v1/maps", json={"name": name, "description": f"the {name}"}, headers=W)
+        assert r.status_code == 201, r.text
+    for i, idx in enumerate(("104", "22", "51")):
+        r = _put(client, "oxford", f"ox-{idx}", _ox_file(f"{MARCH}/{idx}.bin"), "xyz32-bin",
+                 run=MARCH, northing=100.0 * i, easting=0.0, timestamp=f"2015-03-10T14:{i:02d}",
+                 tags='{"source": "robotcar", "n": "%d"}' % i)  # fmt: skip
+        assert r.status_code == 201, r.text
+    for i in range(3):
+        file = (f"t{i}.bin", pnv_bytes(i), "application/octet-stream")
+        r = _put(client, "town", f"town-{i}", file, "pnv-bin", run="run_00" if i < 2 else "run_01")
+        assert r.status_code == 201, r.text
+    return client
+
+
+def test_maps_are_created_listed_described(two_maps: TestClient) -> None:
+    c = two_maps
+    items = {m["name"]: m for m in c.get("/v1/maps").json()["items"]}
+    assert {k: v["count"] for k, v in items.items()} == {"default": 0, "oxford": 3, "town": 3}
+    d = c.get("/v1/maps/oxford").json()
+    assert d["count"] == 3 and d["runs"] == {MARCH: 3} and d["description"] == "the oxford"
+    assert d["bbox"] == {"northing": [0.0, 200.0], "easting": [0.0, 0.0]}
+    assert len(d["model_shas"]) == 1
+    assert c.post("/v1/maps", json={"name": "town"}, headers=W).status_code == 409
+    for bad in ("Town", "a b", "", "x" * 65, "-x"):
+        assert c.post("/v1/maps", json={"name": bad}, headers=W).status_code == 422, bad
+    assert c.get("/v1/maps/nowhere").status_code == 404
+    assert c.post("/v1/maps", json={"name": "x"}).status_code == 401  # writes need a key
+
+
+def test_routes_are_scoped_to_their_map(two_maps: TestClient) -> None:
+    c = two_maps
+    assert c.get("/v1/maps/oxford/submaps/ox-104").json()["map"] == "oxford"
+    assert c.get("/v1/maps/town/submaps/ox-104").status_code == 404
+    assert c.get("/v1/submaps").json()["total"] == 0  # the old routes: the default map
+    assert c.get("/v1/maps/nowhere/submaps").status_code == 404
+    # ids are unique across maps
+    r = _put(c, "town", "ox-104", ("t.bin", pnv_bytes(9), "application/octet-stream"), "pnv-bin")
+    assert r.status_code == 409 and "oxford" in r.json()["detail"]
+    # a query of one map only ever answers that map's submaps
+    q = {"file": _ox_file(f"{NOV}/111.bin")}
+    body = c.post("/v1/maps/oxford/query", data={"format": "xyz32-bin", "top_k": 5}, files=q)
+    ids = [m["submap"]["id"] for m in body.json()["matches"]]
+    assert ids[0] == "ox-104" and set(ids) <= {"ox-104", "ox-22", "ox-51"}
+    assert body.json()["matches"][0]["verified"] is True
+    q = {"file": _ox_file(f"{NOV}/111.bin")}
+    town = c.post("/v1/maps/town/query", data={"format": "xyz32-bin", "top_k": 5}, files=q).json()
+    assert {m["submap"]["map"] for m in town["matches"]} == {"town"}
+    q = {"file": _ox_file(f"{NOV}/111.bin")}
+    assert c.post("/v1/query", data={"format": "xyz32-bin"}, files=q).json()["matches"] == []
+    raw = c.post(
+        "/v1/maps/town/query/raw?format=pnv-bin&top_k=2", content=pnv_bytes(1),
+        headers={"Content-Type": "application/octet-stream"},
+    )  # fmt: skip
+    assert raw.status_code == 200 and raw.json()["matches"][0]["submap"]["id"] == "town-1"
+
+
+def test_filters_on_list_and_query(two_maps: TestClient) -> None:
+    c = two_maps
+    assert c.get("/v1/maps/town/submaps?run=run_00").json()["total"] == 2
+    assert c.get("/v1/maps/oxford/submaps?tag=n:1").json()["items"][0]["id"] == "ox-22"
+    assert c.get("/v1/maps/oxford/submaps?tag=n:1&tag=source:robotcar").json()["total"] == 1
+    assert c.get("/v1/maps/oxford/submaps?tag=n:1&tag=source:x").json()["total"] == 0
+    assert c.get("/v1/maps/oxford/submaps?tag=nocolon").status_code == 422
+    page = c.get("/v1/maps/oxford/submaps?time_from=2015-03-10T14:01&time_to=2015-03-10T14:02")
+    assert [s["id"] for s in page.json()["items"]] == ["ox-22", "ox-51"]
+    q = {"file": _ox_file(f"{NOV}/111.bin")}
+    body = c.post(
+        "/v1/maps/oxford/query", data={"format": "xyz32-bin", "tag": ["n:2"]}, files=q
+    ).json()
+    assert [m["submap"]["id"] for m in body["matches"]] == ["ox-51"]
+    q = {"file": ("t.bin", pnv_bytes(0), "application/octet-stream")}
+    body = c.post("/v1/maps/town/query", data={"format": "pnv-bin", "run": "run_01"}, files=q)
+    assert [m["submap"]["id"] for m in body.json()["matches"]] == ["town-2"]
+
+
+def test_delete_by_filter_and_delete_map(two_maps: TestClient) -> None:
+    c = two_maps
+    assert c.delete("/v1/maps/town/submaps", headers=W).status_code == 422  # no filter
+    r = c.delete("/v1/maps/town/submaps?run=run_00", headers=W)
+    assert r.status_code == 200 and r.json() == {"deleted": 2}
+    assert [s["id"] for s in c.get("/v1/maps/town/submaps").json()["items"]] == ["town-2"]
+    assert c.get("/v1/maps/oxford").json()["count"] == 3  # other maps untouched
+    q = {"file": ("t.bin", pnv_bytes(0), "application/octet-stream")}
+    body = c.post("/v1/maps/town/query", data={"format": "pnv-bin"}, files=q).json()
+    assert [m["submap"]["id"] for m in body["matches"]] == ["town-2"]  # gone from the index too
+    assert c.delete("/v1/maps/town/submaps?all=true", headers=W).json() == {"deleted": 1}
+    assert c.delete("/v1/maps/oxford", headers=W).status_code == 204
+    assert c.get("/v1/maps/oxford").status_code == 404
+    assert c.get("/v1/maps/oxford/submaps").status_code == 404
+    assert c.delete("/v1/maps/default", headers=W).status_code == 409
+    names = [m["name"] for m in c.get("/v1/maps").json()["items"]]
+    assert names == ["default", "town"]
+    # the freed id can be used again, in another map
+    r = _put(c, "town", "ox-104", ("t.bin", pnv_bytes(9), "application/octet-stream"), "pnv-bin")
+    assert r.status_code == 201
+
+
+def test_a_schema_2_catalog_is_migrated_into_the_default_map(tiny_model, tmp_path) -> None:
+    import sqlite3
+
+    from apihelpers import make_settings
+
+    from service.api.app import create_app
+
+    settings = make_settings(tiny_model, tmp_path / "data")
+    file = ("a.bin", pnv_bytes(1), "application/octet-stream")
+    with TestClient(create_app(settings)) as c:
+        assert _put(c, "default", "a", file, "pnv-bin").status_code == 201
+    db = sqlite3.connect(tmp_path / "data" / "catalog.sqlite3")  # as schema 2 wrote it
+    db.execute("DROP INDEX submaps_map_run")
+    db.execute("ALTER TABLE submaps DROP COLUMN map")
+    db.execute("DROP TABLE maps")
+    db.execute("UPDATE meta SET value = '2' WHERE key = 'schema_version'")
+    db.commit()
+    db.close()
+    with TestClient(create_app(settings)) as c:
+        assert c.get("/v1/submaps/a").json()["map"] == "default"
+        assert [m["name"] for m in c.get("/v1/maps").json()["items"]] == ["default"]
+        q = {"file": ("q.bin", pnv_bytes(1), "application/octet-stream")}
+        body = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=q).json()
+        assert body["matches"][0]["submap"]["id"] == "a"
