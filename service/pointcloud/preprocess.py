@@ -19,8 +19,11 @@ its nearest kept point (``input_to_kept``), so attention can be mapped back onto
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
@@ -32,6 +35,10 @@ logger = logging.getLogger(__name__)
 GROUND_METHODS = ("ransac", "ransac_tiles", "none")
 # Leaf sizes are searched on the grid leaf_start + k * leaf_step; this bounds the upward search.
 _MAX_LEAF_M = 1.0e4
+# Grids of at most this many cells are counted with a dense array of flags (16 MiB) in one pass;
+# larger ones (tiny leaves, kilometre-wide clouds) go through the sort as before.
+_DENSE_CELLS = 1 << 24
+_JIT = {"cache": True, "nogil": True}
 
 
 @dataclass(frozen=True)
@@ -102,17 +109,29 @@ class PreprocessParams:
 
 @dataclass(frozen=True)
 class Prepared:
-    """A prepared submap and the bookkeeping that maps it back onto the input cloud."""
+    """A prepared submap and the bookkeeping that maps it back onto the input cloud.
+
+    ``input_to_kept`` (a nearest-neighbour query of every input point, most of the time of a raw
+    scan's preprocessing) is computed on first access: only answers with per-input attention
+    need it.
+    """
 
     points: NDArray[np.float32]  # (num_points, 3), normalised, inside [-1,1]^3
     kept_index: NDArray[np.int64]  # (num_points,) index into the input cloud of each kept point
-    input_to_kept: NDArray[np.int64]  # (M,) nearest kept point (0..num_points-1) of every input
+    # (M,) nearest kept point (0..num_points-1) of every input point, or a function computing it
+    input_to_kept_source: NDArray[np.int64] | Callable[[], NDArray[np.int64]]
     was_prepared: bool  # True when passed through untouched
     stats: dict[str, float | int]
     # normalisation used: input = sign * points * scale + centroid (identity on pass-through)
     centroid: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     scale: float = 1.0
     flip_sign: bool = False
+
+    @cached_property
+    def input_to_kept(self) -> NDArray[np.int64]:
+        """(M,) nearest kept point (0..num_points-1) of every input point."""
+        src = self.input_to_kept_source
+        return src() if callable(src) else src
 
     def to_input_frame(self, points: NDArray[np.floating]) -> NDArray[np.float64]:
         """(K, 3) normalised points -> (K, 3) points in the input frame (metres)."""
@@ -148,6 +167,136 @@ def is_prepared(xyz: NDArray, num_points: int = 4096) -> bool:
     return bool(np.isfinite(p).all() and (np.abs(p) <= 1.0).all())
 
 
+# --- compiled kernels -----------------------------------------------------------------------------
+# One pass over the points each, in index order, with the float64 operations of the NumPy code they
+# replace (no fastmath): the same cells, voxels, counts and ties, bit for bit.
+@numba.njit(**_JIT)
+def _cells(xyz, cell, ndim):
+    """floor(xyz[:, :ndim] / cell) - its minimum -> ((M, ndim) int64, dims (ndim,), cell count).
+
+    The count is a float (it can exceed int64 for absurd extents).
+    """
+    m = xyz.shape[0]
+    ijk = np.empty((m, ndim), np.int64)
+    lo = np.empty(ndim, np.int64)
+    hi = np.empty(ndim, np.int64)
+    for a in range(ndim):
+        lo[a] = np.iinfo(np.int64).max
+        hi[a] = np.iinfo(np.int64).min
+    for i in range(m):
+        for a in range(ndim):
+            v = np.int64(np.floor(xyz[i, a] / cell))
+            ijk[i, a] = v
+            lo[a] = min(lo[a], v)
+            hi[a] = max(hi[a], v)
+    dims = np.empty(ndim, np.int64)
+    n_cells = 1.0
+    for a in range(ndim):
+        dims[a] = hi[a] - lo[a] + 1
+        n_cells *= float(dims[a])
+        for i in range(m):
+            ijk[i, a] -= lo[a]
+    return ijk, dims, n_cells
+
+
+@numba.njit(**_JIT)
+def _voxel_keys(ijk, dims):
+    """(M, 3) cell indices -> (M,) keys ordered by (i, j, k), as the NumPy code computed them."""
+    keys = np.empty(ijk.shape[0], np.int64)
+    for i in range(ijk.shape[0]):
+        keys[i] = (ijk[i, 0] * dims[1] + ijk[i, 1]) * dims[2] + ijk[i, 2]
+    return keys
+
+
+@numba.njit(**_JIT)
+def _count_dense(keys, n_cells) -> int:
+    """Distinct keys in [0, n_cells), by flags."""
+    seen = np.zeros(n_cells, np.uint8)
+    n = 0
+    for k in keys:
+        if seen[k] == 0:
+            seen[k] = 1
+            n += 1
+    return n
+
+
+@numba.njit(**_JIT)
+def _rank_dense(keys, n_cells):
+    """keys -> (rank of each key among the distinct keys, ascending (M,), distinct count)."""
+    rank = np.full(n_cells, -1, np.int64)
+    for k in keys:
+        rank[k] = 0
+    n = 0
+    for c in range(n_cells):
+        if rank[c] == 0:
+            rank[c] = n
+            n += 1
+    ids = np.empty(len(keys), np.int64)
+    for i in range(len(keys)):
+        ids[i] = rank[keys[i]]
+    return ids, n
+
+
+@numba.njit(**_JIT)
+def _voxel_means_and_reps(p, ids, v):
+    """Voxel means (V, 3) (sums in index order, as bincount) and each voxel's point nearest to
+    its mean (V,), the lowest index among equal squared distances."""
+    sums = np.zeros((v, 3), np.float64)
+    counts = np.zeros(v, np.float64)
+    for i in range(len(ids)):
+        c = ids[i]
+        counts[c] += 1.0
+        for a in range(3):
+            sums[c, a] += p[i, a]
+    for c in range(v):
+        for a in range(3):
+            sums[c, a] /= counts[c]
+    rep = np.full(v, -1, np.int64)
+    best = np.empty(v, np.float64)
+    for i in range(len(ids)):
+        c = ids[i]
+        dx = p[i, 0] - sums[c, 0]
+        dy = p[i, 1] - sums[c, 1]
+        dz = p[i, 2] - sums[c, 2]
+        d2 = (dx * dx + dy * dy) + dz * dz
+        if rep[c] < 0 or d2 < best[c]:
+            rep[c] = i
+            best[c] = d2
+    return sums, rep
+
+
+@numba.njit(**_JIT)
+def _lowest_dense(key, z, n_cells):
+    """Per occupied cell (ascending key) the point of smallest z, the lowest index on ties."""
+    best = np.full(n_cells, -1, np.int64)
+    for i in range(len(key)):
+        c = key[i]
+        if best[c] < 0 or z[i] < z[best[c]]:
+            best[c] = i
+    n = 0
+    for c in range(n_cells):
+        if best[c] >= 0:
+            n += 1
+    out = np.empty(n, np.int64)
+    n = 0
+    for c in range(n_cells):
+        if best[c] >= 0:
+            out[n] = best[c]
+            n += 1
+    return out
+
+
+@numba.njit(**_JIT)
+def _band_counts(mm, d, thr, neg_thr, inl, below) -> None:
+    """Column counts of x = mm (P, H) + d (H,) in float32: inl += |x| <= thr, below += x < -thr."""
+    for i in range(mm.shape[0]):
+        row = mm[i]
+        for j in range(mm.shape[1]):
+            x = row[j] + d[j]
+            inl[j] += abs(x) <= thr
+            below[j] += x < neg_thr
+
+
 # --- steps ----------------------------------------------------------------------------------------
 def crop(
     xyz: NDArray[np.float64],
@@ -176,22 +325,26 @@ def _plane_score(
     """(P, 3) points, (H, 3) unit normals, (H,) offsets -> (H,) inliers - penalty * points below."""
     # float32 is plenty for counting points in a 0.5 m band and halves the memory traffic
     x32, n32, d32 = (np.asarray(a, dtype=np.float32) for a in (xyz, normal, d))
-    out = np.empty(len(normal), dtype=np.float64)
+    # the band test in float32 against float32(threshold), as NumPy compares a float32 array
+    thr = np.float32(threshold_m)
+    inl = np.zeros(len(normal), np.int64)
+    below = np.zeros(len(normal), np.int64)
     chunk = max(1, 2_000_000 // max(1, len(xyz)))  # bound the (points x hypotheses) block
     for s in range(0, len(normal), chunk):
-        dist = x32 @ n32[s : s + chunk].T + d32[s : s + chunk]
-        inl = np.count_nonzero(np.abs(dist) <= threshold_m, axis=0)
-        below = np.count_nonzero(dist < -threshold_m, axis=0)
-        out[s : s + chunk] = inl - below_penalty * below
-    return out
+        mm = x32 @ n32[s : s + chunk].T
+        _band_counts(mm, d32[s : s + chunk], thr, -thr, inl[s : s + chunk], below[s : s + chunk])
+    return inl - below_penalty * below
 
 
 def _lowest_per_cell(xyz: NDArray[np.float64], cell_m: float) -> NDArray[np.int64]:
     """(M, 3) -> indices of the lowest point in each occupied xy cell of side ``cell_m``."""
-    ij = np.floor(xyz[:, :2] / cell_m).astype(np.int64)
-    ij -= ij.min(axis=0)
-    key = ij[:, 0] * (ij[:, 1].max() + 1) + ij[:, 1]
+    ij, dims, n_cells = _cells(xyz, float(cell_m), 2)
+    key = ij[:, 0] * dims[1] + ij[:, 1]
     z = xyz[:, 2] - xyz[:, 2].min()
+    if n_cells <= _DENSE_CELLS:
+        # the sort key below orders by cell, then by its float z + cell offset, which orders
+        # like z itself within a cell (rounding can only make neighbours equal)
+        return _lowest_dense(key, key * (z.max() + 1.0) + z, int(n_cells))
     order = np.argsort(key * (z.max() + 1.0) + z, kind="stable")  # by cell, then height
     first = np.r_[True, key[order][1:] != key[order][:-1]]
     return order[first].astype(np.int64)
@@ -350,20 +503,20 @@ def fit_ground_tiles(
 
 def _voxel_ids(xyz: NDArray[np.float64], leaf_m: float) -> tuple[NDArray[np.int64], int]:
     """(M, 3) -> (voxel id per point (M,), voxel count); ids ordered by (i, j, k) voxel index."""
-    ijk = np.floor(xyz / leaf_m).astype(np.int64)  # grid anchored at 0, like PCL's VoxelGrid
-    ijk -= ijk.min(axis=0)
-    dims = ijk.max(axis=0) + 1
-    keys = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    ijk, dims, n_cells = _cells(xyz, float(leaf_m), 3)  # grid anchored at 0, like PCL's
+    keys = _voxel_keys(ijk, dims)
+    if n_cells <= _DENSE_CELLS:
+        return _rank_dense(keys, int(n_cells))
     uniq, inverse = np.unique(keys, return_inverse=True)
     return inverse.reshape(-1).astype(np.int64), len(uniq)
 
 
 def _count_voxels(xyz: NDArray[np.float64], leaf_m: float) -> int:
     """Number of occupied voxels of (M, 3) at leaf size ``leaf_m``."""
-    ijk = np.floor(xyz / leaf_m).astype(np.int64)
-    ijk -= ijk.min(axis=0)
-    dims = ijk.max(axis=0) + 1
-    keys = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    ijk, dims, n_cells = _cells(xyz, float(leaf_m), 3)
+    keys = _voxel_keys(ijk, dims)
+    if n_cells <= _DENSE_CELLS:
+        return int(_count_dense(keys, int(n_cells)))
     keys.sort()
     return int(1 + np.count_nonzero(keys[1:] != keys[:-1]))
 
@@ -376,15 +529,9 @@ def voxel_downsample(
     The representative of a voxel is the input point nearest to the voxel's mean (lowest index on
     ties), so attention on a voxel maps onto a real input point.
     """
-    p = np.asarray(xyz, dtype=np.float64)
+    p = np.ascontiguousarray(xyz, dtype=np.float64)
     ids, v = _voxel_ids(p, leaf_m)
-    counts = np.bincount(ids, minlength=v).astype(np.float64)
-    means = np.stack([np.bincount(ids, p[:, k], minlength=v) for k in range(3)], axis=1)
-    means /= counts[:, None]
-    d2 = ((p - means[ids]) ** 2).sum(axis=1)
-    order = np.lexsort((np.arange(len(p)), d2, ids))  # by voxel, then distance, then index
-    starts = np.flatnonzero(np.r_[True, ids[order][1:] != ids[order][:-1]])
-    return means, order[starts].astype(np.int64)
+    return _voxel_means_and_reps(p, ids, v)
 
 
 def search_leaf_size(
@@ -602,9 +749,10 @@ def preprocess(
         pick = inside[_fill(len(inside), n_target, rng)]
         normed, src = normed[pick], src[pick]
 
-    # 6. bookkeeping: kept point -> input index, every input point -> nearest kept point
+    # 6. bookkeeping: kept point -> input index; every input point -> nearest kept point, when
+    # first asked for (Prepared.input_to_kept)
     kept_metric = vox[src]
-    input_to_kept = _nearest_kept(p, kept_metric, src, params.kdtree_workers)
+    workers = params.kdtree_workers
     stats.update(
         centroid_x=float(centroid[0]),
         centroid_y=float(centroid[1]),
@@ -616,7 +764,7 @@ def preprocess(
     return Prepared(
         points=np.ascontiguousarray(normed, dtype=np.float32),
         kept_index=rep[src].astype(np.int64),
-        input_to_kept=input_to_kept,
+        input_to_kept_source=lambda: _nearest_kept(p, kept_metric, src, workers),
         was_prepared=False,
         stats=stats,
         centroid=centroid,
