@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 
 import anyio
 from fastapi import FastAPI
+from starlette.middleware.gzip import DEFAULT_EXCLUDED_CONTENT_TYPES, GZipMiddleware
 
 from service import __version__
 from service.api.admission import AdmissionController, AdmissionMiddleware, BodyTimeoutMiddleware
@@ -124,5 +125,14 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     )
     app.add_middleware(AdmissionMiddleware)
     app.add_middleware(AuthGateMiddleware, auth=settings.auth, rules=route_rules())
+    # gzip for clients that accept it, inside the request context (so its metrics and access
+    # log see the answer as sent); binary attention files are left as they are
+    if settings.api.gzip_level > 0:
+        app.add_middleware(
+            GZipMiddleware,
+            minimum_size=settings.api.gzip_min_bytes,
+            compresslevel=settings.api.gzip_level,
+            exclude_content_types=(*DEFAULT_EXCLUDED_CONTENT_TYPES, "application/octet-stream"),
+        )
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
     return app

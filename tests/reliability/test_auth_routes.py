@@ -2,7 +2,7 @@
 
 With read and write keys configured:
 
-- write routes (POST / PUT / DELETE under /v1/submaps): no key 401, unknown key 401, read key 403,
+- write routes (POST / PUT / DELETE under /v1/submaps and /v1/maps): no key 401, unknown key 401, read key 403,
   write key anything but 401/403;
 - read routes (/v1/query*, GET /v1/submaps*, /v1/info): no key 401, unknown key 401, read or
   write key: anything but 401/403;
@@ -47,7 +47,7 @@ MALFORMED_MULTIPART = {
 
 
 def url(path: str) -> str:
-    return path.replace("{submap_id}", "some-id")
+    return path.replace("{submap_id}", "some-id").replace("{map_name}", "default")
 
 
 @pytest.fixture(scope="module")
@@ -71,12 +71,18 @@ def test_every_route_is_classified() -> None:
     assert {route_kind(m, p) for m, p in ROUTES} == {"open", "read", "write"}
     # the table comes from the routes' dependencies; what it must say, written out once here
     writes = {(m, p) for m, p in ROUTES if route_kind(m, p) == "write"}
-    assert writes == {
-        ("POST", "/v1/submaps"),
-        ("POST", "/v1/submaps/bulk"),
-        ("PUT", "/v1/submaps/{submap_id}"),
-        ("DELETE", "/v1/submaps/{submap_id}"),
+    submap_writes = {
+        ("POST", ""),
+        ("POST", "/bulk"),
+        ("PUT", "/{submap_id}"),
+        ("DELETE", "/{submap_id}"),
+        ("DELETE", ""),  # delete by filter
     }
+    assert writes == {
+        (m, base + tail)
+        for m, tail in submap_writes
+        for base in ("/v1/submaps", "/v1/maps/{map_name}/submaps")
+    } | {("POST", "/v1/maps"), ("DELETE", "/v1/maps/{map_name}")}
     # requests no route matches, under a protected path: judged by their family, not open
     assert route_kind("PATCH", "/v1/submaps/x") == "write"
     assert route_kind("POST", "/v1/submaps/x/y") == "write"
