@@ -43,14 +43,21 @@ def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a
 
 def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001
     """Cross-run recall@1 with and without verification of the top ``top``, every decision."""
-    from service.pointcloud.registration import QueryFrame
+    from service.pointcloud.registration import PreparedCloud, QueryFrame
 
     d = load_oxford(pipeline, root)
     names = sorted(set(d["runs"]))
     base_hits = ver_hits = bound = n = 0
     decisions = []  # (score, is_true) of every verified candidate
     first = []  # (top score, first is true) per query after re-ranking
-    t_verify = []
+    t_verify, t_warm = [], []
+    prepared: dict[int, PreparedCloud] = {}
+
+    def prepared_of(k: int) -> PreparedCloud:
+        if k not in prepared:
+            prepared[k] = PreparedCloud(d["clouds"][k], params)
+        return prepared[k]
+
     for db in names:
         for qr in names:
             if db == qr:
@@ -69,6 +76,13 @@ def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noq
                 qf = QueryFrame(d["clouds"][i], params)
                 res = [qf.verify(d["clouds"][d_idx[j]]) for j in order]
                 t_verify.append((time.perf_counter() - t0) * 1000)
+                # warm: the candidates already prepared, as the service's cache keeps them
+                cands = [prepared_of(int(d_idx[j])) for j in order]
+                t0 = time.perf_counter()
+                qf = QueryFrame(d["clouds"][i], params)
+                warm = [qf.verify(c) for c in cands]
+                t_warm.append((time.perf_counter() - t0) * 1000)
+                assert [a.score for a in warm] == [a.score for a in res]
                 for j, a in zip(order, res, strict=True):
                     decisions.append((a.score, bool(true[j])))
                 best = max(range(len(order)), key=lambda k: res[k].score)
@@ -82,6 +96,7 @@ def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noq
         "decisions": decisions,
         "first": first,
         "t_verify_ms_p50": float(np.median(t_verify)),
+        "t_verify_warm_ms_p50": float(np.median(t_warm)),
         "t_model_ms_p50": float(np.median(d["t_model_ms"])),
     }
 
@@ -199,6 +214,8 @@ def summary(ox: dict, top: int, min_score: float) -> list[str]:
         )
     lines.append(
         f"  time p50: model {ox['t_model_ms_p50']:.1f} ms, verify top {top} "
-        f"{ox['t_verify_ms_p50']:.1f} ms ({ox['t_verify_ms_p50'] / ox['t_model_ms_p50']:.2f}x)"
+        f"{ox['t_verify_ms_p50']:.1f} ms ({ox['t_verify_ms_p50'] / ox['t_model_ms_p50']:.2f}x); "
+        f"candidates already prepared (the service's cache) {ox['t_verify_warm_ms_p50']:.1f} ms "
+        f"({ox['t_verify_warm_ms_p50'] / ox['t_model_ms_p50']:.2f}x)"
     )
     return lines

@@ -6,7 +6,9 @@ renders answers. Stage timings are measured here so /v1/query and /metrics repor
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -19,7 +21,7 @@ from service.index.map_index import MapIndex
 from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
-from service.pointcloud.registration import Alignment, QueryFrame, VerifyParams
+from service.pointcloud.registration import Alignment, PreparedCloud, QueryFrame, VerifyParams
 
 AttentionMode = Literal["none", "points", "input"]
 VerifyMode = Literal["auto", "on", "off"]
@@ -156,6 +158,10 @@ class Pipeline:
         self.max_points = max_points
         self.seed = seed
         self.verify_params = verify_params or VerifyParams()
+        # candidates prepared for GICP, reused across queries: (int id, updated_at) -> cloud
+        self._prepared: OrderedDict[tuple[int, float], PreparedCloud] = OrderedDict()
+        self._prepared_lock = threading.Lock()
+        self.prepared_cache_size = 64  # about 1 MB each (points, covariances, two trees)
 
     def embed_bytes(
         self,
@@ -275,6 +281,24 @@ class Pipeline:
             descriptor_ranks=ranks[:top_k],
         )
 
+    def _cached_candidates(
+        self, head: list[tuple[SubmapRecord, float]]
+    ) -> dict[tuple[int, float], PreparedCloud]:
+        with self._prepared_lock:
+            out = {}
+            for rec, _ in head:
+                key = (rec.int_id, rec.updated_at)
+                if key in self._prepared:
+                    self._prepared.move_to_end(key)
+                    out[key] = self._prepared[key]
+            return out
+
+    def _remember(self, key: tuple[int, float], cand: PreparedCloud) -> None:
+        with self._prepared_lock:
+            self._prepared[key] = cand
+            while len(self._prepared) > self.prepared_cache_size:
+                self._prepared.popitem(last=False)
+
     def _verify(
         self,
         query_metric: NDArray[np.float32],
@@ -286,13 +310,19 @@ class Pipeline:
         verified ones move to the front by score, the rest keep their descriptor order."""
         params = self.verify_params
         head, tail = matches[:top], matches[top:]
-        clouds = self.index.metric_clouds_for([rec.int_id for rec, _ in head])
+        cached = self._cached_candidates(head)
+        missing = [rec.int_id for rec, _ in head if (rec.int_id, rec.updated_at) not in cached]
+        clouds = self.index.metric_clouds_for(missing) if missing else {}
         frame = QueryFrame(query_metric, params)
         results: list[Alignment | None] = []
         for rec, _d in head:
             check("verify")
-            cloud = clouds.get(rec.int_id)
-            results.append(None if cloud is None else frame.verify(cloud))
+            key = (rec.int_id, rec.updated_at)
+            cand = cached.get(key)
+            if cand is None and rec.int_id in clouds:
+                cand = PreparedCloud(clouds[rec.int_id], params)
+                self._remember(key, cand)
+            results.append(None if cand is None else frame.verify(cand))
         order = sorted(
             range(len(head)),
             key=lambda i: (

@@ -105,8 +105,9 @@ def _bev(xy: NDArray[np.float64], params: VerifyParams, size: int) -> NDArray[np
     return img
 
 
-class _Prepared:
-    """One cloud made ready for GICP: downsampled points, covariances, k-d tree."""
+class PreparedCloud:
+    """One cloud made ready for GICP: downsampled points, covariances, k-d trees. A map's
+    candidates can be prepared once and reused by every query (``Pipeline`` keeps an LRU)."""
 
     def __init__(
         self, points: NDArray[np.floating], params: VerifyParams, source: bool = False
@@ -118,6 +119,7 @@ class _Prepared:
             self.cloud, self.tree = small_gicp.preprocess_points(
                 self.points, params.voxel_m * 0.5, num_neighbors=10, num_threads=params.threads
             )
+            self.kdtree = cKDTree(self.points)  # the overlap score's neighbour search
             if source and len(self.points) > params.gicp_points:
                 # covariances from the full cloud, GICP over a stride of it (cost ~ source size)
                 keep = np.linspace(0, len(self.points) - 1, params.gicp_points).astype(np.int64)
@@ -130,7 +132,7 @@ class QueryFrame:
 
     def __init__(self, points: NDArray[np.floating], params: VerifyParams) -> None:
         self.params = params
-        self.query = _Prepared(points, params, source=True)
+        self.query = PreparedCloud(points, params, source=True)
         self.points = self.query.points
         self.size = 2 * int(math.ceil(params.extent_m / params.cell_m))
         self.fft_shape = (2 * self.size, 2 * self.size)  # zero padding: linear correlation
@@ -176,10 +178,11 @@ class QueryFrame:
         T[2, 3] = float(np.median(cand[:, 2]) - np.median(self.points[:, 2]))
         return T, float(norm[k])
 
-    def verify(self, candidate: NDArray[np.floating]) -> Alignment:
-        """Align the query onto one candidate cloud (metres) and score the overlap."""
+    def verify(self, candidate: NDArray[np.floating] | PreparedCloud) -> Alignment:
+        """Align the query onto one candidate cloud (metres, or already prepared with the same
+        params) and score the overlap."""
         p = self.params
-        cand = _Prepared(candidate, p)
+        cand = candidate if isinstance(candidate, PreparedCloud) else PreparedCloud(candidate, p)
         if not (cand.ok and self.query.ok):
             return Alignment(np.eye(4), 0.0, math.inf, 0.0, False)
         T0, coarse = self.coarse(cand.points)
@@ -199,7 +202,7 @@ class QueryFrame:
         if not np.isfinite(T).all():
             T = T0
         moved = self.points @ T[:3, :3].T + T[:3, 3]
-        d, _ = cKDTree(cand.points).query(moved, k=1, distance_upper_bound=p.inlier_m, workers=1)
+        d, _ = cand.kdtree.query(moved, k=1, distance_upper_bound=p.inlier_m, workers=1)
         inl = np.isfinite(d)
         score = float(inl.mean())
         rmse = float(np.sqrt(np.mean(d[inl] ** 2))) if inl.any() else math.inf

@@ -163,3 +163,23 @@ def test_a_schema_1_catalog_is_migrated_and_old_rows_verify_as_unknown(
     row = db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
     assert row == (str(SCHEMA_VERSION),)
     db.close()
+
+
+def test_prepared_candidates_are_reused_with_the_same_answer(kitti_map: TestClient) -> None:
+    pipeline = kitti_map.app.state.pipeline
+    first = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
+    assert len(pipeline._prepared) == 5  # every candidate prepared once, kept
+    again = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
+    assert [(m["submap"]["id"], m["score"], m["pose"]) for m in again["matches"]] == [
+        (m["submap"]["id"], m["score"], m["pose"]) for m in first["matches"]
+    ]
+    # an upsert changes updated_at: the old preparation is not used for the new cloud
+    _ingest_put = kitti_map.put(
+        "/v1/submaps/kitti-000002", data={"format": "kitti-bin"},
+        files={"file": _kitti("000005")}, headers=W,
+    )  # fmt: skip
+    assert _ingest_put.status_code == 200, _ingest_put.text
+    body = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
+    m = {x["submap"]["id"]: x for x in body["matches"]}["kitti-000002"]
+    assert m["pose"]["translation"][0] < 0  # now frame 5, ahead of the query: negative x
+    assert len(pipeline._prepared) == 6
