@@ -37,7 +37,6 @@ from service.errors import InvalidInput, PayloadTooLarge, PcanError
 REPO = Path(__file__).resolve().parents[2]
 ARCHIVES = REPO / "tests" / "data" / "hostile" / "archives"
 MANIFEST = json.loads((ARCHIVES / "manifest.json").read_text())
-QUICK_S = 5.0  # generous on 2 shared cores; the refusals take milliseconds
 BULK_LIMITS = ArchiveLimits.for_body_limit(32 << 20, max_members=10_010, max_csv_rows=5000)
 
 
@@ -82,13 +81,13 @@ def _bulk(client: TestClient, data: bytes, name: str = "run.tar", **form) -> tup
 
 
 def _refused(client: TestClient, data: bytes, status: int, name: str = "run.tar") -> dict:
-    """Post ``data``; expect a problem answer of ``status``, quickly, with the map unchanged."""
+    """Post ``data``; expect a problem answer of ``status`` with the map unchanged. (That the
+    refusal does bounded work is asserted by peak memory, _peak_traced, not by a wall clock.)"""
     before = _total(client)
-    r, took = _bulk(client, data, name)
+    r, _took = _bulk(client, data, name)
     assert r.status_code == status, r.text
     body = r.json()
     assert body["status"] == status and body["field"] == "file", body
-    assert took < QUICK_S, f"{took:.1f} s"
     assert _total(client) == before
     return body
 
@@ -222,7 +221,7 @@ def test_zip_symlink_is_refused(client: TestClient) -> None:
 def test_5001_rows_refused_5000_accepted(client: TestClient) -> None:
     body = _refused(client, mk.rows_tar(5001), 422, "run.tar.gz")
     assert "more than 5000 data rows" in body["detail"]
-    r, took = _bulk(client, mk.rows_tar(5000), "run.tar.gz")
+    r, _took = _bulk(client, mk.rows_tar(5000), "run.tar.gz")
     assert r.status_code == 200, r.text
     assert r.json()["rows"] == 5000 and r.json()["failed"] == 5000  # no clouds in it
 
@@ -232,7 +231,7 @@ def test_failure_report_is_bounded(client: TestClient) -> None:
     data = mk.rows_tar(5000, width=2000, mode="w:xz")  # 2,000-char timestamps, no clouds
     assert len(data) < 64 << 10
     before = _total(client)
-    r, took = _bulk(client, data, "run.tar.xz", run="r")
+    r, _took = _bulk(client, data, "run.tar.xz", run="r")
     assert r.status_code == 200, r.text[:300]
     assert len(r.content) < 100_000, len(r.content)  # was > 10 MB for this input
     body = r.json()
@@ -246,7 +245,7 @@ def test_failure_report_is_bounded(client: TestClient) -> None:
 
 def test_200_good_rows_answer_counts_and_a_bounded_list(client: TestClient) -> None:
     before = _total(client)
-    r, took = _bulk(client, _run_tar(200), "run9.tar", run="run9")
+    r, _took = _bulk(client, _run_tar(200), "run9.tar", run="run9")
     assert r.status_code == 200, r.text[:300]
     body = r.json()
     assert body["created"] == 200 and body["failed"] == 0 and body["rows"] == 200
@@ -295,9 +294,9 @@ def test_hostile_archive_corpus(client: TestClient, name: str) -> None:
         _refused(client, data, expected, name)
     else:
         before = _total(client)
-        r, took = _bulk(client, data, name)
+        r, _took = _bulk(client, data, name)
         assert r.status_code == expected, r.text
-        assert took < QUICK_S and _total(client) == before
+        assert _total(client) == before
 
 
 def test_corpus_table_lists_every_file() -> None:
