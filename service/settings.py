@@ -136,6 +136,11 @@ class ApiSettings(BaseModel):
     max_header_bytes: int = Field(
         16 * 1024, ge=1024, le=1 << 20, description="Request line + headers (h11's limit)."
     )
+    # gzip of answers for clients that send Accept-Encoding: gzip (binary attention is not)
+    gzip_min_bytes: int = Field(
+        1024, ge=0, le=1 << 30, description="Answers at least this large are gzipped."
+    )
+    gzip_level: int = Field(5, ge=0, le=9, description="zlib level of gzipped answers; 0: off.")
 
 
 class AuthSettings(BaseModel):

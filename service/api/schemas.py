@@ -89,7 +89,12 @@ class VerificationInfo(BaseModel):
 class Attention(BaseModel):
     mode: Literal["points", "input"]
     count: int
-    values: list[float]
+    format: Literal["json", "npy", "ply"] = Field(
+        "json", description="json: the arrays here; npy / ply: the arrays are the binary body."
+    )
+    values: list[float] | None = Field(
+        None, description="Attention in (0, 1) per point (json format; null otherwise)."
+    )
     points: list[list[float]] | None = Field(
         None, description="mode=points: the kept (normalised) points the values belong to."
     )

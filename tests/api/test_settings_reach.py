@@ -82,6 +82,8 @@ def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
         "api.body_timeout_s": ("7.5", 7.5),
         "api.keep_alive_timeout_s": ("9", 9),
         "api.max_header_bytes": ("20000", 20_000),
+        "api.gzip_min_bytes": ("2048", 2048),
+        "api.gzip_level": ("4", 4),
         "auth.write_keys": (json.dumps([W]), W),
         "auth.read_keys": (json.dumps([R]), R),
         "auth.max_failures": ("5", 5),
@@ -108,6 +110,7 @@ def middleware(app, cls):
 
 def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch) -> None:
     import uvicorn
+    from starlette.middleware.gzip import GZipMiddleware
 
     from service.api.admission import BodyTimeoutMiddleware
     from service.api.middleware import AuthGateMiddleware, BodyLimitMiddleware
@@ -175,6 +178,8 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
         got["api.bulk_queue"] = adm.pools["bulk"].queue
         got["api.max_body_bytes"] = middleware(app, BodyLimitMiddleware).max_bytes
         got["api.body_timeout_s"] = middleware(app, BodyTimeoutMiddleware).timeout_s
+        gz = middleware(app, GZipMiddleware)
+        got["api.gzip_min_bytes"], got["api.gzip_level"] = gz.minimum_size, gz.compresslevel
         assert proto.drain_timeout_s == got["api.body_timeout_s"]
         failures = middleware(app, AuthGateMiddleware).failures
         got["auth.max_failures"] = failures.max_failures

@@ -3,14 +3,18 @@
 # no `from __future__ import annotations`: the routes are defined inside add_routes, and
 # FastAPI must resolve their annotations (MapName, FiltersDep are locals there) at definition.
 
+import base64
+import io
 import math
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+import numpy as np
+from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 
 from service.api.deps import PipelineDep, ReadAuth
 from service.api.errors import Problem
 from service.api.routes.common import (
+    MAP_404,
     DefaultMap,
     filters,
     parse_near,
@@ -21,8 +25,13 @@ from service.api.routes.common import (
 from service.api.schemas import Attention, Match, Pose, QueryAnswer, VerificationInfo
 from service.errors import InvalidInput
 from service.index.catalog import Filters
-from service.pipeline import Pipeline, QueryResult, VerifyMode, attention_for
+from service.pipeline import Embedded, Pipeline, QueryResult, VerifyMode, attention_for
+from service.pointcloud.formats import write_ply
 from service.pointcloud.registration import Alignment
+
+# A binary answer's body is the attention file; its JSON answer (attention arrays left out) is
+# this header, base64 (RFC 4648) of the UTF-8 JSON, so the body stays a file any tool reads.
+ANSWER_HEADER = "X-PCAN-Answer"
 
 _ERRORS = {
     401: {"model": Problem, "description": "Missing or unknown API key."},
@@ -37,12 +46,38 @@ _ERRORS = {
     },
     504: {"model": Problem, "description": "Took longer than the request timeout."},
 }
+_BINARY_OK = {
+    200: {
+        "description": "The answer: JSON, or with attention_format=npy|ply the attention file "
+        "(the JSON answer without the arrays in the X-PCAN-Answer header).",
+        "content": {"application/octet-stream": {"schema": {"type": "string", "format": "binary"}}},
+        "headers": {
+            ANSWER_HEADER: {
+                "description": "Binary answers only: base64 of the UTF-8 JSON answer (a "
+                "QueryAnswer whose attention has format npy or ply and no arrays).",
+                "schema": {"type": "string"},
+            }
+        },
+    }
+}
+_ERRORS = {**_BINARY_OK, **_ERRORS}
 _MULTIPART_ERRORS = {
     400: {"model": Problem, "description": "The multipart body cannot be parsed."},
     **_ERRORS,
 }
 FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file name says it."
 AttentionMode = Literal["none", "points", "input"]
+AttentionFormat = Literal["json", "npy", "ply"]
+_ACCEPT_FORMATS = {"application/x-npy": "npy", "application/x-ply": "ply"}
+ATTENTION_FORMAT_HELP = (
+    "json (default): the attention arrays in the JSON answer. npy: the body is a .npy of the "
+    "float32 attention values; ply: a binary PLY of the points (the uploaded points in their "
+    "frame for attention=input, the kept normalised points with their input_index for "
+    "attention=points) with an `attention` scalar field. For npy / ply the answer is "
+    "application/octet-stream and the JSON answer, without the arrays, is the X-PCAN-Answer "
+    "header (base64 of the UTF-8 JSON). Unset: from Accept (application/x-npy, "
+    "application/x-ply), else json. Needs attention=points or input."
+)
 
 
 VERIFY_HELP = (
@@ -111,6 +146,40 @@ def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) 
     )
 
 
+def attention_format(
+    request: Request, requested: AttentionFormat | None, mode: AttentionMode
+) -> AttentionFormat:
+    """The attention's encoding: the parameter, else the Accept header, else json."""
+    fmt = requested
+    if fmt is None:
+        accept = request.headers.get("accept", "").lower()
+        fmt = next((f for t, f in _ACCEPT_FORMATS.items() if t in accept), "json")
+    if fmt != "json" and mode == "none":
+        raise InvalidInput(
+            f"attention_format={fmt} needs attention=points or input", field="attention_format"
+        )
+    return fmt
+
+
+def attention_file(emb: Embedded, mode: AttentionMode, fmt: AttentionFormat) -> bytes:
+    """The attention of a query as a .npy (float32 values) or a binary PLY (points + attention)."""
+    if mode == "points":
+        values = emb.attention
+        xyz = emb.prepared.points
+        fields = {"input_index": emb.prepared.kept_index.astype(np.int32)}
+    else:
+        values = emb.attention[emb.prepared.input_to_kept]
+        xyz = emb.cloud.xyz
+        fields = {}
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    buf = io.BytesIO()
+    if fmt == "npy":
+        np.save(buf, values, allow_pickle=False)
+    else:
+        write_ply(buf, xyz, {"attention": values, **fields})
+    return buf.getvalue()
+
+
 async def _query(
     request: Request,
     pipeline: Pipeline,
@@ -124,7 +193,8 @@ async def _query(
     verify: VerifyMode | None,
     verify_top: int | None,
     where: Filters | None = None,
-) -> QueryAnswer:
+    att_format: AttentionFormat | None = None,
+) -> QueryAnswer | Response:
     settings = request.app.state.settings
     if top_k > settings.api.max_top_k:
         raise InvalidInput(f"top_k must be <= {settings.api.max_top_k}", field="top_k")
@@ -132,9 +202,17 @@ async def _query(
     verify_top = settings.verify.top if verify_top is None else verify_top
     if verify_top > settings.verify.max_top:
         raise InvalidInput(f"verify_top must be <= {settings.verify.max_top}", field="verify_top")
-    result = await run_cpu(
+    att_format = attention_format(request, att_format, attention)
+
+    def work(*args, **kwargs) -> tuple[QueryResult, bytes | None]:
+        result = pipeline.query(*args, **kwargs)
+        if att_format == "json":
+            return result, None
+        return result, attention_file(result.embedded, attention, att_format)  # in the worker
+
+    result, body = await run_cpu(
         request,
-        pipeline.query,
+        work,
         data,
         fmt or None,
         filename=filename,
@@ -150,18 +228,34 @@ async def _query(
     metrics = request.app.state.metrics
     metrics.observe_stages(result.timings_ms)
     metrics.queries.inc()
-    return _answer(result, attention, pipeline, near)
+    if body is None:
+        return _answer(result, attention, pipeline, near)
+    answer = _answer(result, "none", pipeline, near)
+    count = result.embedded.attention.shape[0]
+    if attention == "input":
+        count = result.embedded.prepared.input_to_kept.shape[0]
+    answer.attention = Attention(mode=attention, count=int(count), format=att_format)
+    header = base64.b64encode(answer.model_dump_json().encode("utf-8")).decode("ascii")
+    return Response(
+        body,
+        media_type="application/octet-stream",
+        headers={
+            ANSWER_HEADER: header,
+            "Content-Disposition": f'attachment; filename="attention.{att_format}"',
+        },
+    )
 
 
 def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
     """The query routes on ``router`` for the map ``MapName`` resolves (the default map under
     /v1/query, the path's map under /v1/maps/{map_name}/query)."""
+    map_404 = {404: MAP_404} if suffix else {}  # a map named in the path may not exist
 
     @router.post(
         "/query",
         operation_id="query" + suffix,
         response_model=QueryAnswer,
-        responses=_MULTIPART_ERRORS,
+        responses={**_MULTIPART_ERRORS, **map_404},
         dependencies=[ReadAuth],
         summary="Find the mapped places an uploaded point cloud resembles",
     )
@@ -198,7 +292,10 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
         ] = None,
         time_from: Annotated[str | None, Form(max_length=256)] = None,
         time_to: Annotated[str | None, Form(max_length=256)] = None,
-    ) -> QueryAnswer:
+        attention_format: Annotated[
+            AttentionFormat | None, Form(description=ATTENTION_FORMAT_HELP)
+        ] = None,
+    ) -> QueryAnswer | Response:
         """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
         data = await file.read()
         near = parse_near(northing, easting, radius_m)
@@ -216,13 +313,14 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
             verify,
             verify_top,
             where,
+            attention_format,
         )
 
     @router.post(
         "/query/raw",
         operation_id="query_raw" + suffix,
         response_model=QueryAnswer,
-        responses=_ERRORS,
+        responses={**_ERRORS, **map_404},
         dependencies=[ReadAuth],
         summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
         openapi_extra={
@@ -252,7 +350,10 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
         tag: Annotated[list[str] | None, Query()] = None,
         time_from: Annotated[str | None, Query(max_length=256)] = None,
         time_to: Annotated[str | None, Query(max_length=256)] = None,
-    ) -> QueryAnswer:
+        attention_format: Annotated[
+            AttentionFormat | None, Query(description=ATTENTION_FORMAT_HELP)
+        ] = None,
+    ) -> QueryAnswer | Response:
         """For clients that cannot send multipart."""
         data = await request.body()
         near = parse_near(northing, easting, radius_m)
@@ -270,6 +371,7 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
             verify,
             verify_top,
             where,
+            attention_format,
         )
 
 
