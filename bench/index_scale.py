@@ -3,14 +3,18 @@
 Random unit descriptors (D=256, seeded) at 1e3, 1e4, 1e5 (and 1e6 with ``--max 1000000``).
 Indexes are built as ``service.index.store.VectorStore`` builds them (inner product on unit
 vectors; HNSW M=32, efConstruction 200 up to 1e5 and ``--ef-construction-large`` above, to keep
-the 1e6 build within minutes on 2 cores), searched at efSearch 64 and 128. IVF-flat (not a
-service backend, for comparison): nlist = 4 sqrt(n), k-means on up to 40 nlist vectors, nprobe 8
-and 32. Latency: single-query searches, 1 faiss thread, 200 queries, p50. Recall@1 / recall@10:
+the 1e6 build within minutes on 2 cores), searched at efSearch 64 and 128. IVF-flat in plain
+faiss: nlist = 4 sqrt(n), k-means on up to 40 nlist vectors, nprobe 8 and 32; and the service's
+``ivf`` store (``VectorStore(kind="ivf")``: ``ivf_nlist(n)`` lists, grown in 8 ingests of
+doubling size so its lists are retrained as a live map's are, searched through ``search``, its
+normalisation and lock included). Latency: single-query searches, 1 faiss thread, 200 queries,
+p50. Recall@1 / recall@10:
 the index's top-k against exact flat top-k, for near-duplicate queries (database vectors + small
 noise, like a revisit) and for pure random queries (no true neighbour: the hard case). A
 benchmark: prints a table and a PNG of search cost vs map size, asserts nothing.
 
     .venv/bin/python -m bench.index_scale [--max 1000000] [--build-threads N] [--png PATH]
+        [--skip-hnsw]
 """
 
 from __future__ import annotations
@@ -107,8 +111,56 @@ def _sweep(
     return rows
 
 
+def _service_ivf(
+    n: int, db: np.ndarray, queries: dict, truth: dict, flat_lat: float, build_threads: int
+) -> list[dict]:
+    """The service's ivf VectorStore, grown in 8 ingests of doubling size, one row per nprobe."""
+    from service.index.store import VectorStore
+
+    rows = []
+    store = VectorStore(D, "ivf", threads=build_threads)
+    cuts = [0, *sorted({max(1, n >> k) for k in range(7, -1, -1)})]
+    t0 = time.perf_counter()
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        store.add(np.arange(a, b, dtype=np.int64), db[a:b])
+    build_s = time.perf_counter() - t0
+    faiss.omp_set_num_threads(1)
+    nbytes = len(faiss.serialize_index(store._index)) / n
+    for v in NPROBE:
+        store.ivf_nprobe = v
+        lat = latency_p50(_StoreAsIndex(store), queries["near"], 10)
+        rows.append(
+            dict(
+                n=n,
+                index=f"ivf service ({store.ivf_lists} lists, trained on {store.ivf_trained_on})",
+                param=f"nprobe {v}",
+                build_s=build_s,
+                bytes=nbytes,
+                p50_ms=lat,
+                speedup=flat_lat / lat,
+                **_recalls(_StoreAsIndex(store), truth, queries),
+            )
+        )
+    return rows
+
+
+class _StoreAsIndex:
+    """``search(q, k) -> (distances, ids)`` of a VectorStore, as the helpers above call it."""
+
+    def __init__(self, store) -> None:
+        self.store = store
+
+    def search(self, q: np.ndarray, k: int):
+        return self.store.search(q, k)
+
+
 def run(
-    n: int, rng: np.random.Generator, build_threads: int, efc_large: int, ef_search=EF_SEARCH
+    n: int,
+    rng: np.random.Generator,
+    build_threads: int,
+    efc_large: int,
+    ef_search=EF_SEARCH,
+    skip_hnsw: bool = False,
 ) -> list[dict]:
     """Every index at size n -> result rows."""
     db = unit(rng.standard_normal((n, D)))
@@ -142,16 +194,19 @@ def run(
     del flat
 
     ctx = dict(n=n, db=db, build_threads=build_threads, flat_lat=flat_lat, truth=truth)
-    efc = EF_CONSTRUCTION if n <= 100_000 else efc_large
-    hnsw = faiss.IndexHNSWFlat(D, M, faiss.METRIC_INNER_PRODUCT)
-    hnsw.hnsw.efConstruction = efc
-    rows += _sweep(hnsw, f"hnsw efC{efc}", "efSearch", ef_search, queries, **ctx)
-    del hnsw
+    if not skip_hnsw:
+        efc = EF_CONSTRUCTION if n <= 100_000 else efc_large
+        hnsw = faiss.IndexHNSWFlat(D, M, faiss.METRIC_INNER_PRODUCT)
+        hnsw.hnsw.efConstruction = efc
+        rows += _sweep(hnsw, f"hnsw efC{efc}", "efSearch", ef_search, queries, **ctx)
+        del hnsw
     if n >= 10_000:
         nlist = int(4 * np.sqrt(n))
         ivf = faiss.IndexIVFFlat(faiss.IndexFlatIP(D), D, nlist, faiss.METRIC_INNER_PRODUCT)
         sample = db[rng.permutation(n)[: min(n, 40 * nlist)]]
         rows += _sweep(ivf, f"ivf{nlist}", "nprobe", NPROBE, queries, **ctx, train=sample)
+        del ivf
+    rows += _service_ivf(n, db, queries, truth, flat_lat, build_threads)
     return rows  # fmt: skip
 
 
@@ -174,7 +229,7 @@ def plot(rows: list[dict], path: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2), dpi=110)
     series: dict[str, list[tuple[int, float]]] = {}
     for r in rows:
-        name = r["index"].split(" ")[0].rstrip("0123456789")  # ivf4000 -> ivf
+        name = r["index"].split(" (")[0].split(" efC")[0].rstrip("0123456789")  # ivf4000 -> ivf
         label = name if r["param"] == "-" else f"{name}, {r['param']}"
         series.setdefault(label, []).append((r["n"], r["p50_ms"]))
     for label, pts in series.items():
@@ -203,6 +258,7 @@ def main() -> None:
     ap.add_argument("--ef-search", type=int, nargs="+", default=list(EF_SEARCH))
     ap.add_argument("--png", type=Path, default=PNG)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--skip-hnsw", action="store_true", help="no HNSW rows (its build is slow)")
     args = ap.parse_args()
 
     rng = np.random.default_rng(args.seed)
@@ -223,7 +279,9 @@ def main() -> None:
     rows: list[dict] = []
     n = args.min
     while n <= args.max:
-        for row in run(n, rng, args.build_threads, args.ef_construction_large, args.ef_search):
+        for row in run(
+            n, rng, args.build_threads, args.ef_construction_large, args.ef_search, args.skip_hnsw
+        ):
             print(fmt_row(row), flush=True)
             rows.append(row)
         n *= 10

@@ -47,6 +47,7 @@ def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True
         threads=s.threads,
         hnsw_m=s.hnsw_m,
         ef_search=s.ef_search,
+        ivf_nprobe=s.ivf_nprobe,
     )
     if open:
         index.open()

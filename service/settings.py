@@ -79,9 +79,12 @@ NULLABLE_PREPROCESS = frozenset(
 
 class IndexSettings(BaseModel):
     data_dir: Path = Field(Path("data/service"), description="SQLite catalog + faiss checkpoint.")
-    kind: Literal["flat", "hnsw"] = "flat"
+    kind: Literal["flat", "hnsw", "ivf"] = "flat"
     hnsw_m: int = Field(32, ge=4, le=128)
     ef_search: int = Field(128, ge=1)
+    ivf_nprobe: int = Field(
+        32, ge=1, le=1 << 20, description="ivf: inverted lists searched (of about 4 sqrt(n))."
+    )
     threads: int = Field(1, ge=1, le=256, description="faiss OpenMP threads (explicit).")
     checkpoint_every: int = Field(1000, ge=1, description="Changes between index checkpoints.")
     store_clouds: bool = Field(True, description="Keep prepared clouds so `pcan reindex` works.")

@@ -54,6 +54,7 @@ class MapIndex:
         hnsw_m: int = 32,
         ef_search: int = 128,
         ef_construction: int = 200,
+        ivf_nprobe: int = 32,
         tombstone_fraction: float = 0.2,
     ) -> None:
         if not model_sha:
@@ -68,6 +69,7 @@ class MapIndex:
             "hnsw_m": hnsw_m,
             "ef_search": ef_search,
             "ef_construction": ef_construction,
+            "ivf_nprobe": ivf_nprobe,
             "threads": threads,
             "tombstone_fraction": tombstone_fraction,
         }
@@ -507,6 +509,7 @@ class MapIndex:
             "applied_generation": self._applied_gen,
             "checkpoint_generation": self._checkpoint_gen,
             "tombstones": store.n_tombstones if store is not None else 0,
+            "ivf_lists": store.ivf_lists if store is not None else None,
             "model_sha": self.model_sha,
             "model_shas": catalog.model_shas(),
             "open": store is not None,

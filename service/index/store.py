@@ -2,7 +2,11 @@
 
 ``flat`` is ``IndexIDMap2(IndexFlatIP)`` (exact, supports removal). ``hnsw`` is
 ``IndexIDMap2(IndexHNSWFlat)``: HNSW cannot remove ids, so removals become tombstones that searches
-filter out, and the graph is rebuilt without them once they exceed ``tombstone_fraction``.
+filter out, and the graph is rebuilt without them once they exceed ``tombstone_fraction``. ``ivf``
+is ``IndexIVFFlat`` (inner product, ids stored in the lists, a hash table from id to list entry
+for removal and reconstruction): ``ivf_nlist(n)`` lists, about 4 sqrt(n), trained by k-means on the
+live vectors at the first add and again whenever the map has grown ``IVF_RETRAIN_GROWTH`` times
+since (the new index is built beside the live one); a search probes ``ivf_nprobe`` lists.
 
 Thread safety: searches and saves hold a shared lock and run concurrently (faiss releases the GIL);
 in-place mutations hold the exclusive lock; a rebuild builds the new index off to the side and only
@@ -13,6 +17,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import secrets
 import stat
@@ -32,7 +37,11 @@ from service.errors import InvalidInput
 
 log = logging.getLogger(__name__)
 
-KINDS = ("flat", "hnsw")
+KINDS = ("flat", "hnsw", "ivf")
+IVF_LISTS_PER_SQRT = 4.0  # nlist = 4 sqrt(n): bench.index_scale, recall@1 1.000 at 1e6 (4000 lists)
+IVF_MIN_PER_LIST = 39  # faiss k-means wants at least this many training points per list
+IVF_RETRAIN_GROWTH = 2.0  # retrain once the map holds this many times the training set
+IVF_TRAIN_PER_LIST = 64  # k-means on at most this many sampled vectors per list
 _MAGIC = b"PCANVS\x00\x01"
 _PREFIX = struct.Struct("<8sQQI")  # magic, header length, payload length, payload crc32
 FORMAT_VERSION = 1
@@ -42,6 +51,11 @@ _MAX_DIM = 1 << 16
 _MAX_PARAM = 1 << 20  # hnsw_m, ef_search, ef_construction
 _MAX_INT64 = (1 << 63) - 1
 _CHUNK = 1 << 20
+
+
+def ivf_nlist(n: int) -> int:
+    """Inverted lists for a map of n vectors: 4 sqrt(n), at most n / 39, at least 1."""
+    return max(1, min(round(IVF_LISTS_PER_SQRT * math.sqrt(max(n, 0))), n // IVF_MIN_PER_LIST))
 
 
 class CheckpointError(Exception):
@@ -118,6 +132,7 @@ class VectorStore:
         hnsw_m: int = 32,
         ef_search: int = 128,
         ef_construction: int = 200,
+        ivf_nprobe: int = 32,
         threads: int = 1,
         tombstone_fraction: float = 0.2,
         exact_subset_max: int = 4096,
@@ -131,6 +146,9 @@ class VectorStore:
         self.hnsw_m = int(hnsw_m)
         self.ef_search = int(ef_search)
         self.ef_construction = int(ef_construction)
+        self.ivf_nprobe = int(ivf_nprobe)
+        if self.ivf_nprobe < 1:
+            raise ValueError("ivf_nprobe must be positive")
         self.threads = int(threads)
         self.tombstone_fraction = float(tombstone_fraction)
         self.exact_subset_max = int(exact_subset_max)
@@ -141,20 +159,61 @@ class VectorStore:
         self._index = self._new_index()
         self._tombstones: set[int] = set()
         self._ids_cache: NDArray[np.int64] | None = None
+        self.ivf_trained_on = 0  # ivf: how many vectors the lists were trained on (0: untrained)
 
-    def _new_index(self) -> faiss.Index:
+    def _new_index(self, train: NDArray[np.float32] | None = None) -> faiss.Index:
+        """An empty index of this store's kind; ivf lists trained on ``train`` (n, D)."""
         if self.kind == "flat":
             return faiss.IndexIDMap2(faiss.IndexFlatIP(self.dim))
+        if self.kind == "ivf":
+            return self._new_ivf(np.zeros((0, self.dim), np.float32) if train is None else train)
         hnsw = faiss.IndexHNSWFlat(self.dim, self.hnsw_m, faiss.METRIC_INNER_PRODUCT)
         hnsw.hnsw.efConstruction = self.ef_construction
         hnsw.hnsw.efSearch = self.ef_search
         return faiss.IndexIDMap2(hnsw)
+
+    def _new_ivf(self, train: NDArray[np.float32]) -> faiss.Index:
+        nlist = ivf_nlist(len(train))
+        quantizer = faiss.IndexFlatIP(self.dim)
+        ivf = faiss.IndexIVFFlat(quantizer, self.dim, nlist, faiss.METRIC_INNER_PRODUCT)
+        if nlist == 1:  # one list holds everything (small maps: exact); no k-means needed
+            quantizer.add(np.zeros((1, self.dim), np.float32))
+            ivf.is_trained = True
+        else:
+            ivf.cp.seed = 1234  # deterministic k-means (and sample) for the same vectors
+            ivf.cp.max_points_per_centroid = IVF_TRAIN_PER_LIST  # bounds a retrain at 1e6
+            ivf.train(train)
+        ivf.set_direct_map_type(faiss.DirectMap.Hashtable)  # removal and reconstruct by id
+        ivf.nprobe = min(self.ivf_nprobe, nlist)
+        return ivf
+
+    def _ivf_params(self, sel: faiss.IDSelector | None = None) -> faiss.SearchParametersIVF:
+        params = faiss.SearchParametersIVF()
+        params.nprobe = min(self.ivf_nprobe, int(self._index.nlist))
+        if sel is not None:
+            params.sel = sel
+            params.referenced = sel  # SWIG does not own sel: keep it alive with params
+        return params
+
+    def _ivf_needs_training(self, n_after: int) -> bool:
+        """Retrain at the first add, then when the map has grown enough to want more lists."""
+        if self.kind != "ivf":
+            return False
+        if self.ivf_trained_on == 0:
+            return True
+        grown = n_after >= IVF_RETRAIN_GROWTH * self.ivf_trained_on
+        return grown and ivf_nlist(n_after) > int(self._index.nlist)
 
     # --- properties -------------------------------------------------------------------------------
     @property
     def ntotal(self) -> int:
         """Number of live (searchable) vectors."""
         return int(self._index.ntotal) - len(self._tombstones)
+
+    @property
+    def ivf_lists(self) -> int | None:
+        """ivf: the number of inverted lists now (None for the other kinds)."""
+        return int(self._index.nlist) if self.kind == "ivf" else None
 
     @property
     def n_tombstones(self) -> int:
@@ -173,8 +232,7 @@ class VectorStore:
     def _all_ids(self) -> NDArray[np.int64]:
         """Every id stored in the faiss index (tombstoned too), ascending; call under a lock."""
         if self._ids_cache is None:
-            ids = faiss.vector_to_array(self._index.id_map).astype(np.int64, copy=False)
-            self._ids_cache = np.sort(ids)
+            self._ids_cache = np.sort(_index_ids(self._index))
         return self._ids_cache
 
     def reconstruct(self, int_ids: NDArray[np.int64]) -> NDArray[np.float32]:
@@ -202,14 +260,15 @@ class VectorStore:
         with self._mutate:
             if self._tombstones and not self._tombstones.isdisjoint(ids.tolist()):
                 self._rebuild_locked()  # a tombstoned id comes back: purge the old copy first
-            if self.kind == "hnsw" and len(ids) > max(1024, self._index.ntotal):
-                # a bulk add into HNSW is slow: build beside the live index, swap when done
+            retrain = self._ivf_needs_training(self.ntotal + len(ids))
+            if retrain or (self.kind == "hnsw" and len(ids) > max(1024, self._index.ntotal)):
+                # a bulk add into HNSW is slow, IVF lists are retrained on the grown map: build
+                # beside the live index (searches go on), swap when done
                 live_ids, live_vecs = self._live_vectors()
-                fresh = self._new_index()
-                fresh.add_with_ids(
-                    np.concatenate([live_vecs, vecs]), np.concatenate([live_ids, ids])
-                )
-                self._swap(fresh)
+                all_vecs = np.concatenate([live_vecs, vecs])
+                fresh = self._new_index(all_vecs)
+                fresh.add_with_ids(all_vecs, np.concatenate([live_ids, ids]))
+                self._swap(fresh, trained_on=len(all_vecs))
                 return
             with self._rw.write():
                 self._index.add_with_ids(vecs, ids)
@@ -221,9 +280,13 @@ class VectorStore:
         if not len(ids):
             return 0
         with self._mutate:
-            if self.kind == "flat":
+            if self.kind in ("flat", "ivf"):
+                # an IVF's id hash table removes by an explicit array of ids only
+                sel = (
+                    faiss.IDSelectorArray(ids) if self.kind == "ivf" else faiss.IDSelectorBatch(ids)
+                )
                 with self._rw.write():
-                    n = int(self._index.remove_ids(faiss.IDSelectorBatch(ids)))
+                    n = int(self._index.remove_ids(sel))
                     self._ids_cache = None
                 return n
             with self._rw.write():
@@ -235,13 +298,13 @@ class VectorStore:
             return len(new)
 
     def rebuild(self) -> None:
-        """Rebuild the index from its live vectors (drops HNSW tombstones)."""
+        """Rebuild the index from its live vectors (drops HNSW tombstones, retrains IVF lists)."""
         with self._mutate:
             self._rebuild_locked()
 
     def _rebuild_locked(self) -> None:
         live_ids, live_vecs = self._live_vectors()
-        fresh = self._new_index()
+        fresh = self._new_index(live_vecs)
         if len(live_ids):
             fresh.add_with_ids(live_vecs, live_ids)
         log.info(
@@ -250,7 +313,7 @@ class VectorStore:
             len(live_ids),
             len(self._tombstones),
         )
-        self._swap(fresh)
+        self._swap(fresh, trained_on=len(live_ids))
 
     def _live_vectors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
         with self._rw.read():
@@ -261,11 +324,13 @@ class VectorStore:
                 return ids.copy(), np.zeros((0, self.dim), dtype=np.float32)
             return ids.copy(), self._index.reconstruct_batch(ids)
 
-    def _swap(self, fresh: faiss.Index) -> None:
+    def _swap(self, fresh: faiss.Index, *, trained_on: int = 0) -> None:
         with self._rw.write():
             self._index = fresh
             self._tombstones = set()
             self._ids_cache = None
+            if self.kind == "ivf":
+                self.ivf_trained_on = trained_on
 
     def _prepare(self, vectors: NDArray[np.float32], *, n: int) -> NDArray[np.float32]:
         """Finite float32 (n, D) rows, copied and L2-normalised."""
@@ -300,8 +365,13 @@ class VectorStore:
         with self._rw.read():
             if subset is not None:
                 ip, ids = self._search_subset(q, k, _as_ids(subset))
+            elif self._index.ntotal == 0:  # an untrained IVF cannot search: nothing to find
+                ip = np.full((q.shape[0], k), -np.inf, np.float32)
+                ids = np.full((q.shape[0], k), -1, np.int64)
             elif self.kind == "hnsw":
                 ip, ids = self._index.search(q, k, params=self._hnsw_params(None))
+            elif self.kind == "ivf":
+                ip, ids = self._index.search(q, k, params=self._ivf_params())
             else:
                 ip, ids = self._index.search(q, k)
         dist = l2_from_ip(ip)
@@ -326,7 +396,7 @@ class VectorStore:
     def _search_subset(
         self, q: NDArray[np.float32], k: int, subset: NDArray[np.int64]
     ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
-        """Search restricted to ``subset`` ids; exact except for large subsets of an HNSW graph."""
+        """Search restricted to ``subset`` ids; exact except for large subsets of HNSW / IVF."""
         nq = q.shape[0]
         allowed = np.unique(subset)
         allowed = allowed[_sorted_contains(self._all_ids(), allowed)]
@@ -338,6 +408,10 @@ class VectorStore:
             if self.kind == "flat":
                 sel = faiss.IDSelectorBatch(allowed)
                 return self._index.search(q, k, params=faiss.SearchParameters(sel=sel))
+            if self.kind == "ivf":  # the probed lists, filtered
+                return self._index.search(
+                    q, k, params=self._ivf_params(faiss.IDSelectorBatch(allowed))
+                )
             return self._index.search(q, k, params=self._hnsw_params(allowed))
         # a small subset (the usual position prior): brute force over its vectors is exact and
         # cheaper than a filtered scan of the whole flat index or a filtered HNSW graph walk
@@ -365,6 +439,8 @@ class VectorStore:
                     "hnsw_m": self.hnsw_m,
                     "ef_search": self.ef_search,
                     "ef_construction": self.ef_construction,
+                    "ivf_nprobe": self.ivf_nprobe,
+                    "ivf_trained_on": self.ivf_trained_on,
                     "generation": int(generation),
                     "ntotal": self.ntotal,
                     "tombstones": sorted(self._tombstones),
@@ -436,29 +512,39 @@ class VectorStore:
             "hnsw_m": header["hnsw_m"],
             "ef_search": header["ef_search"],
             "ef_construction": header["ef_construction"],
+            "ivf_nprobe": header["ivf_nprobe"],
             **overrides,
         }
         store = cls(header["dim"], header["kind"], threads=threads, **params)
-        inner_type = faiss.IndexFlat if store.kind == "flat" else faiss.IndexHNSWFlat
-        inner = faiss.downcast_index(index.index) if isinstance(index, faiss.IndexIDMap2) else None
-        if (
-            not isinstance(inner, inner_type)
-            or inner.metric_type != faiss.METRIC_INNER_PRODUCT
-            or index.d != store.dim
-        ):
+        if store.kind == "ivf":
+            inner = index if isinstance(index, faiss.IndexIVFFlat) else None
+            if inner is not None and (
+                inner.direct_map.type != faiss.DirectMap.Hashtable or not inner.is_trained
+            ):
+                inner = None
+        else:
+            inner_type = faiss.IndexFlat if store.kind == "flat" else faiss.IndexHNSWFlat
+            inner = (
+                faiss.downcast_index(index.index) if isinstance(index, faiss.IndexIDMap2) else None
+            )
+            inner = inner if isinstance(inner, inner_type) else None
+        if inner is None or inner.metric_type != faiss.METRIC_INNER_PRODUCT or index.d != store.dim:
             raise CheckpointError(f"{path}: index does not match its header")
-        ids = np.sort(faiss.vector_to_array(index.id_map).astype(np.int64, copy=False))
+        ids = np.sort(_index_ids(index))
         tombstones = np.unique(np.asarray(header["tombstones"], dtype=np.int64))
         if (
             len(ids) != index.ntotal
             or (len(ids) > 1 and (ids[1:] == ids[:-1]).any())  # duplicate ids
-            or (store.kind == "flat" and len(tombstones))  # flat removes for real
+            or (store.kind != "hnsw" and len(tombstones))  # flat and ivf remove for real
             or not _sorted_contains(ids, tombstones).all()
             or index.ntotal - len(tombstones) != header["ntotal"]
         ):
             raise CheckpointError(f"{path}: index does not match its header")
         if store.kind == "hnsw":
             inner.hnsw.efSearch = store.ef_search
+        if store.kind == "ivf":
+            index.nprobe = min(store.ivf_nprobe, int(index.nlist))
+            store.ivf_trained_on = header["ivf_trained_on"]
         store._index = index
         store._ids_cache = ids
         store._tombstones = set(tombstones.tolist())
@@ -505,6 +591,11 @@ def _check_header(header: Any, path: Path) -> dict[str, Any]:
     out["dim"] = integer("dim", 1, _MAX_DIM)
     for name in ("hnsw_m", "ef_search", "ef_construction"):
         out[name] = integer(name, 1, _MAX_PARAM)
+    # written since the ivf kind; older checkpoints (flat / hnsw) lack them
+    out["ivf_nprobe"] = integer("ivf_nprobe", 1, _MAX_PARAM) if "ivf_nprobe" in header else 32
+    out["ivf_trained_on"] = (
+        integer("ivf_trained_on", 0, _MAX_INT64) if "ivf_trained_on" in header else 0
+    )
     out["generation"] = integer("generation", 0, _MAX_INT64)
     out["ntotal"] = integer("ntotal", 0, _MAX_INT64)
     tombstones = header.get("tombstones")
@@ -567,6 +658,19 @@ def _read_exact(f: BinaryIO, n: int) -> bytes:
     if len(data) != n:
         raise CheckpointError(f"truncated checkpoint (wanted {n} bytes, got {len(data)})")
     return data
+
+
+def _index_ids(index: faiss.Index) -> NDArray[np.int64]:
+    """Every id an index holds (any order): an IDMap2's map, or the ids in an IVF's lists."""
+    if isinstance(index, faiss.IndexIVF):
+        lists = index.invlists
+        parts = [np.zeros(0, np.int64)]
+        for i in range(index.nlist):
+            n = lists.list_size(i)
+            if n:
+                parts.append(faiss.rev_swig_ptr(lists.get_ids(i), n).astype(np.int64))
+        return np.concatenate(parts)
+    return faiss.vector_to_array(index.id_map).astype(np.int64, copy=False)
 
 
 def _sorted_contains(haystack: NDArray[np.int64], needles: NDArray[np.int64]) -> NDArray[np.bool_]:

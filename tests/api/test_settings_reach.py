@@ -60,6 +60,7 @@ def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
         "index.kind": ("hnsw", "hnsw"),
         "index.hnsw_m": ("12", 12),
         "index.ef_search": ("77", 77),
+        "index.ivf_nprobe": ("9", 9),
         "index.threads": ("2", 2),
         "index.checkpoint_every": ("123", 123),
         "index.store_clouds": ("false", False),
@@ -163,6 +164,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
         store = index._store
         got["index.data_dir"], got["index.kind"] = index.data_dir, store.kind
         got["index.hnsw_m"], got["index.ef_search"] = store.hnsw_m, store.ef_search
+        got["index.ivf_nprobe"] = store.ivf_nprobe
         got["index.threads"], got["index.checkpoint_every"] = store.threads, index.checkpoint_every
         got["api.max_points"] = pipeline.max_points
         adm = app.state.admission

@@ -33,12 +33,13 @@ import numpy as np
 from service.index.map_index import MapIndex
 
 data_dir, trial, dim, sha = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+kind = sys.argv[5]
 
 def desc(i):
     x = np.random.default_rng([trial, i]).normal(size=dim).astype(np.float32)
     return x / np.linalg.norm(x)
 
-idx = MapIndex(data_dir, model_sha=sha, dim=dim, checkpoint_every=7)
+idx = MapIndex(data_dir, model_sha=sha, dim=dim, kind=kind, checkpoint_every=7)
 idx.open()
 print("ready", flush=True)
 i = 0
@@ -66,7 +67,7 @@ def descriptor(trial: int, i: int) -> np.ndarray:
 
 
 def run_and_kill(
-    data_dir: Path, trial: int, rng: random.Random
+    data_dir: Path, trial: int, rng: random.Random, kind: str = "flat"
 ) -> tuple[list[str], set[str], set[str]]:
     """Start the child, kill -9 it after a random delay.
 
@@ -74,7 +75,7 @@ def run_and_kill(
     """
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(data_dir), str(trial), str(D), SHA],
+        [sys.executable, "-c", CHILD, str(data_dir), str(trial), str(D), SHA, kind],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -99,13 +100,13 @@ def run_and_kill(
     return acked, deleted, deleting - deleted
 
 
-def check_trials(tmp_path: Path, n_trials: int, seed: int) -> None:
+def check_trials(tmp_path: Path, n_trials: int, seed: int, kind: str = "flat") -> None:
     rng = random.Random(seed)
     data_dir = tmp_path / "data"
     surviving: dict[str, np.ndarray] = {}  # acknowledged and not acknowledged-deleted
     gone: set[str] = set()
     for trial in range(n_trials):
-        acked, deleted, in_flight = run_and_kill(data_dir, trial, rng)
+        acked, deleted, in_flight = run_and_kill(data_dir, trial, rng, kind)
         assert acked, "the child acknowledged nothing before the kill"
         for sid in acked:
             surviving[sid] = descriptor(trial, int(sid.split("-")[1]))
@@ -113,7 +114,7 @@ def check_trials(tmp_path: Path, n_trials: int, seed: int) -> None:
             surviving.pop(sid, None)
         gone |= deleted
 
-        idx = MapIndex(data_dir, model_sha=SHA, dim=D)
+        idx = MapIndex(data_dir, model_sha=SHA, dim=D, kind=kind)
         idx.open()
         log.info(
             "trial %d: %d acknowledged, %d deletes (%d in flight); reopened via %s, %d submaps",
@@ -147,10 +148,12 @@ def _abandon(idx: MapIndex) -> None:
     idx._store = None
 
 
-def test_kill9_loses_no_acknowledged_ingest(tmp_path: Path) -> None:
-    check_trials(tmp_path, n_trials=4, seed=1)
+@pytest.mark.parametrize("kind", ["flat", "ivf"])
+def test_kill9_loses_no_acknowledged_ingest(tmp_path: Path, kind: str) -> None:
+    check_trials(tmp_path, n_trials=4, seed=1, kind=kind)
 
 
 @pytest.mark.slow
-def test_kill9_many_trials(tmp_path: Path) -> None:
-    check_trials(tmp_path, n_trials=20, seed=2)
+@pytest.mark.parametrize("kind", ["flat", "hnsw", "ivf"])
+def test_kill9_many_trials(tmp_path: Path, kind: str) -> None:
+    check_trials(tmp_path, n_trials=20, seed=2, kind=kind)

@@ -11,6 +11,7 @@ import pytest
 
 from service.errors import InvalidInput, ModelMismatch, NotFound, NotReady
 from service.index.map_index import CHECKPOINT_FILE, MapIndex
+from service.index.store import ivf_nlist
 
 D = 32
 SHA = "a" * 64
@@ -322,6 +323,38 @@ def test_hnsw_index_round_trip(tmp_path: Path) -> None:
     idx.close()
     idx = open_index(tmp_path)  # kind changed to flat: the hnsw checkpoint is not used
     assert idx.opened_from == "rebuild"
+    assert_consistent(idx, data[10:])
+    idx.close()
+
+
+def test_ivf_index_round_trip(tmp_path: Path) -> None:
+    data = items(400)
+    kw = {"kind": "ivf", "ivf_nprobe": 4}
+    idx = open_index(tmp_path, **kw)
+    idx.add_many(data[:100])
+    for it in data[100:]:  # one ingest at a time: the lists are retrained as the map grows
+        idx.add(**it)
+    lists = idx.stats()["ivf_lists"]
+    assert lists == ivf_nlist(400) or lists > 1
+    for i in range(10):
+        idx.delete(f"s{i:04d}")
+    assert idx.stats()["tombstones"] == 0  # ivf removes for real
+    assert_consistent(idx, data[10:])
+    idx.close()
+    idx = open_index(tmp_path, **kw)
+    assert idx.opened_from == "checkpoint" and idx.stats()["ivf_lists"] == lists
+    assert idx._store.ivf_trained_on >= 200
+    assert_consistent(idx, data[10:])
+    abandon(idx)
+    idx = open_index(tmp_path, **kw)  # the checkpoint plus a replay of nothing
+    assert_consistent(idx, data[10:])
+    idx.close()
+    idx = open_index(tmp_path)  # kind changed to flat: the ivf checkpoint is not used
+    assert idx.opened_from == "rebuild"
+    assert_consistent(idx, data[10:])
+    idx.close()
+    idx = open_index(tmp_path, **kw)  # and back: rebuilt from SQLite, trained on all of it
+    assert idx.opened_from == "rebuild" and idx._store.ivf_trained_on == 390
     assert_consistent(idx, data[10:])
     idx.close()
 

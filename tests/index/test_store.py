@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 
 from service.errors import InvalidInput
-from service.index.store import CheckpointError, VectorStore
+from service.index.store import CheckpointError, VectorStore, ivf_nlist
 
 log = logging.getLogger(__name__)
 
 D = 32
 FAST_HNSW = {"hnsw_m": 16, "ef_construction": 40, "ef_search": 64}
+KINDS = ["flat", "hnsw", "ivf"]
 
 
 def make(kind: str, **kwargs: object) -> VectorStore:
@@ -63,7 +64,7 @@ def test_flat_matches_brute_force(data) -> None:
     np.testing.assert_array_equal(np.sort(ids), store.ids())
 
 
-@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_k_larger_than_ntotal_and_empty(kind: str) -> None:
     rng = np.random.default_rng(1)
     store = make(kind)
@@ -76,7 +77,7 @@ def test_k_larger_than_ntotal_and_empty(kind: str) -> None:
     assert np.isfinite(dist[:, :2]).all()
 
 
-@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_remove(kind: str, data) -> None:
     ids, base, q = data
     store = make(kind, tombstone_fraction=0.5)
@@ -126,7 +127,8 @@ def test_hnsw_recall_and_tombstone_rebuild(data) -> None:
 
 
 @pytest.mark.parametrize(
-    ("kind", "subset_size"), [("flat", 300), ("flat", 1500), ("hnsw", 300), ("hnsw", 1500)]
+    ("kind", "subset_size"),
+    [(kind, size) for kind in KINDS for size in (300, 1500)],
 )
 def test_subset_search_matches_brute_force_on_subset(kind: str, subset_size: int, data) -> None:
     ids, base, q = data
@@ -140,9 +142,9 @@ def test_subset_search_matches_brute_force_on_subset(kind: str, subset_size: int
     if kind == "flat" or subset_size <= 1000:  # exact paths (flat: brute force or filtered scan)
         np.testing.assert_array_equal(got, ref_i)
         np.testing.assert_allclose(dist, ref_d, atol=1e-3)
-    else:  # filtered HNSW graph search
+    else:  # filtered HNSW graph search, filtered IVF lists
         recall = np.mean([len(set(a) & set(b)) / 10 for a, b in zip(got, ref_i, strict=True)])
-        log.info("HNSW filtered-search recall@10 over a %d subset: %.3f", subset_size, recall)
+        log.info("%s filtered-search recall@10 over a %d subset: %.3f", kind, subset_size, recall)
         assert recall >= 0.8
     assert np.isin(got, ids[pick]).all()
     dist, got = store.search(q[:2], 5, subset=ids[pick[:3]])
@@ -151,7 +153,7 @@ def test_subset_search_matches_brute_force_on_subset(kind: str, subset_size: int
     assert (got == -1).all()
 
 
-@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_save_load_round_trip(kind: str, tmp_path: Path, data) -> None:
     ids, base, q = data
     store = make(kind, tombstone_fraction=0.5)
@@ -208,11 +210,13 @@ def test_invalid_inputs() -> None:
     with pytest.raises(InvalidInput):
         store.search(np.ones((1, D - 1), np.float32), 1)
     with pytest.raises(ValueError):
-        VectorStore(D, "ivf")
+        VectorStore(D, "pq")
+    with pytest.raises(ValueError):
+        VectorStore(D, "ivf", ivf_nprobe=0)
     assert store.ntotal == 0
 
 
-@pytest.mark.parametrize("kind", ["flat", "hnsw"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_concurrent_search_during_mutations(kind: str, data) -> None:
     ids, base, q = data
     store = make(kind, tombstone_fraction=0.1)
@@ -241,3 +245,39 @@ def test_concurrent_search_during_mutations(kind: str, data) -> None:
             t.join()
     assert not errors
     assert store.ntotal == 2000 - 20 * 25
+
+
+def test_ivf_lists_grow_with_the_map_and_find_revisits(data) -> None:
+    ids, base, q = data
+    store = VectorStore(D, "ivf", ivf_nprobe=8)
+    store.add(ids[:50], base[:50])  # a small map: one list, so the search is exact
+    assert store.ivf_lists == 1 == ivf_nlist(50)
+    _, got = store.search(q, 10)
+    np.testing.assert_array_equal(got, brute(base[:50], ids[:50], q, 10)[1])
+    lists = [store.ivf_lists]
+    for start in range(50, 2000, 50):  # grows one ingest at a time: retrained when 2x larger
+        store.add(ids[start : start + 50], base[start : start + 50])
+        lists.append(store.ivf_lists)
+    assert lists == sorted(lists) and lists[-1] > 1 and len(set(lists)) >= 3
+    assert store.ivf_trained_on >= 1000 and store.ivf_lists <= ivf_nlist(2000)
+    rng = np.random.default_rng(5)
+    noisy = base[:200] + 0.02 * rng.normal(size=(200, D)).astype(np.float32)
+    _, top1 = store.search(noisy, 1)
+    recall1 = float(np.mean(top1[:, 0] == ids[:200]))
+    log.info("IVF %d lists, nprobe 8: recall@1 (near-duplicates) %.3f", store.ivf_lists, recall1)
+    assert recall1 >= 0.98
+    store.rebuild()  # retrained on every live vector
+    assert store.ivf_lists == ivf_nlist(2000) and store.ivf_trained_on == 2000
+    # the same vectors in the same order give the same lists (seeded k-means); a rebuild
+    # trains on the live vectors in id order
+    again = VectorStore(D, "ivf", ivf_nprobe=8)
+    order = np.argsort(ids)
+    again.add(ids[order], base[order])
+    for a, b in zip(again.search(q, 5), store.search(q, 5), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(store.reconstruct(ids[:3]), base[:3], atol=1e-6)
+
+
+def test_ivf_nlist_scale() -> None:
+    assert [ivf_nlist(n) for n in (0, 1, 77, 78, 10_000)] == [1, 1, 1, 2, 256]
+    assert ivf_nlist(100_000) == 1265 and ivf_nlist(1_000_000) == 4000

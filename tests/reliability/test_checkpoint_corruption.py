@@ -90,7 +90,12 @@ BYTE_CASES: dict[str, Callable[[bytes], bytes]] = {
     "dim is a string": lambda raw: with_header(raw, _setting("dim", str(D))),
     "generation is true": lambda raw: with_header(raw, _setting("generation", True)),
     "extra is a list": lambda raw: with_header(raw, _setting("extra", [1])),
-    "unknown kind": lambda raw: with_header(raw, _setting("kind", "ivf")),
+    "unknown kind": lambda raw: with_header(raw, _setting("kind", "pq")),
+    "ivf_nprobe is 0": lambda raw: with_header(raw, _setting("ivf_nprobe", 0)),
+    "ivf_trained_on is negative": lambda raw: with_header(raw, _setting("ivf_trained_on", -1)),
+    "kind of another payload": lambda raw: with_header(
+        raw, lambda h: {**h, "kind": "flat" if h["kind"] != "flat" else "ivf"}
+    ),
     "tombstone not in the index": lambda raw: with_header(
         raw,
         lambda h: {**h, "tombstones": [10**9], "ntotal": h["ntotal"] + len(h["tombstones"]) - 1},
@@ -166,7 +171,7 @@ def search_answers(idx: MapIndex) -> list[list[tuple[str, float]]]:
     return [[(rec.id, round(d, 4)) for rec, d in row] for row in idx.search(queries, 5)]
 
 
-@pytest.fixture(scope="module", params=["flat", "hnsw"])
+@pytest.fixture(scope="module", params=["flat", "hnsw", "ivf"])
 def good_map(request, tmp_path_factory) -> tuple[str, Path, list]:
     """(kind, a data dir with a good checkpoint, search answers of a fresh rebuild)."""
     kind = request.param
