@@ -7,12 +7,16 @@ from typing import Annotated, NoReturn
 
 import typer
 
-FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; inferred from the name/header if omitted."
+FORMAT_HELP = (
+    "ply, pcd, las, laz, npy, kitti-bin, pnv-bin or xyz32-bin; inferred from the name/header "
+    "if omitted (a .bin outside velodyne/ or pointcloud_*/ needs it)."
+)
 MAX_POINTS_HELP = "Refuse clouds with more points than this."
-TO_HELP = "Output format; inferred from the output name (.ply, .npy) if omitted."
+TO_HELP = "Output format; inferred from the output name (.ply, .pcd, .las, .laz, .npy) if omitted."
 
 cloud_app = typer.Typer(
-    help="Inspect and convert point-cloud files (PLY, KITTI/PointNetVLAD/DH3D .bin, .npy).",
+    help="Inspect and convert point-cloud files (PLY, PCD, LAS/LAZ, KITTI/PointNetVLAD/DH3D .bin, "
+    ".npy).",
     no_args_is_help=True,
 )
 
@@ -66,20 +70,30 @@ def convert(
     from_fmt: Annotated[str | None, typer.Option("--from", help=f"Input: {FORMAT_HELP}")] = None,
     to_fmt: Annotated[str | None, typer.Option("--to", help=TO_HELP)] = None,
     ascii: Annotated[
-        bool, typer.Option("--ascii", help="Write ascii PLY (default binary).")
+        bool, typer.Option("--ascii", help="Write ascii PLY or PCD (default binary).")
+    ] = False,
+    compressed: Annotated[
+        bool, typer.Option("--compressed", help="Write PCD binary_compressed (LZF).")
     ] = False,
     max_points: Annotated[int, typer.Option("--max-points", help=MAX_POINTS_HELP)] = 2_000_000,
 ) -> None:
-    """Convert a point cloud between formats, keeping the per-point fields the target can hold."""
+    """Convert a point cloud between formats, keeping the per-point fields the target can hold
+    (a warning names the ones it cannot)."""
     from service.errors import PcanError
     from service.pointcloud.formats import infer_format, read_path, write_cloud
 
     try:
         target = to_fmt if to_fmt is not None else infer_format(b"", str(dst))
         cloud = read_path(src, from_fmt, max_points=max_points)
-        write_cloud(dst, cloud.xyz, target, fields=cloud.fields, ascii=ascii)
+        dropped = write_cloud(
+            dst, cloud.xyz, target, fields=cloud.fields, ascii=ascii, compressed=compressed
+        )
     except PcanError as exc:
         _fail(f"{exc.title}: {exc.detail}")
     except OSError as exc:
         _fail(f"{exc.filename or src}: {exc.strerror or exc}")
+    if dropped:
+        typer.echo(
+            f"warning: {target} cannot hold the fields {', '.join(dropped)}; dropped", err=True
+        )
     typer.echo(f"wrote {dst} ({target}, {cloud.n_points} points)")

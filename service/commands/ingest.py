@@ -1,89 +1,79 @@
-"""`pcan ingest FOLDER --url ...`: load a run folder into a running service over its HTTP API.
+"""`pcan ingest SOURCE --url ...`: load scans or submaps into a running service over its HTTP API.
 
-Ids are deterministic (``RUN_TIMESTAMP`` or ``RUN_INDEX``), so an interrupted ingest resumes by
-running the same command again: submaps already stored answer 409 and count as done, and a
-state file next to the CSV skips them without a request.
+Sources (``service/sources.py``): a KITTI odometry sequence folder (positions from its poses), a
+PointNetVLAD run folder or locations CSV, a plain folder of scans with a positions CSV, or a ROS
+bag / MCAP file of PointCloud2 messages (positions from a pose topic or a CSV). Every
+row is uploaded with its format (inferred from the source unless ``--format`` is given) through
+``service.client.PcanClient``.
+
+Ids are deterministic (``RUN_KEY``), so an interrupted ingest resumes by running the same
+command again: submaps already stored answer 409 and count as done, and a state file under
+``~/.cache/pcan`` skips them without a request.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
-import re
-import time
-from dataclasses import dataclass
+from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 
 from service.errors import PcanError
-from service.layout import read_run
-
-_SAFE = re.compile(r"[^A-Za-z0-9._:-]")
-
-
-@dataclass
-class Row:
-    """One submap to ingest."""
-
-    id: str
-    path: Path
-    northing: float | None
-    easting: float | None
-    run: str | None
-    timestamp: str | None
-    format: str | None = None  # the layout's own format, when it has one
 
 
 def find_rows(folder: Path, *, run: str | None = None, split: str = "eval"):
-    """(csv_path, [Row]) of a run folder or CSV (``service.layout.read_run``); ids RUN_KEY."""
-    table = read_run(folder, split=split)
-    if table.missing:
-        raise FileNotFoundError(
-            f"{len(table.missing)} cloud files listed in {table.csv} are missing, "
-            f"e.g. {table.missing[0].file}"
-        )
-    csv_path = Path(table.csv)
-    rows = []
-    for r in table.rows:
-        run_name = run or r.run or csv_path.parent.name
-        rows.append(
-            Row(
-                id=_SAFE.sub("-", f"{run_name}_{r.key}")[:128],
-                path=Path(r.file),
-                northing=r.northing,
-                easting=r.easting,
-                run=run_name,
-                timestamp=r.timestamp,
-                format=r.format,
-            )
-        )
-    return csv_path, rows
+    """(positions file, [SourceRow]) of a source (``service.sources.open_source``)."""
+    from service.sources import open_source
+
+    source = open_source(folder, run=run, split=split)
+    return source.positions, source.rows
 
 
-def _state_path(csv_path: Path, url: str) -> Path:
-    import hashlib
-
-    tag = hashlib.sha1(f"{csv_path.resolve()}|{url}".encode()).hexdigest()[:10]
-    return Path.home() / ".cache" / "pcan" / f"ingest-{tag}.json"
+def _state_path(positions: Path, url: str, run: str | None, stride: int, every_m) -> Path:
+    tag = f"{positions.resolve()}|{url}|{run}|{stride}|{every_m}"
+    return (
+        Path.home()
+        / ".cache"
+        / "pcan"
+        / f"ingest-{hashlib.sha1(tag.encode()).hexdigest()[:10]}.json"
+    )
 
 
 def register(app: typer.Typer) -> None:
     @app.command("ingest")
     def ingest(
         folder: Path = typer.Argument(
-            ..., help="A run folder (PointNetVLAD layout) or a CSV file."
+            ...,
+            help="A KITTI sequence folder (velodyne/ + poses), a PointNetVLAD run folder or CSV, "
+            "a folder of scans with one positions CSV, or a ROS bag (.bag, ROS 2 bag folder, "
+            ".mcap).",
         ),
         url: str = typer.Option("http://127.0.0.1:8000", help="Base URL of the service."),
         key: str = typer.Option(
             None, envvar="PCAN_API_KEY", help="Write API key (or $PCAN_API_KEY)."
         ),
         run: str = typer.Option(
-            None, help="Run name (default: the folder name or the CSV's run column)."
+            None, help="Run name (default: kitti-<sequence>, the folder name or the CSV's run)."
         ),
         split: str = typer.Option(
             "eval", help="PointNetVLAD split: eval (pointcloud_20m) or train."
         ),
-        fmt: str = typer.Option(None, "--format", help="Cloud format (default: from the files)."),
+        fmt: str = typer.Option(
+            None, "--format", help="Cloud format of every file (default: inferred per file)."
+        ),
+        stride: int = typer.Option(1, help="Keep every Nth scan."),
+        every_m: float = typer.Option(
+            None, "--every-m", help="Keep a scan once it is this many metres from the last kept."
+        ),
+        topic: str = typer.Option(None, help="ROS bag: the PointCloud2 topic (if several)."),
+        pose_topic: str = typer.Option(
+            None, help="ROS bag: the pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry)."
+        ),
+        positions: Path = typer.Option(
+            None, help="ROS bag: positions CSV (timestamp in ns or s, northing/easting or y/x)."
+        ),
         prepared: bool = typer.Option(
             None, help="Files are prepared 4096-point submaps (default: detect)."
         ),
@@ -94,80 +84,76 @@ def register(app: typer.Typer) -> None:
         retries: int = typer.Option(5, help="Retries per submap on connection errors / 503."),
         timeout: float = typer.Option(60.0, help="Seconds per request."),
     ) -> None:
-        """Ingest every submap of a run, with a progress bar; re-run the same command to resume."""
+        """Ingest every scan of a source, with a progress bar; re-run the same command to resume."""
         import logging
 
-        import httpx
         from tqdm import tqdm
 
-        logging.getLogger("httpx").setLevel(logging.WARNING)
+        from service.client import PcanClient, PcanClientError
+        from service.sources import open_source
 
+        logging.getLogger("httpx").setLevel(logging.WARNING)
         try:
-            csv_path, rows = find_rows(folder, run=run, split=split)
-        except (FileNotFoundError, ValueError, PcanError) as exc:
-            typer.echo(f"error: {exc}", err=True)
+            source = open_source(
+                folder, run=run, split=split, fmt=fmt, stride=stride, every_m=every_m,
+                topic=topic, pose_topic=pose_topic, positions=positions,
+            )  # fmt: skip
+        except (OSError, ValueError, PcanError) as exc:
+            typer.echo(f"error: {getattr(exc, 'detail', exc)}", err=True)
             raise typer.Exit(2) from None
-        if limit is not None:
-            rows = rows[:limit]
-        state_file = _state_path(csv_path, url)
+        rows = source.rows[:limit] if limit is not None else source.rows
+        state_file = _state_path(source.positions, url, run, stride, every_m)
         done: set[str] = set()
         if state_file.is_file() and not upsert:
             done = set(json.loads(state_file.read_text()))
-        headers = {"X-API-Key": key} if key else {}
         counts = {"stored": 0, "skipped": 0, "failed": 0}
         failures: list[str] = []
-        with httpx.Client(base_url=url, headers=headers, timeout=timeout) as client:
-            bar = tqdm(rows, desc=f"ingest {csv_path.parent.name}", unit="submap")
+        client = PcanClient(url, key=key, timeout=timeout, retries=retries)
+        with client, _closing(source):
+            bar = tqdm(
+                rows, desc=f"ingest {source.kind} {source.positions.parent.name}", unit="scan"
+            )
             for row in bar:
                 if row.id in done:
                     counts["skipped"] += 1
                     continue
-                form = {
-                    k: str(v)
-                    for k, v in {
-                        "northing": row.northing,
-                        "easting": row.easting,
-                        "run": row.run,
-                        "timestamp": row.timestamp,
-                        "format": fmt or row.format,
-                        "prepared": None if prepared is None else str(prepared).lower(),
-                    }.items()
-                    if v is not None
-                }
-                data = row.path.read_bytes()
-                for attempt in range(retries + 1):
-                    try:
-                        files = {"file": (row.path.name, data, "application/octet-stream")}
-                        if upsert:
-                            r = client.put(f"/v1/submaps/{row.id}", data=form, files=files)
-                        else:
-                            r = client.post("/v1/submaps", data={**form, "id": row.id}, files=files)
-                    except httpx.TransportError:
-                        r = None
-                    if r is not None and r.status_code != 503:
-                        break
-                    time.sleep(min(2**attempt * 0.5, 10))
-                if r is None or r.status_code == 503:
-                    typer.echo(
-                        f"\nerror: the service at {url} is unreachable; re-run to resume", err=True
+                try:
+                    name = row.path.name if row.read is None else f"{row.id}.{row.format}"
+                    client.ingest(
+                        (name, row.data()),
+                        id=row.id,
+                        format=row.format,
+                        northing=row.northing,
+                        easting=row.easting,
+                        run=row.run,
+                        timestamp=row.timestamp,
+                        prepared=prepared,
+                        upsert=upsert,
                     )
-                    raise typer.Exit(3)
-                if r.status_code in (200, 201):
                     counts["stored"] += 1
                     done.add(row.id)
-                elif r.status_code == 409:
-                    counts["skipped"] += 1
-                    done.add(row.id)
-                elif r.status_code in (401, 403):
-                    typer.echo(f"\nerror: {r.status_code} {r.json().get('detail')}", err=True)
-                    raise typer.Exit(2)
-                else:
+                except PcanClientError as exc:
+                    if exc.status == 409:
+                        counts["skipped"] += 1
+                        done.add(row.id)
+                    elif exc.status is None or exc.status in (429, 503):
+                        _save_state(state_file, done)
+                        typer.echo(
+                            f"\nerror: the service at {url} is unreachable or overloaded "
+                            f"({exc.detail}); re-run to resume",
+                            err=True,
+                        )
+                        raise typer.Exit(3) from None
+                    elif exc.status in (401, 403):
+                        typer.echo(f"\nerror: {exc.status} {exc.detail}", err=True)
+                        raise typer.Exit(2) from None
+                    else:
+                        counts["failed"] += 1
+                        failures.append(f"{row.id}: {exc.status} {exc.detail}")
+                except (OSError, PcanError) as exc:
                     counts["failed"] += 1
-                    try:
-                        detail = r.json().get("detail")
-                    except ValueError:
-                        detail = r.text[:200]
-                    failures.append(f"{row.id}: {r.status_code} {detail}")
+                    why = getattr(exc, "detail", None) or getattr(exc, "strerror", None) or exc
+                    failures.append(f"{row.id}: {row.path}: {why}")
                 bar.set_postfix(counts)
                 if len(done) % 20 == 0:
                     _save_state(state_file, done)
@@ -178,6 +164,15 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"  {line}")
         if counts["failed"]:
             raise typer.Exit(1)
+
+
+@contextmanager
+def _closing(source):
+    """Close a source's open files (a bag reader) at the end."""
+    try:
+        yield source
+    finally:
+        source.close()
 
 
 def _save_state(path: Path, done: set[str]) -> None:

@@ -11,31 +11,52 @@ Formats (explicit names, see ``FORMAT_NAMES``):
 - ``xyz32-bin``: DH3D / Oxford-style ``.bin``, little-endian float32 x, y, z (12 bytes/point).
 - ``npy``: NumPy ``.npy`` (v1/v2), float32 or float64, shape (M, 3) or (M, 4); column 4 is
   ``intensity``. Never unpickled: object and structured dtypes are refused.
+- ``pcd``: PCL's PCD v0.7 (``pypcd4``), ``DATA ascii``, ``binary`` or ``binary_compressed``.
+  Needs scalar x, y, z; every other field with COUNT 1 becomes a per-point field (PCL's ``_``
+  padding and COUNT > 1 fields such as descriptors are skipped). NaN points (PCL's organised
+  clouds mark missing returns so) are refused like NaN anywhere: drop them before uploading.
+  Written binary by default, ascii or binary_compressed optional (binary when LZF cannot shrink
+  the data), every field with its dtype.
+- ``las`` / ``laz``: ASPRS LAS 1.0-1.4, LAZ through ``laspy`` with the ``lazrs`` backend (either
+  name reads both). Fields: ``intensity`` always, every extra-bytes dimension, and the other
+  standard dimensions (classification, gps_time, return_number, ...) unless zero for every point.
+  Written as LAS 1.4 point format 6 (``laz``: compressed). A field named like a standard dimension
+  goes there when its values fit it exactly (an integer ``intensity`` within uint16); otherwise,
+  and for every other field, it is an extra-bytes dimension of its own dtype (a float
+  ``intensity`` becomes ``pcan_intensity``, read back as ``intensity``). Names over 32 characters
+  cannot be stored. Coordinates are scaled int32: see ``las_grid`` for the exact bound.
 
 Format inference (only when the caller gives no format), first rule that applies:
 
-1. Magic bytes: ``ply\\n`` (or ``ply\\r\\n``) -> ``ply``; ``\\x93NUMPY`` -> ``npy``.
-2. Extension: ``.ply`` -> ``ply``; ``.npy`` -> ``npy``.
+1. Magic bytes: ``ply\\n`` (or ``ply\\r\\n``) -> ``ply``; ``\\x93NUMPY`` -> ``npy``; ``LASF`` ->
+   ``las`` (``laz`` when the point format says compressed); ``# .PCD`` or ``VERSION`` -> ``pcd``.
+2. Extension: ``.ply``, ``.npy``, ``.pcd``, ``.las``, ``.laz``.
 3. ``.bin`` with a path hint: a directory named ``velodyne`` (KITTI layout) -> ``kitti-bin``; a
    directory whose name starts with ``pointcloud_`` (PointNetVLAD ``benchmark_datasets`` layout,
    e.g. ``oxford/<run>/pointcloud_20m/``) -> ``pnv-bin``.
 4. Any other ``.bin`` raises ``AmbiguousFormat``: the three layouts have no header, and byte counts
    overlap (every multiple of 24 is one of 12; a 4096 x 3 float64 submap is 98304 bytes, also a
    multiple of 16). Even when the byte count fits only one layout the format is NOT guessed, so a
-   client never depends on a scan's size; the error names the layouts that fit.
-5. Anything else raises ``UnsupportedFormat`` listing the accepted names.
+   client never depends on a scan's size; the error names the layouts that fit and, when only one
+   does, the exact ``format=`` to send.
+5. Anything else raises ``UnsupportedFormat``: "unsupported format X; supported: ...".
 
-Limits: a header's claimed element counts are checked against the bytes present before anything
-is allocated (``CorruptFile``), then the point count against ``max_points`` (``TooManyPoints``).
+Limits: a header's claimed counts are checked against the bytes present before anything is
+allocated (``CorruptFile``), then the point count against ``max_points`` (``TooManyPoints``).
+Compressed bodies (PCD binary_compressed, LAZ) are bounded before decompressing: LZF cannot expand
+more than ``LZF_MAX_RATIO`` times, and a decoded point holds at most ``MAX_DECODED_POINT_BYTES``.
 """
 
 from __future__ import annotations
 
 import io
 import logging
+import math
 import os
 import re
+import struct
 import tokenize
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -51,6 +72,7 @@ from service.errors import (
     EmptyCloud,
     InvalidInput,
     NonFiniteValues,
+    PcanError,
     TooManyPoints,
     UnsupportedFormat,
 )
@@ -65,6 +87,14 @@ MAX_PLY_HEADER_BYTES = 64 * 1024
 SLOW_PLY_ROWS_PER_POINT = 4  # ascii / list-before-vertex PLY: rows of all elements per point
 MAX_PLY_LIST_ROWS_BEFORE_VERTEX = 1024
 MAX_BYTES_PER_POINT = 1024  # read_path refuses larger files before reading (ascii PLY is ~60-300)
+LAS_MAGIC = b"LASF"
+PCD_MAGICS = (b"# .PCD", b"VERSION")
+MAX_PCD_HEADER_BYTES = 64 * 1024
+MAX_PCD_FIELDS = 256  # FIELDS entries of one PCD header
+MAX_DECODED_POINT_BYTES = 1024  # record size of a compressed PCD / LAZ point we decompress
+LZF_MAX_RATIO = 90  # LZF expands at most ~88x (a 264-byte back-reference in 3 bytes)
+LAS_MAX_NAME = 32  # bytes of a LAS extra-bytes dimension name
+LAS_PREFIX = "pcan_"  # extra-bytes name of a field that does not fit its standard dimension
 
 # PLY scalar type names (both spellings) -> numpy type codes without byte order.
 _PLY_TYPES: dict[str, str] = {
@@ -104,7 +134,8 @@ class Cloud:
 
 
 Reader = Callable[[memoryview, int], Cloud]
-Writer = Callable[[IO[bytes], NDArray[np.float32], dict[str, NDArray[Any]], bool], None]
+# (stream, xyz, fields it can hold, encoding: "binary" | "ascii" | "binary_compressed")
+Writer = Callable[[IO[bytes], NDArray[np.float32], dict[str, NDArray[Any]], str], None]
 
 
 @dataclass(frozen=True)
@@ -158,9 +189,14 @@ def infer_format(data: bytes, filename: str | None) -> str:
         return "ply"
     if head.startswith(NPY_MAGIC):
         return "npy"
+    if head.startswith(LAS_MAGIC):
+        return "laz" if len(data) > 104 and data[104] & 0xC0 else "las"
+    if head.startswith(PCD_MAGICS):
+        return "pcd"
     if filename is None:
         raise UnsupportedFormat(
-            f"cannot infer the format without a file name; pass one of {_names()}", field="format"
+            f"cannot infer the format without a file name; send format= one of {_names()}",
+            field="format",
         )
     path = PurePath(filename.replace("\\", "/"))
     ext = path.suffix.lower()
@@ -173,16 +209,41 @@ def infer_format(data: bytes, filename: str | None) -> str:
             return "kitti-bin"
         if any(d.startswith("pointcloud_") for d in dirs):
             return "pnv-bin"
-        fits = [f for f in BIN_FORMATS if len(data) % _bin_record_bytes(f) == 0]
-        fit_note = f" (byte count fits: {', '.join(fits) or 'none'})" if len(data) else ""
-        raise AmbiguousFormat(
-            f"{path.name!r}: a .bin file has no header, so name its format: one of "
-            f"{', '.join(BIN_FORMATS)}{fit_note}",
-            field="format",
-        )
+        raise AmbiguousFormat(_bin_advice(path.name, len(data)), field="format")
+    what = repr(ext) if ext else "(no extension)"
     raise UnsupportedFormat(
-        f"cannot infer the format of {path.name!r}; accepted formats: {_names()}", field="format"
+        f"unsupported format {what} of {path.name!r}; supported: {_supported()}", field="format"
     )
+
+
+def fitting_bin_formats(size: int) -> list[str]:
+    """The headerless .bin layouts whose record size divides ``size`` bytes (none for 0)."""
+    return [f for f in BIN_FORMATS if size % _bin_record_bytes(f) == 0] if size else []
+
+
+def _bin_advice(name: str, size: int) -> str:
+    """Why a .bin needs its format named, and which ``format=`` fits its byte count."""
+    fits = fitting_bin_formats(size)
+    head = f"{name!r}: a .bin file has no header, so its format must be given"
+    if len(fits) == 1:
+        return (
+            f"{head}: its {size} bytes fit only {fits[0]} "
+            f"({_bin_record_bytes(fits[0])} bytes/point), so send format={fits[0]}"
+        )
+    if fits:
+        return f"{head} (byte count fits: {', '.join(fits)}): send format= one of them"
+    sizes = ", ".join(f"{f} {_bin_record_bytes(f)}" for f in BIN_FORMATS)
+    note = f"{size} bytes fit none of them (bytes/point: {sizes})" if size else "it is empty"
+    return f"{head}: one of {', '.join(BIN_FORMATS)}; {note}"
+
+
+def _supported() -> str:
+    """Every format with the extensions that select it, for error messages."""
+    parts = []
+    for spec in FORMATS.values():
+        ext = "" if spec.name in BIN_FORMATS else f" ({', '.join(spec.extensions)})"
+        parts.append(spec.name + ext)
+    return ", ".join(parts) + "; a .bin needs format= (kitti-bin, pnv-bin or xyz32-bin)"
 
 
 # kitti-bin / pnv-bin / xyz32-bin: (little-endian dtype, columns) of a headerless record
@@ -416,6 +477,402 @@ def _read_ply_with_plyfile(data: memoryview) -> NDArray[Any]:
         raise CorruptFile(f"ply: cannot parse the body ({exc})") from exc
 
 
+# --- PCD -----------------------------------------------------------------------------------------
+_PCD_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS")
+_PCD_ENCODINGS = ("ascii", "binary", "binary_compressed")
+
+
+@dataclass
+class _PcdHeader:
+    fields: list[str]  # as in FIELDS ("_" = padding)
+    sizes: list[int]
+    types: list[str]
+    counts: list[int]
+    points: int
+    encoding: str
+    dtype: np.dtype[Any]  # one row, COUNT > 1 expanded (pypcd4's MetaData.build_dtype)
+    meta: Any  # pypcd4's MetaData of the header
+
+
+def _read_pcd(data: memoryview, max_points: int) -> Cloud:
+    """Decode a PCD file (validated header, sizes checked before decoding or decompressing)."""
+    header, body_start = _parse_pcd_header(data)
+    body = data[body_start:]
+    n, row = header.points, header.dtype.itemsize
+    if header.encoding == "ascii":
+        values = sum(header.counts)
+        if n * (2 * values) - 1 > len(body):  # each value: one char and one separator
+            raise CorruptFile(
+                f"pcd: the header's {n} points of {values} values need more than the "
+                f"{len(body)} bytes that follow the header"
+            )
+    elif header.encoding == "binary":
+        extra = len(body) - n * row
+        if extra < 0 or extra > 2 or bytes(body[n * row :]).strip(b"\r\n"):
+            raise CorruptFile(
+                f"pcd: the header's {n} points of {row} bytes are {n * row} bytes, "
+                f"but {len(body)} bytes follow the header"
+            )
+    else:
+        _check_pcd_compressed_sizes(body, n, row)
+    _check_count(n, max_points, "pcd")
+    rows = (
+        _pcd_ascii_rows(body, header)
+        if header.encoding == "ascii"
+        else _pcd_binary_rows(body, header)
+    )
+    if rows.shape != (n,) or rows.dtype.itemsize != row:
+        raise CorruptFile(f"pcd: decoded {rows.shape} rows of {rows.dtype}, expected ({n},)")
+    columns: dict[str, NDArray[Any]] = {}
+    names = iter(rows.dtype.names or ())
+    for name, count in zip(header.fields, header.counts, strict=True):
+        taken = [next(names) for _ in range(count)]
+        if name != "_" and count == 1:
+            columns[name] = rows[taken[0]]
+    xyz = np.stack([columns.pop("x"), columns.pop("y"), columns.pop("z")], axis=1)
+    return _make_cloud(xyz, columns, "pcd")
+
+
+def _parse_pcd_header(data: memoryview) -> tuple[_PcdHeader, int]:
+    """The header lines up to DATA, validated (pypcd4's MetaData) and checked for consistency."""
+    from pydantic import ValidationError
+    from pypcd4.pypcd4 import PCD_TYPE_TO_NUMPY_TYPE, MetaData
+
+    head = bytes(data[:MAX_PCD_HEADER_BYTES])
+    entries: dict[str, list[str]] = {}
+    pos, encoding = 0, None
+    while encoding is None:
+        end = head.find(b"\n", pos)
+        if end < 0:
+            raise CorruptFile(f"pcd: no DATA line in the first {MAX_PCD_HEADER_BYTES} bytes")
+        raw, pos = head[pos:end], end + 1
+        try:
+            line = raw.decode("ascii").strip()
+        except UnicodeDecodeError as exc:
+            raise CorruptFile("pcd: the header is not ASCII text") from exc
+        if not line or line.startswith("#"):
+            continue
+        key, *values = line.split()
+        key = key.upper()
+        if key == "DATA":
+            if len(values) != 1 or values[0].lower() not in _PCD_ENCODINGS:
+                raise CorruptFile(f"pcd: DATA must be one of {', '.join(_PCD_ENCODINGS)}: {line!r}")
+            encoding = values[0].lower()
+        elif key not in _PCD_KEYS:
+            raise CorruptFile(f"pcd: unexpected header line {line[:80]!r}")
+        elif key in entries:
+            raise CorruptFile(f"pcd: duplicate {key} line")
+        else:
+            entries[key] = values
+    fields = entries.get("FIELDS", [])
+    if not 1 <= len(fields) <= MAX_PCD_FIELDS:
+        raise CorruptFile(f"pcd: FIELDS must name 1 to {MAX_PCD_FIELDS} fields, got {len(fields)}")
+    entries.setdefault("COUNT", ["1"] * len(fields))
+    for key in ("SIZE", "TYPE", "COUNT"):
+        if len(entries.get(key, [])) != len(fields):
+            raise CorruptFile(
+                f"pcd: {key} has {len(entries.get(key, []))} entries for {len(fields)} FIELDS"
+            )
+    try:
+        sizes = [int(v) for v in entries["SIZE"]]
+        counts = [int(v) for v in entries["COUNT"]]
+        width = int(entries.get("WIDTH", [""])[0] or -1)
+        height = int(entries.get("HEIGHT", ["1"])[0])
+        points = int(entries.get("POINTS", [str(width * height)])[0])
+    except (ValueError, IndexError) as exc:
+        raise CorruptFile(
+            f"pcd: SIZE, COUNT, WIDTH, HEIGHT and POINTS must be integers ({exc})"
+        ) from exc
+    types = [t.upper() for t in entries["TYPE"]]
+    for name, t, size in zip(fields, types, sizes, strict=True):
+        if (t, size) not in PCD_TYPE_TO_NUMPY_TYPE:
+            raise CorruptFile(
+                f"pcd: field {name!r} has TYPE {t} SIZE {size}; "
+                "PCD types are F 4/8, I and U 1/2/4/8"
+            )
+    named = [f for f in fields if f != "_"]
+    if len(set(named)) != len(named):
+        raise CorruptFile("pcd: duplicate field names")
+    bad = [f for f in named if not _NAME_RE.match(f)]
+    if bad:
+        raise CorruptFile(f"pcd: bad field name {bad[0][:40]!r}")
+    for axis in "xyz":
+        if axis not in named:
+            raise CorruptFile(f"pcd: no {axis!r} field (FIELDS {' '.join(fields)[:80]})")
+        if counts[fields.index(axis)] != 1:
+            raise CorruptFile(f"pcd: field {axis!r} must have COUNT 1")
+    if width < 0 or height < 0 or points < 0 or width * height != points:
+        raise CorruptFile(f"pcd: WIDTH x HEIGHT ({width} x {height}) must equal POINTS ({points})")
+    try:
+        meta = MetaData.model_validate(
+            {
+                "fields": tuple(fields), "size": tuple(sizes), "type": tuple(types),
+                "count": tuple(counts), "points": points, "width": width, "height": height,
+                "data": encoding,
+            }
+        )  # fmt: skip
+        dtype = meta.build_dtype()
+    except (ValidationError, ValueError, TypeError, KeyError) as exc:
+        raise CorruptFile(f"pcd: invalid header ({str(exc)[:200]})") from exc
+    header = _PcdHeader(fields, sizes, types, counts, points, encoding, dtype, meta)
+    return header, pos
+
+
+def _check_pcd_compressed_sizes(body: memoryview, n: int, row: int) -> None:
+    """binary_compressed: the two uint32 sizes agree with the header and with LZF's limits."""
+    if len(body) < 8:
+        raise CorruptFile("pcd: binary_compressed data lacks its 8-byte size header")
+    compressed, uncompressed = struct.unpack("<II", bytes(body[:8]))
+    if uncompressed != n * row:
+        raise CorruptFile(
+            f"pcd: binary_compressed says {uncompressed} bytes uncompressed, but the header's "
+            f"{n} points of {row} bytes are {n * row}"
+        )
+    if compressed > len(body) - 8:
+        raise CorruptFile(
+            f"pcd: binary_compressed says {compressed} compressed bytes, {len(body) - 8} follow"
+        )
+    if row > MAX_DECODED_POINT_BYTES or uncompressed > LZF_MAX_RATIO * compressed + 1024:
+        raise CorruptFile(
+            f"pcd: {compressed} compressed bytes cannot hold {uncompressed} bytes of points "
+            f"({row} bytes each; at most {MAX_DECODED_POINT_BYTES})"
+        )
+
+
+def _pcd_binary_rows(body: memoryview, header: _PcdHeader) -> NDArray[Any]:
+    """binary / binary_compressed bodies, decoded by pypcd4 once the sizes are checked (behind
+    the header pypcd4 composes from the validated one, so both parsers read the same header)."""
+    from pypcd4 import PointCloud
+
+    stream = io.BytesIO(header.meta.compose_header().encode("ascii") + bytes(body))
+    try:
+        return PointCloud.from_fileobj(stream).pc_data  # type: ignore[arg-type]
+    except (ValueError, RuntimeError, TypeError, KeyError, struct.error) as exc:
+        raise CorruptFile(f"pcd: cannot decode the data ({str(exc)[:200]})") from exc
+
+
+def _pcd_ascii_rows(body: memoryview, header: _PcdHeader) -> NDArray[Any]:
+    """DATA ascii, one row per line. numpy's loader, not pypcd4's: pypcd4 splits on single
+    spaces only and gives a 0-d array for one point."""
+    dtype = np.dtype([(f"c{i}", header.dtype[i]) for i in range(len(header.dtype))])
+    try:
+        with warnings.catch_warnings():  # numpy notes that blank lines do not count as rows
+            warnings.simplefilter("ignore", UserWarning)
+            rows = np.loadtxt(
+                io.BytesIO(body), dtype=dtype, ndmin=1, comments=None, max_rows=header.points + 1
+            )
+    except (ValueError, OverflowError, TypeError) as exc:
+        raise CorruptFile(f"pcd: cannot parse the ascii data ({str(exc)[:200]})") from exc
+    if len(rows) != header.points:
+        raise CorruptFile(f"pcd: header says {header.points} points, the data has {len(rows)}")
+    return rows.astype(header.dtype)
+
+
+# --- LAS / LAZ -----------------------------------------------------------------------------------
+# standard record bytes of LAS point formats 0-10
+_LAS_RECORD_BYTES = (20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67)
+_LAS_WRITE_FORMAT = 6  # LAS 1.4: intensity, classification, gps_time, scan_angle, ...
+_LAS_STANDARD = (  # point format 6's dimensions
+    "X", "Y", "Z", "intensity", "return_number", "number_of_returns", "synthetic", "key_point",
+    "withheld", "overlap", "scanner_channel", "scan_direction_flag", "edge_of_flight_line",
+    "classification", "user_data", "scan_angle", "point_source_id", "gps_time",
+)  # fmt: skip
+
+
+def _read_las(data: memoryview, max_points: int) -> Cloud:
+    """Decode LAS / LAZ: the public header checked against the bytes first, then laspy."""
+    import laspy
+    from laspy.errors import LaspyException
+    from lazrs import LazrsError
+
+    n, compressed = _check_las_header(data, max_points)
+    name = "laz" if compressed else "las"
+    try:
+        # one thread per request, like the model: the parallel backend would use every core
+        backend = laspy.LazBackend.Lazrs
+        with laspy.open(io.BytesIO(data), closefd=True, laz_backend=backend) as reader:
+            if reader.header.point_count != n:
+                raise CorruptFile(f"{name}: point counts disagree ({reader.header.point_count})")
+            points = reader.read_points(n)
+    except PcanError:
+        raise
+    except (LaspyException, LazrsError, ValueError, TypeError, KeyError, IndexError, OSError,
+            EOFError, struct.error, OverflowError) as exc:  # fmt: skip
+        raise CorruptFile(f"{name}: cannot read the file ({str(exc)[:200]})") from exc
+    if len(points) != n:
+        raise CorruptFile(f"{name}: the header says {n} points, the file holds {len(points)}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        xyz = np.stack([np.asarray(points.x), np.asarray(points.y), np.asarray(points.z)], axis=1)
+    return _make_cloud(xyz, _las_fields(points), name)
+
+
+def _check_las_header(data: memoryview, max_points: int) -> tuple[int, bool]:
+    """(point count, compressed) from the public header, every offset and count checked."""
+    if len(data) < 227 or bytes(data[:4]) != LAS_MAGIC:
+        raise CorruptFile("las: not a LAS file (no 'LASF' signature and 227-byte header)")
+    major, minor = data[24], data[25]
+    (header_size,) = struct.unpack_from("<H", data, 94)
+    offset, n_vlrs = struct.unpack_from("<II", data, 96)
+    fmt_byte, record = data[104], struct.unpack_from("<H", data, 105)[0]
+    (legacy,) = struct.unpack_from("<I", data, 107)
+    compressed, point_format = bool(fmt_byte & 0xC0), fmt_byte & 0x3F
+    name = "laz" if compressed else "las"
+    if major != 1 or minor > 4:
+        raise CorruptFile(f"{name}: LAS version {major}.{minor} is not 1.0-1.4")
+    if point_format >= len(_LAS_RECORD_BYTES):
+        raise CorruptFile(f"{name}: point format {point_format} is not 0-10")
+    if record < _LAS_RECORD_BYTES[point_format]:
+        raise CorruptFile(
+            f"{name}: point records of {record} bytes are shorter than point format "
+            f"{point_format}'s {_LAS_RECORD_BYTES[point_format]}"
+        )
+    if not 227 <= header_size <= offset <= len(data):
+        raise CorruptFile(
+            f"{name}: header size {header_size} and point data offset {offset} do not fit the "
+            f"{len(data)}-byte file"
+        )
+    if n_vlrs * 54 > offset - header_size:
+        raise CorruptFile(
+            f"{name}: {n_vlrs} VLRs cannot fit the {offset - header_size} bytes before the points"
+        )
+    count = legacy
+    if minor >= 4:
+        if header_size < 375:
+            raise CorruptFile(f"{name}: a LAS 1.4 header is 375 bytes, not {header_size}")
+        first_evlr, n_evlrs, count14 = struct.unpack_from("<QIQ", data, 235)
+        if n_evlrs and (first_evlr < offset or first_evlr + n_evlrs * 60 > len(data)):
+            raise CorruptFile(
+                f"{name}: {n_evlrs} EVLRs at byte {first_evlr} do not fit the {len(data)}-byte file"
+            )
+        if legacy and legacy != count14:
+            raise CorruptFile(f"{name}: point counts disagree ({legacy} and {count14})")
+        count = count14
+    if not compressed and offset + count * record > len(data):
+        raise CorruptFile(
+            f"{name}: the header's {count} points of {record} bytes need "
+            f"{offset + count * record} bytes, the file has {len(data)}"
+        )
+    if compressed and record > MAX_DECODED_POINT_BYTES:
+        raise CorruptFile(
+            f"{name}: {record}-byte point records; at most {MAX_DECODED_POINT_BYTES} are read"
+        )
+    _check_count(count, max_points, name)
+    if compressed:
+        table = _check_laz_chunk_table(data, offset, count)
+        layers = _laz_layers(data, header_size, n_vlrs, offset, record)
+        if layers:
+            _check_laz_layer_sizes(data, offset + 8, table, record, count, layers)
+    return count, compressed
+
+
+def _check_laz_chunk_table(data: memoryview, offset: int, count: int) -> int:
+    """The LAZ chunk table is where the point data says and claims at most one chunk per point
+    (laz-rs reserves memory for the claimed chunks before reading them: 10^9 chunks aborted the
+    process)."""
+    if offset + 8 > len(data) - 8:
+        raise CorruptFile("laz: no room for the compressed points and their chunk table")
+    (table,) = struct.unpack_from("<q", data, offset)
+    if table == -1:  # written at the end when the writer could not seek back
+        (table,) = struct.unpack_from("<q", data, len(data) - 8)
+    if not offset + 8 <= table <= len(data) - 8:
+        raise CorruptFile(f"laz: chunk table offset {table} is outside the compressed points")
+    (chunks,) = struct.unpack_from("<I", data, table + 4)
+    if not 1 <= chunks <= min(count, len(data) - offset):
+        raise CorruptFile(f"laz: the chunk table claims {chunks} chunks for {count} points")
+    return table
+
+
+# LASzip 3 (point formats 6-10) item types -> layers per chunk (BYTE14: one per extra byte)
+_LAZ_LAYERS = {10: 9, 11: 1, 12: 2, 13: 1, 14: -1}
+
+
+def _laz_layers(data: memoryview, header_size: int, n_vlrs: int, offset: int, record: int) -> int:
+    """Layers per chunk of a layered (LASzip 3) LAZ, from its laszip VLR; 0 if not layered."""
+    pos, items = header_size, None
+    for _ in range(n_vlrs):
+        if pos + 54 > offset:
+            raise CorruptFile("laz: the VLRs overrun the point data offset")
+        user = bytes(data[pos + 2 : pos + 18]).rstrip(b"\0")
+        record_id, length = struct.unpack_from("<HH", data, pos + 18)
+        body, pos = pos + 54, pos + 54 + length
+        if pos > offset:
+            raise CorruptFile("laz: a VLR overruns the point data offset")
+        if user == b"laszip encoded" and record_id == 22204 and length >= 34:
+            (n_items,) = struct.unpack_from("<H", data, body + 32)
+            if 34 + 6 * n_items > length:
+                raise CorruptFile(f"laz: the laszip VLR lists {n_items} items in {length} bytes")
+            items = [struct.unpack_from("<HHH", data, body + 34 + 6 * i) for i in range(n_items)]
+    if items is None:
+        raise CorruptFile("laz: compressed points without a laszip VLR")
+    if sum(size for _, size, _ in items) != record:
+        raise CorruptFile(f"laz: the laszip items do not add up to {record}-byte points")
+    if all(kind < 10 for kind, _, _ in items):
+        return 0  # LASzip 2: one arithmetic-coded stream per chunk, no sizes to check
+    layers = 0
+    for kind, size, _ in items:
+        if kind not in _LAZ_LAYERS:
+            raise CorruptFile(f"laz: unknown laszip item type {kind} in a layered file")
+        layers += size if _LAZ_LAYERS[kind] < 0 else _LAZ_LAYERS[kind]
+    return layers
+
+
+def _check_laz_layer_sizes(
+    data: memoryview, pos: int, end: int, record: int, count: int, layers: int
+) -> None:
+    """Walk the layered chunks: first point raw, u32 points, a u32 size per layer, the layers.
+    laz-rs reserves each layer's claimed size before reading it (a lying size reserved 4 GiB)."""
+    left = count
+    while left > 0:
+        if pos + record + 4 + 4 * layers > end:
+            raise CorruptFile("laz: a chunk header runs past the compressed points")
+        (points,) = struct.unpack_from("<I", data, pos + record)
+        sizes = struct.unpack_from(f"<{layers}I", data, pos + record + 4)
+        pos += record + 4 + 4 * layers + sum(sizes)
+        if points < 1 or pos > end:
+            raise CorruptFile(
+                f"laz: a chunk of {points} points claims {sum(sizes)} bytes of layers, "
+                f"more than the file holds"
+            )
+        left -= points
+
+
+def _las_fields(points: Any) -> dict[str, NDArray[Any]]:
+    """Per-point fields of a laspy point record, by the rules in the module docstring."""
+    fmt = points.point_format
+    standard = {d.name for d in fmt.dimensions if d.is_standard}
+    fields: dict[str, NDArray[Any]] = {}
+    for dim in fmt.dimensions:
+        if dim.name in ("X", "Y", "Z"):
+            continue
+        values = np.asarray(points[dim.name])
+        if values.ndim != 1 or values.dtype.kind not in "fiub":
+            continue  # extra-bytes arrays (e.g. 3 floats) are not scalar fields
+        if dim.is_standard and dim.name != "intensity" and not values.any():
+            continue
+        fields[dim.name] = values
+    for name in list(fmt.extra_dimension_names):
+        std = name[len(LAS_PREFIX) :]
+        if name.startswith(LAS_PREFIX) and std in standard and name in fields:
+            fields[std] = fields.pop(name)  # a field its standard dimension could not hold
+    return {k: v for k, v in fields.items() if _NAME_RE.match(k) and k not in ("x", "y", "z")}
+
+
+def las_grid(values: NDArray[np.float32]) -> tuple[float, float]:
+    """(scale, offset) of one LAS axis: the finest power-of-two grid whose int32 range spans it.
+
+    The stored integer is round((v - offset) / scale). A float32 coordinate whose magnitude is
+    at least 2^23 x scale lies on the grid (its float32 step is a multiple of scale) and is read
+    back exactly; a smaller one is within scale / 2. For an axis spanning less than 256 m the
+    scale is 2^-24 m: every coordinate from 0.5 m on is exact, the rest within 3e-8 m.
+    """
+    lo, hi = float(values.min()), float(values.max())
+    if hi == lo:
+        return 2.0**-24, lo
+    exp = math.ceil(math.log2((hi - lo) / (2**32 - 4)))
+    scale = 2.0**exp
+    return scale, round((lo + hi) / 2 / scale) * scale
+
+
 def _check_count(n: int, max_points: int, name: str) -> None:
     """EmptyCloud / TooManyPoints for a point count announced before decoding."""
     if n == 0:
@@ -450,19 +907,43 @@ def write_cloud(
     *,
     fields: dict[str, NDArray[Any]] | None = None,
     ascii: bool = False,
-) -> None:
-    """Write xyz (M, 3) and optional per-point fields (M,) as format ``fmt``."""
+    compressed: bool = False,
+) -> tuple[str, ...]:
+    """Write xyz (M, 3) and optional per-point fields (M,) as format ``fmt``.
+
+    ``ascii``: ply and pcd; ``compressed``: pcd (binary_compressed; ``laz`` always is). Returns
+    the names of the fields the format cannot hold (not written; also logged as a warning).
+    """
     spec = FORMATS[_check_format_name(fmt)]
-    if ascii and spec.name != "ply":
+    if ascii and spec.name not in ("ply", "pcd"):
         raise InvalidInput(
-            f"ascii output is only available for ply, not {spec.name}", field="ascii"
+            f"ascii output is only available for ply and pcd, not {spec.name}", field="ascii"
         )
+    if compressed and spec.name != "pcd":
+        raise InvalidInput(
+            f"compressed output is only available for pcd (and laz), not {spec.name}",
+            field="compressed",
+        )
+    if ascii and compressed:
+        raise InvalidInput("ascii and compressed exclude each other", field="compressed")
     points, extras = _check_points(xyz, fields)
-    dropped = sorted(set(extras) - ({"intensity"} if spec.name in ("kitti-bin", "npy") else set()))
-    if spec.name != "ply" and dropped:
-        logger.debug("%s cannot store fields %s; they are not written", spec.name, dropped)
+    kept = {k: v for k, v in extras.items() if _holds(spec.name, k)}
+    dropped = tuple(k for k in extras if k not in kept)
+    if dropped:
+        logger.warning("%s cannot hold fields %s; they are not written", spec.name, dropped)
+    encoding = "ascii" if ascii else "binary_compressed" if compressed else "binary"
     with _open_binary(path_or_file) as stream:
-        spec.writer(stream, points, extras, ascii)
+        spec.writer(stream, points, kept, encoding)
+    return dropped
+
+
+def _holds(fmt: str, name: str) -> bool:
+    """Format ``fmt`` can store a per-point field called ``name``."""
+    if fmt in ("ply", "pcd"):
+        return True
+    if fmt in ("las", "laz"):  # a standard name: its dimension or pcan_<name>, both short
+        return name in _LAS_STANDARD or len(name.encode()) <= LAS_MAX_NAME
+    return fmt in ("kitti-bin", "npy") and name == "intensity"
 
 
 def write_ply(
@@ -541,7 +1022,7 @@ def _open_binary(path_or_file: str | os.PathLike[str] | IO[bytes]) -> Iterator[I
 
 
 def _write_ply(
-    stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], ascii: bool
+    stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], encoding: str
 ) -> None:
     """Encode a PLY with one vertex element: x, y, z float32, then each field."""
     from plyfile import PlyData, PlyElement
@@ -554,7 +1035,7 @@ def _write_ply(
     for k, v in fields.items():
         rows[k] = v
     element = PlyElement.describe(rows, "vertex")
-    if not ascii:
+    if encoding != "ascii":
         PlyData([element], byte_order="<").write(stream)
         return
     # plyfile writes ascii row by row (seconds per scan); one savetxt call is ~10x faster.
@@ -571,7 +1052,7 @@ def _write_raw(name: str) -> Writer:
     dtype, cols = _BIN_LAYOUT[name]
 
     def write(
-        stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], ascii: bool
+        stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], encoding: str
     ) -> None:
         arr = np.empty((len(xyz), cols), dtype=dtype)
         arr[:, :3] = xyz
@@ -583,11 +1064,85 @@ def _write_raw(name: str) -> Writer:
 
 
 def _write_npy(
-    stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], ascii: bool
+    stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], encoding: str
 ) -> None:
     """Encode float32 (M, 3), or (M, 4) when an intensity field is given."""
     arr = xyz if "intensity" not in fields else np.column_stack([xyz, fields["intensity"]])
     np.save(stream, np.ascontiguousarray(arr, dtype=np.float32), allow_pickle=False)
+
+
+def _write_pcd(
+    stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], encoding: str
+) -> None:
+    """Encode a PCD (pypcd4): x, y, z float32, then each field with its own dtype."""
+    from pypcd4 import Encoding, PointCloud
+
+    names = ("x", "y", "z", *fields)
+    columns = [xyz[:, 0], xyz[:, 1], xyz[:, 2], *fields.values()]
+    pc = PointCloud.from_points(columns, names, [c.dtype for c in columns])
+    if encoding == "ascii":
+        # pypcd4 writes floats with %.10f (not exact for float32); %.9g / %.17g round-trip.
+        stream.write(pc.metadata.compose_header(data=Encoding.ASCII).encode("ascii"))
+        formats = [_ASCII_FORMATS.get(c.dtype.kind + str(c.dtype.itemsize), "%d") for c in columns]
+        np.savetxt(stream, pc.pc_data, fmt=formats, delimiter=" ", newline="\n")
+        return
+    buf = io.BytesIO()  # pypcd4 rewinds its stream when LZF cannot shrink the data
+    pc.save(buf, encoding=Encoding(encoding))
+    stream.write(buf.getvalue())
+
+
+def _write_las(compress: bool) -> Writer:
+    """Writer of LAS 1.4 point format 6, LAZ when ``compress``."""
+
+    def write(
+        stream: IO[bytes], xyz: NDArray[np.float32], fields: dict[str, NDArray[Any]], encoding: str
+    ) -> None:
+        import laspy
+
+        header = laspy.LasHeader(point_format=_LAS_WRITE_FORMAT, version="1.4")
+        grids = [las_grid(xyz[:, i]) for i in range(3)]
+        header.scales = np.array([g[0] for g in grids])
+        header.offsets = np.array([g[1] for g in grids])
+        dims = {d.name: d for d in header.point_format.dimensions}
+        standard, extra = {}, {}
+        for name, values in fields.items():
+            if (
+                name in dims
+                and name not in ("X", "Y", "Z")
+                and _fits_las_dimension(values, dims[name])
+            ):
+                standard[name] = values
+            else:
+                extra[LAS_PREFIX + name if name in dims else name] = values
+        header.add_extra_dims(
+            [laspy.ExtraBytesParams(name=k, type=v.dtype) for k, v in extra.items()]
+        )
+        las = laspy.LasData(header)
+        for i, axis in enumerate("XYZ"):
+            scale, offset = grids[i]
+            las[axis] = np.round((xyz[:, i].astype(np.float64) - offset) / scale).astype(np.int32)
+        for name, values in {**standard, **extra}.items():
+            las[name] = values
+        buf = io.BytesIO()
+        las.write(
+            buf, do_compress=compress, laz_backend=laspy.LazBackend.Lazrs if compress else None
+        )
+        stream.write(buf.getvalue())
+
+    return write
+
+
+def _fits_las_dimension(values: NDArray[Any], dim: Any) -> bool:
+    """The values convert to a standard LAS dimension without loss."""
+    kind = dim.kind.name
+    if kind == "FloatingPoint":
+        return values.dtype.kind == "f" and values.dtype.itemsize * 8 <= dim.num_bits
+    if values.dtype.kind not in "iu" or values.size == 0:
+        return False
+    lo, hi = int(values.min()), int(values.max())
+    if kind == "SignedInteger":
+        return -(2 ** (dim.num_bits - 1)) <= lo and hi < 2 ** (dim.num_bits - 1)
+    return lo >= 0 and hi < 2**dim.num_bits
 
 
 def _check_format_name(fmt: str) -> str:
@@ -595,7 +1150,7 @@ def _check_format_name(fmt: str) -> str:
     name = fmt.strip().lower() if isinstance(fmt, str) else ""
     if name not in FORMATS:
         raise UnsupportedFormat(
-            f"unknown point-cloud format {fmt!r}; accepted formats: {_names()}", field="format"
+            f"unsupported format {fmt!r}; supported: {_names()}", field="format"
         )
     return name
 
@@ -627,5 +1182,11 @@ FORMATS: dict[str, _Format] = {
         "DH3D / Oxford float32 x,y,z",
     ),
     "npy": _Format("npy", _read_npy, _write_npy, (".npy",), "NumPy (M, 3|4) float32/float64"),
+    "pcd": _Format(
+        "pcd", _read_pcd, _write_pcd, (".pcd",),
+        "PCL PCD ascii/binary/binary_compressed, x,y,z + fields",
+    ),
+    "las": _Format("las", _read_las, _write_las(False), (".las",), "ASPRS LAS 1.0-1.4"),
+    "laz": _Format("laz", _read_las, _write_las(True), (".laz",), "LAZ (compressed LAS)"),
 }  # fmt: skip
 FORMAT_NAMES: tuple[str, ...] = tuple(FORMATS)

@@ -17,6 +17,7 @@ from service.pointcloud.formats import (
     FORMAT_NAMES,
     Cloud,
     infer_format,
+    las_grid,
     read_cloud,
     read_path,
     to_bytes,
@@ -52,8 +53,22 @@ def test_every_format_round_trips_points(fmt: str, tmp_path: Path) -> None:
     cloud = read_path(path, fmt)
     assert cloud.format == fmt
     assert cloud.xyz.dtype == np.float32 and cloud.xyz.flags.c_contiguous
-    np.testing.assert_array_equal(cloud.xyz, xyz)
+    if fmt in ("las", "laz"):  # scaled int32: exact from 2^23 x scale on, within scale / 2 below
+        _assert_las_bound(cloud.xyz, xyz)
+        xyz = np.where(np.abs(xyz) < 0.5, 1.0, xyz).astype(np.float32)  # span < 256 m: exact
+    else:
+        np.testing.assert_array_equal(cloud.xyz, xyz)
     assert read_cloud(to_bytes(xyz, fmt), fmt).xyz.tobytes() == xyz.tobytes()
+
+
+def _assert_las_bound(got: np.ndarray, want: np.ndarray) -> None:
+    """LAS xyz: exact where |v| >= 2^23 x the axis scale, within scale / 2 elsewhere."""
+    for axis in range(3):
+        scale, _offset = las_grid(want[:, axis])
+        err = np.abs(got[:, axis].astype(np.float64) - want[:, axis])
+        exact = np.abs(want[:, axis]) >= 2**23 * scale
+        assert (err[exact] == 0).all(), axis
+        assert (err <= scale / 2).all(), (axis, err.max(), scale)
 
 
 @pytest.mark.parametrize("ascii", [False, True])
@@ -133,6 +148,221 @@ def test_pnv_bin_is_float64_and_npy_float64_is_read() -> None:
     np.testing.assert_array_equal(read_cloud(f64.getvalue(), filename="a.npy").xyz, xyz)
 
 
+# --- PCD and LAS/LAZ (issue 17) -------------------------------------------------------------------
+def _chain_cloud(n: int = 300) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Coordinates with |v| >= 0.5 (exact in LAS for a span under 256 m) and typed fields."""
+    xyz = _points(n, seed=3)
+    xyz = np.where(np.abs(xyz) < 0.5, 0.75, xyz).astype(np.float32)
+    fields = {
+        "intensity": np.random.default_rng(4).random(n).astype(np.float32),
+        "ring": (np.arange(n) % 64).astype(np.uint16),
+        "time": np.linspace(0.0, 0.1, n),  # float64
+        "label": (np.arange(n) % 5).astype(np.int8),
+    }
+    return xyz, fields
+
+
+CHAIN = [
+    ("ply", {}), ("pcd", {}), ("las", {}), ("pcd", {"ascii": True}), ("laz", {}),
+    ("pcd", {"compressed": True}), ("ply", {"ascii": True}), ("npy", {}), ("ply", {}),
+]  # fmt: skip
+
+
+def test_round_trip_chain_ply_pcd_las_npy_keeps_xyz_and_fields() -> None:
+    xyz, fields = _chain_cloud()
+    current, held = xyz, dict(fields)
+    for fmt, options in CHAIN:
+        buf = io.BytesIO()
+        dropped = write_cloud(buf, current, fmt, fields=held, **options)
+        cloud = read_cloud(buf.getvalue())  # inferred from the magic bytes
+        assert cloud.format == fmt, (fmt, options)
+        np.testing.assert_array_equal(cloud.xyz, xyz, err_msg=f"{fmt} {options}")
+        if fmt == "npy":
+            assert dropped == ("ring", "time", "label")
+            assert list(cloud.fields) == ["intensity"]
+        else:
+            assert dropped == () and list(cloud.fields) == list(held), (fmt, list(cloud.fields))
+        for name, values in cloud.fields.items():
+            np.testing.assert_array_equal(values, fields[name], err_msg=f"{fmt} {name}")
+            assert values.dtype == fields[name].dtype, (fmt, name, values.dtype)
+        current, held = cloud.xyz, cloud.fields
+
+
+def test_las_scale_bound_on_arbitrary_float32() -> None:
+    rng = np.random.default_rng(5)
+    xyz = (rng.standard_normal((2000, 3)) * 40).astype(np.float32)
+    xyz[:10] = rng.standard_normal((10, 3)).astype(np.float32) * 1e-6  # finer than any grid
+    xyz[10] = [1e-30, -1e-30, 0.0]
+    for fmt in ("las", "laz"):
+        cloud = read_cloud(to_bytes(xyz, fmt), fmt)
+        _assert_las_bound(cloud.xyz, xyz)
+        assert not np.array_equal(cloud.xyz, xyz)  # the tiny ones moved (by < 3e-8 m)
+    assert las_grid(np.array([-100.0, 155.9], np.float32))[0] == 2.0**-24
+    assert las_grid(np.array([-100.0, 156.1], np.float32))[0] == 2.0**-23
+    # map-frame coordinates (Oxford UTM northing): float32 steps of 0.5 m, all on the grid
+    utm = (np.array([5735694.0, 620088.0, 100.0]) + rng.uniform(-60, 60, (500, 3))).astype(
+        np.float32
+    )
+    np.testing.assert_array_equal(read_cloud(to_bytes(utm, "laz")).xyz, utm)
+    one = np.array([[1e-7, 2.5, -3.0]], np.float32)  # one point: offset = the value
+    np.testing.assert_array_equal(read_cloud(to_bytes(one, "las")).xyz, one)
+
+
+def test_las_fields_standard_extra_and_prefixed() -> None:
+    import laspy
+
+    xyz, n = _points(50), 50
+    fields = {
+        "intensity": np.arange(n, dtype=np.uint16) * 1000,  # fits the standard dimension
+        "classification": np.full(n, 2, np.uint8),
+        "user_data": np.full(n, 300, np.int32),  # does not fit uint8: pcan_user_data
+        "attention": np.linspace(0, 1, n, dtype=np.float32),
+        "k" * 33: np.zeros(n, np.float32),  # LAS extra-bytes names hold 32 bytes
+    }
+    buf = io.BytesIO()
+    assert write_cloud(buf, xyz, "las", fields=fields) == ("k" * 33,)
+    las = laspy.read(io.BytesIO(buf.getvalue()))
+    assert las.header.version.minor == 4 and las.header.point_format.id == 6
+    assert list(las.point_format.extra_dimension_names) == ["pcan_user_data", "attention"]
+    np.testing.assert_array_equal(las.intensity, fields["intensity"])
+    assert (las.user_data == 0).all()
+    cloud = read_cloud(buf.getvalue())
+    assert set(cloud.fields) == {"intensity", "classification", "user_data", "attention"}
+    for name in cloud.fields:
+        np.testing.assert_array_equal(cloud.fields[name], fields[name])
+    # float intensity: pcan_intensity, read back as intensity (float32)
+    inten = np.linspace(0, 1, n, dtype=np.float32)
+    cloud = read_cloud(to_bytes(xyz, "laz", fields={"intensity": inten}))
+    assert list(cloud.fields) == ["intensity"] and cloud.fields["intensity"].dtype == np.float32
+    np.testing.assert_array_equal(cloud.fields["intensity"], inten)
+    # a field called X never lands in the coordinates; a 32-byte name fits
+    f2 = {"X": np.arange(n, dtype=np.int32), "a" * 32: np.ones(n, np.float32)}
+    buf = io.BytesIO()
+    assert write_cloud(buf, xyz, "las", fields=f2) == ()
+    cloud = read_cloud(buf.getvalue())
+    _assert_las_bound(cloud.xyz, xyz)
+    np.testing.assert_array_equal(cloud.fields["X"], f2["X"])
+    assert set(cloud.fields) == {"X", "a" * 32, "intensity"}
+    # zero standard dimensions are left out, intensity is always there
+    cloud = read_cloud(to_bytes(xyz, "las"))
+    assert list(cloud.fields) == ["intensity"] and not cloud.fields["intensity"].any()
+
+
+@pytest.mark.parametrize(
+    ("point_format", "version", "compress"), [(1, "1.2", True), (3, "1.2", False), (7, "1.4", True)]
+)
+def test_reads_las_written_by_laspy(point_format: int, version: str, compress: bool) -> None:
+    import laspy
+
+    header = laspy.LasHeader(point_format=point_format, version=version)
+    header.scales, header.offsets = np.array([0.01, 0.01, 0.01]), np.array([1000.0, 2000.0, 0.0])
+    las = laspy.LasData(header)
+    xyz = np.round(_points(120).astype(np.float64) * 100) / 100 + [1000, 2000, 0]
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    las.intensity = np.arange(120)
+    las.classification = np.full(120, 6)
+    las.gps_time = np.linspace(0, 1, 120)
+    buf = io.BytesIO()
+    las.write(buf, do_compress=compress)
+    cloud = read_cloud(buf.getvalue())
+    assert cloud.format == ("laz" if compress else "las") and cloud.n_points == 120
+    np.testing.assert_allclose(cloud.xyz, xyz, rtol=0, atol=1e-3)
+    assert {"intensity", "classification", "gps_time"} <= set(cloud.fields)
+    np.testing.assert_array_equal(cloud.fields["gps_time"], np.linspace(0, 1, 120))
+
+
+def _pcd_text(fields: str, size: str, type_: str, count: str, w: int, h: int, data: str) -> bytes:
+    return (
+        f"# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS {fields}\nSIZE {size}\n"
+        f"TYPE {type_}\nCOUNT {count}\nWIDTH {w}\nHEIGHT {h}\nVIEWPOINT 0 0 0 1 0 0 0\n"
+        f"POINTS {w * h}\nDATA {data}\n"
+    ).encode()
+
+
+def test_pcd_pcl_layouts_padding_counts_and_organised_clouds() -> None:
+    # PCL's PointXYZ binary: x y z plus 4 bytes of "_" padding
+    rows = np.zeros(6, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("pad", "u1", 4)])
+    xyz = _points(6)
+    rows["x"], rows["y"], rows["z"] = xyz.T
+    data = _pcd_text("x y z _", "4 4 4 1", "F F F U", "1 1 1 4", 3, 2, "binary") + rows.tobytes()
+    cloud = read_cloud(data)
+    assert cloud.format == "pcd" and cloud.fields == {}
+    np.testing.assert_array_equal(cloud.xyz, xyz)
+    assert read_cloud(data + b"\n").n_points == 6  # a trailing newline is tolerated
+    # a descriptor (COUNT 3) is skipped, scalar fields kept with their dtype
+    text = _pcd_text("x y z normal intensity", "4 4 4 4 2", "F F F F U", "1 1 1 3 1", 1, 1, "ascii")
+    cloud = read_cloud(text + b"1 2\t3   0.1 0.2 0.3 7\n", filename="one.pcd")  # one point
+    np.testing.assert_array_equal(cloud.xyz, [[1, 2, 3]])
+    assert list(cloud.fields) == ["intensity"] and cloud.fields["intensity"].dtype == np.uint16
+    # optional COUNT, lower-case keys
+    text = b"VERSION .7\nfields x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3"
+    np.testing.assert_array_equal(read_cloud(text).xyz, [[1, 2, 3]])
+
+
+def test_pcd_writes_pcl_compatible_headers() -> None:
+    xyz = _points(5)
+    data = to_bytes(xyz, "pcd", fields={"intensity": np.ones(5, np.float32)})
+    header = data[: data.index(b"DATA binary\n")].decode()
+    assert "FIELDS x y z intensity" in header and "SIZE 4 4 4 4" in header
+    assert "TYPE F F F F" in header and "WIDTH 5" in header and "POINTS 5" in header
+    buf = io.BytesIO()
+    write_cloud(buf, np.repeat(xyz, 20, axis=0), "pcd", compressed=True)
+    assert b"DATA binary_compressed\n" in buf.getvalue()
+    buf = io.BytesIO()
+    write_cloud(buf, xyz, "pcd", compressed=True)  # LZF cannot shrink 5 random points: binary
+    assert b"DATA binary\n" in buf.getvalue()
+    np.testing.assert_array_equal(read_cloud(buf.getvalue()).xyz, xyz)
+    with pytest.raises(errors.InvalidInput, match="compressed"):
+        write_cloud(io.BytesIO(), xyz, "las", compressed=True)
+    with pytest.raises(errors.InvalidInput, match="exclude"):
+        write_cloud(io.BytesIO(), xyz, "pcd", ascii=True, compressed=True)
+
+
+def test_converting_to_a_format_without_fields_warns(caplog: pytest.LogCaptureFixture) -> None:
+    xyz, fields = _chain_cloud(20)
+    with caplog.at_level("WARNING", logger="service.pointcloud.formats"):
+        assert write_cloud(io.BytesIO(), xyz, "xyz32-bin", fields=fields) == tuple(fields)
+        assert write_cloud(io.BytesIO(), xyz, "kitti-bin", fields=fields) == (
+            "ring",
+            "time",
+            "label",
+        )
+        assert write_cloud(io.BytesIO(), xyz, "pcd", fields=fields) == ()
+    assert "xyz32-bin cannot hold fields" in caplog.text and "kitti-bin" in caplog.text
+
+
+def test_lying_pcd_and_las_headers_allocate_nothing() -> None:
+    import tracemalloc
+
+    names = ("lying_points.pcd", "compressed_lying_size.pcd", "compressed_ratio.pcd",
+             "lying_count.las", "lying_count.laz", "lying_ascii.pcd")  # fmt: skip
+    cases = [HOSTILE / n for n in names]
+    for path in cases:
+        data = path.read_bytes()
+        tracemalloc.start()
+        with pytest.raises(errors.PcanError):
+            read_cloud(data, filename=path.name)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert peak < 1_000_000, (path.name, peak)
+
+
+@pytest.mark.skipif(not KITTI_SCAN.exists(), reason=f"shared KITTI scan not found at {KITTI_SCAN}")
+def test_real_kitti_scan_through_pcd_and_laz() -> None:
+    scan = read_path(KITTI_SCAN)
+    for fmt, options in (("pcd", {"compressed": True}), ("laz", {})):
+        buf = io.BytesIO()
+        write_cloud(buf, scan.xyz, fmt, fields=scan.fields, **options)
+        assert len(buf.getvalue()) < KITTI_SCAN.stat().st_size  # both compress
+        cloud = read_cloud(buf.getvalue())
+        np.testing.assert_array_equal(cloud.fields["intensity"], scan.fields["intensity"])
+        if fmt == "pcd":
+            np.testing.assert_array_equal(cloud.xyz, scan.xyz)
+        else:
+            _assert_las_bound(cloud.xyz, scan.xyz)
+            assert (cloud.xyz == scan.xyz).mean() > 0.98  # 98.5 %: all but |v| < 0.5 m
+
+
 # --- inference -----------------------------------------------------------------------------------
 def test_infer_format_rules() -> None:
     ply, npy = to_bytes(_points(4), "ply"), to_bytes(_points(4), "npy")
@@ -142,22 +372,37 @@ def test_infer_format_rules() -> None:
     assert infer_format(b"junk", "a.npy") == "npy"
     assert infer_format(b"", "seq/00/velodyne/000000.bin") == "kitti-bin"
     assert infer_format(b"", r"oxford\run\pointcloud_20m\123.bin") == "pnv-bin"
+    assert infer_format(b"junk", "kitti0.pcd") == "pcd"
+    assert infer_format(b"junk", "a.LAS") == "las" and infer_format(b"junk", "a.laz") == "laz"
+    assert infer_format(to_bytes(_points(4), "pcd"), "scan.bin") == "pcd"  # magic
+    assert infer_format(to_bytes(_points(4), "laz"), None) == "laz"  # LASF + compressed bit
+    assert infer_format(to_bytes(_points(4), "las"), "x.laz") == "las"
     with pytest.raises(errors.AmbiguousFormat, match="pnv-bin") as exc:
         infer_format(bytes(98304), "submap.bin")  # 4096 x 3 float64 fits all three
     assert "fits: kitti-bin, pnv-bin, xyz32-bin" in str(exc.value)
-    with pytest.raises(errors.AmbiguousFormat, match=r"fits: xyz32-bin\)"):
+    with pytest.raises(errors.AmbiguousFormat, match="fit only xyz32-bin") as exc:
         infer_format(bytes(36), "only-xyz32-fits.bin")  # even a single fit is not guessed
-    with pytest.raises(errors.UnsupportedFormat, match="ply, kitti-bin, pnv-bin, xyz32-bin, npy"):
-        infer_format(b"junk", "scan.pcd")
+    assert "send format=xyz32-bin" in str(exc.value)
+    with pytest.raises(errors.AmbiguousFormat, match="13 bytes fit none"):
+        infer_format(bytes(13), "odd.bin")
+    with pytest.raises(errors.UnsupportedFormat) as exc:
+        infer_format(b"junk", "scan.e57")
+    assert str(exc.value).startswith("unsupported format '.e57' of 'scan.e57'; supported: ply")
+    for name in ("ply (.ply)", "pcd (.pcd)", "las (.las)", "laz (.laz)", "npy (.npy)", "kitti-bin"):
+        assert name in str(exc.value)
+    with pytest.raises(errors.UnsupportedFormat, match=r"unsupported format \(no extension\)"):
+        infer_format(b"junk", "scan")
     with pytest.raises(errors.UnsupportedFormat):
         infer_format(b"junk", None)
 
 
 def test_unknown_explicit_format_lists_names() -> None:
-    with pytest.raises(errors.UnsupportedFormat, match="accepted formats: ply, kitti-bin"):
-        read_cloud(b"1234", "las")
+    with pytest.raises(
+        errors.UnsupportedFormat, match="unsupported format 'e57'; supported: ply, kitti-bin"
+    ):
+        read_cloud(b"1234", "e57")
     with pytest.raises(errors.UnsupportedFormat):
-        write_cloud(io.BytesIO(), _points(2), "pcd")
+        write_cloud(io.BytesIO(), _points(2), "e57")
     assert read_cloud(to_bytes(_points(2), "npy"), " NPY ").format == "npy"
 
 
@@ -211,6 +456,25 @@ BAD_INPUTS = [
     ("npy garbage", b"\x93NUMPY\x01\x00\xff\xffjunk", "npy", errors.CorruptFile),
     ("npy not npy", bytes(64), "npy", errors.CorruptFile),
     ("npy int", to_bytes(_points(2), "npy").replace(b"<f4", b"<i4"), "npy", errors.CorruptFile),
+    ("pcd huge header", b"VERSION 0.7\n" + b"# comment\n" * 7000 + b"DATA ascii\n", "pcd",
+     errors.CorruptFile),
+    ("pcd no DATA", b"VERSION 0.7\nFIELDS x y z\n", "pcd", errors.CorruptFile),
+    ("pcd unknown line", b"VERSION 0.7\nCOLOR red\nDATA ascii\n", "pcd", errors.CorruptFile),
+    ("pcd bad DATA", to_bytes(_points(2), "pcd").replace(b"DATA binary", b"DATA binary_x"), "pcd",
+     errors.CorruptFile),
+    ("pcd dup field", to_bytes(_points(2), "pcd", fields={"a": np.zeros(2, np.float32)}).replace(
+        b"FIELDS x y z a", b"FIELDS x y z x"), "pcd", errors.CorruptFile),
+    ("pcd count on x", to_bytes(_points(2), "pcd").replace(b"COUNT 1 1 1", b"COUNT 2 1 1"), "pcd",
+     errors.CorruptFile),
+    ("pcd trailing bytes", to_bytes(_points(2), "pcd") + b"abcdef", "pcd", errors.CorruptFile),
+    ("pcd ascii extra row", to_bytes(_points(1), "pcd").split(b"DATA")[0]
+     + b"DATA ascii\n1 2 3\n4 5 6\n", "pcd", errors.CorruptFile),
+    ("pcd ascii int overflow", _pcd_text("x y z i", "4 4 4 1", "F F F U", "1 1 1 1", 1, 1, "ascii")
+     + b"1 2 3 999\n", "pcd", errors.CorruptFile),
+    ("pcd inf intensity", to_bytes(_points(2), "pcd", fields={"intensity": np.array([1, np.inf],
+     np.float32)}), "pcd", errors.NonFiniteValues),
+    ("las as laz", b"LASF" + bytes(300), "laz", errors.CorruptFile),
+    ("las short", b"LASF" + bytes(100), "las", errors.CorruptFile),
 ]  # fmt: skip
 
 
@@ -289,7 +553,7 @@ def test_hostile_corpus_file_raises_expected_error(name: str) -> None:
 def test_hostile_corpus_is_tiny_and_documented() -> None:
     files = [p for p in HOSTILE.iterdir() if p.name in MANIFEST]
     assert len(files) == len(MANIFEST)
-    assert sum(p.stat().st_size for p in files) < 8 * 1024
+    assert sum(p.stat().st_size for p in files) < 32 * 1024  # LAZ and PCD cases: ~16 KiB
     readme = (HOSTILE / "README.md").read_text()
     assert all(f"`{name}`" in readme for name in MANIFEST)
 
@@ -392,5 +656,31 @@ def test_cli_errors_exit_2_with_the_message() -> None:
     code, out = _cli("info", str(HOSTILE / "ambiguous.bin"))
     assert code == 2 and "xyz32-bin" in out
     code, out = _cli("convert", str(HOSTILE / "nan.bin"), "x.ply", "--from", "nope")
-    assert code == 2 and "accepted formats" in out
+    assert code == 2 and "unsupported format 'nope'; supported:" in out
     assert _cli("info", "/nonexistent/cloud.ply")[0] == 2
+
+
+def test_cli_pcd_and_las_info_convert_and_dropped_field_warning(tmp_path: Path) -> None:
+    xyz, fields = _chain_cloud(30)
+    src = tmp_path / "scan.ply"
+    write_ply(src, xyz, fields)
+    for name, extra in (("scan.pcd", ["--compressed"]), ("scan.laz", []), ("scan.las", [])):
+        code, out = _cli("convert", str(src), str(tmp_path / name), *extra)
+        assert code == 0 and "warning" not in out, out
+        code, out = _cli("info", str(tmp_path / name))
+        assert code == 0 and f"format:  {name[5:]}" in out and "points:  30" in out, out
+        assert "field:   ring (uint16)" in out and "field:   time (float64)" in out
+        np.testing.assert_array_equal(read_path(tmp_path / name).xyz, xyz)
+    code, out = _cli(
+        "convert", str(tmp_path / "scan.laz"), str(tmp_path / "x.bin"), "--to", "xyz32-bin"
+    )
+    assert (
+        code == 0
+        and "warning: xyz32-bin cannot hold the fields intensity, ring, time, label" in out
+    )
+    code, out = _cli("convert", str(src), str(tmp_path / "a.pcd"), "--ascii")
+    assert code == 0 and b"DATA ascii" in (tmp_path / "a.pcd").read_bytes()
+    code, out = _cli("convert", str(src), str(tmp_path / "a.e57"))
+    assert code == 2 and "unsupported format '.e57'" in out and "pcd (.pcd)" in out
+    code, out = _cli("info", str(HOSTILE / "compressed_lying_size.pcd"))
+    assert code == 2 and "Corrupt or truncated" in out and "Traceback" not in out

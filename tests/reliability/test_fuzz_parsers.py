@@ -11,8 +11,14 @@ shapes; byte strings a few bytes off a record multiple), not only random bytes.
 from __future__ import annotations
 
 import ast
+import io
+import os
 import struct
+import subprocess
+import sys
+import textwrap
 import tracemalloc
+from functools import cache
 
 import numpy as np
 import pytest
@@ -21,7 +27,7 @@ from hypothesis import strategies as st
 from relhelpers import COUNTS, fuzz_examples
 
 from service.errors import PcanError
-from service.pointcloud.formats import FORMAT_NAMES, Cloud, read_cloud
+from service.pointcloud.formats import FORMAT_NAMES, Cloud, read_cloud, write_cloud
 from service.pointcloud.preprocess import PreprocessParams, preprocess
 
 EXAMPLES = fuzz_examples(150)
@@ -47,7 +53,11 @@ def filenames(draw) -> str | None:
         return None
     folder = draw(st.sampled_from(["", "velodyne/", "oxford/r1/pointcloud_20m/", "a\\b/", "../"]))
     stem = draw(st.text(min_size=0, max_size=12))
-    ext = draw(st.sampled_from([".ply", ".npy", ".bin", ".BIN", ".dat", "", ".ply.bin", "."]))
+    ext = draw(
+        st.sampled_from(
+            [".ply", ".npy", ".bin", ".BIN", ".dat", "", ".ply.bin", ".", ".pcd", ".las", ".LAZ"]
+        )
+    )
     return folder + stem + ext
 
 
@@ -176,11 +186,98 @@ def unbalanced_npy() -> bytes:
     return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + bytes(24)
 
 
+PCD_TYPES = ["F 4", "F 8", "U 1", "U 2", "U 4", "U 8", "I 1", "I 2", "I 4", "I 8", "F 2", "X 4",
+             "U 3", "F 0"]  # fmt: skip
+
+
+@st.composite
+def pcd_files(draw) -> bytes:
+    """A PCD whose header is valid or nearly so, with a body that may not match it."""
+    names = draw(st.permutations(["x", "y", "z"]))[: draw(st.sampled_from([3, 3, 3, 2]))]
+    names += draw(st.lists(st.sampled_from(["intensity", "_", "ring", "x", "normal"]), max_size=3))
+    types = [draw(st.sampled_from(PCD_TYPES)).split() for _ in names]
+    counts = [draw(st.sampled_from([1, 1, 1, 2, 0, 33])) for _ in names]
+    n = draw(st.one_of(st.integers(0, 30), st.sampled_from([10**12, 2**32, 2**63])))
+    width, height = n, 1
+    if draw(st.integers(0, 4)) == 0:
+        width, height = draw(st.sampled_from([(n, 2), (0, 1), (-1, -n), (n + 1, 1)]))
+    data = draw(st.sampled_from(["ascii", "binary", "binary_compressed", "Binary", "lzf"]))
+    lines = {
+        "VERSION": "0.7", "FIELDS": " ".join(names), "SIZE": " ".join(t[1] for t in types),
+        "TYPE": " ".join(t[0] for t in types), "COUNT": " ".join(map(str, counts)),
+        "WIDTH": str(width), "HEIGHT": str(height), "VIEWPOINT": "0 0 0 1 0 0 0",
+        "POINTS": str(n), "DATA": data,
+    }  # fmt: skip
+    for key in draw(st.lists(st.sampled_from(sorted(lines)), max_size=2)):
+        lines[key] = draw(st.sampled_from(["", "nan", "1 2", "-5", "99999999999999999999"]))
+    header = "".join(f"{k} {v}\n" for k, v in lines.items()).encode()
+    values = sum(max(c, 0) for c in counts)
+    rows = min(n, 40) + draw(st.integers(-1, 1))
+    if data == "ascii":
+        token = st.sampled_from(["1", "-2.5", "nan", "inf", "1e40", "300", "x", "-1", "0"])
+        body = "\n".join(
+            " ".join(draw(st.lists(token, min_size=values, max_size=values + 1)))
+            for _ in range(max(rows, 0))
+        ).encode()
+    elif data.startswith("binary") and draw(st.booleans()):
+        row_bytes = sum(int(t[1]) * max(c, 0) for t, c in zip(types, counts, strict=True))
+        raw = draw(st.binary(min_size=0, max_size=max(0, rows) * row_bytes + 8))
+        sizes = struct.pack("<II", len(raw), draw(st.sampled_from([len(raw), rows * row_bytes,
+                                                                   2**32 - 1, 0])))  # fmt: skip
+        body = (sizes if data == "binary_compressed" else b"") + raw
+    else:
+        body = draw(st.binary(max_size=300))
+    return header + body
+
+
+@cache
+def las_seeds() -> tuple[bytes, ...]:
+    """Valid LAS / LAZ files (point formats 1, 3, 6 with extra bytes) to mutate."""
+    import laspy
+
+    rng = np.random.default_rng(0)
+    xyz = (rng.standard_normal((200, 3)) * 20).astype(np.float32)
+    fields = {"attention": rng.random(200).astype(np.float32), "ring": np.arange(200, dtype="u2")}
+    out = []
+    for fmt in ("las", "laz"):
+        buf = io.BytesIO()
+        write_cloud(buf, xyz, fmt, fields=fields)
+        out.append(buf.getvalue())
+    for point_format, compress in ((1, True), (3, False)):
+        las = laspy.LasData(laspy.LasHeader(point_format=point_format, version="1.2"))
+        las.x, las.y, las.z = xyz.T
+        buf = io.BytesIO()
+        las.write(buf, do_compress=compress)
+        out.append(buf.getvalue())
+    return tuple(out)
+
+
+@st.composite
+def las_files(draw) -> bytes:
+    """A real LAS/LAZ with a few header or body bytes overwritten, or cut short."""
+    data = bytearray(draw(st.sampled_from(las_seeds())))
+    for _ in range(draw(st.integers(0, 4))):
+        at = draw(st.one_of(st.integers(0, 400), st.integers(0, len(data) - 1)))
+        patch = draw(st.sampled_from([b"\xff\xff\xff\x7f", b"\x00" * 4, b"\xff" * 8,
+                                      b"\x01", bytes([draw(st.integers(0, 255))])]))  # fmt: skip
+        data[at : at + len(patch)] = patch
+    if draw(st.integers(0, 3)) == 0:
+        data = data[: draw(st.integers(0, len(data)))]
+    return bytes(data)
+
+
 # Known findings: exceptions that escape read_cloud today (none since the npy TokenError fix).
 KNOWN_ESCAPES: tuple[type[BaseException], ...] = ()
 
 
-hostile_bytes = st.one_of(st.binary(max_size=256), near_multiple_bytes(), ply_files(), npy_files())
+hostile_bytes = st.one_of(
+    st.binary(max_size=256),
+    near_multiple_bytes(),
+    ply_files(),
+    npy_files(),
+    pcd_files(),
+    las_files(),
+)
 
 
 # --- parsers -------------------------------------------------------------------------------------
@@ -239,6 +336,76 @@ def test_read_npy_nearly_valid(data: bytes, filename) -> None:
 
 
 @PROPS
+@given(data=pcd_files(), filename=filenames())
+def test_read_pcd_nearly_valid(data: bytes, filename) -> None:
+    for fmt in ("pcd", None):
+        read_or_domain_error(data, fmt, filename, 4096)
+
+
+@PROPS
+@given(data=las_files(), filename=filenames())
+def test_read_las_mutated(data: bytes, filename) -> None:
+    for fmt in ("las", "laz", None):
+        read_or_domain_error(data, fmt, filename, 4096)
+
+
+# laz-rs and LZF are native code: a lying size there is not an exception but an abort (a 53 GB
+# chunk table, a 4 GiB layer reserved before reading it, both found by this test). So mutate
+# real files in a child process with an address-space limit and require it to exit cleanly.
+NATIVE_FUZZ = textwrap.dedent(
+    """
+    import io, resource, sys
+    import numpy as np
+    resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30))
+    from service.errors import PcanError
+    from service.pointcloud.formats import read_cloud, write_cloud
+
+    rng = np.random.default_rng(int(sys.argv[1]))
+    xyz = (rng.standard_normal((300, 3)) * 20).astype(np.float32)
+    fields = {"intensity": rng.random(300).astype(np.float32), "ring": np.arange(300, dtype="u2")}
+    seeds = []
+    for fmt, kw in [("laz", {}), ("las", {}), ("pcd", {"compressed": True}), ("pcd", {})]:
+        buf = io.BytesIO()
+        write_cloud(buf, np.repeat(xyz, 2, axis=0)[:300], fmt, fields=fields, **kw)
+        seeds.append((fmt, buf.getvalue()))
+    escapes = 0
+    for i in range(int(sys.argv[2])):
+        fmt, seed = seeds[i % len(seeds)]
+        data = bytearray(seed)
+        kind = i // len(seeds) % 4
+        if kind == 0:
+            for _ in range(rng.integers(1, 8)):
+                data[rng.integers(0, len(data))] = rng.integers(0, 256)
+        elif kind == 1:
+            data = data[: rng.integers(0, len(data))]
+        else:
+            at = rng.integers(0, len(data) if kind == 2 else min(len(data), 400))
+            data[at : at + 4] = b"\\xff\\xff\\xff\\x7f" if kind == 2 else rng.bytes(4)
+        try:
+            read_cloud(bytes(data), fmt, max_points=100_000)
+        except PcanError:
+            pass
+        except Exception as exc:
+            escapes += 1
+            print("escape", fmt, kind, type(exc).__name__, exc)
+    print("inputs", sys.argv[2], "escapes", escapes)
+    """
+)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_native_decoders_never_abort_on_mutated_files(seed: int) -> None:
+    n = str(fuzz_examples(150) * 4)
+    out = subprocess.run(
+        [sys.executable, "-c", NATIVE_FUZZ, str(seed), n],
+        capture_output=True, text=True, timeout=600, env={**os.environ, "RUST_BACKTRACE": "0"},
+    )  # fmt: skip
+    COUNTS["native decoder inputs (child process)"] += int(n)
+    assert out.returncode == 0, f"child died ({out.returncode}): {out.stderr[-2000:]}"
+    assert out.stdout.strip().endswith("escapes 0"), out.stdout[-2000:]
+
+
+@PROPS
 @given(data=near_multiple_bytes())
 def test_read_bin_near_record_multiples(data: bytes) -> None:
     for fmt in ("kitti-bin", "pnv-bin", "xyz32-bin"):
@@ -274,18 +441,25 @@ def lying_files() -> dict[str, bytes]:
     header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 3), }"
     header += " " * (-(10 + len(header) + 1) % 64) + "\n"
     npy = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode()
+    pcd = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+    pcd += b"WIDTH 1000000000000\nHEIGHT 1\nPOINTS 1000000000000\nDATA binary_compressed\n"
+    las = bytearray(las_seeds()[1])  # LAZ, LAS 1.4
+    struct.pack_into("<Q", las, 247, 10**12)
     return {
         "binary.ply": binary + pad,
         "ascii.ply": ascii_ + b"1 2 3\n" * 150,
         "list.ply": listy + pad,
         "lying.npy": npy + pad,
+        "lying.pcd": pcd + struct.pack("<II", 900, 12 * 10**12 % 2**32) + pad,
+        "lying-ascii.pcd": pcd.replace(b"binary_compressed", b"ascii") + b"1 2 3\n" * 150,
+        "lying.laz": bytes(las[:2000]),
     }
 
 
 @pytest.mark.parametrize("name", sorted(lying_files()))
 def test_lying_header_bounded_memory(name: str) -> None:
     data = lying_files()[name]
-    assert len(data) < 2048
+    assert len(data) <= 2048
     tracemalloc.start()
     try:
         with pytest.raises(PcanError):

@@ -1,0 +1,528 @@
+"""A synchronous HTTP client of the service (httpx): ``PcanClient(url, key=...)``.
+
+Every call answers a typed result or raises ``PcanClientError`` (the problem-JSON body of a
+4xx / 5xx answer, or ``status=None`` when no answer came). Unknown response fields stay
+available: each result keeps the whole JSON body in ``raw`` (``result.raw["verified"]``), so a
+server newer than the client loses nothing. Extra keyword arguments of ``query`` / ``ingest`` are
+sent as form fields as they are (``verify="on"``; booleans as ``true`` / ``false``). A cloud
+given as a path gets its format inferred here (magic bytes, extension, a ``velodyne/`` or
+``pointcloud_*/`` folder) unless ``format`` is given.
+
+Retries: a 503 or 429 answer is retried after its ``Retry-After`` seconds (capped by
+``max_retry_after_s``), a connection error after an exponential backoff, ``retries`` times.
+Reads, queries and PUT / DELETE retry on any transport error; creates (POST /v1/submaps, bulk)
+only when the request cannot have reached the service (connect errors), so a timeout never
+ingests twice.
+
+    with PcanClient("http://127.0.0.1:8000", key=KEY) as client:
+        result = client.query("scan.pcd", top_k=3, near=(5735675, 620090, 100))
+        print(result.matches[0].submap.id, result.matches[0].distance)
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+log = logging.getLogger(__name__)
+
+CloudInput = str | os.PathLike[str] | bytes | tuple[str, bytes]
+RETRY_STATUSES = (429, 503)
+
+
+class PcanClientError(Exception):
+    """An error answer (problem JSON) or no answer at all (``status`` None)."""
+
+    def __init__(
+        self,
+        status: int | None,
+        type: str,  # noqa: A002 - the problem body's name
+        title: str,
+        detail: str,
+        *,
+        field: str | None = None,
+        request_id: str | None = None,
+        body: Any = None,
+        retry_after_s: float | None = None,
+    ) -> None:
+        super().__init__(f"{status or 'no answer'} {type}: {detail}")
+        self.status = status
+        self.type = type
+        self.title = title
+        self.detail = detail
+        self.field = field
+        self.request_id = request_id
+        self.body = body
+        self.retry_after_s = retry_after_s
+
+
+# --- results -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Submap:
+    id: str
+    northing: float | None
+    easting: float | None
+    lat: float | None
+    lon: float | None
+    run: str | None
+    timestamp: str | None
+    tags: dict[str, str]
+    model_sha: str | None
+    has_cloud: bool
+    created_at: float | None
+    updated_at: float | None
+    raw: dict[str, Any] = field(repr=False)
+
+    @classmethod
+    def from_json(cls, body: Mapping[str, Any]) -> Submap:
+        pos = body.get("position") or {}
+        return cls(
+            id=body["id"],
+            northing=pos.get("northing"),
+            easting=pos.get("easting"),
+            lat=pos.get("lat"),
+            lon=pos.get("lon"),
+            run=body.get("run"),
+            timestamp=body.get("timestamp"),
+            tags=dict(body.get("tags") or {}),
+            model_sha=body.get("model_sha"),
+            has_cloud=bool(body.get("has_cloud")),
+            created_at=body.get("created_at"),
+            updated_at=body.get("updated_at"),
+            raw=dict(body),
+        )
+
+
+@dataclass(frozen=True)
+class Match:
+    rank: int
+    distance: float
+    submap: Submap
+    distance_m: float | None
+    raw: dict[str, Any] = field(repr=False)  # e.g. a verification flag and pose, when sent
+
+    @classmethod
+    def from_json(cls, body: Mapping[str, Any]) -> Match:
+        return cls(
+            rank=int(body["rank"]),
+            distance=float(body["distance"]),
+            submap=Submap.from_json(body["submap"]),
+            distance_m=body.get("distance_m"),
+            raw=dict(body),
+        )
+
+
+@dataclass(frozen=True)
+class Attention:
+    mode: str
+    values: list[float]
+    points: list[list[float]] | None
+    input_index: list[int] | None
+
+
+@dataclass(frozen=True)
+class QueryResult:
+    matches: list[Match]
+    model: str
+    attention: Attention | None
+    preprocess: dict[str, Any]
+    timings_ms: dict[str, float]
+    raw: dict[str, Any] = field(repr=False)
+
+    @classmethod
+    def from_json(cls, body: Mapping[str, Any]) -> QueryResult:
+        att = body.get("attention")
+        return cls(
+            matches=[Match.from_json(m) for m in body.get("matches", [])],
+            model=body.get("model", ""),
+            attention=Attention(
+                mode=att["mode"],
+                values=list(att["values"]),
+                points=att.get("points"),
+                input_index=att.get("input_index"),
+            )
+            if att
+            else None,
+            preprocess=dict(body.get("preprocess") or {}),
+            timings_ms=dict(body.get("timings_ms") or {}),
+            raw=dict(body),
+        )
+
+
+@dataclass(frozen=True)
+class IngestResult:
+    submap: Submap
+    preprocess: dict[str, Any]
+    timings_ms: dict[str, float]
+    created: bool  # False: an upsert replaced an existing submap (or may have)
+    raw: dict[str, Any] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class SubmapPage:
+    items: list[Submap]
+    total: int
+    offset: int
+    limit: int
+    raw: dict[str, Any] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class BulkResult:
+    created: int
+    failed: int
+    rows: int
+    csv: str | None
+    failed_by_status: dict[str, int]
+    results: list[dict[str, Any]]
+    results_truncated: bool
+    raw: dict[str, Any] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Info:
+    service: str
+    version: str
+    model: dict[str, Any]
+    index: dict[str, Any]
+    settings: dict[str, Any]
+    raw: dict[str, Any] = field(repr=False)
+
+
+# --- the client ----------------------------------------------------------------------------------
+class PcanClient:
+    """Sync client of one service; use as a context manager or call ``close()``."""
+
+    def __init__(
+        self,
+        url: str = "http://127.0.0.1:8000",
+        *,
+        key: str | None = None,
+        timeout: float | httpx.Timeout = 60.0,
+        retries: int = 3,
+        backoff_s: float = 0.5,
+        max_backoff_s: float = 10.0,
+        max_retry_after_s: float = 30.0,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        headers = {"X-API-Key": key} if key else {}
+        self._http = httpx.Client(
+            base_url=url.rstrip("/"), headers=headers, timeout=timeout, transport=transport
+        )
+        self.url = url.rstrip("/")
+        self.retries = retries
+        self.backoff_s = backoff_s
+        self.max_backoff_s = max_backoff_s
+        self.max_retry_after_s = max_retry_after_s
+
+    def __enter__(self) -> PcanClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection pool."""
+        self._http.close()
+
+    # --- routes ----------------------------------------------------------------------------------
+    def query(
+        self,
+        cloud: CloudInput,
+        *,
+        format: str | None = None,  # noqa: A002 - the API's field name
+        top_k: int = 5,
+        near: tuple[float, float, float] | None = None,
+        attention: str = "none",
+        prepared: bool | None = None,
+        filename: str | None = None,
+        **extra: Any,
+    ) -> QueryResult:
+        """POST /v1/query: the ranked matches of a cloud (a path, bytes or (name, bytes)).
+
+        ``near`` = (northing, easting, radius_m); ``extra`` form fields go as they are.
+        """
+        form: dict[str, Any] = {"format": format, "top_k": top_k, "attention": attention}
+        form["prepared"] = prepared
+        if near is not None:
+            form["northing"], form["easting"], form["radius_m"] = near
+        body = self._send(
+            "POST", "/v1/query", form={**form, **extra}, cloud=(cloud, filename), idempotent=True
+        )
+        return QueryResult.from_json(body)
+
+    def ingest(
+        self,
+        cloud: CloudInput,
+        *,
+        id: str | None = None,  # noqa: A002 - the API's field name
+        format: str | None = None,  # noqa: A002
+        northing: float | None = None,
+        easting: float | None = None,
+        lat: float | None = None,
+        lon: float | None = None,
+        run: str | None = None,
+        timestamp: str | None = None,
+        tags: Mapping[str, str] | None = None,
+        prepared: bool | None = None,
+        upsert: bool = False,
+        filename: str | None = None,
+        **extra: Any,
+    ) -> IngestResult:
+        """POST /v1/submaps (409 if ``id`` exists), or PUT /v1/submaps/{id} with ``upsert``."""
+        form = {
+            "format": format, "northing": northing, "easting": easting, "lat": lat, "lon": lon,
+            "run": run, "timestamp": timestamp, "prepared": prepared,
+            "tags": json.dumps(dict(tags)) if tags is not None else None, **extra,
+        }  # fmt: skip
+        if upsert:
+            if not id:
+                raise ValueError("upsert needs an id")
+            path, method = f"/v1/submaps/{_quote(id)}", "PUT"
+        else:
+            path, method, form["id"] = "/v1/submaps", "POST", id
+        body, status = self._send(
+            method,
+            path,
+            form=form,
+            cloud=(cloud, filename),
+            idempotent=upsert,
+            with_status=True,
+        )
+        return IngestResult(
+            submap=Submap.from_json(body["submap"]),
+            preprocess=dict(body.get("preprocess") or {}),
+            timings_ms=dict(body.get("timings_ms") or {}),
+            created=status == 201,
+            raw=dict(body),
+        )
+
+    def get(self, submap_id: str) -> Submap:
+        """GET /v1/submaps/{id}."""
+        return Submap.from_json(self._send("GET", f"/v1/submaps/{_quote(submap_id)}"))
+
+    def list(
+        self,
+        *,
+        offset: int = 0,
+        limit: int = 100,
+        run: str | None = None,
+        near: tuple[float, float, float] | None = None,
+    ) -> SubmapPage:
+        """GET /v1/submaps: one page, optionally one run or near a position."""
+        params: dict[str, Any] = {"offset": offset, "limit": limit, "run": run}
+        if near is not None:
+            params["northing"], params["easting"], params["radius_m"] = near
+        body = self._send("GET", "/v1/submaps", params=params)
+        return SubmapPage(
+            items=[Submap.from_json(x) for x in body.get("items", [])],
+            total=int(body.get("total", 0)),
+            offset=int(body.get("offset", offset)),
+            limit=int(body.get("limit", limit)),
+            raw=dict(body),
+        )
+
+    def iter_submaps(self, *, page: int = 500, run: str | None = None) -> Iterator[Submap]:
+        """Every submap, page by page."""
+        offset = 0
+        while True:
+            got = self.list(offset=offset, limit=page, run=run)
+            yield from got.items
+            offset += len(got.items)
+            if not got.items or offset >= got.total:
+                return
+
+    def delete(self, submap_id: str) -> None:
+        """DELETE /v1/submaps/{id} (404 raises)."""
+        self._send("DELETE", f"/v1/submaps/{_quote(submap_id)}", idempotent=True)
+
+    def bulk(
+        self,
+        archive: str | os.PathLike[str] | bytes | tuple[str, bytes],
+        *,
+        run: str | None = None,
+        **extra: Any,
+    ) -> BulkResult:
+        """POST /v1/submaps/bulk: a tar/tar.gz/tar.xz/zip of a run folder."""
+        body = self._send(
+            "POST",
+            "/v1/submaps/bulk",
+            form={"run": run, **extra},
+            cloud=(archive, None),
+            content_type="application/octet-stream",
+        )
+        return BulkResult(
+            created=int(body.get("created", 0)),
+            failed=int(body.get("failed", 0)),
+            rows=int(body.get("rows", 0)),
+            csv=body.get("csv"),
+            failed_by_status=dict(body.get("failed_by_status") or {}),
+            results=list(body.get("results") or []),
+            results_truncated=bool(body.get("results_truncated")),
+            raw=dict(body),
+        )
+
+    def info(self) -> Info:
+        """GET /v1/info: the model, the index and the effective settings."""
+        body = self._send("GET", "/v1/info")
+        return Info(
+            service=body.get("service", ""),
+            version=body.get("version", ""),
+            model=dict(body.get("model") or {}),
+            index=dict(body.get("index") or {}),
+            settings=dict(body.get("settings") or {}),
+            raw=dict(body),
+        )
+
+    def ready(self) -> bool:
+        """GET /readyz answered 200 (no retries)."""
+        try:
+            return self._http.get("/readyz").status_code == 200
+        except httpx.TransportError:
+            return False
+
+    # --- transport -------------------------------------------------------------------------------
+    def _send(
+        self,
+        method: str,
+        path: str,
+        *,
+        params: Mapping[str, Any] | None = None,
+        form: Mapping[str, Any] | None = None,
+        cloud: tuple[CloudInput, str | None] | None = None,
+        idempotent: bool | None = None,
+        content_type: str = "application/octet-stream",
+        with_status: bool = False,
+    ) -> Any:
+        """One request with the retry rules of the module docstring; the JSON body (or None)."""
+        safe = method in ("GET", "PUT", "DELETE") if idempotent is None else idempotent
+        files = None
+        form = dict(form or {})
+        if cloud is not None:
+            name, blob = _load(*cloud)
+            files = {"file": (name, blob, content_type)}
+            if "format" in form and form["format"] is None and not isinstance(cloud[0], bytes):
+                form["format"] = _path_format(cloud[0], blob)
+        data = _form(form) if form else None
+        query = {k: v for k, v in (params or {}).items() if v is not None}
+        attempt = 0
+        while True:
+            try:
+                r = self._http.request(method, path, params=query, data=data, files=files)
+            except httpx.TransportError as exc:
+                sent_nothing = isinstance(exc, httpx.ConnectError | httpx.ConnectTimeout)
+                if attempt >= self.retries or not (safe or sent_nothing):
+                    raise PcanClientError(
+                        None, "connection-error", "No answer", f"{self.url}{path}: {exc!r}"
+                    ) from exc
+                wait = min(self.backoff_s * 2**attempt, self.max_backoff_s)
+            else:
+                if r.status_code < 400:
+                    body = r.json() if r.content else None
+                    return (body, r.status_code) if with_status else body
+                error = _problem(r)
+                if r.status_code not in RETRY_STATUSES or attempt >= self.retries:
+                    raise error
+                wait = error.retry_after_s
+                if wait is None:
+                    wait = min(self.backoff_s * 2**attempt, self.max_backoff_s)
+                wait = min(wait, self.max_retry_after_s)
+            attempt += 1
+            log.info("%s %s: retry %d in %.1f s", method, path, attempt, wait)
+            time.sleep(wait)
+
+
+def _quote(submap_id: str) -> str:
+    """A submap id as one path segment."""
+    from urllib.parse import quote
+
+    return quote(submap_id, safe="")
+
+
+def _form(form: Mapping[str, Any]) -> dict[str, str]:
+    """Form fields as strings; None dropped, booleans as true/false."""
+    out = {}
+    for k, v in form.items():
+        if v is None:
+            continue
+        out[k] = ("true" if v else "false") if isinstance(v, bool) else str(v)
+    return out
+
+
+def _load(cloud: CloudInput, filename: str | None) -> tuple[str, bytes]:
+    """(upload name, bytes) of a path, bytes or (name, bytes)."""
+    if isinstance(cloud, tuple):
+        return filename or cloud[0], cloud[1]
+    if isinstance(cloud, bytes | bytearray | memoryview):
+        return filename or "cloud", bytes(cloud)
+    path = Path(cloud)
+    return filename or path.name, path.read_bytes()
+
+
+def _path_format(cloud: CloudInput, blob: bytes) -> str | None:
+    """The format of a file given by path (its magic bytes, name and folder, e.g. velodyne/), so
+    the upload does not depend on the name reaching the service; None leaves it to the service."""
+    if isinstance(cloud, tuple):
+        return None
+    from service.errors import PcanError
+    from service.pointcloud.formats import infer_format
+
+    try:
+        return infer_format(blob[:128], os.fspath(cloud))
+    except PcanError:
+        return None  # the service answers why, with the format= to send
+
+
+def _problem(r: httpx.Response) -> PcanClientError:
+    """The error answer as a PcanClientError (problem JSON, or the status and a text excerpt)."""
+    retry_after = _retry_after(r.headers.get("retry-after"))
+    try:
+        body = r.json()
+    except ValueError:
+        body = None
+    if isinstance(body, dict) and "detail" in body:
+        detail = body.get("detail")
+        return PcanClientError(
+            int(body.get("status") or r.status_code),
+            str(body.get("type") or "http-error"),
+            str(body.get("title") or r.reason_phrase),
+            detail if isinstance(detail, str) else json.dumps(detail),
+            field=body.get("field"),
+            request_id=body.get("request_id") or r.headers.get("x-request-id"),
+            body=body,
+            retry_after_s=retry_after,
+        )
+    return PcanClientError(
+        r.status_code,
+        "http-error",
+        r.reason_phrase,
+        r.text[:500],
+        request_id=r.headers.get("x-request-id"),
+        body=body,
+        retry_after_s=retry_after,
+    )
+
+
+def _retry_after(value: str | None) -> float | None:
+    """Retry-After seconds (the delta form; an HTTP date counts from now)."""
+    if not value:
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        from email.utils import parsedate_to_datetime
+
+        try:
+            seconds = parsedate_to_datetime(value).timestamp() - time.time()
+        except (TypeError, ValueError):
+            return None
+    return max(0.0, seconds) if math.isfinite(seconds) else None
