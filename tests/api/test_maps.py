@@ -29,7 +29,7 @@ def two_maps(client: TestClient) -> TestClient:
     for i, idx in enumerate(("104", "22", "51")):
         r = _put(client, "oxford", f"ox-{idx}", _ox_file(f"{MARCH}/{idx}.bin"), "xyz32-bin",
                  run=MARCH, northing=100.0 * i, easting=0.0, timestamp=f"2015-03-10T14:{i:02d}",
-                 tags='{"source": "robotcar", "n": "%d"}' % i)  # fmt: skip
+                 tags=f'{{"source": "robotcar", "n": "{i}"}}')  # fmt: skip
         assert r.status_code == 201, r.text
     for i in range(3):
         file = (f"t{i}.bin", pnv_bytes(i), "application/octet-stream")

@@ -117,8 +117,12 @@ def test_prepared_query_cannot_be_verified(kitti_map: TestClient) -> None:
 
 @pytest.mark.parametrize(
     ("form", "field"),
-    [({"verify": "maybe"}, "verify"), ({"verify_top": 0}, "verify_top"),
-     ({"verify_top": 21}, "verify_top"), ({"verify_top": "x"}, "verify_top")],
+    [
+        ({"verify": "maybe"}, "verify"),
+        ({"verify_top": 0}, "verify_top"),
+        ({"verify_top": 21}, "verify_top"),
+        ({"verify_top": "x"}, "verify_top"),
+    ],
 )
 def test_bad_verify_parameters_are_422(kitti_map: TestClient, form, field) -> None:
     before = kitti_map.get("/v1/submaps").json()
@@ -130,8 +134,9 @@ def test_bad_verify_parameters_are_422(kitti_map: TestClient, form, field) -> No
 
 def test_candidates_without_a_metric_cloud_are_unknown(client: TestClient) -> None:
     for i in range(3):
-        _ingest(client, f"pnv-{i}", (f"p{i}.bin", pnv_bytes(i), "application/octet-stream"),
-                "pnv-bin")
+        _ingest(
+            client, f"pnv-{i}", (f"p{i}.bin", pnv_bytes(i), "application/octet-stream"), "pnv-bin"
+        )
     body = _query(client, _kitti("000003"), "kitti-bin", top_k=3).json()
     assert body["verification"]["status"] == "unknown" and body["confidence"] is None
     assert "no metric cloud" in body["verification"]["detail"]

@@ -2,8 +2,8 @@
 
 With read and write keys configured:
 
-- write routes (POST / PUT / DELETE under /v1/submaps and /v1/maps): no key 401, unknown key 401, read key 403,
-  write key anything but 401/403;
+- write routes (POST / PUT / DELETE under /v1/submaps, /v1/maps): no key 401, unknown key 401,
+  read key 403, write key anything but 401/403;
 - read routes (/v1/query*, GET /v1/submaps*, /v1/info): no key 401, unknown key 401, read or
   write key: anything but 401/403;
 - open routes (/healthz, /readyz, /metrics): no key needed.
