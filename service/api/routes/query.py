@@ -65,7 +65,10 @@ _MULTIPART_ERRORS = {
     400: {"model": Problem, "description": "The multipart body cannot be parsed."},
     **_ERRORS,
 }
-FORMAT_HELP = "ply, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file name says it."
+FORMAT_HELP = (
+    "ply, pcd, las, laz, kitti-bin, pnv-bin, xyz32-bin or npy; optional when the file's name or "
+    "magic bytes say it."
+)
 AttentionMode = Literal["none", "points", "input"]
 AttentionFormat = Literal["json", "npy", "ply"]
 _ACCEPT_FORMATS = {"application/x-npy": "npy", "application/x-ply": "ply"}
