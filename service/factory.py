@@ -30,7 +30,14 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
     from service.model.engine import Engine
 
     m = settings.model
-    return Engine(m.path, threads=m.threads, max_batch=m.max_batch, warmup=warmup)
+    return Engine(
+        m.path,
+        threads=m.threads,
+        max_batch=m.max_batch,
+        warmup=warmup,
+        engine=m.engine,
+        precision=m.precision,
+    )
 
 
 def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True) -> MapIndex:  # noqa: A002

@@ -24,6 +24,14 @@ class ModelSettings(BaseModel):
         description="ONNX Runtime intra-op threads per request (explicit; see api.worker_threads).",
     )
     max_batch: int = Field(8, ge=1, le=256, description="Largest batch sent to the model.")
+    engine: Literal["auto", "onnxruntime", "openvino"] = Field(
+        "onnxruntime",
+        description="auto: time every engine / precision this CPU offers at start and keep the "
+        "fastest that passes the parity gate (cosine >= 0.999 to ONNX Runtime, same top-1).",
+    )
+    precision: Literal["auto", "fp32", "bf16", "int8"] = Field(
+        "auto", description="auto: every precision the engine runs natively here."
+    )
 
 
 class PreprocessSettings(BaseModel):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, Info
 
 _LATENCY_BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 2.0, 5.0, 10.0, 30.0)
 _STAGE_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.2, 0.35, 0.5, 1.0, 2.0)
@@ -37,6 +37,8 @@ class Metrics:
         self.index_size = Gauge("pcan_index_submaps", "Submaps in the map index.", registry=r)
         self.ingests = Counter("pcan_ingests_total", "Submaps ingested.", ["result"], registry=r)
         self.queries = Counter("pcan_queries_total", "Queries answered.", registry=r)
+        # pcan_model_engine_info{engine, precision} 1: what the engine choice at start kept
+        self.engine = Info("pcan_model_engine", "Model engine and precision in use.", registry=r)
         # admission control; label values are closed sets (service/api/admission.py)
         self.admission_queued = Gauge(
             "pcan_admission_queued", "Requests waiting for a slot.", ["kind"], registry=r

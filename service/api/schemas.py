@@ -187,6 +187,11 @@ class Info(BaseModel):
     service: str
     version: str
     model: dict[str, Any]
+    engine: dict[str, Any] = Field(
+        default_factory=dict,
+        description="The engine and precision in use and the candidates measured at start "
+        "(model ms at batch 1, parity cosine, same top-1, passed, why not).",
+    )
     index: dict[str, Any]
     settings: dict[str, Any]
 

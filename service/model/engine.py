@@ -1,14 +1,20 @@
-"""ONNX Runtime engine: prepared submaps -> (descriptors, attention), with the NumPy grouping.
+"""The model engine: prepared submaps -> (descriptors, attention), with the compiled grouping.
 
-The session is created once (after any fork), with explicit intra-op threads since ORT does not
-see container CPU limits. ``InferenceSession.run`` is thread-safe, so one engine serves all
-request threads.
+ONNX Runtime always loads the model (explicit intra-op threads: ORT does not see container CPU
+limits; ``InferenceSession.run`` is thread-safe). ``engine="openvino"`` runs the same file on
+OpenVINO's CPU plugin instead (``precision`` fp32, or bf16 where the CPU has bf16 units), after a
+parity gate against ORT; ``engine="auto"`` times every candidate this CPU offers at warm-up and
+keeps the fastest one that passes the gate (ORT fp32 is always a candidate, so auto is never
+slower than ORT by its own measurement). The gate: descriptor cosine >= 0.999 to ORT on the
+shipped example clouds and the same nearest other cloud for each of them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,6 +31,11 @@ log = logging.getLogger(__name__)
 
 _ORT_DTYPES = {"tensor(float)": "float32", "tensor(int64)": "int64", "tensor(float16)": "float16"}
 OUTPUT_NAMES = ("descriptor", "attention")
+ENGINES = ("auto", "onnxruntime", "openvino")
+PRECISIONS = ("auto", "fp32", "bf16", "int8")
+PARITY_COSINE = 0.999
+_EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
+_OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 
 
 @dataclass
@@ -77,6 +88,86 @@ def _check_session_against_manifest(session, manifest: Manifest) -> None:
                 raise ManifestError(f"{spec.name}: model shape {node.shape}, manifest {spec.shape}")
 
 
+@dataclass(frozen=True)
+class Candidate:
+    """One engine + precision measured at start: model time (ms, batch 1) and the parity gate."""
+
+    engine: str
+    precision: str
+    model_ms: float | None = None
+    cosine_min: float | None = None
+    same_top1: bool | None = None
+    passed: bool = False
+    note: str = ""
+
+
+def parity(
+    reference: NDArray[np.float32], candidate: NDArray[np.float32]
+) -> tuple[float, bool, bool]:
+    """(min cosine, same nearest other cloud, passed) of candidate descriptors (n, D) vs ORT's."""
+    ref = reference / np.linalg.norm(reference, axis=1, keepdims=True)
+    cand = candidate / np.linalg.norm(candidate, axis=1, keepdims=True)
+    cosine = float(np.min(np.sum(ref * cand, axis=1)))
+    same = True
+    if len(ref) > 1:
+        want, got = ref @ ref.T, cand @ ref.T
+        np.fill_diagonal(want, -np.inf)
+        np.fill_diagonal(got, -np.inf)
+        same = bool((want.argmax(1) == got.argmax(1)).all())
+    return cosine, same, cosine >= PARITY_COSINE and same
+
+
+def openvino_precisions() -> list[str]:
+    """Precisions OpenVINO's CPU plugin runs natively here ([] without openvino)."""
+    try:
+        import openvino as ov
+    except ImportError:
+        return []
+    caps = ov.Core().get_property("CPU", "OPTIMIZATION_CAPABILITIES")
+    return ["fp32"] + (["bf16"] if "BF16" in caps else [])
+
+
+class _OpenVinoRunner:
+    """The model compiled by OpenVINO for the CPU; one infer request per calling thread."""
+
+    def __init__(self, model_path: Path, threads: int, precision: str) -> None:
+        import openvino as ov
+
+        config = {
+            "INFERENCE_NUM_THREADS": threads,
+            "NUM_STREAMS": 1,
+            "PERFORMANCE_HINT": "LATENCY",
+            "INFERENCE_PRECISION_HINT": _OV_PRECISION[precision],
+        }
+        self.compiled = ov.Core().compile_model(str(model_path), "CPU", config)
+        self.outputs = [self.compiled.output(name) for name in OUTPUT_NAMES]
+        self._local = threading.local()
+
+    def run(self, names: list[str], feeds: dict[str, NDArray]) -> list[NDArray]:
+        request = getattr(self._local, "request", None)
+        if request is None:
+            request = self._local.request = self.compiled.create_infer_request()
+        result = request.infer(feeds)
+        return [np.asarray(result[o]) for o in self.outputs]
+
+
+def _gate_clouds(num_points: int) -> NDArray[np.float32]:
+    """The shipped example clouds (prepared submaps) of the right size, else the warm-up cloud."""
+    from service.pointcloud.formats import read_path
+
+    clouds = []
+    for path in sorted(_EXAMPLES.glob("*.bin")):
+        xyz = read_path(path, "pnv-bin").xyz
+        if xyz.shape == (num_points, 3):
+            clouds.append(xyz)
+    if len(clouds) < 2:
+        rng = np.random.default_rng(1)
+        clouds = [_warmup_cloud(num_points)] + [
+            rng.uniform(-0.5, 0.5, size=(num_points, 3)).astype(np.float32) for _ in range(3)
+        ]
+    return np.stack(clouds[:8]).astype(np.float32)
+
+
 class Engine:
     """One ONNX Runtime session plus the grouping its inputs need."""
 
@@ -88,6 +179,8 @@ class Engine:
         max_batch: int = 8,
         warmup: bool = True,
         check_sha: bool = True,
+        engine: str = "onnxruntime",
+        precision: str = "auto",
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -113,6 +206,16 @@ class Engine:
             str(self.model_path), sess_options=opts, providers=["CPUExecutionProvider"]
         )
         _check_session_against_manifest(self.session, self.manifest)
+        if engine not in ENGINES or precision not in PRECISIONS:
+            raise ValueError(f"engine must be one of {ENGINES}, precision one of {PRECISIONS}")
+        if engine == "onnxruntime" and precision not in ("auto", "fp32"):
+            raise ManifestError(f"onnxruntime runs the model as stored (fp32), not {precision}")
+        self.requested_engine, self.requested_precision = engine, precision  # the settings
+        self._runner: _OpenVinoRunner | None = None  # None: ONNX Runtime (self.session)
+        self.engine_name, self.precision = "onnxruntime", "fp32"
+        self.candidates: list[Candidate] = []
+        if engine != "onnxruntime" or precision not in ("auto", "fp32"):
+            self._choose(engine, precision)
         if warmup:
             out = self.embed(
                 np.zeros((1, self.num_points, 3), np.float32) + _warmup_cloud(self.num_points)
@@ -129,12 +232,97 @@ class Engine:
                     f"its manifest says num_points={self.num_points}"
                 )
         log.info(
-            "model %s (%s) loaded: sha %s, %d threads",
+            "model %s (%s) loaded: sha %s, %d threads, engine %s %s",
             self.model_path.name,
             self.manifest.variant,
             self.sha[:12],
             threads,
+            self.engine_name,
+            self.precision,
         )
+
+    def _run(self, feeds: dict[str, NDArray]) -> list[NDArray]:
+        if self._runner is None:
+            return self.session.run(list(OUTPUT_NAMES), feeds)
+        return self._runner.run(list(OUTPUT_NAMES), feeds)
+
+    def _choose(self, engine: str, precision: str) -> None:
+        """Measure the candidates engine / precision allow, keep the fastest passing the gate."""
+        ov_precisions = openvino_precisions()
+        wanted: list[tuple[str, str]] = []
+        if engine in ("auto", "onnxruntime") and precision in ("auto", "fp32"):
+            wanted.append(("onnxruntime", "fp32"))
+        if engine in ("auto", "openvino"):
+            for p in ("fp32", "bf16") if precision == "auto" else (precision,):
+                wanted.append(("openvino", p))
+        clouds = _gate_clouds(self.num_points)
+        feeds = [group_batch(c[None], self.grouping) for c in clouds]
+        reference = np.concatenate([self.session.run(["descriptor"], f)[0] for f in feeds])
+        runners: dict[tuple[str, str], _OpenVinoRunner | None] = {}
+        for eng, prec in wanted:
+            if eng == "openvino" and prec not in ov_precisions:
+                why = "openvino is not installed" if not ov_precisions else f"no {prec} on this CPU"
+                if prec == "int8":
+                    why = "int8 needs a calibrated static-quantised model (none shipped)"
+                self.candidates.append(Candidate(eng, prec, note=why))
+                continue
+            runner = (
+                None
+                if eng == "onnxruntime"
+                else _OpenVinoRunner(self.model_path, self.threads, prec)
+            )
+            run = self.session.run if runner is None else runner.run
+            descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])
+            cosine, same, ok = parity(reference, descs)
+            self.candidates.append(Candidate(eng, prec, None, cosine, same, ok))
+            runners[(eng, prec)] = runner
+        # time the passing candidates in turns (batch 1), so a change of machine load during
+        # the measurement falls on all of them alike
+        timed = [i for i, c in enumerate(self.candidates) if c.passed]
+        times: dict[int, list[float]] = {i: [] for i in timed}
+        for f in feeds * 2:
+            for i in timed:
+                c = self.candidates[i]
+                runner = runners[(c.engine, c.precision)]
+                run = self.session.run if runner is None else runner.run
+                t0 = time.perf_counter()
+                run(list(OUTPUT_NAMES), f)
+                times[i].append((time.perf_counter() - t0) * 1e3)
+        for i in timed:
+            self.candidates[i] = dataclasses.replace(
+                self.candidates[i], model_ms=float(np.median(times[i]))
+            )
+        passing = [c for c in self.candidates if c.passed]
+        if not passing:
+            raise ManifestError(
+                f"no engine passes the parity gate for engine={engine} precision={precision}: "
+                + "; ".join(
+                    f"{c.engine} {c.precision}: "
+                    + (c.note or f"cosine {c.cosine_min:.5f}, same top-1 {c.same_top1}")
+                    for c in self.candidates
+                )
+            )
+        best = min(passing, key=lambda c: c.model_ms)
+        self.engine_name, self.precision = best.engine, best.precision
+        self._runner = runners[(best.engine, best.precision)]
+        log.info(
+            "engine %s %s chosen of %s",
+            best.engine,
+            best.precision,
+            [
+                (c.engine, c.precision, c.model_ms, c.cosine_min, c.passed, c.note)
+                for c in self.candidates
+            ],
+        )
+
+    def engine_info(self) -> dict:
+        """The engine in use and what was measured at start (for /v1/info)."""
+        return {
+            "engine": self.engine_name,
+            "precision": self.precision,
+            "requested": {"engine": self.requested_engine, "precision": self.requested_precision},
+            "candidates": [dataclasses.asdict(c) for c in self.candidates],
+        }
 
     def embed(
         self, points: NDArray[np.float32], *, check: Callable[[str], None] | None = None
@@ -157,7 +345,7 @@ class Engine:
             t1 = time.perf_counter()
             if check is not None:
                 check("model")
-            desc, att = self.session.run(list(OUTPUT_NAMES), feeds)
+            desc, att = self._run(feeds)
             t2 = time.perf_counter()
             t_group += t1 - t0
             t_model += t2 - t1

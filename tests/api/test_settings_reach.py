@@ -38,6 +38,8 @@ def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
         "model.path": (str(tiny_model), tiny_model),
         "model.threads": ("3", 3),
         "model.max_batch": ("5", 5),
+        "model.engine": ("auto", "auto"),
+        "model.precision": ("fp32", "fp32"),
         "preprocess.crop_radius_m": ("31.5", 31.5),
         "preprocess.crop_box_m": (json.dumps(BOX), tuple(BOX)),
         "preprocess.ground": ("ransac_tiles", "ransac_tiles"),
@@ -151,6 +153,13 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
         engine, index = pipeline.engine, pipeline.index
         got["model.path"], got["model.threads"] = engine.model_path, engine.threads
         got["model.max_batch"] = engine.max_batch
+        got["model.engine"] = engine.requested_engine
+        got["model.precision"] = engine.requested_precision
+        # auto measured the candidates: ONNX Runtime fp32 at least, only fp32 ones
+        assert engine.candidates and {c.precision for c in engine.candidates} == {"fp32"}
+        info = c.get("/v1/info", headers={"X-API-Key": R}).json()["engine"]
+        assert info["engine"] == engine.engine_name and info["requested"]["engine"] == "auto"
+        assert f'pcan_model_engine_info{{engine="{engine.engine_name}"' in c.get("/metrics").text
         params = pipeline.preprocess_params
         for leaf in table:
             if leaf.startswith("preprocess.") and leaf != "preprocess.seed":

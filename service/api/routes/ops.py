@@ -56,6 +56,10 @@ def readyz(request: Request) -> Response:
 def metrics(request: Request) -> Response:
     """Prometheus text exposition."""
     m = request.app.state.metrics
+    pipeline = getattr(request.app.state, "pipeline", None)
+    if pipeline is not None:
+        engine = pipeline.engine
+        m.engine.info({"engine": engine.engine_name, "precision": engine.precision})
     return Response(generate_latest(m.registry), media_type=CONTENT_TYPE_LATEST)
 
 
@@ -81,6 +85,7 @@ def info(request: Request) -> Info:
         service="pcan-service",
         version=__version__,
         model=pipeline.engine.manifest.model_dump(mode="json"),
+        engine=pipeline.engine.engine_info(),
         index=pipeline.index.stats(),
         settings=effective_settings(settings, pipeline),
     )
