@@ -9,7 +9,7 @@ PYTEST_ARGS ?=
 
 RUNTIME_VENV := .venv-runtime
 
-.PHONY: serve test lint format install install-runtime clean bench
+.PHONY: serve test lint format install install-runtime clean bench web
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -44,6 +44,11 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
+
+# The web page's bundle, committed: service/api/static/ui/app.js from web/src (npm: three.js,
+# esbuild). Only needed after changing web/; the service itself never runs npm.
+web:
+	cd web && npm ci --no-audit --no-fund && npm run build
 
 serve: $(STAMP)
 	$(BIN)/pcan serve --demo

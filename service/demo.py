@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,8 @@ DEMO_DIR = Path(__file__).resolve().parent / "model" / "demo"
 DEMO_MAP = DEMO_DIR / "demo_map.npz"
 OXFORD_DIR = OXFORD_DH3D
 OXFORD_MAP_RUN = "2015-03-10-14-18-10"
+OXFORD_QUERY_RUN = "2015-11-13-10-28-08"
+EXAMPLES_DIR = DEMO_DIR / "examples"
 
 
 def _ingest_prepared(
@@ -109,3 +112,58 @@ def _add_oxford(pipeline, upsert: bool = False) -> int:
     return _ingest_prepared(
         pipeline, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, "oxford", metric, upsert
     )
+
+
+@dataclass(frozen=True)
+class QueryExample:
+    """A shipped query cloud the web page offers (``name`` is its key in ``/ui/examples``)."""
+
+    name: str
+    path: Path
+    format: str
+    group: str  # "synthetic" or "oxford"
+    northing: float | None = None
+    easting: float | None = None
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def query_examples() -> list[QueryExample]:
+    """The demo's query examples: the synthetic ``run_04`` submaps shipped with the model and, when
+    ``../shared`` has them, the Oxford traversal the demo map does not hold; recorded positions
+    where known. Only files that exist are listed."""
+    positions = {r["file"]: r for r in _csv_rows(EXAMPLES_DIR / "positions.csv")}
+    out = []
+    for path in sorted(EXAMPLES_DIR.glob("*.bin")):
+        pos = positions.get(path.name, {})
+        north, east = pos.get("northing"), pos.get("easting")
+        out.append(
+            QueryExample(
+                name=f"synthetic/{path.name}",
+                path=path,
+                format="pnv-bin",
+                group="synthetic",
+                northing=float(north) if north else None,
+                easting=float(east) if east else None,
+            )
+        )
+    rows = [r for r in _csv_rows(OXFORD_DIR / "locations.csv") if r["run"] == OXFORD_QUERY_RUN]
+    for row in sorted(rows, key=lambda r: int(r["index"])):
+        path = OXFORD_DIR / row["file"]
+        if path.is_file():
+            out.append(
+                QueryExample(
+                    name=f"oxford/{row['file']}",
+                    path=path,
+                    format="xyz32-bin",
+                    group="oxford",
+                    northing=float(row["northing"]),
+                    easting=float(row["easting"]),
+                )
+            )
+    return out

@@ -7,11 +7,13 @@ from contextlib import asynccontextmanager
 
 import anyio
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 from starlette.middleware.gzip import DEFAULT_EXCLUDED_CONTENT_TYPES, GZipMiddleware
 
 from service import __version__
 from service.api.admission import AdmissionController, AdmissionMiddleware, BodyTimeoutMiddleware
 from service.api.auth_rules import AuthRules
+from service.api.docs import install_offline_docs
 from service.api.errors import install_error_handlers
 from service.api.metrics import Metrics
 from service.api.middleware import (
@@ -19,7 +21,7 @@ from service.api.middleware import (
     BodyLimitMiddleware,
     RequestContextMiddleware,
 )
-from service.api.routes import maps, ops, query, submaps
+from service.api.routes import maps, ops, query, submaps, ui
 from service.factory import effective_preprocess, get_pipeline
 from service.index.lock import DataDirLock
 from service.settings import Settings
@@ -105,6 +107,8 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         version=__version__,
         summary="LiDAR place recognition (PCAN): query a map of submaps with a point cloud.",
         lifespan=lifespan,
+        docs_url=None,  # /docs and /redoc from local assets: install_offline_docs below
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.metrics = metrics
@@ -117,6 +121,10 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     install_error_handlers(app)
     for router in ROUTERS:
         app.include_router(router)
+    # the web page (open, outside the OpenAPI document) and the docs, from files on this machine
+    app.include_router(ui.router)
+    app.mount(ui.UI_STATIC_URL, StaticFiles(directory=ui.UI_DIR), name="ui-static")
+    install_offline_docs(app)
     # Outermost first: request id + metrics, the auth gate (before any body is read), the limit.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.api.max_body_bytes)
     # after the auth gate, before any body is read: admit or shed, then time the body's chunks
