@@ -31,6 +31,7 @@ _WRITE = {**_AUTH, 403: {"model": Problem, "description": "The key may not chang
     response_model=MapInfo,
     responses={
         **_WRITE,
+        400: {"model": Problem, "description": "The JSON body cannot be parsed."},
         409: {"model": Problem, "description": "The name is taken."},
         422: {"model": Problem, "description": "Bad name."},
     },
@@ -88,7 +89,8 @@ def delete_map(
     return Response(status_code=204)
 
 
-submaps_router = APIRouter(prefix="/v1/maps/{map_name}/submaps", tags=["maps"])
+_NO_MAP = {404: {"model": Problem, "description": "No such map (or no such submap in it)."}}
+submaps_router = APIRouter(prefix="/v1/maps/{map_name}/submaps", tags=["maps"], responses=_NO_MAP)
 submap_routes.add_routes(submaps_router, PathMap, PathMapFilters, suffix="_in_map")
-query_router = APIRouter(prefix="/v1/maps/{map_name}", tags=["maps"])
+query_router = APIRouter(prefix="/v1/maps/{map_name}", tags=["maps"], responses=_NO_MAP)
 query_routes.add_routes(query_router, PathMap, suffix="_in_map")
