@@ -13,20 +13,8 @@ import json
 import os
 from pathlib import Path
 
-
-def _cpu() -> str:
-    name, flags = "?", set()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name") and name == "?":
-                name = line.split(":", 1)[1].strip()
-            if line.startswith("flags"):
-                flags = set(line.split(":", 1)[1].split())
-                break
-    except OSError:
-        pass
-    keep = sorted(f for f in flags if f.startswith(("avx512", "amx")) or f in ("avx2", "fma"))
-    return f"{name} [{' '.join(keep)}] nproc={os.cpu_count()}"
+from bench.engines import cpu_flags
+from bench.grouping import cpu_model
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -47,7 +35,7 @@ def main(argv: list[str] | None = None) -> None:
     engine = get_engine(settings)
     pipeline = Pipeline(engine, None, get_preprocess(settings, engine.manifest))  # no map needed
     params = get_verify(settings)
-    print("CPU:", _cpu())
+    print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; {os.cpu_count()} logical cores")
     ox = oxford(pipeline, params, args.top)
     print("\n".join(summary(ox, args.top, params.min_score)))
     rows = kitti(pipeline, params)
