@@ -95,6 +95,10 @@ class TrainConfig:
     place_spacing_m: float = (
         75.0  # places of one in-batch step are this far apart (> neg_m + 2 pos_m)
     )
+    # 0: the step's places come from anywhere on the map (mostly far apart: easy negatives).
+    # > 0: the first place is drawn as before and the others within this many metres of it
+    # (still place_spacing_m apart), so the negatives are the near places retrieval confuses.
+    place_near_m: float = 0.0
     # hard negatives
     hard_mining: bool = True
     hard_from_epoch: int = 6  # 0-based; released code: random while epoch <= 5
@@ -149,6 +153,16 @@ class TrainConfig:
             raise ValueError("loss contrastive needs sampling inbatch")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be > 0, got {self.temperature}")
+        if not self.place_spacing_m > 2 * self.pos_m:
+            raise ValueError(
+                f"place_spacing_m must be > 2 * pos_m = {2 * self.pos_m} (views of two places "
+                f"must not be positives of each other), got {self.place_spacing_m}"
+            )
+        if self.place_near_m and not self.place_near_m > self.place_spacing_m:
+            raise ValueError(
+                f"place_near_m must be 0 or > place_spacing_m = {self.place_spacing_m}, "
+                f"got {self.place_near_m}"
+            )
         for name in ("batch", "positives", "negatives", "epochs", "eval_batch", "num_points"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -688,16 +702,23 @@ class Trainer:
         return self.step_on_inputs(inputs)
 
     def sample_places(self, order: NDArray[np.int64], start: int) -> list[int]:
-        """Place-major submap indices: places_per_step queries far apart, each with its views."""
+        """Place-major submap indices: places_per_step queries place_spacing_m apart (within
+        place_near_m of the first when that is set), each followed by its views."""
         assert self.ts is not None
         cfg = self.cfg
         xy = self._xy
-        picked: list[int] = []
         n = len(order)
-        for k in range(n):
-            q = int(order[(start + k) % n])
+        first = int(order[start % n])
+        picked: list[int] = [first]
+        # Candidates in epoch order after the first place, so a resumed run replays the pick;
+        # near mode tries the places within place_near_m first and falls back to the rest.
+        rest = order[(start + 1 + np.arange(n - 1)) % n]
+        if cfg.place_near_m > 0:
+            near = np.hypot(*(xy[rest] - xy[first]).T) <= cfg.place_near_m
+            rest = np.concatenate([rest[near], rest[~near]])
+        for q in rest.tolist():
             if all(np.hypot(*(xy[q] - xy[p])) > cfg.place_spacing_m for p in picked):
-                picked.append(q)
+                picked.append(int(q))
                 if len(picked) == cfg.places_per_step:
                     break
         if len(picked) < cfg.places_per_step:

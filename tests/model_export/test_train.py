@@ -338,3 +338,40 @@ def test_frozen_bn_keeps_running_statistics_and_still_learns(toy, tmp_path):
     assert np.mean(losses[-3:]) < losses[0], losses
     with pytest.raises(ValueError, match="bn_mode"):
         TrainConfig(bn_mode="ghost")
+
+
+def test_inbatch_places_near_each_other_and_apart(toy, tmp_path):
+    """place_near_m draws a step's places close to its first one (the confusable negatives),
+    still place_spacing_m apart; 0 keeps the greedy pick in epoch order."""
+    kw = {"sampling": "inbatch", "places_per_step": 3, "views_per_place": 2}
+    far = Trainer(small_config(toy, tmp_path / "far", place_spacing_m=25.0, **kw))
+    near = Trainer(
+        small_config(toy, tmp_path / "near", place_spacing_m=25.0, place_near_m=100.0, **kw)
+    )
+    for t in (far, near):
+        t.load_data()
+    xy = far._xy
+    order = far.epoch_order(0)
+    spread = {"far": [], "near": []}
+    for start in range(0, len(order), 3):
+        for name, t in (("far", far), ("near", near)):
+            idx = t.sample_places(order, start)
+            places = idx[::2]
+            assert places[0] == int(order[start])
+            assert len(idx) == 6
+            for a in range(3):
+                assert idx[2 * a + 1] in t.ts.positives[places[a]]  # the view is a positive
+                for b in range(a):
+                    assert np.hypot(*(xy[places[a]] - xy[places[b]])) > 25.0
+            d = [np.hypot(*(xy[p] - xy[places[0]])) for p in places[1:]]
+            spread[name].append(max(d))
+    # the toy's places lie 10 m apart on a line with gaps: near mode falls back to farther
+    # places only where 3 places 25 m apart do not fit within 100 m of the first
+    near_ok = np.mean(np.array(spread["near"]) <= 100.0)
+    assert near_ok >= 0.7, spread["near"]
+    assert near_ok > np.mean(np.array(spread["far"]) <= 100.0)
+    assert np.mean(spread["far"]) > np.mean(spread["near"])
+    with pytest.raises(ValueError, match="place_spacing_m"):
+        small_config(toy, tmp_path, place_spacing_m=15.0, **kw)
+    with pytest.raises(ValueError, match="place_near_m"):
+        small_config(toy, tmp_path, place_spacing_m=25.0, place_near_m=20.0, **kw)
