@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -375,3 +376,14 @@ def test_inbatch_places_near_each_other_and_apart(toy, tmp_path):
         small_config(toy, tmp_path, place_spacing_m=15.0, **kw)
     with pytest.raises(ValueError, match="place_near_m"):
         small_config(toy, tmp_path, place_spacing_m=25.0, place_near_m=20.0, **kw)
+
+
+RECIPES = Path(__file__).parents[2] / "model_export" / "recipes"
+
+
+@pytest.mark.parametrize("recipe", sorted(p.name for p in RECIPES.glob("*.json")))
+def test_every_shipped_recipe_is_a_valid_train_config(recipe):
+    """A recipe with a typo or a value the checks refuse fails here, not an hour into a run."""
+    path = RECIPES / recipe
+    cfg = TrainConfig.load(path)
+    assert cfg.epochs >= 1 and cfg.lr > 0 and cfg.data.startswith("data/")
