@@ -55,6 +55,10 @@ def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True
         hnsw_m=s.hnsw_m,
         ef_search=s.ef_search,
         ivf_nprobe=s.ivf_nprobe,
+        catalog_url=settings.catalog.url,
+        catalog_pool=settings.catalog.pool_size,
+        catalog_timeout_s=settings.catalog.timeout_s,
+        poll_s=settings.catalog.poll_s,
     )
     if open:
         index.open()

@@ -98,6 +98,28 @@ class IndexSettings(BaseModel):
     store_clouds: bool = Field(True, description="Keep prepared clouds so `pcan reindex` works.")
 
 
+class CatalogSettings(BaseModel):
+    """Where the catalog (the truth: ids, metadata, descriptors, clouds, change log) lives."""
+
+    url: str = Field(
+        "",
+        description="Empty: SQLite in index.data_dir (one process). postgresql://user@host/db: "
+        "a PostgreSQL catalog several `pcan serve` replicas share (each with its own data_dir).",
+        pattern=r"^(|postgres(ql)?://.*)$",
+    )
+    pool_size: int = Field(4, ge=1, le=256, description="PostgreSQL connections per process.")
+    timeout_s: float = Field(
+        5.0, gt=0, le=300, description="Longest wait for a PostgreSQL connection; then 503."
+    )
+    poll_s: float = Field(
+        0.5,
+        ge=0,
+        le=3600,
+        description="PostgreSQL: how often a replica replays changes other replicas committed "
+        "into its vector index (0: only on its own writes).",
+    )
+
+
 class ApiSettings(BaseModel):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=1, le=65535)
@@ -203,6 +225,7 @@ class Settings(BaseSettings):
     model: ModelSettings = ModelSettings()
     preprocess: PreprocessSettings = PreprocessSettings()
     index: IndexSettings = IndexSettings()
+    catalog: CatalogSettings = CatalogSettings()
     api: ApiSettings = ApiSettings()
     auth: AuthSettings = AuthSettings()
     verify: VerifySettings = VerifySettings()
@@ -211,6 +234,10 @@ class Settings(BaseSettings):
     def public_dict(self) -> dict:
         """Settings without secrets (for /v1/info and start-up logs)."""
         data = self.model_dump(mode="json")
+        if self.catalog.url:
+            from service.index.pg_catalog import redact_url
+
+            data["catalog"]["url"] = redact_url(self.catalog.url)
         data["auth"] = {
             "write_keys": len(self.auth.write_keys),
             "read_keys": len(self.auth.read_keys),

@@ -161,7 +161,256 @@ def new_submap_id() -> str:
     return "".join(alphabet[(value >> (5 * i)) & 31] for i in reversed(range(26)))
 
 
-class Catalog:
+class CatalogBase:
+    """What every catalog backend shares: validation, records, and the calls built on others.
+
+    A backend (``Catalog`` on SQLite, ``service.index.pg_catalog.PgCatalog`` on PostgreSQL)
+    implements the storage calls with the same semantics and the same ``service.errors`` types.
+    """
+
+    dim: int
+    write_error: str | None = None  # why the last write failed for a storage reason
+    write_error_at = 0.0  # time.monotonic() of that failure
+    shared = False  # True when other processes write the same catalog (replicas tail its log)
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> CatalogBase:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def uuid(self) -> str:
+        """Random identity of this catalog file, written once at creation."""
+        value = self.get_meta("catalog_uuid")
+        assert value is not None  # written by _init_meta
+        return value
+
+    def put(
+        self,
+        *,
+        descriptor: ArrayLike,
+        model_sha: str,
+        cloud: ArrayLike | None = None,
+        metric_cloud: ArrayLike | None = None,
+        upsert: bool = False,
+        **meta: Any,
+    ) -> SubmapRecord:
+        """Insert one submap (or replace it when ``upsert``); committed when this returns.
+
+        ``meta``: the fields of ``service.ingest.SubmapMeta`` (id, northing, easting, lat, lon,
+        run, timestamp, tags).
+        """
+        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
+        if metric_cloud is not None:
+            item["metric_cloud"] = metric_cloud
+        return self.put_many([item], upsert=upsert)[0]
+
+    def pruned_through(self) -> int:
+        """Highest change seq that may have been pruned from the log (0 when none)."""
+        return int(self.get_meta("changes_pruned_through") or 0)
+
+    def int_ids_near(self, northing: float, easting: float, radius_m: float) -> NDArray[np.int64]:
+        """Int ids (n,) of submaps within ``radius_m`` of (northing, easting), ascending."""
+        return self.int_ids_where(Filters(near=(northing, easting, radius_m)))
+
+    def all_descriptors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """All int ids (n,) ascending and their descriptors (n, D)."""
+        _, ids, desc = self.snapshot()
+        return ids, desc
+
+    def descriptors_for(
+        self, int_ids: Sequence[int] | NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """Int ids (n,) that exist among ``int_ids``, ascending, and their descriptors (n, D)."""
+        recs = self.get_by_int_ids(int_ids, with_descriptor=True)
+        ids = np.array(sorted(recs), dtype=np.int64)
+        if not len(ids):
+            return ids, np.zeros((0, self.dim), dtype=np.float32)
+        desc = np.stack([recs[int(i)].descriptor for i in ids]).astype(np.float32, copy=False)
+        return ids, desc
+
+    def get_meta(self, key: str, default: str | None = None) -> str | None:
+        """One string setting from the meta table, or ``default``."""
+        with self._read() as cur:
+            value = self._meta(cur, key)
+        return default if value is None else value
+
+    def _record(self, row: Sequence[Any]) -> SubmapRecord:
+        desc = None
+        if len(row) > 14:
+            desc = np.frombuffer(row[14], dtype=np.float32).copy()
+        tags = json.loads(row[8]) if isinstance(row[8], str) else row[8]  # PostgreSQL: jsonb
+        return SubmapRecord(
+            id=renderable(row[1]),
+            int_id=int(row[0]),
+            northing=row[2],
+            easting=row[3],
+            lat=row[4],
+            lon=row[5],
+            run=None if row[6] is None else renderable(row[6]),
+            timestamp=None if row[7] is None else renderable(row[7]),
+            tags={renderable(str(k)): renderable(str(v)) for k, v in tags.items()}
+            if isinstance(tags, dict)
+            else {},
+            model_sha=row[9],
+            created_at=float(row[10]),
+            updated_at=float(row[11]),
+            has_cloud=bool(row[12]),
+            descriptor=desc,
+            map=renderable(row[13]),
+        )
+
+    def _found(self, row: Sequence[Any] | None, id: str, map: str | None) -> SubmapRecord:
+        """The record of a row looked up by id, or NotFound (also when it is in another map)."""
+        if row is None or (map is not None and row[13] != map):
+            where = "" if map is None else f" in map {map!r}"
+            raise NotFound(f"submap {id!r} does not exist{where}", field="id")
+        return self._record(row)
+
+    def _validated_rows(self, items: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Every item validated (``_validate_item``), refusing an id given twice."""
+        rows = [self._validate_item(item, index=i) for i, item in enumerate(items)]
+        seen: set[str] = set()
+        for r in rows:
+            if r["id"] in seen:
+                raise InvalidInput(
+                    f"submap id {r['id']!r} appears twice in one request", field="id"
+                )
+            seen.add(r["id"])
+        return rows
+
+    @staticmethod
+    def _check_replace(r: dict[str, Any], *, old_map: str, upsert: bool) -> None:
+        """May row ``r`` replace the stored submap of the same id (which lives in ``old_map``)?"""
+        if old_map != r["map"]:
+            raise AlreadyExists(
+                f"submap id {r['id']!r} is taken by map {renderable(old_map)!r} "
+                "(ids are unique across maps)",
+                field="id",
+            )
+        if not upsert:
+            raise AlreadyExists(f"submap {r['id']!r} already exists", field="id")
+
+    @staticmethod
+    def _new_record(r: dict[str, Any], int_id: int, created: float, now: float) -> SubmapRecord:
+        """The record of validated row ``r`` as just written."""
+        return SubmapRecord(
+            id=r["id"],
+            int_id=int_id,
+            northing=r["northing"],
+            easting=r["easting"],
+            lat=r["lat"],
+            lon=r["lon"],
+            run=r["run"],
+            timestamp=r["timestamp"],
+            tags=dict(r["tags"]),
+            model_sha=r["model_sha"],
+            created_at=created,
+            updated_at=now,
+            has_cloud=r["cloud"] is not None,
+            descriptor=r["descriptor"],
+            map=r["map"],
+        )
+
+    @staticmethod
+    def _check_new_map(name: Any, description: Any) -> tuple[str, str]:
+        return check_map_name(name), check_text(description or "", "description", MAX_TEXT_LEN)
+
+    @staticmethod
+    def _check_deletable_map(name: str) -> None:
+        if name == DEFAULT_MAP:
+            raise AlreadyExists(
+                "the default map cannot be deleted (delete its submaps by filter instead)",
+                field="map",
+            )
+
+    @staticmethod
+    def _map_info(
+        row: Sequence[Any], agg: Sequence[Any], runs: Sequence[Any], shas: Sequence[Any]
+    ) -> dict[str, Any]:
+        """describe_map's answer from (name, description, created_at), (count, min/max northing,
+        min/max easting), (run, count) rows and (model_sha,) rows."""
+        bbox = None
+        if agg[1] is not None:
+            bbox = {"northing": [agg[1], agg[2]], "easting": [agg[3], agg[4]]}
+        return {
+            "name": row[0],
+            "description": renderable(row[1]),
+            "created_at": row[2],
+            "count": int(agg[0]),
+            "bbox": bbox,
+            "runs": {("" if r is None else renderable(r)): int(n) for r, n in runs},
+            "model_shas": [r[0] for r in shas],
+        }
+
+    def _validate_descriptors(self, value: Any, *, n: int) -> NDArray[np.float32]:
+        """Descriptors as a contiguous float32 (n, D) array of finite, non-zero rows."""
+        try:
+            arr = np.asarray(value, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
+        if arr.shape != (n, self.dim):
+            raise InvalidInput(
+                f"descriptors must have shape ({n}, {self.dim}), got {arr.shape}",
+                field="descriptor",
+            )
+        if not np.isfinite(arr).all():
+            raise InvalidInput("descriptor contains NaN or infinite values", field="descriptor")
+        if (np.linalg.norm(arr, axis=1) == 0).any():
+            raise InvalidInput("descriptor must not be all zeros", field="descriptor")
+        return np.ascontiguousarray(arr)
+
+    def _validate_item(self, item: dict[str, Any], *, index: int) -> dict[str, Any]:
+        unknown = set(item) - _PUT_KEYS
+        if unknown:
+            raise InvalidInput(f"item {index}: unknown fields {sorted(unknown)}", field="item")
+        r: dict[str, Any] = {}
+        sid = item.get("id")
+        if sid is None:
+            sid = new_submap_id()
+        r["id"] = _check_id(sid)
+        desc = item.get("descriptor")
+        if desc is None:
+            raise InvalidInput(f"item {index}: descriptor is required", field="descriptor")
+        try:
+            arr = np.asarray(desc, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
+        if arr.ndim == 2 and arr.shape[0] == 1:
+            arr = arr[0]
+        if arr.ndim != 1:
+            raise InvalidInput(
+                f"descriptor must have shape ({self.dim},), got {arr.shape}", field="descriptor"
+            )
+        r["descriptor"] = self._validate_descriptors(arr[None], n=1)[0]
+        r["model_sha"] = _check_model_sha(item.get("model_sha"))
+        for key in ("northing", "easting", "lat", "lon"):
+            r[key] = _check_float(item.get(key), key)
+        if (r["northing"] is None) != (r["easting"] is None):
+            raise InvalidInput("northing and easting go together", field="northing")
+        if (r["lat"] is None) != (r["lon"] is None):
+            raise InvalidInput("lat and lon go together", field="lat")
+        if r["lat"] is not None and not (-90 <= r["lat"] <= 90 and -180 <= r["lon"] <= 180):
+            raise InvalidInput("lat must be in [-90, 90] and lon in [-180, 180]", field="lat")
+        for key in ("run", "timestamp"):
+            value = item.get(key)
+            r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
+        r["tags"] = check_tags(item.get("tags"))
+        r["map"] = check_map_name(item.get("map", DEFAULT_MAP))
+        r["cloud"] = _check_cloud(item.get("cloud"))
+        r["metric_cloud"] = _check_cloud(item.get("metric_cloud"), "metric_cloud", max_abs=1e7)
+        if r["metric_cloud"] is not None and (
+            r["cloud"] is None or r["metric_cloud"].shape != r["cloud"].shape
+        ):
+            raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
+        return r
+
+
+class Catalog(CatalogBase):
     """Thread-safe SQLite catalog (one connection, WAL, synchronous=FULL, guarded by an RLock)."""
 
     def __init__(self, path: str | Path, *, descriptor_dim: int = 256) -> None:
@@ -206,19 +455,6 @@ class Catalog:
             if self._conn is not None:
                 self._conn.close()
                 self._conn = None
-
-    def __enter__(self) -> Catalog:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    @property
-    def uuid(self) -> str:
-        """Random identity of this catalog file, written once at creation."""
-        value = self.get_meta("catalog_uuid")
-        assert value is not None  # written by _init_meta
-        return value
 
     @staticmethod
     def _migrate(cur: sqlite3.Cursor) -> None:
@@ -361,36 +597,9 @@ class Catalog:
         return True
 
     # --- writes -----------------------------------------------------------------------------------
-    def put(
-        self,
-        *,
-        descriptor: ArrayLike,
-        model_sha: str,
-        cloud: ArrayLike | None = None,
-        metric_cloud: ArrayLike | None = None,
-        upsert: bool = False,
-        **meta: Any,
-    ) -> SubmapRecord:
-        """Insert one submap (or replace it when ``upsert``); committed when this returns.
-
-        ``meta``: the fields of ``service.ingest.SubmapMeta`` (id, northing, easting, lat, lon,
-        run, timestamp, tags).
-        """
-        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
-        if metric_cloud is not None:
-            item["metric_cloud"] = metric_cloud
-        return self.put_many([item], upsert=upsert)[0]
-
     def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
         """Insert many submaps in one transaction: all are stored or none is."""
-        rows = [self._validate_item(item, index=i) for i, item in enumerate(items)]
-        seen: set[str] = set()
-        for r in rows:
-            if r["id"] in seen:
-                raise InvalidInput(
-                    f"submap id {r['id']!r} appears twice in one request", field="id"
-                )
-            seen.add(r["id"])
+        rows = self._validated_rows(items)
         now = time.time()
         out: list[SubmapRecord] = []
         with self._write() as cur:
@@ -402,14 +611,7 @@ class Catalog:
                     "SELECT int_id, created_at, map FROM submaps WHERE id = ?", (r["id"],)
                 ).fetchone()
                 if old is not None:
-                    if old[2] != r["map"]:
-                        raise AlreadyExists(
-                            f"submap id {r['id']!r} is taken by map {renderable(old[2])!r} "
-                            "(ids are unique across maps)",
-                            field="id",
-                        )
-                    if not upsert:
-                        raise AlreadyExists(f"submap {r['id']!r} already exists", field="id")
+                    self._check_replace(r, old_map=old[2], upsert=upsert)
                     created = old[1]
                     self._delete_row(cur, old[0])
                 cur.execute(
@@ -446,25 +648,7 @@ class Catalog:
                         ),
                     )
                 cur.execute("INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
-                out.append(
-                    SubmapRecord(
-                        id=r["id"],
-                        int_id=int_id,
-                        northing=r["northing"],
-                        easting=r["easting"],
-                        lat=r["lat"],
-                        lon=r["lon"],
-                        run=r["run"],
-                        timestamp=r["timestamp"],
-                        tags=dict(r["tags"]),
-                        model_sha=r["model_sha"],
-                        created_at=created,
-                        updated_at=now,
-                        has_cloud=r["cloud"] is not None,
-                        descriptor=r["descriptor"],
-                        map=r["map"],
-                    )
-                )
+                out.append(self._new_record(r, int_id, created, now))
         return out
 
     def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
@@ -493,8 +677,7 @@ class Catalog:
 
     def create_map(self, name: str, description: str = "") -> dict[str, Any]:
         """A new, empty map; AlreadyExists when the name is taken."""
-        name = check_map_name(name)
-        description = check_text(description or "", "description", MAX_TEXT_LEN)
+        name, description = self._check_new_map(name, description)
         with self._write() as cur:
             if cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone():
                 raise AlreadyExists(f"map {name!r} already exists", field="map")
@@ -541,26 +724,11 @@ class Catalog:
             shas = cur.execute(
                 "SELECT DISTINCT model_sha FROM submaps WHERE map = ? ORDER BY model_sha", (name,)
             ).fetchall()
-        bbox = None
-        if agg[1] is not None:
-            bbox = {"northing": [agg[1], agg[2]], "easting": [agg[3], agg[4]]}
-        return {
-            "name": row[0],
-            "description": renderable(row[1]),
-            "created_at": row[2],
-            "count": int(agg[0]),
-            "bbox": bbox,
-            "runs": {("" if r is None else renderable(r)): int(n) for r, n in runs},
-            "model_shas": [r[0] for r in shas],
-        }
+        return self._map_info(row, agg, runs, shas)
 
     def delete_map(self, name: str) -> int:
         """Delete a map and all its submaps in one transaction; how many submaps went."""
-        if name == DEFAULT_MAP:
-            raise AlreadyExists(
-                "the default map cannot be deleted (delete its submaps by filter instead)",
-                field="map",
-            )
+        self._check_deletable_map(name)
         with self._write() as cur:
             self._require_map(cur, name)
             ids = [
@@ -576,8 +744,7 @@ class Catalog:
     ) -> int:
         """Replace descriptors (N, D) of existing submaps in one transaction (used by reindex)."""
         desc = self._validate_descriptors(descriptors, n=len(int_ids))
-        if not isinstance(model_sha, str) or not model_sha:
-            raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
+        _check_model_sha(model_sha)
         now = time.time()
         with self._write() as cur:
             for int_id, vec in zip(int_ids, desc, strict=True):
@@ -607,10 +774,6 @@ class Catalog:
                 )
         return n
 
-    def pruned_through(self) -> int:
-        """Highest change seq that may have been pruned from the log (0 when none)."""
-        return int(self.get_meta("changes_pruned_through") or 0)
-
     @staticmethod
     def _delete_row(cur: sqlite3.Cursor, int_id: int) -> None:
         cur.execute("DELETE FROM clouds WHERE int_id = ?", (int_id,))
@@ -630,10 +793,7 @@ class Catalog:
     ) -> SubmapRecord:
         cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
         row = cur.execute(f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
-        if row is None or (map is not None and row[13] != map):
-            where = "" if map is None else f" in map {map!r}"
-            raise NotFound(f"submap {id!r} does not exist{where}", field="id")
-        return self._record(row)
+        return self._found(row, id, map)
 
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored: one query for the whole set (SQLite's json_each)."""
@@ -672,11 +832,7 @@ class Catalog:
     ) -> tuple[list[SubmapRecord], int]:
         """A page of records ordered by int id, and the total matching the filters
         (``where``, or the ``run`` / ``near`` shorthands over every map)."""
-        if offset < 0 or limit < 0:
-            raise InvalidInput("offset and limit must be >= 0", field="offset")
-        if where is None:
-            where = Filters(run=run, near=near)
-        where, params = where.sql()
+        where, params = _page_filters(offset, limit, run, near, where).sql()
         with self._read() as cur:
             total = cur.execute(f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
             rows = cur.execute(
@@ -684,10 +840,6 @@ class Catalog:
                 [*params, int(limit), int(offset)],
             ).fetchall()
         return [self._record(r) for r in rows], int(total)
-
-    def int_ids_near(self, northing: float, easting: float, radius_m: float) -> NDArray[np.int64]:
-        """Int ids (n,) of submaps within ``radius_m`` of (northing, easting), ascending."""
-        return self.int_ids_where(Filters(near=(northing, easting, radius_m)))
 
     def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
         """Int ids (n,) of the submaps matching ``where``, ascending."""
@@ -712,11 +864,6 @@ class Catalog:
         with self._read() as cur:
             return int(cur.execute(f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0])
 
-    def all_descriptors(self) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
-        """All int ids (n,) ascending and their descriptors (n, D)."""
-        _, ids, desc = self.snapshot()
-        return ids, desc
-
     def snapshot(self) -> tuple[int, NDArray[np.int64], NDArray[np.float32]]:
         """(generation, int ids (n,), descriptors (n, D)) read in one consistent transaction."""
         with self._read() as cur:
@@ -735,17 +882,6 @@ class Catalog:
         blob = b"".join(r[1] for r in rows)
         desc = np.frombuffer(blob, dtype=np.float32).reshape(len(rows), self.dim)
         return generation, ids, desc
-
-    def descriptors_for(
-        self, int_ids: Sequence[int] | NDArray[np.int64]
-    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
-        """Int ids (n,) that exist among ``int_ids``, ascending, and their descriptors (n, D)."""
-        recs = self.get_by_int_ids(int_ids, with_descriptor=True)
-        ids = np.array(sorted(recs), dtype=np.int64)
-        if not len(ids):
-            return ids, np.zeros((0, self.dim), dtype=np.float32)
-        desc = np.stack([recs[int(i)].descriptor for i in ids]).astype(np.float32, copy=False)
-        return ids, desc
 
     def get_cloud(self, id: str) -> NDArray[np.float32] | None:
         """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
@@ -836,107 +972,10 @@ class Catalog:
         with self._write() as cur:
             cur.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, str(value)))
 
-    def get_meta(self, key: str, default: str | None = None) -> str | None:
-        """One string setting from the meta table, or ``default``."""
-        with self._read() as cur:
-            value = self._meta(cur, key)
-        return default if value is None else value
-
     @staticmethod
     def _meta(cur: sqlite3.Cursor, key: str) -> str | None:
         row = cur.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
         return None if row is None else str(row[0])
-
-    def _record(self, row: Sequence[Any]) -> SubmapRecord:
-        desc = None
-        if len(row) > 14:
-            desc = np.frombuffer(row[14], dtype=np.float32).copy()
-        tags = json.loads(row[8])
-        return SubmapRecord(
-            id=renderable(row[1]),
-            int_id=int(row[0]),
-            northing=row[2],
-            easting=row[3],
-            lat=row[4],
-            lon=row[5],
-            run=None if row[6] is None else renderable(row[6]),
-            timestamp=None if row[7] is None else renderable(row[7]),
-            tags={renderable(str(k)): renderable(str(v)) for k, v in tags.items()}
-            if isinstance(tags, dict)
-            else {},
-            model_sha=row[9],
-            created_at=float(row[10]),
-            updated_at=float(row[11]),
-            has_cloud=bool(row[12]),
-            descriptor=desc,
-            map=renderable(row[13]),
-        )
-
-    # --- validation -------------------------------------------------------------------------------
-    def _validate_descriptors(self, value: Any, *, n: int) -> NDArray[np.float32]:
-        """Descriptors as a contiguous float32 (n, D) array of finite, non-zero rows."""
-        try:
-            arr = np.asarray(value, dtype=np.float32)
-        except (TypeError, ValueError):
-            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
-        if arr.shape != (n, self.dim):
-            raise InvalidInput(
-                f"descriptors must have shape ({n}, {self.dim}), got {arr.shape}",
-                field="descriptor",
-            )
-        if not np.isfinite(arr).all():
-            raise InvalidInput("descriptor contains NaN or infinite values", field="descriptor")
-        if (np.linalg.norm(arr, axis=1) == 0).any():
-            raise InvalidInput("descriptor must not be all zeros", field="descriptor")
-        return np.ascontiguousarray(arr)
-
-    def _validate_item(self, item: dict[str, Any], *, index: int) -> dict[str, Any]:
-        unknown = set(item) - _PUT_KEYS
-        if unknown:
-            raise InvalidInput(f"item {index}: unknown fields {sorted(unknown)}", field="item")
-        r: dict[str, Any] = {}
-        sid = item.get("id")
-        if sid is None:
-            sid = new_submap_id()
-        r["id"] = _check_id(sid)
-        desc = item.get("descriptor")
-        if desc is None:
-            raise InvalidInput(f"item {index}: descriptor is required", field="descriptor")
-        try:
-            arr = np.asarray(desc, dtype=np.float32)
-        except (TypeError, ValueError):
-            raise InvalidInput("descriptor must be numeric", field="descriptor") from None
-        if arr.ndim == 2 and arr.shape[0] == 1:
-            arr = arr[0]
-        if arr.ndim != 1:
-            raise InvalidInput(
-                f"descriptor must have shape ({self.dim},), got {arr.shape}", field="descriptor"
-            )
-        r["descriptor"] = self._validate_descriptors(arr[None], n=1)[0]
-        sha = item.get("model_sha")
-        if not isinstance(sha, str) or not sha:
-            raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
-        r["model_sha"] = sha
-        for key in ("northing", "easting", "lat", "lon"):
-            r[key] = _check_float(item.get(key), key)
-        if (r["northing"] is None) != (r["easting"] is None):
-            raise InvalidInput("northing and easting go together", field="northing")
-        if (r["lat"] is None) != (r["lon"] is None):
-            raise InvalidInput("lat and lon go together", field="lat")
-        if r["lat"] is not None and not (-90 <= r["lat"] <= 90 and -180 <= r["lon"] <= 180):
-            raise InvalidInput("lat must be in [-90, 90] and lon in [-180, 180]", field="lat")
-        for key in ("run", "timestamp"):
-            value = item.get(key)
-            r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
-        r["tags"] = check_tags(item.get("tags"))
-        r["map"] = check_map_name(item.get("map", DEFAULT_MAP))
-        r["cloud"] = _check_cloud(item.get("cloud"))
-        r["metric_cloud"] = _check_cloud(item.get("metric_cloud"), "metric_cloud", max_abs=1e7)
-        if r["metric_cloud"] is not None and (
-            r["cloud"] is None or r["metric_cloud"].shape != r["cloud"].shape
-        ):
-            raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
-        return r
 
 
 def check_map_name(value: Any) -> str:
@@ -971,8 +1010,9 @@ class Filters:
             for v in (self.run, self.near, self.tags, self.time_from, self.time_to)
         )
 
-    def sql(self) -> tuple[str, list[Any]]:
-        """(" WHERE ..." or "", parameters)."""
+    def sql(self, dialect: str = "sqlite") -> tuple[str, list[Any]]:
+        """(" WHERE ..." or "", parameters) for ``dialect`` "sqlite" (``?`` placeholders) or
+        "postgres" (``%s`` placeholders, tags in a jsonb column)."""
         clauses: list[str] = []
         params: list[Any] = []
         if self.map is not None:
@@ -982,9 +1022,12 @@ class Filters:
             clauses.append("run = ?")
             params.append(self.run)
         for key, value in sorted((self.tags or {}).items()):
-            clauses.append(
-                "EXISTS (SELECT 1 FROM json_each(submaps.tags) WHERE key = ? AND value = ?)"
-            )
+            if dialect == "postgres":
+                clauses.append("(tags ->> ?) = ?")
+            else:
+                clauses.append(
+                    "EXISTS (SELECT 1 FROM json_each(submaps.tags) WHERE key = ? AND value = ?)"
+                )
             params += [key, value]
         if self.time_from is not None:
             clauses.append("timestamp >= ?")
@@ -1007,7 +1050,29 @@ class Filters:
                 " AND (northing - ?) * (northing - ?) + (easting - ?) * (easting - ?) <= ?"
             )
             params += [n - r, n + r, e - r, e + r, n, n, e, e, r * r]
-        return (" WHERE " + " AND ".join(clauses)) if clauses else "", params
+        sql = (" WHERE " + " AND ".join(clauses)) if clauses else ""
+        if dialect == "postgres":  # no clause above holds a literal "?" or "%"
+            sql = sql.replace("?", "%s")
+        return sql, params
+
+
+def _check_model_sha(value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
+    return check_text(value, "model_sha", MAX_TEXT_LEN, min_len=1)
+
+
+def _page_filters(
+    offset: int,
+    limit: int,
+    run: str | None,
+    near: tuple[float, float, float] | None,
+    where: Filters | None,
+) -> Filters:
+    """The filters of a ``list`` call (``where``, or the run / near shorthands)."""
+    if offset < 0 or limit < 0:
+        raise InvalidInput("offset and limit must be >= 0", field="offset")
+    return Filters(run=run, near=near) if where is None else where
 
 
 def _check_id(value: Any) -> str:

@@ -1,4 +1,5 @@
-"""The map index the API uses: SQLite catalog (truth) + faiss vector store (derived, checkpointed).
+"""The map index the API uses: the catalog (truth: SQLite, or PostgreSQL shared by replicas) +
+the faiss vector store (derived, checkpointed in the data dir).
 
 Write path: commit to SQLite first (the ingest is durable once that returns), then bring the store
 up to date by replaying the catalog's change log after the generation the store reflects. The same
@@ -7,6 +8,10 @@ replay runs at start-up after loading a checkpoint, so one code path keeps the t
 Concurrency: one RLock serialises mutations (catalog write + store replay + checkpoint). Searches
 take no MapIndex lock: the store's shared lock lets them run in parallel with each other and with
 checkpoints, and catalog reads use per-thread WAL reader connections.
+
+Replicas: on a shared catalog (PostgreSQL) other processes write too, so a background thread
+replays the change log every ``poll_s`` seconds (the same ``sync`` as after a local write); a
+write acknowledged by another replica is searchable here within about ``poll_s``.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from service.errors import InvalidInput, ModelMismatch, NotReady, StorageUnavailable
-from service.index.catalog import Catalog, Filters, SubmapRecord
+from service.index.catalog import Catalog, CatalogBase, Filters, SubmapRecord
 from service.index.store import CheckpointError, VectorStore, fsync_dir
 
 log = logging.getLogger(__name__)
@@ -56,6 +61,10 @@ class MapIndex:
         ef_construction: int = 200,
         ivf_nprobe: int = 32,
         tombstone_fraction: float = 0.2,
+        catalog_url: str = "",
+        catalog_pool: int = 4,
+        catalog_timeout_s: float = 5.0,
+        poll_s: float = 0.5,
     ) -> None:
         if not model_sha:
             raise ValueError("model_sha must be a non-empty string")
@@ -73,8 +82,14 @@ class MapIndex:
             "threads": threads,
             "tombstone_fraction": tombstone_fraction,
         }
+        self.catalog_url = catalog_url  # "": SQLite in the data dir; postgresql://...: shared
+        self._catalog_args = {"pool_size": int(catalog_pool), "timeout_s": float(catalog_timeout_s)}
+        self.poll_s = float(poll_s)  # change-log tailing of a shared catalog; 0: off
+        self._tail_stop = threading.Event()
+        self._tail_thread: threading.Thread | None = None
+        self.tail_error: str | None = None  # why the last poll of a shared catalog failed
         self._lock = threading.RLock()
-        self._catalog: Catalog | None = None
+        self._catalog: CatalogBase | None = None
         self._store: VectorStore | None = None
         self._applied_gen = 0  # catalog generation the store reflects
         self._checkpoint_gen: int | None = None  # generation of the checkpoint on disk
@@ -96,12 +111,19 @@ class MapIndex:
         return self.data_dir / CHECKPOINT_FILE
 
     @property
-    def catalog(self) -> Catalog:
+    def catalog(self) -> CatalogBase:
         """The open catalog (opened on first use, even when the store is not)."""
         with self._lock:
             if self._catalog is None:
                 self.data_dir.mkdir(parents=True, exist_ok=True)
-                self._catalog = Catalog(self.catalog_path, descriptor_dim=self.dim)
+                if self.catalog_url:
+                    from service.index.pg_catalog import PgCatalog
+
+                    self._catalog = PgCatalog(
+                        self.catalog_url, descriptor_dim=self.dim, **self._catalog_args
+                    )
+                else:
+                    self._catalog = Catalog(self.catalog_path, descriptor_dim=self.dim)
             return self._catalog
 
     @property
@@ -132,9 +154,11 @@ class MapIndex:
                 self._applied_gen,
                 self.model_sha[:12],
             )
+            self._start_tail(catalog)
 
     def close(self) -> None:
         """Checkpoint if the store moved on since the last one, then close the catalog."""
+        self._stop_tail()
         with self._lock:
             if self._store is not None and self._catalog is not None:
                 try:
@@ -155,7 +179,7 @@ class MapIndex:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _check_models(self, catalog: Catalog) -> None:
+    def _check_models(self, catalog: CatalogBase) -> None:
         """Refuse descriptors computed by another model: they are not comparable with ours."""
         others = {sha: n for sha, n in catalog.model_shas().items() if sha != self.model_sha}
         if not others:
@@ -181,7 +205,7 @@ class MapIndex:
             except OSError as exc:  # a directory of that name, a read-only dir: not fatal
                 log.warning("cannot remove %s: %s", path, exc)
 
-    def _load_checkpoint(self, catalog: Catalog) -> bool:
+    def _load_checkpoint(self, catalog: CatalogBase) -> bool:
         """Adopt the checkpoint when it belongs to this catalog and can be replayed forward."""
         path = self.checkpoint_path
         if not os.path.lexists(path):
@@ -248,7 +272,7 @@ class MapIndex:
             dest.name,
         )
 
-    def _rebuild(self, catalog: Catalog) -> None:
+    def _rebuild(self, catalog: CatalogBase) -> None:
         """Build the store from every descriptor in the catalog."""
         generation, ids, desc = catalog.snapshot()
         store = VectorStore(self.dim, self.kind, **self._store_args)
@@ -302,6 +326,51 @@ class MapIndex:
             # the write is committed; the next mutation, checkpoint or start-up replays it
             log.exception("vector store update failed after commit (will be replayed)")
             return
+        self._maybe_checkpoint()
+
+    # --- tailing a shared catalog ----------------------------------------------------------------
+    def _start_tail(self, catalog: CatalogBase) -> None:
+        """Start the change-log poll when other processes write this catalog (once)."""
+        if not catalog.shared or self.poll_s <= 0:
+            return
+        if self._tail_thread is not None and self._tail_thread.is_alive():
+            return
+        self._tail_stop.clear()
+        self._tail_thread = threading.Thread(
+            target=self._tail, name="pcan-catalog-tail", daemon=True
+        )
+        self._tail_thread.start()
+
+    def _stop_tail(self) -> None:
+        self._tail_stop.set()
+        thread, self._tail_thread = self._tail_thread, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=30)
+
+    def _tail(self) -> None:
+        """Every ``poll_s``: replay the changes other replicas committed, checkpoint when due."""
+        while not self._tail_stop.wait(self.poll_s):
+            try:
+                with self._lock:
+                    if self._store is None:  # closing, or a reindex rebuilds it
+                        continue
+                    if self._sync_locked():
+                        self._maybe_checkpoint()
+            except StorageUnavailable as exc:
+                if self.tail_error is None:
+                    log.warning("cannot tail the catalog's change log: %s", exc.detail)
+                self.tail_error = exc.detail
+                continue
+            except Exception as exc:
+                log.exception("tailing the catalog's change log failed")
+                self.tail_error = f"{type(exc).__name__}: {exc}"
+                continue
+            if self.tail_error is not None:
+                log.info("catalog change log reachable again: tailing resumed")
+                self.tail_error = None
+
+    def _maybe_checkpoint(self) -> None:
+        """Checkpoint when ``checkpoint_every`` changes were applied since the last one."""
         if 0 < self.checkpoint_every <= self._since_checkpoint:
             if time.monotonic() < self._checkpoint_retry_at:
                 return  # the last one failed: do not rewrite the whole index on every write
@@ -354,6 +423,8 @@ class MapIndex:
             error = catalog.write_error
             if error is not None:
                 return False, f"storage-unavailable: writes are failing ({error})"
+        if self.tail_error is not None:  # a replica that cannot follow the shared catalog
+            return False, f"storage-unavailable: the change log cannot be read ({self.tail_error})"
         if self._checkpoint_error is not None:
             return False, f"checkpoint-failing: index checkpoints fail ({self._checkpoint_error})"
         return True, None
@@ -515,6 +586,8 @@ class MapIndex:
             "open": store is not None,
             "opened_from": self.opened_from,
             "write_error": catalog.write_error,
+            "catalog": "postgresql" if self.catalog_url else "sqlite",
+            "tail_error": self.tail_error,
             "checkpoint_error": self._checkpoint_error,
         }
 

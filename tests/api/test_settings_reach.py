@@ -32,7 +32,7 @@ def leaves(model: type[BaseModel], prefix: str = "") -> list[str]:
     return out
 
 
-def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
+def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str, object]]:
     """leaf -> (environment value, the value expected where it lands)."""
     return {
         "model.path": (str(tiny_model), tiny_model),
@@ -66,6 +66,10 @@ def values(tiny_model: Path, tmp_path: Path) -> dict[str, tuple[str, object]]:
         "index.threads": ("2", 2),
         "index.checkpoint_every": ("123", 123),
         "index.store_clouds": ("false", False),
+        "catalog.url": (pg_url, pg_url),
+        "catalog.pool_size": ("3", 3),
+        "catalog.timeout_s": ("4.5", 4.5),
+        "catalog.poll_s": ("0.25", 0.25),
         "api.host": ("127.0.0.9", "127.0.0.9"),
         "api.port": ("8123", 8123),
         "api.max_body_bytes": ("5000000", 5_000_000),
@@ -111,7 +115,7 @@ def middleware(app, cls):
     raise AssertionError(f"{cls.__name__} not in the middleware stack")
 
 
-def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch) -> None:
+def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch, pg_url) -> None:
     import uvicorn
     from starlette.middleware.gzip import GZipMiddleware
 
@@ -119,7 +123,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
     from service.api.middleware import AuthGateMiddleware, BodyLimitMiddleware
     from service.cli import app as cli
 
-    table = values(tiny_model, tmp_path)
+    table = values(tiny_model, tmp_path, pg_url)
     assert sorted(table) == sorted(leaves(Settings)), "give every setting a value and a reader"
     monkeypatch.chdir(tmp_path)  # no .env of the checkout
     for leaf, (env, _want) in table.items():
@@ -176,6 +180,11 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch)
         got["index.ivf_nprobe"] = store.ivf_nprobe
         got["index.threads"], got["index.checkpoint_every"] = store.threads, index.checkpoint_every
         got["api.max_points"] = pipeline.max_points
+        catalog = index.catalog
+        got["catalog.url"], got["catalog.timeout_s"] = catalog.url, catalog.timeout_s
+        got["catalog.pool_size"] = catalog._pool.max_size
+        got["catalog.poll_s"] = index.poll_s
+        assert index._tail_thread is not None and index._tail_thread.is_alive()
         adm = app.state.admission
         got["api.request_timeout_s"] = adm.request_timeout_s
         got["api.queue_timeout_s"] = adm.queue_timeout_s
