@@ -1,5 +1,8 @@
 """Replicas on PostgreSQL (+ faiss tailing the change log): one vs two, and ingest on PG vs SQLite.
 
+0. the catalogs alone, in process: single-submap ``put`` (descriptor + 4096-point cloud + metric
+   cloud, one committed transaction each) into SQLite and into PostgreSQL, writes/s;
+
 Every server is a real ``pcan serve`` subprocess on 127.0.0.1 with the demo model, ORT and faiss
 at 1 thread each (explicit). Measured in one run, printed as tables:
 
@@ -10,7 +13,8 @@ at 1 thread each (explicit). Measured in one run, printed as tables:
    (``--workers-each`` each, the clients round-robin): queries/s, p50 and p99 latency;
 3. write-to-visible delay: a write acknowledged by replica A, until replica B's vectors hold it
    (B's ``/v1/info`` ``applied_generation`` reaches A's ``generation`` after the write, polled
-   every 5 ms), ``--writes`` times; then a query on B must find the last write first.
+   every 5 ms), ``--writes`` times at random phases; then a query on B must find the last write
+   first.
 
 A throw-away database ``pcan_bench_<random>`` is created on ``--pg`` (a server URL, its
 database part ignored) and dropped at the end.
@@ -22,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import secrets
 import statistics
 import tempfile
@@ -30,6 +35,7 @@ import time
 from pathlib import Path
 
 import httpx
+import numpy as np
 import psycopg
 from psycopg import sql
 
@@ -88,6 +94,19 @@ def env_for(threads: int, workers: int, pg_url: str | None, poll_s: float) -> di
     return env
 
 
+def catalog_rate(catalog, n: int) -> float:
+    """Committed single-submap writes per second (descriptor, cloud and metric cloud)."""
+    rng = np.random.default_rng(0)
+    cloud = rng.uniform(-1, 1, size=(4096, 3)).astype(np.float32)
+    descs = rng.normal(size=(n + 1, 256)).astype(np.float32)
+    kw = {"model_sha": "bench", "cloud": cloud, "metric_cloud": cloud * 20, "run": "bench"}
+    catalog.put(id="warm", descriptor=descs[n], **kw)
+    t0 = time.perf_counter()
+    for i in range(n):
+        catalog.put(id=f"c{i:05d}", descriptor=descs[i], northing=float(i), easting=0.0, **kw)
+    return n / (time.perf_counter() - t0)
+
+
 def ingest_rate(server: Server, n: int, seed0: int) -> float:
     server.post("warm", seed0 - 1)  # first request pays lazy set-up
     t0 = time.perf_counter()
@@ -138,9 +157,12 @@ def query_load(servers: list[Server], clients: int, duration: float, n_map: int)
     }
 
 
-def visible_delays(a: Server, b: Server, writes: int, seed0: int) -> list[float]:
+def visible_delays(a: Server, b: Server, writes: int, seed0: int, poll_s: float) -> list[float]:
     out = []
+    rng = random.Random(0)
     for i in range(writes):
+        # a random phase against b's poll: writes spaced about one poll apart would lock to it
+        time.sleep(rng.uniform(0, poll_s))
         a.post(f"v{i:04d}", seed0 + i)
         acked = time.perf_counter()
         gen = a.index()["generation"]
@@ -161,6 +183,7 @@ def main() -> None:
     ap.add_argument("--clients", type=int, default=4)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--writes", type=int, default=40)
+    ap.add_argument("--catalog-n", type=int, default=300, help="in-process catalog writes")
     ap.add_argument("--threads", type=int, default=1, help="ORT and faiss threads per replica")
     ap.add_argument("--workers-one", type=int, default=2)
     ap.add_argument("--workers-each", type=int, default=1)
@@ -185,6 +208,21 @@ def main() -> None:
                 s = Server(root, name, env, args.threads)
                 servers.append(s)
                 return s.ready()
+
+            # 0. the catalogs alone
+            from service.index.catalog import Catalog
+            from service.index.pg_catalog import PgCatalog
+
+            with Catalog(root / "alone.sqlite3") as cat:
+                c_lite = catalog_rate(cat, args.catalog_n)
+            with PgCatalog(pg_url, pool_size=1) as cat:
+                c_pg = catalog_rate(cat, args.catalog_n)
+                with psycopg.connect(pg_url, autocommit=True) as conn:  # leave an empty catalog
+                    conn.execute("DROP TABLE meta, changes, clouds, submaps, maps")
+            print(f"\ncatalog writes in process, one submap per transaction, n {args.catalog_n}")
+            print("| catalog | writes/s |\n|---|---|")
+            print(f"| SQLite (WAL, synchronous=FULL) | {c_lite:.1f} |\n| PostgreSQL | {c_pg:.1f} |")
+            print(f"PostgreSQL / SQLite: {c_pg / c_lite:.2f}x")
 
             # 1. ingest over HTTP: SQLite vs PostgreSQL (one replica each, same map)
             lite = start("sqlite", None, args.workers_one)
@@ -214,7 +252,7 @@ def main() -> None:
             print(f"two / one replica: {two['qps'] / one['qps']:.2f}x queries/s")
 
             # 3. write on a, visible in b's vectors
-            d = sorted(visible_delays(a, b, args.writes, 90_000))
+            d = sorted(visible_delays(a, b, args.writes, 90_000, args.poll_s))
             print(
                 f"\nwrite-to-visible (ack on a -> in b's faiss), poll_s {args.poll_s:g}, n {len(d)}"
             )
