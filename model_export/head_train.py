@@ -1,0 +1,328 @@
+"""Head-only training on cached backbone features: issue 12's fast experiment loop.
+
+A full PCAN step forwards and backwards ~8 GFLOP per cloud; on 2 CPU cores that is 10-30 s per
+8-cloud step, so a learning curve of a few hundred steps takes hours. Here the frozen part of the
+network runs once per cloud: every cloud's input to the backbone's last layer (N, 128) and its
+attention (N,) are computed in eval mode and kept in a memory-mapped file, and only the head
+trains:
+
+- ``--trainable vlad``: NetVLAD (assignment, centres, FC, gating). Exact: the head computes what
+  the full network computes (tested to 1e-5), so the curve is the network's.
+- ``--trainable last``: also the backbone's last 128 -> 1024 layer. The attention stays the one
+  of the initial features (PCAN's attention branch reads the features), so the curve is an
+  approximation; the final line re-scores the real submaps through the full network.
+
+Loss and sampling are the trainer's in-batch ones (``loss=contrastive|quadruplet``, places near
+each other with ``place_near_m``); BN is frozen (eval mode) throughout. The result is an ordinary
+checkpoint (``OUT/head.pt``) for ``pcan export`` and ``model_export.real_eval --checkpoint``.
+
+    python -m model_export.head_train --config model_export/recipes/head_pcan_pb.json \\
+        --steps 600 --curve-every 50
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from numpy.typing import NDArray
+from torch import Tensor
+
+from model_export.train import TrainConfig, Trainer, stack_inputs
+
+logger = logging.getLogger(__name__)
+
+TRAINABLE = ("vlad", "last")
+
+
+class FeatureBank:
+    """Per cloud: the input of the backbone's last layer (N, C) float32 and attention (N,)."""
+
+    def __init__(self, trainer: Trainer, folder: Path) -> None:
+        self.trainer = trainer
+        self.folder = folder
+        self.rows: dict[str, int] = {}
+        self.hidden: NDArray[np.float32] | None = None  # memmap (M, N, C)
+        self.att: NDArray[np.float32] | None = None  # (M, N)
+
+    @torch.inference_mode()
+    def _features(self, inputs: list[Tensor]) -> tuple[Tensor, Tensor]:
+        """Contract inputs (B, ...) -> last-layer input (B, N, C), attention (B, N)."""
+        model = self.trainer.model
+        points = inputs[0]
+        bb = model.backbone
+        x = torch.bmm(points, bb.input_tnet(points))
+        f = bb.mlp1(x)
+        f = torch.bmm(f, bb.feature_tnet(f))
+        hidden = bb.mlp2[:-1](f)
+        feats = F.normalize(bb.mlp2[-1](hidden), dim=-1)
+        if model.attention is None:
+            att = torch.ones_like(points[..., 0])
+        elif model.config.variant == "pcan":
+            att = model.attention(points, feats, inputs[1], tuple(inputs[2:5]), *inputs[5:7])
+        else:
+            att = model.attention(points, feats)
+        return hidden, att
+
+    def build(self, keyed_inputs: list[tuple[str, Any]], batch: int = 8) -> None:
+        """Compute the bank for (key, contract-input getter) pairs; keys must be unique."""
+        model, names, device = self.trainer.model, self.trainer.names, self.trainer.device
+        model.eval()
+        self.folder.mkdir(parents=True, exist_ok=True)
+        n, c = self.trainer.net_cfg.num_points, model.backbone.mlp2[-1].linear.in_features
+        m = len(keyed_inputs)
+        self.hidden = np.lib.format.open_memmap(
+            self.folder / "hidden.npy", mode="w+", dtype=np.float32, shape=(m, n, c)
+        )
+        self.att = np.zeros((m, n), np.float32)
+        t0 = time.perf_counter()
+        for i in range(0, m, batch):
+            part = keyed_inputs[i : i + batch]
+            inputs = stack_inputs([get() for _, get in part], names, device)
+            h, a = self._features(inputs)
+            self.hidden[i : i + len(part)] = h.float().cpu().numpy()
+            self.att[i : i + len(part)] = a.float().cpu().numpy()
+        for j, (key, _) in enumerate(keyed_inputs):
+            if key in self.rows:
+                raise ValueError(f"duplicate feature-bank key {key!r}")
+            self.rows[key] = j
+        self.hidden.flush()
+        logger.info("feature bank: %d clouds in %.1f s", m, time.perf_counter() - t0)
+
+    def take(self, keys: list[str]) -> tuple[Tensor, Tensor]:
+        """Rows for keys -> hidden (B, N, C), attention (B, N) tensors on the device."""
+        assert self.hidden is not None and self.att is not None
+        idx = [self.rows[k] for k in keys]
+        dev = self.trainer.device
+        return (
+            torch.from_numpy(np.ascontiguousarray(self.hidden[idx])).to(dev),
+            torch.from_numpy(self.att[idx]).to(dev),
+        )
+
+
+def real_cloud_inputs(clouds: NDArray[np.float32], net_cfg: Any) -> list[dict[str, NDArray]]:
+    """Preprocessed clouds (M, N, 3) -> per-cloud contract inputs, as the grouping cache holds."""
+    from service.pointcloud.grouping import group_batch
+
+    params = net_cfg.grouping_params()
+    out = []
+    for c in clouds:
+        g = group_batch(np.ascontiguousarray(c[None], dtype=np.float32), params)
+        out.append({k: v[0] for k, v in g.items()})
+    return out
+
+
+def head_descriptors(model: torch.nn.Module, hidden: Tensor, att: Tensor) -> Tensor:
+    """The network's descriptor from the cached last-layer input and attention (B, 256)."""
+    feats = F.normalize(model.backbone.mlp2[-1](hidden), dim=-1)
+    weight = None if model.config.variant == "pointnetvlad" else att
+    return F.normalize(model.vlad(feats, weight), dim=1)
+
+
+class HeadTrainer:
+    """In-batch training of the head on a FeatureBank; learning-curve points in one run."""
+
+    def __init__(self, cfg: TrainConfig, trainable: str = "vlad") -> None:
+        if trainable not in TRAINABLE:
+            raise ValueError(f"trainable must be one of {TRAINABLE}, got {trainable!r}")
+        if cfg.sampling != "inbatch":
+            raise ValueError("head training uses in-batch sampling (sampling=inbatch)")
+        if cfg.variant == "pn_max":
+            raise ValueError("pn_max has no NetVLAD head")
+        self.cfg = cfg
+        self.trainable = trainable
+        self.trainer = Trainer(cfg)
+        self.trainer.load_data()
+        if cfg.vlad_init == "kmeans":
+            self.trainer.init_vlad_kmeans()
+        self.model = self.trainer.model
+        self.model.eval()  # BN frozen, dropout off: the head computes the embedding function
+        params = list(self.model.vlad.parameters())
+        if trainable == "last":
+            params += list(self.model.backbone.mlp2[-1].parameters())
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        for p in params:
+            p.requires_grad_(True)
+        self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        self.bank = FeatureBank(self.trainer, Path(cfg.out) / "bank")
+        self.out = Path(cfg.out)
+        self.step = 0
+
+    def build_bank(self) -> None:
+        """Features of every training, eval and real cloud the curve uses."""
+        from model_export.real_eval import load_oxford
+
+        tr = self.trainer
+        assert tr.ts is not None and tr.eval_sets is not None
+        keyed: list[tuple[str, Any]] = []
+        seen: set[str] = set()
+        subs = list(tr.ts.submaps) + [
+            s for run in tr.eval_sets.runs for s in tr.eval_sets.database[run]
+        ]
+        for s in subs:
+            if str(s.path) not in seen:
+                seen.add(str(s.path))
+                keyed.append((str(s.path), lambda s=s: tr.cloud(s)))
+        self.real = None
+        if self.cfg.curve_real:
+            try:
+                self.real = load_oxford(num_points=self.cfg.num_points)
+            except FileNotFoundError:
+                self.real = None
+        if self.real is not None:
+            real_inputs = real_cloud_inputs(self.real.clouds, tr.net_cfg)
+            for i, inputs in enumerate(real_inputs):
+                keyed.append((f"real:{i}", lambda x=inputs: x))
+        self.bank.build(keyed, batch=self.cfg.eval_batch)
+
+    @torch.inference_mode()
+    def embed(self, keys: list[str], batch: int = 32) -> NDArray[np.float32]:
+        """Head descriptors of banked clouds (len(keys), 256)."""
+        out = [np.empty((0, self.model.config.output_dim), np.float32)]
+        for i in range(0, len(keys), batch):
+            h, a = self.bank.take(keys[i : i + batch])
+            out.append(head_descriptors(self.model, h, a).float().cpu().numpy())
+        return np.concatenate(out)
+
+    def curve_point(self, loss: float | None) -> dict[str, Any]:
+        """Train-place recall@1, held-out AR@1 and real recall of the current head."""
+        from model_export.evaluate import evaluate
+        from model_export.real_eval import cross_run_recall
+
+        tr = self.trainer
+        assert tr.ts is not None and tr.eval_sets is not None
+        t0 = time.perf_counter()
+        point: dict[str, Any] = {"global_step": self.step, "loss": loss}
+        subs = tr.ts.submaps
+        pick = np.linspace(0, len(subs) - 1, min(self.cfg.curve_train_submaps, len(subs)))
+        picked = [subs[int(i)] for i in np.unique(pick.astype(int))]
+        desc = self.embed([str(s.path) for s in picked])
+        xy = np.array([(s.northing, s.easting) for s in picked])
+        point["train_recall@1"] = cross_run_recall(desc, tuple(s.run for s in picked), xy)[
+            "recall@1"
+        ]
+        result = evaluate(
+            tr.eval_sets,
+            lambda ss: self.embed([str(s.path) for s in ss]),
+            name=self.cfg.variant,
+            batch_size=64,
+            progress=False,
+        )
+        point["eval_ar@1"] = result.ar1
+        if self.real is not None:
+            rd = self.embed([f"real:{i}" for i in range(len(self.real.clouds))])
+            r = cross_run_recall(rd, self.real.runs, self.real.xy)
+            point["real_recall@1"], point["real_recall@5"] = r["recall@1"], r["recall@5"]
+        point["seconds"] = round(time.perf_counter() - t0, 1)
+        with open(self.out / "curve.jsonl", "a") as f:
+            f.write(json.dumps(point) + "\n")
+        logger.info("curve %s", point)
+        return point
+
+    def train_step(self, indices: list[int]) -> float:
+        """One Adam step of the head on a place-major in-batch set -> loss."""
+        from model_export.loss import inbatch_contrastive_loss, inbatch_lazy_quadruplet_loss
+
+        tr, cfg = self.trainer, self.cfg
+        assert tr.ts is not None
+        h, a = self.bank.take([str(tr.ts.submaps[i].path) for i in indices])
+        desc = head_descriptors(self.model, h, a)
+        if cfg.loss == "contrastive":
+            loss = inbatch_contrastive_loss(
+                desc, cfg.places_per_step, cfg.views_per_place, cfg.temperature
+            )
+        else:
+            loss = inbatch_lazy_quadruplet_loss(
+                desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
+            )
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        return float(loss.detach())
+
+    def run(self, steps: int, curve_every: int) -> list[dict[str, Any]]:
+        """Train ``steps`` steps; a curve point before the first and every ``curve_every``."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "curve.jsonl").unlink(missing_ok=True)
+        self.build_bank()
+        points = [self.curve_point(None)]
+        tr = self.trainer
+        per_epoch = len(tr.queries) // self.cfg.places_per_step
+        window: list[float] = []
+        t0 = time.perf_counter()
+        while self.step < steps:
+            epoch, k = divmod(self.step, per_epoch)
+            order = tr.epoch_order(epoch)
+            window.append(self.train_step(tr.sample_places(order, k * self.cfg.places_per_step)))
+            self.step += 1
+            if curve_every and self.step % curve_every == 0 or self.step == steps:
+                logger.info(
+                    "step %d: loss %.4f, %.1f steps/s",
+                    self.step,
+                    float(np.mean(window)),
+                    self.step / (time.perf_counter() - t0),
+                )
+                points.append(self.curve_point(float(np.mean(window))))
+                window = []
+        return points
+
+    def save(self) -> Path:
+        """OUT/head.pt: an ordinary checkpoint of the whole network (pcan export reads it)."""
+        from model_export.network_embed import save_checkpoint
+        from model_export.train import CHECKPOINT_FORMAT, git_sha
+
+        path = self.out / "head.pt"
+        save_checkpoint(
+            path,
+            self.model,
+            self.trainer.net_cfg,
+            format=CHECKPOINT_FORMAT,
+            train_config=self.cfg.to_dict(),
+            state={"global_step": self.step, "head_trainable": self.trainable},
+            git_sha=git_sha(),
+        )
+        return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line: train the head, write OUT/curve.jsonl, OUT/head.pt, OUT/summary.json."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True, type=Path, help="a TrainConfig JSON (recipe)")
+    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--curve-every", type=int, default=50)
+    ap.add_argument("--trainable", choices=TRAINABLE, default="vlad")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
+    args = ap.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
+    cfg = TrainConfig.load(args.config)
+    if args.set:
+        cfg = cfg.override(**{k: json.loads(v) for k, v in (kv.split("=", 1) for kv in args.set)})
+    if args.steps < 1 or args.curve_every < 0:
+        ap.error("--steps must be >= 1 and --curve-every >= 0")
+    ht = HeadTrainer(cfg, trainable=args.trainable)
+    points = ht.run(args.steps, args.curve_every)
+    path = ht.save()
+    summary: dict[str, Any] = {"first": points[0], "last": points[-1], "checkpoint": str(path)}
+    if ht.real is not None and args.trainable == "last":
+        # the curve's attention is the initial one; score the real submaps through the network
+        from model_export.network_embed import embed_clouds
+        from model_export.real_eval import evaluate_real
+
+        r = evaluate_real(lambda c: embed_clouds(ht.model, c)[0], ht.real)
+        summary["real_full_network"] = {"recall@1": r["recall@1"], "recall@5": r["recall@5"]}
+    (ht.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(json.dumps(summary, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""Head-only training on cached features (model_export/head_train.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from model_export.head_train import HeadTrainer, main
+from model_export.network_embed import load_checkpoint
+from model_export.toybench import make_toy_benchmark
+from model_export.train import TrainConfig, embed_inputs
+
+torch.set_num_threads(2)
+
+SMALL_NET = {"feature_dim": 64, "clusters": 8, "output_dim": 32}
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    return make_toy_benchmark(tmp_path_factory.mktemp("bench"), runs=3, n=9, seed=0)
+
+
+def config(toy, out, **kw) -> TrainConfig:
+    base = {
+        "data": str(toy),
+        "dataset": "toy",
+        "out": str(out),
+        "num_points": 256,
+        "num_centroids": 32,
+        "network": SMALL_NET,
+        "sampling": "inbatch",
+        "places_per_step": 3,
+        "views_per_place": 2,
+        "place_spacing_m": 25.0,
+        "loss": "contrastive",
+        "vlad_init": "kmeans",
+        "vlad_init_clouds": 6,
+        "curve_train_submaps": 20,
+        "curve_real": False,
+        "threads": 2,
+        "device": "cpu",
+        "progress": False,
+        "lr": 1e-3,
+    }
+    return TrainConfig.from_dict({**base, **kw})
+
+
+@pytest.mark.parametrize("variant", ["pcan", "pointnetvlad"])
+def test_the_head_on_banked_features_is_the_network(toy, tmp_path, variant):
+    ht = HeadTrainer(config(toy, tmp_path / variant, variant=variant))
+    ht.build_bank()
+    tr = ht.trainer
+    subs = tr.ts.submaps[:10]
+    full = embed_inputs(ht.model, [tr.cloud(s) for s in subs], tr.names, tr.device, 4)
+    head = ht.embed([str(s.path) for s in subs])
+    np.testing.assert_allclose(head, full, atol=1e-5)
+
+
+@pytest.mark.parametrize("trainable", ["vlad", "last"])
+def test_head_training_learns_only_the_head_and_saves_a_checkpoint(toy, tmp_path, trainable):
+    ht = HeadTrainer(config(toy, tmp_path / trainable), trainable=trainable)
+    before = {k: v.clone() for k, v in ht.model.state_dict().items()}
+    points = ht.run(steps=30, curve_every=15)
+    assert [p["global_step"] for p in points] == [0, 15, 30]
+    assert points[2]["loss"] < points[1]["loss"] or points[2]["loss"] < 0.5
+    after = ht.model.state_dict()
+    changed = {k for k in before if not torch.equal(before[k], after[k])}
+    assert any(k.startswith("vlad.") for k in changed)
+    last = "backbone.mlp2.2.linear.weight"
+    assert (last in changed) == (trainable == "last")
+    assert not any(
+        k.startswith(("backbone.mlp1", "attention.", "backbone.input_tnet")) for k in changed
+    )
+    # the checkpoint is the network, not only the head
+    model, _, extra = load_checkpoint(ht.save())
+    assert extra["state"]["head_trainable"] == trainable
+    tr = ht.trainer
+    subs = tr.ts.submaps[:6]
+    a = embed_inputs(model, [tr.cloud(s) for s in subs], tr.names, tr.device, 3)
+    b = embed_inputs(ht.model, [tr.cloud(s) for s in subs], tr.names, tr.device, 3)
+    np.testing.assert_allclose(a, b, atol=1e-6)
+    if trainable == "vlad":  # exact: the curve's last point is the network's
+        np.testing.assert_allclose(ht.embed([str(s.path) for s in subs]), b, atol=1e-5)
+
+
+def test_head_training_refuses_what_it_cannot_do(toy, tmp_path):
+    with pytest.raises(ValueError, match="trainable"):
+        HeadTrainer(config(toy, tmp_path / "x"), trainable="all")
+    with pytest.raises(ValueError, match="inbatch"):
+        HeadTrainer(config(toy, tmp_path / "y", sampling="tuple", loss="quadruplet"))
+
+
+def test_command_line_writes_curve_checkpoint_and_summary(toy, tmp_path, capsys):
+    recipe = tmp_path / "r.json"
+    recipe.write_text(json.dumps(config(toy, tmp_path / "cli").to_dict()))
+    main(["--config", str(recipe), "--steps", "4", "--curve-every", "2", "--set", "lr=0.0005"])
+    out = tmp_path / "cli"
+    lines = (out / "curve.jsonl").read_text().splitlines()
+    assert len(lines) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["last"]["global_step"] == 4 and (out / "head.pt").is_file()
+    assert json.loads(capsys.readouterr().out)["checkpoint"].endswith("head.pt")
