@@ -121,6 +121,14 @@ class StorageUnavailable(PcanError):
     status = 503
 
 
+class VectorStoreUnavailable(PcanError):
+    """The vector engine (a Milvus server or Milvus Lite file) cannot be reached or refused."""
+
+    type = "vector-store-unavailable"
+    title = "Vector store unavailable"
+    status = 503
+
+
 class Overloaded(PcanError):
     """A bounded queue is full: the client should retry after ``retry_after_s``."""
 

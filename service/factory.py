@@ -45,6 +45,33 @@ def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True
     from service.index.map_index import MapIndex
 
     s = settings.index
+    catalog = {
+        "catalog_url": settings.catalog.url,
+        "catalog_pool": settings.catalog.pool_size,
+        "catalog_timeout_s": settings.catalog.timeout_s,
+        "poll_s": settings.catalog.poll_s,
+    }
+    if s.backend == "milvus":
+        from service.index.milvus_index import MilvusMapIndex
+
+        index: MapIndex = MilvusMapIndex(
+            s.data_dir,
+            model_sha=model_sha,
+            dim=dim,
+            uri=s.milvus_uri,
+            token=s.milvus_token.get_secret_value(),
+            prefix=s.milvus_collection_prefix,
+            index_type=s.milvus_index,
+            index_params=s.milvus_index_params,
+            search_params=s.milvus_search_params,
+            timeout_s=s.milvus_timeout_s,
+            checkpoint_every=s.checkpoint_every,
+            threads=s.threads,
+            **catalog,
+        )
+        if open:
+            index.open()
+        return index
     index = MapIndex(
         s.data_dir,
         model_sha=model_sha,
@@ -55,10 +82,7 @@ def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True
         hnsw_m=s.hnsw_m,
         ef_search=s.ef_search,
         ivf_nprobe=s.ivf_nprobe,
-        catalog_url=settings.catalog.url,
-        catalog_pool=settings.catalog.pool_size,
-        catalog_timeout_s=settings.catalog.timeout_s,
-        poll_s=settings.catalog.poll_s,
+        **catalog,
     )
     if open:
         index.open()

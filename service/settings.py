@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field, SecretStr
+from pydantic import BaseModel, Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
@@ -85,8 +85,17 @@ NULLABLE_PREPROCESS = frozenset(
 )
 
 
+MILVUS_INDEXES = ("FLAT", "IVF_FLAT", "IVF_SQ8", "IVF_PQ", "HNSW", "SCANN", "DISKANN", "AUTOINDEX")
+MILVUS_URI_SCHEMES = ("http://", "https://", "tcp://")
+
+
 class IndexSettings(BaseModel):
     data_dir: Path = Field(Path("data/service"), description="SQLite catalog + faiss checkpoint.")
+    backend: Literal["faiss", "milvus"] = Field(
+        "faiss",
+        description="Vector index: faiss in process (kind, hnsw_m, ...) or Milvus (milvus_*); "
+        "the catalog stays the truth either way.",
+    )
     kind: Literal["flat", "hnsw", "ivf"] = "flat"
     hnsw_m: int = Field(32, ge=4, le=128)
     ef_search: int = Field(128, ge=1)
@@ -96,6 +105,44 @@ class IndexSettings(BaseModel):
     threads: int = Field(1, ge=1, le=256, description="faiss OpenMP threads (explicit).")
     checkpoint_every: int = Field(1000, ge=1, description="Changes between index checkpoints.")
     store_clouds: bool = Field(True, description="Keep prepared clouds so `pcan reindex` works.")
+    # backend=milvus (service/index/milvus_store.py)
+    milvus_uri: str = Field(
+        "",
+        description="A file path ending in .db runs Milvus Lite in this process; "
+        "http(s)://host:19530 is a Milvus standalone or cluster. Empty: "
+        "<data_dir>/vectors.milvus.db.",
+    )
+    milvus_token: SecretStr = Field(
+        SecretStr(""), description="Milvus server token ('user:password' or an API key)."
+    )
+    milvus_collection_prefix: str = Field(
+        "pcan",
+        pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$",
+        description="Collections are <prefix>_map_<map> (one per map) and <prefix>_meta.",
+    )
+    milvus_index: Literal[MILVUS_INDEXES] = Field(  # type: ignore[valid-type]
+        "FLAT", description="Milvus index type (Milvus Lite: FLAT, IVF_FLAT, AUTOINDEX)."
+    )
+    milvus_index_params: dict[str, int | float | str] = Field(
+        default_factory=dict, description='Index build parameters, e.g. {"nlist": 1024}.'
+    )
+    milvus_search_params: dict[str, int | float | str] = Field(
+        default_factory=dict, description='Search parameters, e.g. {"nprobe": 32}.'
+    )
+    milvus_timeout_s: float = Field(
+        10.0, gt=0, le=3600, description="Deadline of one Milvus call (retries included)."
+    )
+
+    @field_validator("milvus_uri")
+    @classmethod
+    def _milvus_uri(cls, value: str) -> str:
+        value = value.strip()
+        if value and not (value.lower().startswith(MILVUS_URI_SCHEMES) or value.endswith(".db")):
+            raise ValueError(
+                "milvus_uri must be empty, a Milvus Lite file path ending in .db, or a server "
+                f"address starting with one of {', '.join(MILVUS_URI_SCHEMES)}; got {value!r}"
+            )
+        return value
 
 
 class CatalogSettings(BaseModel):

@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 
 def not_ready_reason(exc: BaseException) -> str:
     """A reason code and a short message for anyone to read; paths and details go to the log."""
-    from service.errors import ManifestError, ModelMismatch
+    from service.errors import ManifestError, ModelMismatch, VectorStoreUnavailable
     from service.index.lock import DataDirBusy
 
     if isinstance(exc, DataDirBusy):
@@ -41,6 +41,8 @@ def not_ready_reason(exc: BaseException) -> str:
         )
     if isinstance(exc, ModelMismatch):
         return "index-model-mismatch: the map was built by another model (run `pcan reindex`)"
+    if isinstance(exc, VectorStoreUnavailable):
+        return "vector-store-unavailable: Milvus cannot be used (see the server log)"
     if isinstance(exc, ManifestError):
         return "model-invalid: the model or its manifest cannot be loaded (see the server log)"
     if isinstance(exc, OSError | MemoryError):

@@ -47,6 +47,8 @@ Match = tuple[SubmapRecord, float]
 class MapIndex:
     """Catalog + vector store behind one object: ingest, delete, search, checkpoint, reindex."""
 
+    backend = "faiss"  # the vector backend (service/index/milvus_index.py: "milvus")
+
     def __init__(
         self,
         data_dir: str | Path,
@@ -309,14 +311,18 @@ class MapIndex:
         for _, op, int_id in changes:
             last_op[int_id] = op
         added = sorted(i for i, op in last_op.items() if op == "add")
+        self._apply(store, catalog, removed, added)
+        self._applied_gen = changes[-1][0]
+        self._since_checkpoint += len(changes)
+        return len(changes)
+
+    def _apply(self, store: Any, catalog: Catalog, removed: list[int], added: list[int]) -> None:
+        """Mirror removed, then added int ids into the store (the vector backend's hook)."""
         if removed:
             store.remove(np.asarray(removed, dtype=np.int64))
         if added:
             ids, desc = catalog.descriptors_for(added)  # rows deleted since are left out
             store.add(ids, desc)
-        self._applied_gen = changes[-1][0]
-        self._since_checkpoint += len(changes)
-        return len(changes)
 
     def _after_write(self) -> None:
         """Bring the store up to date after a commit; checkpoint when enough has changed."""
@@ -541,18 +547,9 @@ class MapIndex:
                 f"query descriptors must have shape (Q, {self.dim}), got {q.shape}",
                 field="descriptor",
             )
-        subset = None
         if near is not None:
             where = replace(where or Filters(), near=near)
-        # a map filter needs a subset only when other maps hold submaps
-        if where is not None and (
-            where.beyond_map()
-            or (where.map is not None and self.catalog.other_maps_used(where.map))
-        ):
-            subset = self.catalog.int_ids_where(where)
-            if not len(subset):
-                return [[] for _ in range(q.shape[0])]
-        dist, ids = store.search(q, k, subset=subset)
+        dist, ids = self._search_store(store, q, k, where)
         records = self.catalog.get_by_int_ids(np.unique(ids[ids >= 0]))
         out: list[list[Match]] = []
         for drow, irow in zip(dist, ids, strict=True):
@@ -560,6 +557,21 @@ class MapIndex:
             pairs = zip(drow.tolist(), irow.tolist(), strict=True)
             out.append([(records[i], d) for d, i in pairs if i in records])
         return out
+
+    def _search_store(
+        self, store: Any, q: NDArray[np.float32], k: int, where: Filters | None
+    ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+        """(distances, ids) (Q, k) among the submaps matching ``where`` (the backend's hook)."""
+        subset = None
+        # a map filter needs a subset only when other maps hold submaps
+        if where is not None and (
+            where.beyond_map()
+            or (where.map is not None and self.catalog.other_maps_used(where.map))
+        ):
+            subset = self.catalog.int_ids_where(where)
+            if not len(subset):
+                return np.full((len(q), k), np.inf, np.float32), np.full((len(q), k), -1, np.int64)
+        return store.search(q, k, subset=subset)
 
     @property
     def size(self) -> int:
@@ -572,6 +584,7 @@ class MapIndex:
         catalog = self.catalog
         store = self._store
         return {
+            "backend": self.backend,
             "size": store.ntotal if store is not None else None,
             "count": catalog.count(),
             "kind": self.kind,

@@ -70,6 +70,16 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "catalog.pool_size": ("3", 3),
         "catalog.timeout_s": ("4.5", 4.5),
         "catalog.poll_s": ("0.25", 0.25),
+        # the serve run below is on faiss; the milvus leaves are read from a Milvus index built
+        # by get_index from the same environment with backend=milvus (test_milvus_leaves...)
+        "index.backend": ("faiss", "faiss"),
+        "index.milvus_uri": (str(tmp_path / "reach.db"), str(tmp_path / "reach.db")),
+        "index.milvus_token": ("user:reach-token", "user:reach-token"),
+        "index.milvus_collection_prefix": ("reach_x", "reach_x"),
+        "index.milvus_index": ("IVF_FLAT", "IVF_FLAT"),
+        "index.milvus_index_params": ('{"nlist": 7}', {"nlist": 7}),
+        "index.milvus_search_params": ('{"nprobe": 3}', {"nprobe": 3}),
+        "index.milvus_timeout_s": ("7.25", 7.25),
         "api.host": ("127.0.0.9", "127.0.0.9"),
         "api.port": ("8123", 8123),
         "api.max_body_bytes": ("5000000", 5_000_000),
@@ -175,6 +185,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
             "num_points": engine.num_points,
         }
         store = index._store
+        got["index.backend"] = index.backend
         got["index.data_dir"], got["index.kind"] = index.data_dir, store.kind
         got["index.hnsw_m"], got["index.ef_search"] = store.hnsw_m, store.ef_search
         got["index.ivf_nprobe"] = store.ivf_nprobe
@@ -239,6 +250,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         assert v9.status_code == 200 and v10.status_code == 422, (v9.text, v10.text)
         got["verify.max_top"] = 9
 
+    got.update(milvus_leaves(monkeypatch, tmp_path))
     missing = [leaf for leaf in table if leaf not in got]
     assert not missing, f"no reader for {missing}"
     wrong = {
@@ -247,6 +259,32 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         if got[k] != want or type(got[k]) is not type(want)
     }
     assert not wrong, wrong
+
+
+def milvus_leaves(monkeypatch, tmp_path: Path) -> dict[str, object]:
+    """The index.milvus_* leaves as a Milvus map index built from the environment holds them."""
+    from service.factory import get_index
+    from service.index.milvus_index import MilvusMapIndex
+
+    monkeypatch.setenv("PCAN_INDEX__BACKEND", "milvus")
+    monkeypatch.setenv("PCAN_INDEX__DATA_DIR", str(tmp_path / "reach-milvus"))  # its own catalog
+    monkeypatch.delenv("PCAN_CATALOG__URL")  # (SQLite: the serve run's PostgreSQL holds a submap)
+    index = get_index(Settings(), model_sha="c" * 64, dim=256)  # Milvus Lite at milvus_uri
+    try:
+        assert isinstance(index, MilvusMapIndex)
+        store = index._store
+        params = index._milvus_args
+        return {
+            "index.milvus_uri": store.uri,
+            "index.milvus_token": params["token"],
+            "index.milvus_collection_prefix": store.prefix,
+            "index.milvus_index": store.kind,
+            "index.milvus_index_params": store.index_params,
+            "index.milvus_search_params": store.search_params,
+            "index.milvus_timeout_s": store.timeout_s,
+        }
+    finally:
+        index.close()
 
 
 def test_preprocessing_comes_from_the_manifest_and_settings_only_override(monkeypatch) -> None:

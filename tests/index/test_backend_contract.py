@@ -1,5 +1,6 @@
 """One contract for every (catalog, vector index) pair: the same ingest / upsert / delete / query /
-filter / restart behaviour, on real engines (SQLite file, a throw-away PostgreSQL database, faiss).
+filter / restart behaviour, on real engines (SQLite file, a throw-away PostgreSQL database, faiss,
+Milvus Lite).
 
 A pair is an entry of ``PAIRS``: a function of (pytest request, tmp_path) giving the ``MapIndex``
 keyword arguments of that pair. Add a pair there and every test here runs on it.
@@ -7,6 +8,7 @@ keyword arguments of that pair. Add a pair there and every test here runs on it.
 
 from __future__ import annotations
 
+import itertools
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -19,6 +21,8 @@ import pytest
 from service.errors import AlreadyExists, InvalidInput, NotFound
 from service.index.catalog import Filters
 from service.index.map_index import CHECKPOINT_FILE, MapIndex
+from service.index.milvus_index import MilvusMapIndex
+from service.index.milvus_store import MilvusStore
 
 D = 32
 SHA = "c" * 64
@@ -32,10 +36,33 @@ def _postgres(request: pytest.FixtureRequest, tmp_path: Path) -> dict[str, Any]:
     return {"catalog_url": request.getfixturevalue("pg_url"), "poll_s": 0}
 
 
+_milvus_prefixes = itertools.count()
+
+
+def _milvus(request: pytest.FixtureRequest, tmp_path: Path) -> dict[str, Any]:
+    """Milvus Lite: one file (one server) per module, a collection prefix per test."""
+    uri = request.getfixturevalue("milvus_lite")
+    return {"uri": uri, "prefix": f"contract{next(_milvus_prefixes)}"}
+
+
 PAIRS: dict[str, Callable[[pytest.FixtureRequest, Path], dict[str, Any]]] = {
     "sqlite+faiss": _sqlite,
     "postgres+faiss": _postgres,
+    "sqlite+milvus": _milvus,
+    "postgres+milvus": lambda request, tmp_path: {
+        **_postgres(request, tmp_path),
+        **_milvus(request, tmp_path),
+    },
 }
+OPENED_FROM = {  # how a restart that found its vectors says so, per vector backend
+    "faiss": {"checkpoint", "checkpoint+replay"},
+    "milvus": {"milvus", "milvus+replay"},
+}
+
+
+@pytest.fixture(scope="module")
+def milvus_lite(tmp_path_factory: pytest.TempPathFactory) -> str:
+    return str(tmp_path_factory.mktemp("milvus") / "contract.db")
 
 
 @dataclass
@@ -47,8 +74,13 @@ class Pair:
     kwargs: dict[str, Any]
     opened: list[MapIndex] = field(default_factory=list)
 
+    @property
+    def vectors(self) -> str:
+        return self.name.split("+")[1]
+
     def open(self, data_dir: Path | None = None, **kw: Any) -> MapIndex:
-        idx = MapIndex(data_dir or self.data_dir, model_sha=SHA, dim=D, **{**self.kwargs, **kw})
+        cls = MilvusMapIndex if self.vectors == "milvus" else MapIndex
+        idx = cls(data_dir or self.data_dir, model_sha=SHA, dim=D, **{**self.kwargs, **kw})
         idx.open()
         self.opened.append(idx)
         assert idx.stats()["catalog"] == self.name.split("+")[0].replace("postgres", "postgresql")
@@ -64,6 +96,15 @@ class Pair:
         else:
             idx.close()
         return self.open()
+
+    def lose_vectors(self) -> None:
+        """Delete the derived vector state (checkpoint file, or the Milvus collections)."""
+        if self.vectors == "milvus":
+            store = MilvusStore(self.kwargs["uri"], dim=D, prefix=self.kwargs["prefix"])
+            store.reset()
+            store.close()
+        else:
+            (self.data_dir / CHECKPOINT_FILE).unlink()
 
 
 @pytest.fixture(params=list(PAIRS))
@@ -313,12 +354,12 @@ def test_restart_catches_up(pair: Pair, crash: bool) -> None:
     idx.add(**{**items[7], "run": "moved"}, upsert=True)
     expected = [it for it in items if it["id"] != "s0004"]
     idx = pair.restart(idx, crash=crash)
-    assert idx.opened_from in {"checkpoint", "checkpoint+replay"}
+    assert idx.opened_from in OPENED_FROM[pair.vectors]
     assert_agrees(idx, expected)
     assert idx.get("s0007").run == "moved"
-    # a lost checkpoint is rebuilt from the catalog
+    # lost vectors (a checkpoint, Milvus collections) are rebuilt from the catalog
     idx.close()
-    (pair.data_dir / CHECKPOINT_FILE).unlink()
+    pair.lose_vectors()
     idx = pair.open()
     assert idx.opened_from == "rebuild"
     assert_agrees(idx, expected)
