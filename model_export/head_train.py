@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 from torch import Tensor
+from tqdm import tqdm
 
 from model_export.train import TrainConfig, Trainer, stack_inputs
 
@@ -71,29 +72,54 @@ class FeatureBank:
             att = model.attention(points, feats)
         return hidden, att
 
+    def fingerprint(self) -> str:
+        """sha256 of every weight the bank depends on (backbone and attention) and the keys."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for name, t in sorted(self.trainer.model.state_dict().items()):
+            if name.startswith(("backbone.", "attention.")):
+                h.update(name.encode())
+                h.update(t.detach().cpu().contiguous().numpy().tobytes())
+        return h.hexdigest()
+
     def build(self, keyed_inputs: list[tuple[str, Any]], batch: int = 8) -> None:
-        """Compute the bank for (key, contract-input getter) pairs; keys must be unique."""
+        """Compute the bank for (key, contract-input getter) pairs; keys must be unique. A bank
+        in the folder with the same keys and fingerprint is reused instead."""
+        keys = [k for k, _ in keyed_inputs]
+        if len(set(keys)) != len(keys):
+            raise ValueError("duplicate feature-bank keys")
         model, names, device = self.trainer.model, self.trainer.names, self.trainer.device
         model.eval()
         self.folder.mkdir(parents=True, exist_ok=True)
+        meta_path = self.folder / "bank.json"
+        meta = {"fingerprint": self.fingerprint(), "keys": keys}
+        if meta_path.is_file() and json.loads(meta_path.read_text()) == meta:
+            self.hidden = np.load(self.folder / "hidden.npy", mmap_mode="r")
+            self.att = np.load(self.folder / "att.npy")
+            self.rows = {k: j for j, k in enumerate(keys)}
+            logger.info("feature bank: %d clouds reused from %s", len(keys), self.folder)
+            return
+        meta_path.unlink(missing_ok=True)
         n, c = self.trainer.net_cfg.num_points, model.backbone.mlp2[-1].linear.in_features
         m = len(keyed_inputs)
-        self.hidden = np.lib.format.open_memmap(
+        hidden = np.lib.format.open_memmap(
             self.folder / "hidden.npy", mode="w+", dtype=np.float32, shape=(m, n, c)
         )
-        self.att = np.zeros((m, n), np.float32)
+        att = np.zeros((m, n), np.float32)
         t0 = time.perf_counter()
-        for i in range(0, m, batch):
+        bar = tqdm(range(0, m, batch), desc="feature bank", disable=not self.trainer.cfg.progress)
+        for i in bar:
             part = keyed_inputs[i : i + batch]
             inputs = stack_inputs([get() for _, get in part], names, device)
             h, a = self._features(inputs)
-            self.hidden[i : i + len(part)] = h.float().cpu().numpy()
-            self.att[i : i + len(part)] = a.float().cpu().numpy()
-        for j, (key, _) in enumerate(keyed_inputs):
-            if key in self.rows:
-                raise ValueError(f"duplicate feature-bank key {key!r}")
-            self.rows[key] = j
-        self.hidden.flush()
+            hidden[i : i + len(part)] = h.float().cpu().numpy()
+            att[i : i + len(part)] = a.float().cpu().numpy()
+        hidden.flush()
+        np.save(self.folder / "att.npy", att)
+        meta_path.write_text(json.dumps(meta))  # last: a bank without it is rebuilt
+        self.hidden, self.att = hidden, att
+        self.rows = {k: j for j, k in enumerate(keys)}
         logger.info("feature bank: %d clouds in %.1f s", m, time.perf_counter() - t0)
 
     def take(self, keys: list[str]) -> tuple[Tensor, Tensor]:
@@ -129,7 +155,7 @@ def head_descriptors(model: torch.nn.Module, hidden: Tensor, att: Tensor) -> Ten
 class HeadTrainer:
     """In-batch training of the head on a FeatureBank; learning-curve points in one run."""
 
-    def __init__(self, cfg: TrainConfig, trainable: str = "vlad") -> None:
+    def __init__(self, cfg: TrainConfig, trainable: str = "vlad", bank: Path | None = None) -> None:
         if trainable not in TRAINABLE:
             raise ValueError(f"trainable must be one of {TRAINABLE}, got {trainable!r}")
         if cfg.sampling != "inbatch":
@@ -152,7 +178,7 @@ class HeadTrainer:
         for p in params:
             p.requires_grad_(True)
         self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
-        self.bank = FeatureBank(self.trainer, Path(cfg.out) / "bank")
+        self.bank = FeatureBank(self.trainer, bank or Path(cfg.out) / "bank")
         self.out = Path(cfg.out)
         self.step = 0
 
@@ -299,6 +325,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--curve-every", type=int, default=50)
     ap.add_argument("--trainable", choices=TRAINABLE, default="vlad")
+    ap.add_argument("--bank", type=Path, help="feature-bank folder, shared by runs of one backbone")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
     args = ap.parse_args(argv)
     logging.basicConfig(
@@ -309,7 +336,7 @@ def main(argv: list[str] | None = None) -> None:
         cfg = cfg.override(**{k: json.loads(v) for k, v in (kv.split("=", 1) for kv in args.set)})
     if args.steps < 1 or args.curve_every < 0:
         ap.error("--steps must be >= 1 and --curve-every >= 0")
-    ht = HeadTrainer(cfg, trainable=args.trainable)
+    ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank)
     points = ht.run(args.steps, args.curve_every)
     path = ht.save()
     summary: dict[str, Any] = {"first": points[0], "last": points[-1], "checkpoint": str(path)}

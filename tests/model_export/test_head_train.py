@@ -103,3 +103,18 @@ def test_command_line_writes_curve_checkpoint_and_summary(toy, tmp_path, capsys)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["last"]["global_step"] == 4 and (out / "head.pt").is_file()
     assert json.loads(capsys.readouterr().out)["checkpoint"].endswith("head.pt")
+
+
+def test_a_bank_is_reused_only_for_the_same_backbone_and_clouds(toy, tmp_path):
+    bank = tmp_path / "bank"
+    first = HeadTrainer(config(toy, tmp_path / "a"), bank=bank)
+    first.build_bank()
+    stamp = (bank / "hidden.npy").stat().st_mtime_ns
+    again = HeadTrainer(config(toy, tmp_path / "b", lr=1e-4), bank=bank)  # same seed, backbone
+    again.build_bank()
+    assert (bank / "hidden.npy").stat().st_mtime_ns == stamp
+    key = str(again.trainer.ts.submaps[0].path)
+    np.testing.assert_array_equal(again.bank.take([key])[0], first.bank.take([key])[0])
+    other = HeadTrainer(config(toy, tmp_path / "c", seed=1), bank=bank)  # another backbone
+    other.build_bank()
+    assert (bank / "hidden.npy").stat().st_mtime_ns != stamp
