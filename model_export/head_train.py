@@ -318,6 +318,17 @@ class HeadTrainer:
         return path
 
 
+def _key_value(text: str) -> tuple[str, Any]:
+    """KEY=VALUE with VALUE as JSON, or as a plain string when it is not JSON."""
+    key, sep, value = text.partition("=")
+    if not sep:
+        raise SystemExit(f"--set expects KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command line: train the head, write OUT/curve.jsonl, OUT/head.pt, OUT/summary.json."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -333,7 +344,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     cfg = TrainConfig.load(args.config)
     if args.set:
-        cfg = cfg.override(**{k: json.loads(v) for k, v in (kv.split("=", 1) for kv in args.set)})
+        cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
     if args.steps < 1 or args.curve_every < 0:
         ap.error("--steps must be >= 1 and --curve-every >= 0")
     ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank)
