@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-MODULES = ("cloud", "serve", "ingest", "query", "reindex")
+MODULES = ("cloud", "serve", "ingest", "query", "reindex", "migrate")
 
 
 def register(app: typer.Typer) -> None:

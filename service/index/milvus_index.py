@@ -82,6 +82,12 @@ class MilvusMapIndex(MapIndex):
         return self._milvus
 
     # --- lifecycle --------------------------------------------------------------------------------
+    def open(self) -> None:
+        """Connect to Milvus (a clear error before anything is created), then open as MapIndex."""
+        with self._lock:
+            self._connect()
+            super().open()
+
     def _load_checkpoint(self, catalog: CatalogBase) -> bool:
         """Adopt Milvus's collections when they mirror this catalog up to a replayable point."""
         store = self._connect()

@@ -1,0 +1,308 @@
+"""`pcan migrate`: copy a local map (SQLite catalog + faiss data dir) into a catalog URL + Milvus.
+
+Every map and submap of the source is written through the target's ``MilvusMapIndex`` (so the
+target catalog validates it and Milvus mirrors it from the change log), in batches; a submap
+already in the target with the same descriptor, map and metadata is skipped, so a re-run (after an
+interruption, or to pick up source changes) copies only what is missing or changed. Then it
+verifies: per-map counts equal, Milvus holds one vector per target submap, and for a seeded
+sample of submaps the target catalog's descriptor has the source's exact bytes and the vector in
+Milvus has cosine 1 (1e-6) to the source's faiss vector. ``created_at`` / ``updated_at`` are the
+target's (the copy's time).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sqlite3
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+
+log = logging.getLogger(__name__)
+
+BATCH = 200
+COSINE_TOL = 1e-6
+
+
+@dataclass
+class MigrateReport:
+    """What a migration copied and what its verification found."""
+
+    maps: dict[str, int] = field(default_factory=dict)  # source count per map
+    copied: int = 0
+    skipped: int = 0
+    target_count: int = 0
+    milvus_count: int = 0
+    sampled: int = 0
+    cosine_min: float = 1.0
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def source_dim(catalog_path: Path, default: int) -> int:
+    """Descriptor length of a SQLite catalog (``default`` when it holds no submap)."""
+    conn = sqlite3.connect(f"file:{catalog_path}?mode=ro", uri=True)
+    try:
+        row = conn.execute("SELECT length(descriptor) FROM submaps LIMIT 1").fetchone()
+    finally:
+        conn.close()
+    return default if row is None else int(row[0]) // 4
+
+
+def _item(rec: Any, cloud: Any, metric: Any) -> dict[str, Any]:
+    item = {
+        "id": rec.id,
+        "descriptor": rec.descriptor,
+        "model_sha": rec.model_sha,
+        "northing": rec.northing,
+        "easting": rec.easting,
+        "lat": rec.lat,
+        "lon": rec.lon,
+        "run": rec.run,
+        "timestamp": rec.timestamp,
+        "tags": rec.tags,
+        "map": rec.map,
+    }
+    if cloud is not None:
+        item["cloud"] = cloud
+        if metric is not None:
+            item["metric_cloud"] = metric
+    return item
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two records carry the same submap (descriptor bytes, map, metadata)."""
+    keys = ("map", "northing", "easting", "lat", "lon", "run", "timestamp", "tags", "has_cloud")
+    return all(getattr(a, k) == getattr(b, k) for k in keys) and (
+        np.asarray(a.descriptor).tobytes() == np.asarray(b.descriptor).tobytes()
+    )
+
+
+def migrate(
+    source: Any,
+    target: Any,
+    *,
+    batch: int = BATCH,
+    sample: int = 100,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> MigrateReport:
+    """Copy every map and submap of ``source`` (an open MapIndex) into ``target`` (an open
+    MilvusMapIndex), then verify counts and a sample of descriptors."""
+    from service.index.catalog import Filters
+
+    report = MigrateReport()
+    src, dst = source.catalog, target.catalog
+    # 1. maps (the default map exists everywhere)
+    for m in src.maps():
+        report.maps[m["name"]] = int(m["count"])
+        if not dst.has_map(m["name"]):
+            dst.create_map(m["name"], m["description"])
+    # 2. submaps, in batches of ascending int id; unchanged ones are skipped
+    ids = src.int_ids_where(Filters())
+    done = 0
+    for start in range(0, len(ids), batch):
+        chunk = ids[start : start + batch]
+        recs = src.get_by_int_ids(chunk, with_descriptor=True)
+        clouds = src.clouds_for(list(recs))
+        metric = src.metric_clouds_for(list(recs))
+        wanted = [r.id for r in recs.values()]
+        present = {r.id: r for r in _records_by_id(dst, wanted)}
+        todo = []
+        for int_id, rec in recs.items():
+            old = present.get(rec.id)
+            if old is not None and _same(old, rec):
+                report.skipped += 1
+                continue
+            todo.append(_item(rec, clouds.get(int_id), metric.get(int_id)))
+        if todo:
+            target.add_many(todo, upsert=True)
+            report.copied += len(todo)
+        done += len(chunk)
+        if progress is not None:
+            progress(done, len(ids))
+    target.sync()
+    # 3. verify: counts per map, one Milvus vector per target submap, a sample of descriptors
+    for name, n in report.maps.items():
+        got = dst.count_where(Filters(map=name))
+        if got != n:
+            report.problems.append(f"map {name!r}: {n} submaps in the source, {got} in the target")
+    store = target._require_store()
+    report.target_count = dst.count()
+    report.milvus_count = store.refresh_count()
+    if report.milvus_count != report.target_count:
+        report.problems.append(
+            f"Milvus holds {report.milvus_count} vectors, the target catalog {report.target_count}"
+        )
+    rng = np.random.default_rng(seed)
+    picks = ids if len(ids) <= sample else np.sort(rng.choice(ids, size=sample, replace=False))
+    src_recs = src.get_by_int_ids(picks, with_descriptor=True)
+    dst_recs = {r.id: r for r in _records_by_id(dst, [r.id for r in src_recs.values()])}
+    vectors = store.reconstruct([r.int_id for r in dst_recs.values()])
+    src_vectors = _source_vectors(source, list(src_recs))
+    for int_id, rec in src_recs.items():
+        twin = dst_recs.get(rec.id)
+        if twin is None:
+            report.problems.append(f"submap {rec.id!r} is missing from the target")
+            continue
+        if np.asarray(twin.descriptor).tobytes() != np.asarray(rec.descriptor).tobytes():
+            report.problems.append(f"submap {rec.id!r}: the target's descriptor bytes differ")
+        vec = vectors.get(twin.int_id)
+        if vec is None:
+            report.problems.append(f"submap {rec.id!r} has no vector in Milvus")
+            continue
+        ref = src_vectors.get(int_id, np.asarray(rec.descriptor, np.float64))
+        cos = float(np.dot(vec, ref) / (np.linalg.norm(vec) * np.linalg.norm(ref)))
+        report.cosine_min = min(report.cosine_min, cos)
+        if cos < 1 - COSINE_TOL:
+            report.problems.append(f"submap {rec.id!r}: Milvus vector cosine {cos:.7f} to source")
+        report.sampled += 1
+    return report
+
+
+def _records_by_id(catalog: Any, ids: list[str]) -> list[Any]:
+    """Records (with descriptors) of the ids that exist in ``catalog``."""
+    present = catalog.existing(ids)
+    return [catalog.get(i, with_descriptor=True) for i in ids if i in present]
+
+
+def _source_vectors(source: Any, int_ids: list[int]) -> dict[int, np.ndarray]:
+    """The source faiss store's vectors of these ids (those it holds)."""
+    store = source._require_store()
+    held = set(store.ids().tolist())
+    keep = [i for i in int_ids if i in held]
+    if not keep:
+        return {}
+    vecs = store.reconstruct(np.asarray(keep, dtype=np.int64))
+    return {i: v.astype(np.float64) for i, v in zip(keep, vecs, strict=True)}
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("migrate")
+    def migrate_cmd(
+        source_dir: Path = typer.Option(
+            ..., "--from", help="Source data dir: catalog.sqlite3 + the faiss checkpoint."
+        ),
+        to_milvus: str = typer.Option(
+            ..., "--to-milvus", help="Target Milvus: http://host:19530, or a Milvus Lite .db file."
+        ),
+        to_catalog: str = typer.Option(
+            "",
+            "--to-catalog",
+            help="Target catalog: postgresql://... (empty: SQLite in --to-dir).",
+        ),
+        to_dir: Path = typer.Option(
+            Path("data/migrated"), "--to-dir", help="Target data dir (SQLite catalog, lock)."
+        ),
+        prefix: str | None = typer.Option(None, help="Milvus collection prefix (settings')."),
+        milvus_index: str | None = typer.Option(None, help="Milvus index type (settings')."),
+        index_params: str | None = typer.Option(None, help="Index build parameters, JSON."),
+        search_params: str | None = typer.Option(None, help="Search parameters, JSON."),
+        batch: int = typer.Option(BATCH, min=1, help="Submaps per target transaction."),
+        sample: int = typer.Option(100, min=1, help="Submaps whose descriptors are compared."),
+    ) -> None:
+        """Copy a local map into PostgreSQL (or SQLite) + Milvus and verify it; safe to re-run."""
+        from tqdm import tqdm
+
+        from service.errors import PcanError
+        from service.index.lock import DataDirLock
+        from service.index.map_index import CATALOG_FILE, MapIndex
+        from service.index.milvus_index import MilvusMapIndex
+        from service.settings import IndexSettings, Settings
+
+        def fail(msg: str, code: int = 2) -> None:
+            typer.echo(f"pcan migrate: {msg}", err=True)
+            raise typer.Exit(code)
+
+        settings = Settings()
+        catalog_path = source_dir / CATALOG_FILE
+        if not catalog_path.is_file():
+            fail(f"{source_dir} holds no {CATALOG_FILE}: not a map data dir")
+        if to_catalog and not to_catalog.startswith(("postgresql://", "postgres://")):
+            fail(f"--to-catalog must be a postgresql:// URL or empty, got {to_catalog!r}")
+        if not to_catalog and to_dir.resolve() == source_dir.resolve():
+            fail("--to-dir must differ from --from when the target catalog is SQLite")
+        try:
+            target_settings = IndexSettings(
+                **{
+                    **settings.index.model_dump(),
+                    "milvus_uri": to_milvus,
+                    **({"milvus_collection_prefix": prefix} if prefix else {}),
+                    **({"milvus_index": milvus_index} if milvus_index else {}),
+                    **({"milvus_index_params": json.loads(index_params)} if index_params else {}),
+                    **(
+                        {"milvus_search_params": json.loads(search_params)} if search_params else {}
+                    ),
+                }
+            )
+        except ValueError as exc:  # pydantic's ValidationError and json's JSONDecodeError
+            fail(f"bad Milvus option: {exc}")
+        locks = []
+        source = target = None
+        try:
+            locks.append(DataDirLock(source_dir, "pcan migrate").acquire())
+            locks.append(DataDirLock(to_dir, "pcan migrate").acquire())
+            dim = source_dim(catalog_path, default=256)
+            probe = MapIndex(source_dir, model_sha="probe", dim=dim)
+            shas = probe.catalog.model_shas()
+            probe.close()
+            if len(shas) > 1:
+                shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
+                fail(f"the source mixes descriptors of several models ({shown}): reindex first")
+            sha = next(iter(shas), "empty-map")
+            source = MapIndex(source_dir, model_sha=sha, dim=dim, threads=settings.index.threads)
+            source.open()
+            s = target_settings
+            target = MilvusMapIndex(
+                to_dir,
+                model_sha=sha,
+                dim=dim,
+                uri=s.milvus_uri,
+                token=s.milvus_token.get_secret_value(),
+                prefix=s.milvus_collection_prefix,
+                index_type=s.milvus_index,
+                index_params=s.milvus_index_params,
+                search_params=s.milvus_search_params,
+                timeout_s=s.milvus_timeout_s,
+                catalog_url=to_catalog,
+                catalog_pool=settings.catalog.pool_size,
+                catalog_timeout_s=settings.catalog.timeout_s,
+                poll_s=0,
+            )
+            target.open()
+            bar = tqdm(desc="migrate", unit="submap")
+
+            def progress(done: int, total: int) -> None:
+                bar.total = total
+                bar.n = done
+                bar.refresh()
+
+            report = migrate(source, target, batch=batch, sample=sample, progress=progress)
+            bar.close()
+        except PcanError as exc:
+            fail(f"{exc.title}: {exc.detail}")
+        finally:
+            for idx in (target, source):
+                if idx is not None:
+                    idx.close()
+            for lock in reversed(locks):
+                lock.release()
+        total = sum(report.maps.values())
+        typer.echo(
+            f"migrated {total} submaps in {len(report.maps)} maps: {report.copied} copied, "
+            f"{report.skipped} already there; target catalog {report.target_count}, Milvus "
+            f"{report.milvus_count}; {report.sampled} sampled descriptors: exact bytes, "
+            f"cosine min {report.cosine_min:.7f}"
+        )
+        if not report.ok:
+            for problem in report.problems[:20]:
+                typer.echo(f"verification: {problem}", err=True)
+            fail(f"verification failed ({len(report.problems)} problems)", code=1)
