@@ -7,10 +7,15 @@ only when ``PCAN_TEST_NO_POSTGRES=1`` asks for it (CI never sets it).
 
 from __future__ import annotations
 
+import glob
 import os
 import secrets
+import shutil
+import subprocess
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import psycopg
 import pytest
@@ -71,3 +76,52 @@ def outage(url: str) -> Iterator[None]:
     finally:
         with _admin() as conn:
             conn.execute(sql.SQL("ALTER DATABASE {} ALLOW_CONNECTIONS true").format(ident))
+
+
+class PrivateServer:
+    """A PostgreSQL server of its own (initdb in a temporary directory, a free port), for tests
+    that stop or crash the server; the shared one on 5432 is never restarted by a test."""
+
+    def __init__(self, port: int) -> None:
+        bins = sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb"))
+        found = shutil.which("initdb") or (bins[-1] if bins else None)
+        if found is None:
+            if os.environ.get("PCAN_TEST_NO_POSTGRES") == "1":
+                pytest.skip("PostgreSQL tests skipped on purpose (PCAN_TEST_NO_POSTGRES=1)")
+            pytest.fail(
+                "PostgreSQL server binaries (initdb, pg_ctl) not found: install the "
+                "postgresql package, or set PCAN_TEST_NO_POSTGRES=1 to skip on purpose",
+                pytrace=False,
+            )
+        self.bin = Path(found).parent
+        self.port = port
+        self.root = Path(tempfile.mkdtemp(prefix="pcan-pg-"))
+        self.data = self.root / "data"
+        self.url = f"postgresql://postgres@127.0.0.1:{port}/postgres"
+        if os.geteuid() == 0:  # initdb refuses root: run the server as the postgres user
+            shutil.chown(self.root, "postgres")
+        self._run("initdb", "-D", str(self.data), "-A", "trust", "-U", "postgres", "--no-sync")
+
+    def _run(self, tool: str, *args: str) -> None:
+        cmd = [str(self.bin / tool), *args]
+        if os.geteuid() == 0:
+            cmd = ["runuser", "-u", "postgres", "--", *cmd]
+        subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+
+    def _ctl(self, action: str, *extra: str) -> None:
+        opts = f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1"
+        log = str(self.root / "server.log")
+        self._run("pg_ctl", "-D", str(self.data), "-l", log, "-o", opts, "-w", *extra, action)
+
+    def start(self) -> None:
+        self._ctl("start")
+
+    def restart(self) -> None:
+        """A crash-like restart: ``-m immediate`` (no shutdown checkpoint, recovery at start)."""
+        self._ctl("restart", "-m", "immediate")
+
+    def stop(self) -> None:
+        try:
+            self._ctl("stop", "-m", "immediate")
+        finally:
+            shutil.rmtree(self.root, ignore_errors=True)

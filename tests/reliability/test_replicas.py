@@ -10,12 +10,7 @@ faiss index kept current by tailing the catalog's change log.
 
 from __future__ import annotations
 
-import json
-import os
 import random
-import signal
-import socket
-import subprocess
 import sys
 import threading
 import time
@@ -23,88 +18,8 @@ from pathlib import Path
 
 import httpx
 import pytest
-from relhelpers import COUNTS, WRITE_KEY, pnv_bytes
-
-ROOT = Path(__file__).resolve().parents[2]
-READY_DEADLINE_S = 90.0
-VISIBLE_DEADLINE_S = 15.0  # poll_s is 0.2 here; a loaded 2-core machine still gets there
-H = {"X-API-Key": WRITE_KEY}
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Replica:
-    """``pcan serve`` on a PostgreSQL catalog in a subprocess; always killed by ``stop``."""
-
-    def __init__(self, model: Path, data_dir: Path, pg_url: str, log_path: Path) -> None:
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        env = {
-            **os.environ,
-            "PYTHONPATH": str(ROOT),
-            "PCAN_MODEL__PATH": str(model),
-            "PCAN_MODEL__THREADS": "1",
-            "PCAN_INDEX__DATA_DIR": str(data_dir),
-            "PCAN_INDEX__CHECKPOINT_EVERY": "4",
-            "PCAN_CATALOG__URL": pg_url,
-            "PCAN_CATALOG__POLL_S": "0.2",
-            "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
-            "PCAN_API__INGEST_QUEUE": "16",
-        }
-        self.log = open(log_path, "ab")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "service.cli", "serve", "--port", str(self.port)],
-            env=env,
-            cwd=ROOT,
-            stdout=self.log,
-            stderr=subprocess.STDOUT,
-        )
-        self.client = httpx.Client(base_url=self.url, timeout=30)
-
-    def wait_ready(self) -> Replica:
-        deadline = time.monotonic() + READY_DEADLINE_S
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise AssertionError(f"replica exited with {self.proc.returncode}: {self.log.name}")
-            try:
-                if self.client.get("/readyz", timeout=2).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                pass
-            time.sleep(0.2)
-        raise AssertionError(f"replica not ready after {READY_DEADLINE_S} s: {self.log.name}")
-
-    def put(self, sid: str, seed: int, *, run: str = "r", create: bool = False) -> httpx.Response:
-        files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
-        data = {"format": "pnv-bin", "run": run}
-        if create:
-            return self.client.post("/v1/submaps", data={**data, "id": sid}, files=files, headers=H)
-        return self.client.put(f"/v1/submaps/{sid}", data=data, files=files, headers=H)
-
-    def top(self, seed: int) -> dict | None:
-        files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
-        r = self.client.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
-        assert r.status_code == 200, r.text
-        matches = r.json()["matches"]
-        return matches[0] if matches else None
-
-    def index(self) -> dict:
-        return self.client.get("/v1/info").json()["index"]
-
-    def kill9(self) -> None:
-        os.kill(self.proc.pid, signal.SIGKILL)
-        self.proc.wait(timeout=30)
-
-    def stop(self) -> None:
-        self.client.close()
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=30)
-        self.log.close()
+from relhelpers import COUNTS
+from replicahelpers import H, Replica, wait_until
 
 
 @pytest.fixture
@@ -119,16 +34,6 @@ def replicas(tiny_model: Path, tmp_path: Path, pg_url: str):
     yield start
     for r in started:
         r.stop()
-
-
-def wait_until(pred, what: str, deadline_s: float = VISIBLE_DEADLINE_S) -> float:
-    """Seconds until ``pred()`` held; fails after ``deadline_s``."""
-    t0 = time.monotonic()
-    while not pred():
-        if time.monotonic() - t0 > deadline_s:
-            raise AssertionError(f"not within {deadline_s} s: {what}")
-        time.sleep(0.05)
-    return time.monotonic() - t0
 
 
 def in_sync(*reps: Replica) -> bool:
@@ -206,14 +111,23 @@ def ingest_until_dead(rep: Replica, trial: int, acked: list[str], stop: threadin
         i += 1
 
 
-def test_kill9_of_a_replica_during_ingest_loses_nothing_acknowledged(replicas, tmp_path) -> None:
-    rng = random.Random(3)
+def test_kill9_of_a_replica_during_ingest_loses_nothing_acknowledged(replicas) -> None:
+    kill_trials(replicas, 3, seed=3)
+
+
+@pytest.mark.slow
+def test_kill9_of_a_replica_ten_trials(replicas) -> None:
+    kill_trials(replicas, 10, seed=4)
+
+
+def kill_trials(replicas, n_trials: int, seed: int) -> None:
+    rng = random.Random(seed)
     a = replicas("a")
     b = replicas("b")
     a.wait_ready()
     b.wait_ready()
     acked_all: dict[str, int] = {}
-    for trial in range(3):
+    for trial in range(n_trials):
         acked: list[str] = []
         stop = threading.Event()
         errors: list[BaseException] = []
@@ -247,4 +161,4 @@ def test_kill9_of_a_replica_during_ingest_loses_nothing_acknowledged(replicas, t
         for sid in acked_all:
             assert b.client.get(f"/v1/submaps/{sid}").status_code == 200, sid
         COUNTS["replica kill trials"] += 1
-    print(f"3 replica kills, {len(acked_all)} acknowledged, 0 lost", file=sys.stderr)
+    print(f"{n_trials} replica kills, {len(acked_all)} acknowledged, 0 lost", file=sys.stderr)
