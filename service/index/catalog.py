@@ -176,6 +176,233 @@ class CatalogBase:
     def close(self) -> None:
         raise NotImplementedError
 
+    dialect = "sqlite"  # of Filters.sql and of the shared queries below (written with "?")
+
+    def _x(self, cur: Any, sql: str, params: Sequence[Any] = ()) -> Any:
+        """Run one of the shared queries on this backend's cursor; returns the cursor."""
+        if self.dialect == "postgres":
+            sql = sql.replace("?", "%s")  # no shared query holds a literal "?" or "%"
+        return cur.execute(sql, params)
+
+    def _read(self) -> Any:
+        raise NotImplementedError
+
+    def _write(self) -> Any:
+        raise NotImplementedError
+
+    # --- shared queries (the same SQL on every backend) ----------------------------------------
+    def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
+        """Delete one submap by id (in ``map`` when given); NotFound when absent."""
+        with self._write() as cur:
+            rec = self._get(cur, id, with_descriptor=False, map=map)
+            self._delete_row(cur, rec.int_id)
+        return rec
+
+    def _require_map(self, cur: Any, name: str) -> None:
+        if self._x(cur, "SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is None:
+            raise NotFound(
+                f"map {name!r} does not exist (create it with POST /v1/maps)", field="map"
+            )
+
+    def create_map(self, name: str, description: str = "") -> dict[str, Any]:
+        """A new, empty map; AlreadyExists when the name is taken."""
+        name, description = self._check_new_map(name, description)
+        with self._write() as cur:
+            if self._x(cur, "SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone():
+                raise AlreadyExists(f"map {name!r} already exists", field="map")
+            self._x(
+                cur,
+                "INSERT INTO maps (name, description, created_at) VALUES (?, ?, ?)",
+                (name, description, time.time()),
+            )
+        return self.describe_map(name)
+
+    def has_map(self, name: str) -> bool:
+        """Whether map ``name`` exists."""
+        with self._read() as cur:
+            return self._x(cur, "SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is not None
+
+    def maps(self) -> list[dict[str, Any]]:
+        """Every map with its submap count, by name."""
+        with self._read() as cur:
+            rows = self._x(
+                cur,
+                "SELECT m.name, m.description, m.created_at, COUNT(s.int_id) FROM maps m"
+                " LEFT JOIN submaps s ON s.map = m.name GROUP BY m.name ORDER BY m.name",
+            ).fetchall()
+        return [
+            {"name": r[0], "description": renderable(r[1]), "created_at": r[2], "count": r[3]}
+            for r in rows
+        ]
+
+    def describe_map(self, name: str) -> dict[str, Any]:
+        """Count, bounding box, runs (with counts) and model shas of one map."""
+        with self._read() as cur:
+            row = self._x(
+                cur, "SELECT name, description, created_at FROM maps WHERE name = ?", (name,)
+            ).fetchone()
+            if row is None:
+                raise NotFound(f"map {name!r} does not exist", field="map")
+            agg = self._x(
+                cur,
+                "SELECT COUNT(*), MIN(northing), MAX(northing), MIN(easting), MAX(easting)"
+                " FROM submaps WHERE map = ?",
+                (name,),
+            ).fetchone()
+            runs = self._x(
+                cur,
+                "SELECT run, COUNT(*) FROM submaps WHERE map = ? GROUP BY run"
+                " ORDER BY run NULLS FIRST",
+                (name,),
+            ).fetchall()
+            shas = self._x(
+                cur,
+                "SELECT DISTINCT model_sha FROM submaps WHERE map = ? ORDER BY model_sha",
+                (name,),
+            ).fetchall()
+        return self._map_info(row, agg, runs, shas)
+
+    def set_descriptors(
+        self, int_ids: Sequence[int], descriptors: NDArray[np.float32], *, model_sha: str
+    ) -> int:
+        """Replace descriptors (N, D) of existing submaps in one transaction (used by reindex)."""
+        desc = self._validate_descriptors(descriptors, n=len(int_ids))
+        _check_model_sha(model_sha)
+        now = time.time()
+        with self._write() as cur:
+            for int_id, vec in zip(int_ids, desc, strict=True):
+                self._x(
+                    cur,
+                    "UPDATE submaps SET descriptor = ?, model_sha = ?, updated_at = ?"
+                    " WHERE int_id = ?",
+                    (vec.tobytes(), model_sha, now, int(int_id)),
+                )
+                if cur.rowcount != 1:
+                    raise NotFound(f"submap with int_id {int_id} does not exist")
+                self._x(
+                    cur,
+                    "INSERT INTO changes (op, int_id) VALUES ('remove', ?), ('add', ?)",
+                    (int(int_id), int(int_id)),
+                )
+        return len(desc)
+
+    def _delete_row(self, cur: Any, int_id: int) -> None:
+        self._x(cur, "DELETE FROM clouds WHERE int_id = ?", (int_id,))
+        self._x(cur, "DELETE FROM submaps WHERE int_id = ?", (int_id,))
+        self._x(cur, "INSERT INTO changes (op, int_id) VALUES ('remove', ?)", (int_id,))
+
+    def get(
+        self, id: str, *, with_descriptor: bool = False, map: str | None = None
+    ) -> SubmapRecord:
+        """One submap by id (in ``map`` when given); NotFound when absent."""
+        with self._read() as cur:
+            return self._get(cur, id, with_descriptor=with_descriptor, map=map)
+
+    def _get(
+        self, cur: Any, id: str, *, with_descriptor: bool, map: str | None = None
+    ) -> SubmapRecord:
+        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        row = self._x(cur, f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
+        return self._found(row, id, map)
+
+    def list(
+        self,
+        *,
+        offset: int = 0,
+        limit: int = 100,
+        run: str | None = None,
+        near: tuple[float, float, float] | None = None,
+        where: Filters | None = None,
+    ) -> tuple[list[SubmapRecord], int]:
+        """A page of records ordered by int id, and the total matching the filters
+        (``where``, or the ``run`` / ``near`` shorthands over every map)."""
+        where, params = _page_filters(offset, limit, run, near, where).sql(self.dialect)
+        with self._read() as cur:
+            total = self._x(cur, f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
+            rows = self._x(
+                cur,
+                f"SELECT {_RECORD_COLS} FROM submaps{where} ORDER BY int_id LIMIT ? OFFSET ?",
+                [*params, int(limit), int(offset)],
+            ).fetchall()
+        return [self._record(r) for r in rows], int(total)
+
+    def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
+        """Int ids (n,) of the submaps matching ``where``, ascending."""
+        sql, params = where.sql(self.dialect)
+        with self._read() as cur:
+            rows = self._x(
+                cur, f"SELECT int_id FROM submaps{sql} ORDER BY int_id", params
+            ).fetchall()
+        return np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+
+    def other_maps_used(self, name: str) -> bool:
+        """Whether any submap lies outside map ``name`` (uses the (map, run) index)."""
+        with self._read() as cur:
+            row = self._x(
+                cur, "SELECT 1 FROM submaps WHERE map < ? OR map > ? LIMIT 1", (name, name)
+            ).fetchone()
+        return row is not None
+
+    def count_where(self, where: Filters) -> int:
+        """How many submaps match ``where``."""
+        sql, params = where.sql(self.dialect)
+        with self._read() as cur:
+            return int(self._x(cur, f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0])
+
+    def get_cloud(self, id: str) -> NDArray[np.float32] | None:
+        """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
+        with self._read() as cur:
+            row = self._x(
+                cur,
+                "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
+                " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
+                (id,),
+            ).fetchone()
+        if row is None:
+            raise NotFound(f"submap {id!r} does not exist", field="id")
+        if row[2] is None:
+            return None
+        return np.frombuffer(row[2], dtype=np.float32).reshape(row[1], 3).copy()
+
+    def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
+        """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
+        with self._read() as cur:
+            rows = self._x(
+                cur,
+                "SELECT int_id, id, has_cloud FROM submaps WHERE model_sha != ? ORDER BY int_id",
+                (model_sha,),
+            ).fetchall()
+        with_cloud = [int(r[0]) for r in rows if r[2]]
+        without = [str(r[1]) for r in rows if not r[2]]
+        return with_cloud, without
+
+    def count(self) -> int:
+        """Number of submaps."""
+        with self._read() as cur:
+            return int(self._x(cur, "SELECT COUNT(*) FROM submaps").fetchone()[0])
+
+    def changes_since(self, generation: int) -> list[tuple[int, str, int]]:
+        """Change-log entries (seq, 'add' | 'remove', int_id) with seq > generation, in order."""
+        with self._read() as cur:
+            rows = self._x(
+                cur,
+                "SELECT seq, op, int_id FROM changes WHERE seq > ? ORDER BY seq",
+                (int(generation),),
+            ).fetchall()
+        return [(int(s), str(op), int(i)) for s, op, i in rows]
+
+    def model_shas(self) -> dict[str, int]:
+        """How many descriptors each model sha computed."""
+        with self._read() as cur:
+            rows = self._x(
+                cur, "SELECT model_sha, COUNT(*) FROM submaps GROUP BY model_sha"
+            ).fetchall()
+        return {str(s): int(n) for s, n in rows}
+
+    def _meta(self, cur: Any, key: str) -> str | None:
+        row = self._x(cur, "SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else str(row[0])
+
     def __enter__(self) -> CatalogBase:
         return self
 
@@ -651,13 +878,6 @@ class Catalog(CatalogBase):
                 out.append(self._new_record(r, int_id, created, now))
         return out
 
-    def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
-        """Delete one submap by id (in ``map`` when given); NotFound when absent."""
-        with self._write() as cur:
-            rec = self._get(cur, id, with_descriptor=False, map=map)
-            self._delete_row(cur, rec.int_id)
-        return rec
-
     def delete_where(self, where: Filters) -> int:
         """Delete every submap matching ``where`` in one transaction; how many."""
         sql, params = where.sql()
@@ -668,64 +888,6 @@ class Catalog(CatalogBase):
         return len(ids)
 
     # --- maps -------------------------------------------------------------------------------------
-    @staticmethod
-    def _require_map(cur: sqlite3.Cursor, name: str) -> None:
-        if cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is None:
-            raise NotFound(
-                f"map {name!r} does not exist (create it with POST /v1/maps)", field="map"
-            )
-
-    def create_map(self, name: str, description: str = "") -> dict[str, Any]:
-        """A new, empty map; AlreadyExists when the name is taken."""
-        name, description = self._check_new_map(name, description)
-        with self._write() as cur:
-            if cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone():
-                raise AlreadyExists(f"map {name!r} already exists", field="map")
-            cur.execute(
-                "INSERT INTO maps (name, description, created_at) VALUES (?, ?, ?)",
-                (name, description, time.time()),
-            )
-        return self.describe_map(name)
-
-    def has_map(self, name: str) -> bool:
-        """Whether map ``name`` exists."""
-        with self._read() as cur:
-            return cur.execute("SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is not None
-
-    def maps(self) -> list[dict[str, Any]]:
-        """Every map with its submap count, by name."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT m.name, m.description, m.created_at, COUNT(s.int_id) FROM maps m"
-                " LEFT JOIN submaps s ON s.map = m.name GROUP BY m.name ORDER BY m.name"
-            ).fetchall()
-        return [
-            {"name": r[0], "description": renderable(r[1]), "created_at": r[2], "count": r[3]}
-            for r in rows
-        ]
-
-    def describe_map(self, name: str) -> dict[str, Any]:
-        """Count, bounding box, runs (with counts) and model shas of one map."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT name, description, created_at FROM maps WHERE name = ?", (name,)
-            ).fetchone()
-            if row is None:
-                raise NotFound(f"map {name!r} does not exist", field="map")
-            agg = cur.execute(
-                "SELECT COUNT(*), MIN(northing), MAX(northing), MIN(easting), MAX(easting)"
-                " FROM submaps WHERE map = ?",
-                (name,),
-            ).fetchone()
-            runs = cur.execute(
-                "SELECT run, COUNT(*) FROM submaps WHERE map = ? GROUP BY run ORDER BY run",
-                (name,),
-            ).fetchall()
-            shas = cur.execute(
-                "SELECT DISTINCT model_sha FROM submaps WHERE map = ? ORDER BY model_sha", (name,)
-            ).fetchall()
-        return self._map_info(row, agg, runs, shas)
-
     def delete_map(self, name: str) -> int:
         """Delete a map and all its submaps in one transaction; how many submaps went."""
         self._check_deletable_map(name)
@@ -738,28 +900,6 @@ class Catalog(CatalogBase):
                 self._delete_row(cur, int_id)
             cur.execute("DELETE FROM maps WHERE name = ?", (name,))
         return len(ids)
-
-    def set_descriptors(
-        self, int_ids: Sequence[int], descriptors: NDArray[np.float32], *, model_sha: str
-    ) -> int:
-        """Replace descriptors (N, D) of existing submaps in one transaction (used by reindex)."""
-        desc = self._validate_descriptors(descriptors, n=len(int_ids))
-        _check_model_sha(model_sha)
-        now = time.time()
-        with self._write() as cur:
-            for int_id, vec in zip(int_ids, desc, strict=True):
-                cur.execute(
-                    "UPDATE submaps SET descriptor = ?, model_sha = ?, updated_at = ?"
-                    " WHERE int_id = ?",
-                    (vec.tobytes(), model_sha, now, int(int_id)),
-                )
-                if cur.rowcount != 1:
-                    raise NotFound(f"submap with int_id {int_id} does not exist")
-                cur.executemany(
-                    "INSERT INTO changes (op, int_id) VALUES (?, ?)",
-                    [("remove", int(int_id)), ("add", int(int_id))],
-                )
-        return len(desc)
 
     def prune_changes(self, through: int) -> int:
         """Drop change-log entries with ``seq <= through`` (a checkpoint covers them)."""
@@ -774,27 +914,7 @@ class Catalog(CatalogBase):
                 )
         return n
 
-    @staticmethod
-    def _delete_row(cur: sqlite3.Cursor, int_id: int) -> None:
-        cur.execute("DELETE FROM clouds WHERE int_id = ?", (int_id,))
-        cur.execute("DELETE FROM submaps WHERE int_id = ?", (int_id,))
-        cur.execute("INSERT INTO changes (op, int_id) VALUES ('remove', ?)", (int_id,))
-
     # --- reads ------------------------------------------------------------------------------------
-    def get(
-        self, id: str, *, with_descriptor: bool = False, map: str | None = None
-    ) -> SubmapRecord:
-        """One submap by id (in ``map`` when given); NotFound when absent."""
-        with self._read() as cur:
-            return self._get(cur, id, with_descriptor=with_descriptor, map=map)
-
-    def _get(
-        self, cur: sqlite3.Cursor, id: str, *, with_descriptor: bool, map: str | None = None
-    ) -> SubmapRecord:
-        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
-        row = cur.execute(f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
-        return self._found(row, id, map)
-
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored: one query for the whole set (SQLite's json_each)."""
         wanted = sorted({str(i) for i in ids})
@@ -821,49 +941,6 @@ class Catalog(CatalogBase):
                     out[rec.int_id] = rec
         return out
 
-    def list(
-        self,
-        *,
-        offset: int = 0,
-        limit: int = 100,
-        run: str | None = None,
-        near: tuple[float, float, float] | None = None,
-        where: Filters | None = None,
-    ) -> tuple[list[SubmapRecord], int]:
-        """A page of records ordered by int id, and the total matching the filters
-        (``where``, or the ``run`` / ``near`` shorthands over every map)."""
-        where, params = _page_filters(offset, limit, run, near, where).sql()
-        with self._read() as cur:
-            total = cur.execute(f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
-            rows = cur.execute(
-                f"SELECT {_RECORD_COLS} FROM submaps{where} ORDER BY int_id LIMIT ? OFFSET ?",
-                [*params, int(limit), int(offset)],
-            ).fetchall()
-        return [self._record(r) for r in rows], int(total)
-
-    def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
-        """Int ids (n,) of the submaps matching ``where``, ascending."""
-        sql, params = where.sql()
-        with self._read() as cur:
-            rows = cur.execute(
-                f"SELECT int_id FROM submaps{sql} ORDER BY int_id", params
-            ).fetchall()
-        return np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-
-    def other_maps_used(self, name: str) -> bool:
-        """Whether any submap lies outside map ``name`` (uses the (map, run) index)."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT 1 FROM submaps WHERE map < ? OR map > ? LIMIT 1", (name, name)
-            ).fetchone()
-        return row is not None
-
-    def count_where(self, where: Filters) -> int:
-        """How many submaps match ``where``."""
-        sql, params = where.sql()
-        with self._read() as cur:
-            return int(cur.execute(f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0])
-
     def snapshot(self) -> tuple[int, NDArray[np.int64], NDArray[np.float32]]:
         """(generation, int ids (n,), descriptors (n, D)) read in one consistent transaction."""
         with self._read() as cur:
@@ -882,20 +959,6 @@ class Catalog(CatalogBase):
         blob = b"".join(r[1] for r in rows)
         desc = np.frombuffer(blob, dtype=np.float32).reshape(len(rows), self.dim)
         return generation, ids, desc
-
-    def get_cloud(self, id: str) -> NDArray[np.float32] | None:
-        """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
-                " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
-                (id,),
-            ).fetchone()
-        if row is None:
-            raise NotFound(f"submap {id!r} does not exist", field="id")
-        if row[2] is None:
-            return None
-        return np.frombuffer(row[2], dtype=np.float32).reshape(row[1], 3).copy()
 
     def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
@@ -928,54 +991,16 @@ class Catalog(CatalogBase):
                         out[int(int_id)] = np.frombuffer(blob, np.float32).reshape(n, 3).copy()
         return out
 
-    def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
-        """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT int_id, id, has_cloud FROM submaps WHERE model_sha != ? ORDER BY int_id",
-                (model_sha,),
-            ).fetchall()
-        with_cloud = [int(r[0]) for r in rows if r[2]]
-        without = [str(r[1]) for r in rows if not r[2]]
-        return with_cloud, without
-
-    def count(self) -> int:
-        """Number of submaps."""
-        with self._read() as cur:
-            return int(cur.execute("SELECT COUNT(*) FROM submaps").fetchone()[0])
-
     def generation(self) -> int:
         """Highest change sequence number ever handed out (0 for a fresh catalog)."""
         with self._read() as cur:
             row = cur.execute("SELECT seq FROM sqlite_sequence WHERE name = 'changes'").fetchone()
         return int(row[0]) if row else 0
 
-    def changes_since(self, generation: int) -> list[tuple[int, str, int]]:
-        """Change-log entries (seq, 'add' | 'remove', int_id) with seq > generation, in order."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT seq, op, int_id FROM changes WHERE seq > ? ORDER BY seq",
-                (int(generation),),
-            ).fetchall()
-        return [(int(s), str(op), int(i)) for s, op, i in rows]
-
-    def model_shas(self) -> dict[str, int]:
-        """How many descriptors each model sha computed."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT model_sha, COUNT(*) FROM submaps GROUP BY model_sha"
-            ).fetchall()
-        return {str(s): int(n) for s, n in rows}
-
     def set_meta(self, key: str, value: str) -> None:
         """Store one string setting in the meta table."""
         with self._write() as cur:
             cur.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, str(value)))
-
-    @staticmethod
-    def _meta(cur: sqlite3.Cursor, key: str) -> str | None:
-        row = cur.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return None if row is None else str(row[0])
 
 
 def check_map_name(value: Any) -> str:

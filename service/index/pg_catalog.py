@@ -35,15 +35,13 @@ from numpy.typing import NDArray
 from psycopg.types.json import Jsonb
 from psycopg_pool import ConnectionPool, PoolTimeout
 
-from service.errors import AlreadyExists, InvalidInput, ModelMismatch, NotFound, StorageUnavailable
+from service.errors import InvalidInput, ModelMismatch, StorageUnavailable
 from service.index.catalog import (
     _RECORD_COLS,
     DEFAULT_MAP,
     CatalogBase,
     Filters,
     SubmapRecord,
-    _check_model_sha,
-    _page_filters,
 )
 
 log = logging.getLogger(__name__)
@@ -139,6 +137,7 @@ class PgCatalog(CatalogBase):
     """Thread-safe PostgreSQL catalog (a connection pool; one write transaction at a time)."""
 
     shared = True
+    dialect = "postgres"
 
     def __init__(
         self,
@@ -364,13 +363,6 @@ class PgCatalog(CatalogBase):
                 out.append(self._new_record(r, int(int_id), created, now))
         return out
 
-    def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
-        """Delete one submap by id (in ``map`` when given); NotFound when absent."""
-        with self._write() as cur:
-            rec = self._get(cur, id, with_descriptor=False, map=map)
-            self._delete_row(cur, rec.int_id)
-        return rec
-
     def delete_where(self, where: Filters) -> int:
         """Delete every submap matching ``where`` in one transaction; how many."""
         sql, params = where.sql("postgres")
@@ -388,71 +380,7 @@ class PgCatalog(CatalogBase):
             )
         return len(ids)
 
-    @staticmethod
-    def _delete_row(cur: psycopg.Cursor, int_id: int) -> None:
-        cur.execute("DELETE FROM submaps WHERE int_id = %s", (int_id,))  # its cloud by cascade
-        cur.execute("INSERT INTO changes (op, int_id) VALUES ('remove', %s)", (int_id,))
-
     # --- maps -------------------------------------------------------------------------------------
-    @staticmethod
-    def _require_map(cur: psycopg.Cursor, name: str) -> None:
-        if cur.execute("SELECT 1 FROM maps WHERE name = %s", (name,)).fetchone() is None:
-            raise NotFound(
-                f"map {name!r} does not exist (create it with POST /v1/maps)", field="map"
-            )
-
-    def create_map(self, name: str, description: str = "") -> dict[str, Any]:
-        """A new, empty map; AlreadyExists when the name is taken."""
-        name, description = self._check_new_map(name, description)
-        with self._write() as cur:
-            if cur.execute("SELECT 1 FROM maps WHERE name = %s", (name,)).fetchone():
-                raise AlreadyExists(f"map {name!r} already exists", field="map")
-            cur.execute(
-                "INSERT INTO maps (name, description, created_at) VALUES (%s, %s, %s)",
-                (name, description, time.time()),
-            )
-        return self.describe_map(name)
-
-    def has_map(self, name: str) -> bool:
-        """Whether map ``name`` exists."""
-        with self._read() as cur:
-            return cur.execute("SELECT 1 FROM maps WHERE name = %s", (name,)).fetchone() is not None
-
-    def maps(self) -> list[dict[str, Any]]:
-        """Every map with its submap count, by name."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT m.name, m.description, m.created_at, COUNT(s.int_id) FROM maps m"
-                " LEFT JOIN submaps s ON s.map = m.name GROUP BY m.name ORDER BY m.name"
-            ).fetchall()
-        return [
-            {"name": r[0], "description": r[1], "created_at": r[2], "count": int(r[3])}
-            for r in rows
-        ]
-
-    def describe_map(self, name: str) -> dict[str, Any]:
-        """Count, bounding box, runs (with counts) and model shas of one map."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT name, description, created_at FROM maps WHERE name = %s", (name,)
-            ).fetchone()
-            if row is None:
-                raise NotFound(f"map {name!r} does not exist", field="map")
-            agg = cur.execute(
-                "SELECT COUNT(*), MIN(northing), MAX(northing), MIN(easting), MAX(easting)"
-                " FROM submaps WHERE map = %s",
-                (name,),
-            ).fetchone()
-            runs = cur.execute(
-                "SELECT run, COUNT(*) FROM submaps WHERE map = %s GROUP BY run"
-                " ORDER BY run NULLS FIRST",
-                (name,),
-            ).fetchall()
-            shas = cur.execute(
-                "SELECT DISTINCT model_sha FROM submaps WHERE map = %s ORDER BY model_sha", (name,)
-            ).fetchall()
-        return self._map_info(row, agg, runs, shas)
-
     def delete_map(self, name: str) -> int:
         """Delete a map and all its submaps in one transaction; how many submaps went."""
         self._check_deletable_map(name)
@@ -463,47 +391,11 @@ class PgCatalog(CatalogBase):
             cur.execute("DELETE FROM maps WHERE name = %s", (name,))
         return n
 
-    def set_descriptors(
-        self, int_ids: Sequence[int], descriptors: NDArray[np.float32], *, model_sha: str
-    ) -> int:
-        """Replace descriptors (N, D) of existing submaps in one transaction (used by reindex)."""
-        desc = self._validate_descriptors(descriptors, n=len(int_ids))
-        _check_model_sha(model_sha)
-        now = time.time()
-        with self._write() as cur:
-            for int_id, vec in zip(int_ids, desc, strict=True):
-                cur.execute(
-                    "UPDATE submaps SET descriptor = %s, model_sha = %s, updated_at = %s"
-                    " WHERE int_id = %s",
-                    (vec.tobytes(), model_sha, now, int(int_id)),
-                )
-                if cur.rowcount != 1:
-                    raise NotFound(f"submap with int_id {int_id} does not exist")
-                cur.executemany(
-                    "INSERT INTO changes (op, int_id) VALUES (%s, %s)",
-                    [("remove", int(int_id)), ("add", int(int_id))],
-                )
-        return len(desc)
-
     def prune_changes(self, through: int) -> int:
         """Keep the log (see the module docstring): other replicas may still need it. 0."""
         return 0
 
     # --- reads ------------------------------------------------------------------------------------
-    def get(
-        self, id: str, *, with_descriptor: bool = False, map: str | None = None
-    ) -> SubmapRecord:
-        """One submap by id (in ``map`` when given); NotFound when absent."""
-        with self._read() as cur:
-            return self._get(cur, id, with_descriptor=with_descriptor, map=map)
-
-    def _get(
-        self, cur: psycopg.Cursor, id: str, *, with_descriptor: bool, map: str | None = None
-    ) -> SubmapRecord:
-        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
-        row = cur.execute(f"SELECT {cols} FROM submaps WHERE id = %s", (id,)).fetchone()
-        return self._found(row, id, map)
-
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored (one query for the whole set)."""
         wanted = sorted({str(i) for i in ids})
@@ -527,49 +419,6 @@ class PgCatalog(CatalogBase):
             ).fetchall()
         return {int(r[0]): self._record(r) for r in rows}
 
-    def list(
-        self,
-        *,
-        offset: int = 0,
-        limit: int = 100,
-        run: str | None = None,
-        near: tuple[float, float, float] | None = None,
-        where: Filters | None = None,
-    ) -> tuple[list[SubmapRecord], int]:
-        """A page of records ordered by int id, and the total matching the filters
-        (``where``, or the ``run`` / ``near`` shorthands over every map)."""
-        sql, params = _page_filters(offset, limit, run, near, where).sql("postgres")
-        with self._read() as cur:
-            total = cur.execute(f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0]
-            rows = cur.execute(
-                f"SELECT {_RECORD_COLS} FROM submaps{sql} ORDER BY int_id LIMIT %s OFFSET %s",
-                [*params, int(limit), int(offset)],
-            ).fetchall()
-        return [self._record(r) for r in rows], int(total)
-
-    def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
-        """Int ids (n,) of the submaps matching ``where``, ascending."""
-        sql, params = where.sql("postgres")
-        with self._read() as cur:
-            rows = cur.execute(
-                f"SELECT int_id FROM submaps{sql} ORDER BY int_id", params
-            ).fetchall()
-        return np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-
-    def other_maps_used(self, name: str) -> bool:
-        """Whether any submap lies outside map ``name`` (uses the (map, run) index)."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT 1 FROM submaps WHERE map < %s OR map > %s LIMIT 1", (name, name)
-            ).fetchone()
-        return row is not None
-
-    def count_where(self, where: Filters) -> int:
-        """How many submaps match ``where``."""
-        sql, params = where.sql("postgres")
-        with self._read() as cur:
-            return int(cur.execute(f"SELECT COUNT(*) FROM submaps{sql}", params).fetchone()[0])
-
     def snapshot(self) -> tuple[int, NDArray[np.int64], NDArray[np.float32]]:
         """(generation, int ids (n,), descriptors (n, D)) read in one consistent snapshot."""
         pool = self._require_pool()
@@ -589,20 +438,6 @@ class PgCatalog(CatalogBase):
         blob = b"".join(bytes(r[1]) for r in rows)
         desc = np.frombuffer(blob, dtype=np.float32).reshape(len(rows), self.dim)
         return int(gen), ids, desc
-
-    def get_cloud(self, id: str) -> NDArray[np.float32] | None:
-        """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
-        with self._read() as cur:
-            row = cur.execute(
-                "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
-                " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = %s",
-                (id,),
-            ).fetchone()
-        if row is None:
-            raise NotFound(f"submap {id!r} does not exist", field="id")
-        if row[2] is None:
-            return None
-        return np.frombuffer(row[2], dtype=np.float32).reshape(row[1], 3).copy()
 
     def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
@@ -633,51 +468,15 @@ class PgCatalog(CatalogBase):
             if len(blob) == n * 12
         }
 
-    def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
-        """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT int_id, id, has_cloud FROM submaps WHERE model_sha <> %s ORDER BY int_id",
-                (model_sha,),
-            ).fetchall()
-        return [int(r[0]) for r in rows if r[2]], [str(r[1]) for r in rows if not r[2]]
-
-    def count(self) -> int:
-        """Number of submaps."""
-        with self._read() as cur:
-            return int(cur.execute("SELECT COUNT(*) FROM submaps").fetchone()[0])
-
     def generation(self) -> int:
         """Highest committed change sequence number (0 for a fresh catalog)."""
         with self._read() as cur:
             return int(cur.execute("SELECT COALESCE(MAX(seq), 0) FROM changes").fetchone()[0])
 
-    def changes_since(self, generation: int) -> list[tuple[int, str, int]]:
-        """Change-log entries (seq, 'add' | 'remove', int_id) with seq > generation, in order."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT seq, op, int_id FROM changes WHERE seq > %s ORDER BY seq",
-                (int(generation),),
-            ).fetchall()
-        return [(int(s), str(op), int(i)) for s, op, i in rows]
-
-    def model_shas(self) -> dict[str, int]:
-        """How many descriptors each model sha computed."""
-        with self._read() as cur:
-            rows = cur.execute(
-                "SELECT model_sha, COUNT(*) FROM submaps GROUP BY model_sha"
-            ).fetchall()
-        return {str(s): int(n) for s, n in rows}
-
     def set_meta(self, key: str, value: str) -> None:
         """Store one string setting in the meta table."""
         with self._write() as cur:
             self._put_meta(cur, key, str(value))
-
-    @staticmethod
-    def _meta(cur: psycopg.Cursor, key: str) -> str | None:
-        row = cur.execute("SELECT value FROM meta WHERE key = %s", (key,)).fetchone()
-        return None if row is None else str(row[0])
 
     @staticmethod
     def _put_meta(cur: psycopg.Cursor, key: str, value: str) -> None:
