@@ -1,15 +1,21 @@
-"""ONNX Runtime vs OpenVINO on the demo model, what engine=auto keeps (`python -m bench.engines`).
+"""ONNX Runtime vs OpenVINO on the demo model vs the fp32 GEMM floor (`python -m bench.engines`).
 
 Batch 1, ``--threads`` threads, the model call only (grouping is an input), the shipped example
-clouds, timed in turns (one call of each engine per round) so a change of machine load falls on
-all engines alike; medians of ``--rounds`` rounds. Then ``Engine(engine="auto")`` as the service
-builds it, with its own measurement and parity gate.
+clouds, timed in turns (one call of each engine and of each GEMM per round) so a change of machine
+load falls on all of them alike; medians of ``--rounds`` rounds. The floor: the model's GFLOP per
+cloud (counted by torch's FlopCounterMode over the PyTorch network of the manifest's ``network``
+block, the same restructured network that was exported) divided by the fastest fp32 SGEMM
+2048^3 measured in the same rounds at the same thread count (ONNX Runtime's MatMul, i.e. MLAS,
+and torch's ``matmul``, i.e. MKL). Then ``Engine(engine="auto")`` as the service builds it, with
+its own measurement and parity gate.
 """
 
 from __future__ import annotations
 
 import argparse
+import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +26,7 @@ from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
 FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_bf16", "amx_int8")
+GEMM_N = 2048
 
 
 def cpu_flags() -> str:
@@ -30,42 +37,171 @@ def cpu_flags() -> str:
     return " ".join(f for f in FLAGS if f in words) or "none of " + " ".join(FLAGS)
 
 
+def model_gflop(engine: Engine) -> float:
+    """GFLOP per cloud of the engine's model: FlopCounterMode over its PyTorch network."""
+    import torch
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from model_export.network import NetworkConfig, build_network
+    from model_export.network_embed import grouped_inputs
+
+    config = NetworkConfig.from_dict(engine.manifest.network)
+    model = build_network(config).eval()
+    inputs = grouped_inputs(_gate_clouds(engine.num_points)[:1], config)
+    with FlopCounterMode(display=False) as counter, torch.inference_mode():
+        model(*inputs)
+    return counter.get_total_flops() / 1e9
+
+
+def gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], object]]:
+    """fp32 n x n x n matmuls at ``threads`` threads: ONNX Runtime (MLAS) and torch (MKL)."""
+    import onnxruntime as ort
+    import torch
+    from onnx import TensorProto, helper
+
+    rng = np.random.default_rng(0)
+    a, b = (rng.standard_normal((n, n), dtype=np.float32) for _ in range(2))
+    spec = [helper.make_tensor_value_info(x, TensorProto.FLOAT, [n, n]) for x in "abc"]
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["a", "b"], ["c"])], "gemm", spec[:2], spec[2:]
+    )
+    onnx_model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)])
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads, opts.inter_op_num_threads = threads, 1
+    sess = ort.InferenceSession(
+        onnx_model.SerializeToString(), opts, providers=["CPUExecutionProvider"]
+    )
+    torch.set_num_threads(threads)
+    ta, tb = torch.from_numpy(a), torch.from_numpy(b)
+
+    def ort_gemm() -> object:
+        return sess.run(None, {"a": a, "b": b})
+
+    def torch_gemm() -> object:
+        with torch.inference_mode():
+            return ta @ tb
+
+    return {"SGEMM onnxruntime (MLAS)": ort_gemm, "SGEMM torch (MKL)": torch_gemm}
+
+
+_START = """
+import json, sys, time
+t0 = time.perf_counter()
+from service.model.engine import Engine
+t1 = time.perf_counter()
+e = Engine(sys.argv[1], threads=1, engine=sys.argv[2], cache_dir=sys.argv[3] or None)
+t2 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1,
+                  "cache": [c.cache for c in e.candidates if c.cache]}))
+"""
+
+
+def start_times(model: Path, repeats: int) -> None:
+    """Engine start (a fresh process each time): no cache, cold cache, warm cache."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    print("| engine | compiled-model cache | start s (Engine(), incl. warm-up) | compile s |")
+    print("|---|---|---:|---:|")
+    for engine in ("onnxruntime", "openvino", "auto"):
+        cache = tempfile.mkdtemp(prefix="pcan-cache-")
+        runs = [("none", "")] * (engine != "onnxruntime") + [("cold", cache)]
+        runs += [("warm", cache)] * repeats
+        for what, folder in runs if engine != "onnxruntime" else [("none", "")] * repeats:
+            out = subprocess.run(
+                [sys.executable, "-c", _START, str(model), engine, folder],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            comp = "/".join(f"{c['compile_s']:.2f}" + ("*" * c.get("hit", 0)) for c in r["cache"])
+            print(f"| {engine} | {what} | {r['engine_s']:.2f} | {comp or '-'} |")
+    print("(* = imported from the cache)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--model", type=Path, default=DEMO_MODEL)
+    ap.add_argument(
+        "--start",
+        type=int,
+        default=0,
+        metavar="N",
+        help="only time engine start-up: no cache, cold cache, N warm starts",
+    )
     args = ap.parse_args()
+    if args.start:
+        print(f"CPU: {cpu_model()}; flags: {cpu_flags()}")
+        start_times(args.model, args.start)
+        return
     print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; openvino precisions: {openvino_precisions()}")
+    print(
+        f"python {platform.python_version()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
+    )
     engines = {"onnxruntime fp32": Engine(args.model, threads=args.threads)}
     for p in openvino_precisions():
         engines[f"openvino {p}"] = Engine(
             args.model, threads=args.threads, engine="openvino", precision=p
         )
     ref = engines["onnxruntime fp32"]
+    gflop = model_gflop(ref)
+    gemms = gemm_calls(args.threads)
     feeds = [group_batch(c[None], ref.grouping) for c in _gate_clouds(ref.num_points)]
-    times: dict[str, list[float]] = {name: [] for name in engines}
+    calls: dict[str, Callable[[int], object]] = {
+        name: (lambda r, e=e: e._run(feeds[r % len(feeds)])) for name, e in engines.items()
+    }
+    calls.update({name: (lambda r, g=g: g()) for name, g in gemms.items()})
+    for call in calls.values():  # warm-up
+        call(0)
+    times: dict[str, list[float]] = {name: [] for name in calls}
+    cpu: dict[str, list[float]] = {name: [] for name in calls}
     for r in range(args.rounds):
-        f = feeds[r % len(feeds)]
-        for name, e in engines.items():
-            t0 = time.perf_counter()
-            e._run(f)
+        for name, call in calls.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            call(r)
             times[name].append((time.perf_counter() - t0) * 1e3)
-    base = float(np.median(times["onnxruntime fp32"]))
+            cpu[name].append((time.process_time() - c0) * 1e3)
+    ms = {name: float(np.median(t)) for name, t in times.items()}
+    cpu_ms = {name: float(np.median(t)) for name, t in cpu.items()}
+    cpu_rate = max(2 * GEMM_N**3 / cpu_ms[name] / 1e6 for name in gemms)
+    cpu_floor = gflop / cpu_rate * 1e3
+    rates = {name: 2 * GEMM_N**3 / ms[name] / 1e6 for name in gemms}
+    rate = max(rates.values())
+    floor = gflop / rate * 1e3
     print(f"\nbatch 1, {args.threads} thread(s), median of {args.rounds} rounds in turns")
-    print("| engine | model ms | vs ONNX Runtime | parity cosine (min) |")
-    print("|---|---:|---:|---:|")
-    for name, e in engines.items():
-        ms = float(np.median(times[name]))
-        cos = e.candidates[0].cosine_min if e.candidates else 1.0
-        print(f"| {name} | {ms:.1f} | {base / ms:.2f}x | {cos:.6f} |")
-    auto = Engine(args.model, threads=args.threads, engine="auto")
-    print(f"\nengine=auto kept {auto.engine_name} {auto.precision}; its measurement:")
-    for c in auto.candidates:
-        ms = "-" if c.model_ms is None else f"{c.model_ms:.1f} ms"
+    print(f"model: {gflop:.2f} GFLOP per cloud (torch FlopCounterMode, matmul FLOPs)")
+    for name, g in rates.items():
         print(
-            f"  {c.engine} {c.precision}: {ms}, cosine {c.cosine_min}, passed {c.passed} {c.note}"
+            f"{name} {GEMM_N}^3: {ms[name]:.1f} ms wall = {g:.1f} GFLOP/s; "
+            f"{cpu_ms[name]:.1f} ms CPU"
         )
+    print(f"fp32 floor = {gflop:.2f} GFLOP / {rate:.1f} GFLOP/s = {floor:.1f} ms wall")
+    print(f"  (by process CPU time: {gflop:.2f} / {cpu_rate:.1f} = {cpu_floor:.1f} ms)\n")
+    base = ms["onnxruntime fp32"]
+    print(
+        "| engine | model ms wall | vs ONNX Runtime | vs fp32 floor | GFLOP/s "
+        "| model ms CPU | vs floor (CPU) | parity cosine (min) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name, e in engines.items():
+        cos = e.candidates[0].cosine_min if e.candidates else 1.0
+        print(
+            f"| {name} | {ms[name]:.1f} | {base / ms[name]:.2f}x | {ms[name] / floor:.2f}x "
+            f"| {gflop / ms[name] * 1e3:.1f} | {cpu_ms[name]:.1f} "
+            f"| {cpu_ms[name] / cpu_floor:.2f}x | {cos:.6f} |"
+        )
+    auto = Engine(args.model, threads=args.threads, engine="auto")
+    kept = f"{auto.engine_name} {auto.precision}"
+    print(f"\nengine=auto kept {kept}: {ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor")
+    print("its own measurement at start:")
+    for c in auto.candidates:
+        t = "-" if c.model_ms is None else f"{c.model_ms:.1f} ms"
+        print(f"  {c.engine} {c.precision}: {t}, cosine {c.cosine_min}, passed {c.passed} {c.note}")
 
 
 if __name__ == "__main__":

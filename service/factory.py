@@ -30,6 +30,9 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
     from service.model.engine import Engine
 
     m = settings.model
+    cache_dir = None
+    if m.compile_cache:
+        cache_dir = m.cache_dir if m.cache_dir is not None else settings.index.data_dir / "compiled"
     return Engine(
         m.path,
         threads=m.threads,
@@ -37,6 +40,7 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
         warmup=warmup,
         engine=m.engine,
         precision=m.precision,
+        cache_dir=cache_dir,
     )
 
 

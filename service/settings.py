@@ -32,6 +32,14 @@ class ModelSettings(BaseModel):
     precision: Literal["auto", "fp32", "bf16", "int8"] = Field(
         "auto", description="auto: every precision the engine runs natively here."
     )
+    compile_cache: bool = Field(
+        True,
+        description="Keep OpenVINO's compiled models (one folder per model sha + engine + "
+        "precision + CPU) and import them at the next start instead of compiling again.",
+    )
+    cache_dir: Path | None = Field(
+        None, description="Folder of the compiled-model cache (null: <index.data_dir>/compiled)."
+    )
 
 
 class PreprocessSettings(BaseModel):

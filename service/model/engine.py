@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from service.errors import InvalidInput, ManifestError
+from service.model import compiled_cache
 from service.model.manifest import Manifest, load_manifest
 from service.pointcloud.grouping import CONTRACT_INPUTS, GroupingParams, group_batch
 
@@ -99,6 +100,7 @@ class Candidate:
     same_top1: bool | None = None
     passed: bool = False
     note: str = ""
+    cache: dict = field(default_factory=dict)  # compiled-model cache: folder, hit, compile_s
 
 
 def parity(
@@ -128,9 +130,21 @@ def openvino_precisions() -> list[str]:
 
 
 class _OpenVinoRunner:
-    """The model compiled by OpenVINO for the CPU; one infer request per calling thread."""
+    """The model compiled by OpenVINO for the CPU; one infer request per calling thread.
 
-    def __init__(self, model_path: Path, threads: int, precision: str) -> None:
+    With ``cache_dir`` the compiled model is kept in its key's folder (``compiled_cache``) and
+    imported at the next start; an entry OpenVINO cannot import is deleted and compiled again.
+    """
+
+    def __init__(
+        self,
+        model_path: Path,
+        threads: int,
+        precision: str,
+        *,
+        sha256: str = "",
+        cache_dir: Path | None = None,
+    ) -> None:
         import openvino as ov
 
         config = {
@@ -139,7 +153,37 @@ class _OpenVinoRunner:
             "PERFORMANCE_HINT": "LATENCY",
             "INFERENCE_PRECISION_HINT": _OV_PRECISION[precision],
         }
-        self.compiled = ov.Core().compile_model(str(model_path), "CPU", config)
+        core = ov.Core()
+        t0 = time.perf_counter()
+        self.cache: dict = {}
+        if cache_dir is not None:
+            key = compiled_cache.CacheKey(
+                sha256, "openvino", ov.get_version(), precision, compiled_cache.cpu_identity()
+            )
+            try:
+                folder = compiled_cache.entry_folder(cache_dir, key)
+                before = compiled_cache.snapshot(folder)
+            except OSError as exc:  # a read-only or full disk must not stop the service
+                log.warning("compiled-model cache %s not usable (%s); compiling", cache_dir, exc)
+                cache_dir = None
+        if cache_dir is None:
+            self.compiled = core.compile_model(str(model_path), "CPU", config)
+        else:
+            try:
+                self.compiled = core.compile_model(
+                    str(model_path), "CPU", {**config, "CACHE_DIR": str(folder)}
+                )
+            except RuntimeError as exc:  # an entry OpenVINO cannot import: compile afresh
+                log.warning("compiled-model cache %s unusable (%s); compiling again", folder, exc)
+                compiled_cache.clear(folder)
+                compiled_cache.entry_folder(cache_dir, key)
+                before = {}
+                self.compiled = core.compile_model(
+                    str(model_path), "CPU", {**config, "CACHE_DIR": str(folder)}
+                )
+            after = compiled_cache.snapshot(folder)
+            self.cache = {"folder": str(folder), "hit": bool(before) and after == before}
+        self.cache["compile_s"] = round(time.perf_counter() - t0, 3)
         self.outputs = [self.compiled.output(name) for name in OUTPUT_NAMES]
         self._local = threading.local()
 
@@ -181,6 +225,7 @@ class Engine:
         check_sha: bool = True,
         engine: str = "onnxruntime",
         precision: str = "auto",
+        cache_dir: str | Path | None = None,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -197,6 +242,7 @@ class Engine:
         self.grouping = grouping_params_from(self.manifest)
         self.max_batch = max_batch
         self.threads = threads
+        self.cache_dir = None if cache_dir is None else Path(cache_dir)
 
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
@@ -266,21 +312,22 @@ class Engine:
                     why = "int8 needs a calibrated static-quantised model (none shipped)"
                 self.candidates.append(Candidate(eng, prec, note=why))
                 continue
-            runner = (
-                None
-                if eng == "onnxruntime"
-                else _OpenVinoRunner(self.model_path, self.threads, prec)
-            )
+            runner = None
+            if eng == "openvino":
+                runner = _OpenVinoRunner(
+                    self.model_path, self.threads, prec, sha256=self.sha, cache_dir=self.cache_dir
+                )
             run = self.session.run if runner is None else runner.run
             descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])
             cosine, same, ok = parity(reference, descs)
-            self.candidates.append(Candidate(eng, prec, None, cosine, same, ok))
+            cache = {} if runner is None else dict(runner.cache)
+            self.candidates.append(Candidate(eng, prec, None, cosine, same, ok, cache=cache))
             runners[(eng, prec)] = runner
         # time the passing candidates in turns (batch 1), so a change of machine load during
         # the measurement falls on all of them alike
         timed = [i for i, c in enumerate(self.candidates) if c.passed]
         times: dict[int, list[float]] = {i: [] for i in timed}
-        for f in feeds * 2:
+        for f in feeds * 2 if len(timed) > 1 else feeds:  # one candidate: nothing to compare
             for i in timed:
                 c = self.candidates[i]
                 runner = runners[(c.engine, c.precision)]

@@ -1,0 +1,80 @@
+"""The cache of compiled models: one folder per model sha + engine + precision + CPU.
+
+OpenVINO compiles the ONNX file for the CPU at every start (seconds); with its ``CACHE_DIR`` it
+writes the compiled blob once and imports it at the next start. The service gives it a folder
+of its own per key, so an entry is never offered to another model file, engine, precision,
+engine version or CPU (a copied data directory on another machine starts a new entry), and a
+folder can be deleted at any time. ``key.json`` in each folder says what the key is made of.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import platform
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+def cpu_identity() -> str:
+    """The CPU model name and its sorted feature flags (from /proc/cpuinfo where there is one)."""
+    fields: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                fields.setdefault(key.strip(), value.strip())
+    except OSError:
+        pass
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    flags = fields.get("flags") or fields.get("Features") or ""
+    return f"{name}|{' '.join(sorted(flags.split()))}"
+
+
+@dataclass(frozen=True)
+class CacheKey:
+    """What a compiled model depends on."""
+
+    model_sha256: str
+    engine: str  # "openvino"
+    engine_version: str
+    precision: str  # "fp32", "bf16", "int8"
+    cpu: str  # cpu_identity()
+
+    def folder_name(self) -> str:
+        """``<engine>-<precision>-<sha 16>-<digest of version + CPU 12>``: readable and unique."""
+        rest = hashlib.sha256(f"{self.engine_version}\n{self.cpu}".encode()).hexdigest()
+        return f"{self.engine}-{self.precision}-{self.model_sha256[:16]}-{rest[:12]}"
+
+
+def entry_folder(root: Path, key: CacheKey) -> Path:
+    """The folder of ``key`` under ``root`` (created, with its key.json)."""
+    folder = Path(root) / key.folder_name()
+    folder.mkdir(parents=True, exist_ok=True)
+    marker = folder / "key.json"
+    if not marker.is_file():
+        tmp = folder / f".key.json.{os.getpid()}"
+        tmp.write_text(json.dumps(asdict(key), indent=1) + "\n")
+        os.replace(tmp, marker)
+    return folder
+
+
+def snapshot(folder: Path) -> dict[str, tuple[int, int]]:
+    """name -> (size, mtime ns) of the compiled blobs in a cache folder."""
+    out = {}
+    for p in folder.iterdir():
+        if p.is_file() and p.name != "key.json" and not p.name.startswith("."):
+            st = p.stat()
+            out[p.name] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+def clear(folder: Path) -> None:
+    """Delete a cache folder (a corrupt entry); the next compile writes a new one."""
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True, exist_ok=True)
