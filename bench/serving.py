@@ -10,6 +10,10 @@
 4. Cores: the same with the server pinned to one core (``taskset -c 0``); the ratio of the best
    2-core throughput to the best 1-core throughput.
 
+``--engines onnxruntime openvino auto`` instead: for each engine (``PCAN_MODEL__ENGINE``, the same
+in process), (1) and (2) in turns (one HTTP request, one in-process run) at 1 model thread, then
+the default 1x2 split at ``--clients`` (e.g. 8) with a query queue as deep as the clients.
+
 A benchmark: prints markdown tables, writes JSON and a PNG, asserts nothing about time.
 
     .venv/bin/python -m bench.serving [--duration 12] [--requests 60] [--png bench/plots/...]
@@ -62,9 +66,11 @@ def pct(a: list[float] | np.ndarray, q: float) -> float:
 
 
 # --- 1. in process -------------------------------------------------------------------------------
-def in_process(threads: int, repeats: int, n_map: int) -> dict[str, float]:
+def in_process(
+    threads: int, repeats: int, n_map: int, engine_name: str = "onnxruntime"
+) -> dict[str, float]:
     """p50 ms of grouping, model and search for the prepared example, batch 1."""
-    engine = Engine(MODEL, threads=threads, max_batch=1)
+    engine = Engine(MODEL, threads=threads, max_batch=1, engine=engine_name)
     cloud = read_cloud(EXAMPLE.read_bytes(), "pnv-bin")
     pts = preprocess(cloud.xyz, PreprocessParams(), seed=0).points[None]
     store = random_flat_store(n_map, engine.descriptor_dim)
@@ -84,8 +90,22 @@ def in_process(threads: int, repeats: int, n_map: int) -> dict[str, float]:
 class Server:
     """``pcan serve --demo`` with a thread split, optionally pinned to some CPUs."""
 
-    def __init__(self, data_dir: Path, threads: int, workers: int, cpus: str | None = None):
-        env = {"PCAN_API__WORKER_THREADS": str(workers), "PCAN_INDEX__THREADS": "1"}
+    def __init__(
+        self,
+        data_dir: Path,
+        threads: int,
+        workers: int,
+        cpus: str | None = None,
+        engine: str = "onnxruntime",
+        query_queue: int | None = None,
+    ):
+        env = {
+            "PCAN_API__WORKER_THREADS": str(workers),
+            "PCAN_INDEX__THREADS": "1",
+            "PCAN_MODEL__ENGINE": engine,
+        }
+        if query_queue is not None:
+            env["PCAN_API__QUERY_QUEUE"] = str(query_queue)
         self.proc, self.url, self.log = spawn_server(
             None, True, "bench-" + secrets.token_urlsafe(8), threads, data_dir,
             extra_env=env, cpus=cpus,
@@ -135,6 +155,38 @@ def end_to_end(url: str, repeats: int) -> dict:
     }
 
 
+def interleaved(url: str, repeats: int, n_map: int, engine_name: str) -> tuple[dict, dict]:
+    """HTTP POST /v1/query and in-process grouping + model + search of the example, in turns.
+
+    One HTTP request, then one in-process run, ``repeats`` times (after 3 warm-ups), so a change
+    of machine load falls on both alike -> (HTTP p50/p90/p99, in-process stage p50s)."""
+    engine = Engine(MODEL, threads=1, max_batch=1, engine=engine_name)
+    data = EXAMPLE.read_bytes()
+    pts = preprocess(read_cloud(data, "pnv-bin").xyz, PreprocessParams(), seed=0).points[None]
+    store = random_flat_store(n_map, engine.descriptor_dim)
+    lat, stages = [], {"grouping": [], "model": [], "search": []}
+    with httpx.Client(base_url=url, timeout=60) as client:
+        for i in range(repeats + 3):
+            files = {"file": (EXAMPLE.name, data, "application/octet-stream")}
+            t0 = time.perf_counter()
+            r = client.post("/v1/query", data={"format": "pnv-bin", "top_k": 5}, files=files)
+            dt = (time.perf_counter() - t0) * 1e3
+            if r.status_code != 200:
+                raise SystemExit(f"query failed: {r.status_code} {r.text[:300]}")
+            res = engine.embed(pts)
+            t0 = time.perf_counter()
+            store.search(res.descriptors, 5)
+            search = (time.perf_counter() - t0) * 1e3
+            if i < 3:
+                continue
+            lat.append(dt)
+            stages["grouping"].append(res.timings_ms["grouping"])
+            stages["model"].append(res.timings_ms["model"])
+            stages["search"].append(search)
+    http = {"p50_ms": pct(lat, 50), "p90_ms": pct(lat, 90), "p99_ms": pct(lat, 99)}
+    return http, {k: pct(v, 50) for k, v in stages.items()}
+
+
 # --- 3-4. concurrency ----------------------------------------------------------------------------
 def concurrency(url: str, clients: list[int], duration: float) -> list[dict]:
     rows = []
@@ -151,6 +203,7 @@ def concurrency(url: str, clients: list[int], duration: float) -> list[dict]:
                 "requests": r["requests"],
                 "errors": r["errors"],
                 "throughput_rps": r["throughput_rps"],
+                "ok_rps": (r["requests"] - r["errors"]) / r["duration_s"],
                 "p50_ms": q.get("p50_ms", float("nan")),
                 "p99_ms": q.get("p99_ms", float("nan")),
             }
@@ -197,6 +250,7 @@ def main() -> None:
     ap.add_argument("--one-core-splits", type=parse_split, nargs="+", default=None)
     ap.add_argument("--e2e-threads", type=int, nargs="+", default=[1, 2], help="ORT threads (2)")
     ap.add_argument("--e2e-only", action="store_true", help="skip the concurrency runs (3, 4)")
+    ap.add_argument("--engines", nargs="+", choices=("onnxruntime", "openvino", "auto"))
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--png", type=Path, default=PLOTS / "latency_vs_concurrency.png")
     args = ap.parse_args()
@@ -207,6 +261,9 @@ def main() -> None:
 
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
     out: dict = {"cpu": cpu_model(), "cpus": os.cpu_count(), "duration_s": args.duration}
+    if args.engines:
+        by_engine(args, clients, out)
+        return
     results = run_all(args, splits, one_core, clients, out)
     if results is None:
         return
@@ -256,6 +313,40 @@ def run_all(args, splits, one_core, clients, out) -> dict | None:  # noqa: ANN00
                 print(f"  measured {name}", flush=True)
         out["concurrency"] = results
     return results
+
+
+def by_engine(args, clients: list[int], out: dict) -> None:  # noqa: ANN001
+    """Per engine: HTTP p50 vs grouping + model + search (1 thread), queries/s at clients."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="pcan-serving-") as tmp:
+        data_dir = Path(tmp) / "data"
+        for engine in args.engines:
+            # a queue as deep as the clients: every query is served (none shed with a 503)
+            with Server(data_dir, 1, 2, engine=engine, query_queue=max(clients)) as srv:
+                info = httpx.get(srv.url + "/v1/info", timeout=10).json()
+                n_map = int(info["index"]["count"])
+                kept = f"{info['engine']['engine']} {info['engine']['precision']}"
+                e2e, base = interleaved(srv.url, args.requests, n_map, engine)
+                load = concurrency(srv.url, clients, args.duration)
+            gms = base["grouping"] + base["model"] + base["search"]
+            rows.append((engine, kept, base, gms, e2e, load))
+            print(f"  measured {engine} ({kept})", flush=True)
+    out["engines"] = [
+        {"engine": e, "kept": k, "in_process_p50_ms": b, "http": h, "load": ld}
+        for e, k, b, _, h, ld in rows
+    ]
+    print(f"\n## Engines over HTTP (1 model thread x 2 workers, batch 1, map of {n_map})\n")
+    print("| engine (kept) | grouping + model + search p50 ms | HTTP p50 ms | ratio "
+          "| clients | answered queries/s | p50 ms | p99 ms | errors |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for engine, kept, base, gms, e2e, load in rows:
+        for r in load:
+            print(f"| {engine} ({kept}) | {gms:.1f} ({base['grouping']:.1f} + {base['model']:.1f} "
+                  f"+ {base['search']:.1f}) | {e2e['p50_ms']:.1f} | {e2e['p50_ms'] / gms:.2f} "
+                  f"| {r['clients']} | {r['ok_rps']:.2f} | {r['p50_ms']:.0f} "
+                  f"| {r['p99_ms']:.0f} | {r['errors']} |")  # fmt: skip
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
 
 
 def report(args, results: dict, out: dict) -> None:  # noqa: ANN001

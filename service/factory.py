@@ -25,6 +25,20 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+def set_blas_threads(threads: int) -> None:
+    """OpenBLAS threads of NumPy and SciPy (threadpoolctl), for the whole process, once at start.
+
+    Process-wide and constant, so a result never depends on which other request was running;
+    the ground fit's BLAS calls give the same bytes at any thread count (tests/pointcloud).
+    Only the pthreads builds (NumPy's, SciPy's): faiss's OpenMP build follows its own
+    ``PCAN_INDEX__THREADS``."""
+    from threadpoolctl import ThreadpoolController
+
+    blas = ThreadpoolController().select(threading_layer="pthreads")
+    blas.limit(limits=threads)
+    log.info("BLAS threads: %d (%d libraries)", threads, len(blas.lib_controllers))
+
+
 def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
     """The ONNX engine of ``settings.model``."""
     from service.model.engine import Engine

@@ -187,6 +187,15 @@ class ApiSettings(BaseModel):
     worker_threads: int = Field(
         2, ge=1, le=256, description="Concurrent CPU-bound requests (about one per core)."
     )
+    # bench.preprocess on 2 cores: the ground fit of a raw KITTI scan took 27 ms CPU with one
+    # OpenBLAS thread against 42 ms with two (the same bytes); its products are tiny.
+    blas_threads: int = Field(
+        1,
+        ge=1,
+        le=256,
+        description="OpenBLAS threads of the whole process (NumPy / SciPy: ground fit, "
+        "registration), set at start; requests already run in parallel on the worker threads.",
+    )
     # Admission control (service/api/admission.py): queries run in worker_threads slots with
     # query_queue waiting; beyond that 503 + Retry-After at once, before the body is read.
     # bench.load --overload, 16 clients on 2 workers: queue 1 gave accepted p99 303 ms (2.15x

@@ -22,7 +22,7 @@ from service.api.middleware import (
     RequestContextMiddleware,
 )
 from service.api.routes import maps, ops, query, submaps, ui
-from service.factory import effective_preprocess, get_pipeline
+from service.factory import effective_preprocess, get_pipeline, set_blas_threads
 from service.index.lock import DataDirLock
 from service.settings import Settings
 
@@ -92,6 +92,8 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
             except Exception as exc:  # keep serving /healthz and a 503 /readyz with the reason
                 log.exception("could not load model/index")
                 app.state.not_ready_reason = not_ready_reason(exc)
+        # after the pipeline's imports, so every BLAS loaded by then (NumPy's, SciPy's) is set
+        set_blas_threads(settings.api.blas_threads)
         if app.state.pipeline is not None:
             log.info("ready: settings %s", effective_settings(settings, app.state.pipeline))
         try:
