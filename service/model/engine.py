@@ -37,6 +37,13 @@ PRECISIONS = ("auto", "fp32", "bf16", "int8")
 PARITY_COSINE = 0.999
 _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
+# python -m bench.int8 (bench/RESULTS.md): calibrated static QDQ of the demo model, measured
+INT8_REFUSAL = (
+    "int8 needs a calibrated static-quantised model, and none is built here: measured on an "
+    "AVX2 AMD EPYC (python -m bench.int8), QDQ of every MatMul gave descriptor cosine 0.913 "
+    "(ONNX Runtime) / 0.567 (OpenVINO) to fp32, below the 0.999 gate; only a partial one (the "
+    "3 largest MatMuls, ONNX Runtime) passed, at 0.99965"
+)
 
 
 @dataclass
@@ -309,7 +316,7 @@ class Engine:
             if eng == "openvino" and prec not in ov_precisions:
                 why = "openvino is not installed" if not ov_precisions else f"no {prec} on this CPU"
                 if prec == "int8":
-                    why = "int8 needs a calibrated static-quantised model (none shipped)"
+                    why = INT8_REFUSAL
                 self.candidates.append(Candidate(eng, prec, note=why))
                 continue
             runner = None
