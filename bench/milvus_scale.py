@@ -1,0 +1,273 @@
+"""Milvus at scale: its ANN index vs exact search, and ingest over HTTP on Milvus vs faiss.
+
+1. search: ``--n`` random unit descriptors (D=256, ``bench.index_scale``'s generator and revisit
+   queries: database vectors + noise sigma 0.02 per coordinate) in one map's collection of a
+   Milvus Lite 2.5 file (its C++ engine), written in the service's schema (``MilvusStore``) and
+   flushed; searched through ``MilvusStore.search`` (what a query runs: normalisation, the map's
+   collection, IP metric, hits -> L2 distances) with FLAT (exact), then the same rows re-indexed
+   IVF_FLAT (nlist ``4 sqrt(n)``, the faiss ivf kind's rule) at several nprobe. Per row: p50 of
+   ``--queries`` single-query searches, and ms per query of one batched call (all queries at
+   once); recall@1 of revisits against exact top-1 (numpy over the database). faiss flat (1
+   thread, in process) on the same vectors for reference. Every ratio is within this one run.
+2. ingest over HTTP: one client posting prepared submaps one by one (``bench.replicas``'s
+   ``Server`` / ``ingest_rate``) into ``pcan serve`` on SQLite + faiss, SQLite + Milvus Lite and,
+   with ``--pg``, PostgreSQL + Milvus Lite; submaps/s and the ratio to SQLite + faiss.
+
+    .venv/bin/python -m bench.milvus_scale [--n 100000] [--queries 200] [--ingest-n 60]
+        [--pg postgresql://postgres@127.0.0.1:5432/postgres] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import secrets
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.engines import cpu_flags
+from bench.grouping import cpu_model
+from bench.index_scale import NOISE, D, unit
+
+NPROBE = (8, 16, 32, 64)
+_BATCH = 5000
+
+
+def _records(vecs: np.ndarray, start: int):
+    from service.index.catalog import SubmapRecord
+
+    for i, v in enumerate(vecs):
+        yield SubmapRecord(
+            id=f"s{start + i}",
+            int_id=start + i,
+            northing=float(i % 1000),
+            easting=float(i // 1000),
+            lat=None,
+            lon=None,
+            run="bench",
+            timestamp=None,
+            tags={},
+            model_sha="bench",
+            created_at=0.0,
+            updated_at=0.0,
+            has_cloud=False,
+            descriptor=v,
+        )
+
+
+def _latency(store, q: np.ndarray, where) -> float:
+    store.search(q[:1], 10, where)
+    t = []
+    for i in range(len(q)):
+        t0 = time.perf_counter()
+        store.search(q[i : i + 1], 10, where)
+        t.append((time.perf_counter() - t0) * 1e3)
+    return float(np.median(t))
+
+
+def _batched(store, q: np.ndarray, where) -> tuple[float, np.ndarray]:
+    t0 = time.perf_counter()
+    _, ids = store.search(q, 10, where)
+    return (time.perf_counter() - t0) * 1e3 / len(q), ids
+
+
+def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
+    """FLAT vs IVF_FLAT on the same Milvus rows, faiss flat for reference."""
+    import faiss
+
+    from service.index.catalog import Filters
+    from service.index.milvus_store import MilvusStore
+
+    rng = np.random.default_rng(seed)
+    db = unit(rng.standard_normal((n, D)))
+    picks = rng.integers(0, n, n_queries)
+    q = unit(db[picks] + NOISE * rng.standard_normal((n_queries, D)))
+    truth = np.argmax(q @ db.T, axis=1)  # exact top-1 (int id = row)
+
+    faiss.omp_set_num_threads(1)
+    flat = faiss.IndexFlatIP(D)
+    flat.add(db)
+    t = []
+    for i in range(n_queries):
+        t0 = time.perf_counter()
+        flat.search(q[i : i + 1], 10)
+        t.append((time.perf_counter() - t0) * 1e3)
+    faiss_p50 = float(np.median(t))
+    del flat
+
+    store = MilvusStore(uri, dim=D, prefix=f"bench{secrets.token_hex(3)}", timeout_s=600)
+    where = Filters(map="default")
+    name = store.ensure_map("default")
+    t0 = time.perf_counter()
+    for start in range(0, n, _BATCH):
+        rows = [store._row(r) for r in _records(db[start : start + _BATCH], start)]
+        store._call(store._client.insert, name, rows)
+    insert_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    store.flush()
+    flush_s = time.perf_counter() - t0
+    assert store.refresh_count() == n
+
+    rows_out = []
+    exact_p50 = _latency(store, q, where)
+    exact_batch, ids = _batched(store, q, where)
+    rows_out.append(
+        dict(
+            n=n,
+            index="Milvus FLAT (exact)",
+            param="-",
+            build_s=insert_s + flush_s,
+            p50_ms=exact_p50,
+            speedup=1.0,
+            batch_ms=exact_batch,
+            batch_speedup=1.0,
+            recall1=float(np.mean(ids[:, 0] == truth)),
+        )
+    )
+    # the same rows, re-indexed IVF_FLAT
+    nlist = max(1, round(4 * math.sqrt(n)))
+    client = store._client
+    client.release_collection(name, timeout=600)
+    client.drop_index(name, "vector", timeout=600)
+    params = client.prepare_index_params()
+    params.add_index("vector", index_type="IVF_FLAT", metric_type="IP", params={"nlist": nlist})
+    t0 = time.perf_counter()
+    client.create_index(name, params, timeout=3600)
+    client.load_collection(name, timeout=3600)
+    index_s = time.perf_counter() - t0
+    store.kind = "IVF_FLAT"
+    for nprobe in NPROBE:
+        store.search_params = {"nprobe": nprobe}
+        p50 = _latency(store, q, where)
+        batch_ms, ids = _batched(store, q, where)
+        rows_out.append(
+            dict(
+                n=n,
+                index=f"Milvus IVF_FLAT nlist {nlist}",
+                param=f"nprobe {nprobe}",
+                build_s=index_s,
+                p50_ms=p50,
+                speedup=exact_p50 / p50,
+                batch_ms=batch_ms,
+                batch_speedup=exact_batch / batch_ms,
+                recall1=float(np.mean(ids[:, 0] == truth)),
+            )
+        )
+    rows_out.append(
+        dict(
+            n=n,
+            index="faiss flat, in process, 1 thread",
+            param="-",
+            build_s=0.0,
+            p50_ms=faiss_p50,
+            speedup=exact_p50 / faiss_p50,
+            batch_ms=float("nan"),
+            batch_speedup=float("nan"),
+            recall1=1.0,
+        )
+    )
+    client.drop_collection(name, timeout=600)
+    store.reset()
+    store.close()
+    return rows_out
+
+
+def ingest_rows(n: int, pg: str | None, threads: int, root: Path) -> list[dict]:
+    """Submaps/s over HTTP into SQLite + faiss, SQLite + Milvus Lite, PostgreSQL + Milvus Lite."""
+    from bench.replicas import Server, env_for, ingest_rate
+
+    pairs: list[tuple[str, dict[str, str]]] = [("SQLite + faiss", {})]
+    milvus = {"PCAN_INDEX__BACKEND": "milvus"}  # Milvus Lite in <data_dir>/vectors.milvus.db
+    pairs.append(("SQLite + Milvus Lite", milvus))
+    admin = db_url = None
+    if pg:
+        import psycopg
+        from psycopg import sql
+
+        name = f"pcan_bench_{secrets.token_hex(4)}"
+        admin = psycopg.connect(pg, autocommit=True)
+        admin.execute(sql.SQL("CREATE DATABASE {}").format(sql.Identifier(name)))
+        db_url = pg.rpartition("/")[0] + "/" + name
+        pairs.append(("PostgreSQL + Milvus Lite", milvus))
+    out = []
+    try:
+        for label, extra in pairs:
+            env = env_for(threads, 2, db_url if label.startswith("PostgreSQL") else None, 0.5)
+            server = Server(
+                root, label.split()[0].lower() + str(len(out)), {**env, **extra}, threads
+            )
+            try:
+                server.ready()
+                rate = ingest_rate(server, n, 10_000)
+                info = server.index()
+                assert info["backend"] == ("milvus" if extra else "faiss"), info
+                assert info["count"] == n + 1 == info["size"], info
+            finally:
+                server.stop()
+            out.append({"pair": label, "rate": rate})
+    finally:
+        if admin is not None:
+            from psycopg import sql
+
+            admin.execute(
+                sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(
+                    sql.Identifier(db_url.rpartition("/")[2])
+                )
+            )
+            admin.close()
+    base = out[0]["rate"]
+    for row in out:
+        row["ratio"] = row["rate"] / base
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[100_000], help="map sizes")
+    ap.add_argument("--queries", type=int, default=200)
+    ap.add_argument("--ingest-n", type=int, default=60, help="submaps per ingest pair (0: skip)")
+    ap.add_argument("--pg", default=None, help="PostgreSQL server URL for the PG + Milvus pair")
+    ap.add_argument("--threads", type=int, default=1, help="ORT / faiss threads of the servers")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    from importlib.metadata import version
+
+    print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; {os.cpu_count()} logical CPUs")
+    print(f"pymilvus {version('pymilvus')}, milvus-lite {version('milvus-lite')}")
+    print(f"load average before: {os.getloadavg()}\n")
+    result: dict = {"cpu": cpu_model(), "search": [], "ingest": []}
+    with tempfile.TemporaryDirectory(prefix="pcan-bench-milvus-") as tmp:
+        root = Path(tmp)
+        print(
+            "| n | index | search param | build s | search p50 ms (1 query) | speed-up vs exact "
+            "| batched ms/query | batched speed-up | recall@1 of revisits |"
+        )
+        print("|---:|---|---|---:|---:|---:|---:|---:|---:|")
+        for n in args.n:
+            for r in search_rows(n, args.queries, str(root / f"search{n}.db"), args.seed):
+                result["search"].append(r)
+                print(
+                    f"| {r['n']:.0e} | {r['index']} | {r['param']} | {r['build_s']:.1f} "
+                    f"| {r['p50_ms']:.2f} | {r['speedup']:.2f} | {r['batch_ms']:.3f} "
+                    f"| {r['batch_speedup']:.1f} | {r['recall1']:.3f} |",
+                    flush=True,
+                )
+        if args.ingest_n:
+            print(f"\ningest over HTTP, 1 client, {args.ingest_n} prepared submaps, clouds stored")
+            print("| catalog + vectors | submaps/s | ratio to SQLite + faiss |\n|---|---:|---:|")
+            for r in ingest_rows(args.ingest_n, args.pg, args.threads, root):
+                result["ingest"].append(r)
+                print(f"| {r['pair']} | {r['rate']:.2f} | {r['ratio']:.2f} |", flush=True)
+    print(f"\nload average after: {os.getloadavg()}")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
