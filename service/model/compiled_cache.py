@@ -52,6 +52,15 @@ class CacheKey:
         return f"{self.engine}-{self.precision}-{self.model_sha256[:16]}-{rest[:12]}"
 
 
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def entry_folder(root: Path, key: CacheKey) -> Path:
     """The folder of ``key`` under ``root`` (created, with its key.json)."""
     folder = Path(root) / key.folder_name()

@@ -164,6 +164,8 @@ class _OpenVinoRunner:
         t0 = time.perf_counter()
         self.cache: dict = {}
         if cache_dir is not None:
+            # the key names the bytes compiled: the manifest's sha only once it was checked
+            sha256 = sha256 or compiled_cache.file_sha256(model_path)
             key = compiled_cache.CacheKey(
                 sha256, "openvino", ov.get_version(), precision, compiled_cache.cpu_identity()
             )
@@ -250,6 +252,7 @@ class Engine:
         self.max_batch = max_batch
         self.threads = threads
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
+        self._sha_checked = check_sha
 
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
@@ -322,7 +325,11 @@ class Engine:
             runner = None
             if eng == "openvino":
                 runner = _OpenVinoRunner(
-                    self.model_path, self.threads, prec, sha256=self.sha, cache_dir=self.cache_dir
+                    self.model_path,
+                    self.threads,
+                    prec,
+                    sha256=self.sha if self._sha_checked else "",
+                    cache_dir=self.cache_dir,
                 )
             run = self.session.run if runner is None else runner.run
             descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])

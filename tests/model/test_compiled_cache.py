@@ -130,3 +130,27 @@ def test_settings_put_the_cache_under_the_data_dir(tmp_path: Path) -> None:
     assert get_engine(s, warmup=False).cache_dir == tmp_path / "c"
     s = Settings(model={"path": DEMO_MODEL, "compile_cache": False})
     assert get_engine(s, warmup=False).cache_dir is None
+
+
+@needs_openvino
+def test_an_unchecked_manifest_sha_does_not_name_the_entry(tiny_onnx: Path, tmp_path: Path) -> None:
+    """With check_sha=False the key is the file's own sha, not what the manifest claims."""
+    import shutil
+
+    model = tmp_path / "model" / "model.onnx"
+    model.parent.mkdir()
+    shutil.copy(tiny_onnx, model)
+    manifest = json.loads((tiny_onnx.parent / "manifest.json").read_text())
+    manifest["sha256"] = "0" * 64  # a manifest that lies (or is stale)
+    (model.parent / "manifest.json").write_text(json.dumps(manifest))
+    e = Engine(
+        model,
+        threads=1,
+        engine="openvino",
+        precision="fp32",
+        cache_dir=tmp_path / "cache",
+        check_sha=False,
+    )
+    key = json.loads((Path(_cache(e)["folder"]) / "key.json").read_text())
+    assert e.sha == "0" * 64
+    assert key["model_sha256"] == compiled_cache.file_sha256(model) != e.sha
