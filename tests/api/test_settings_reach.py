@@ -13,6 +13,7 @@ from pathlib import Path
 from apihelpers import pnv_bytes
 from fastapi.testclient import TestClient
 from pydantic import BaseModel
+from threadpoolctl import ThreadpoolController
 from typer.testing import CliRunner
 
 from service.settings import Settings
@@ -40,6 +41,8 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "model.max_batch": ("5", 5),
         "model.engine": ("auto", "auto"),
         "model.precision": ("fp32", "fp32"),
+        "model.compile_cache": ("true", True),
+        "model.cache_dir": (str(tmp_path / "reach-compiled"), tmp_path / "reach-compiled"),
         "preprocess.crop_radius_m": ("31.5", 31.5),
         "preprocess.crop_box_m": (json.dumps(BOX), tuple(BOX)),
         "preprocess.ground": ("ransac_tiles", "ransac_tiles"),
@@ -87,6 +90,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "api.max_top_k": ("7", 7),
         "api.request_timeout_s": ("12.5", 12.5),
         "api.worker_threads": ("3", 3),
+        "api.blas_threads": ("3", 3),
         "api.query_queue": ("2", 2),
         "api.ingest_slots": ("2", 2),
         "api.ingest_queue": ("3", 3),
@@ -134,6 +138,10 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
     from service.cli import app as cli
 
     table = values(tiny_model, tmp_path, pg_url)
+    blas_before = {
+        lib.filepath: lib.num_threads
+        for lib in ThreadpoolController().select(threading_layer="pthreads").lib_controllers
+    }
     assert sorted(table) == sorted(leaves(Settings)), "give every setting a value and a reader"
     monkeypatch.chdir(tmp_path)  # no .env of the checkout
     for leaf, (env, _want) in table.items():
@@ -169,6 +177,12 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["model.max_batch"] = engine.max_batch
         got["model.engine"] = engine.requested_engine
         got["model.precision"] = engine.requested_precision
+        got["model.compile_cache"] = engine.cache_dir is not None
+        got["model.cache_dir"] = engine.cache_dir
+        blas = ThreadpoolController().select(threading_layer="pthreads").lib_controllers
+        (got["api.blas_threads"],) = {lib.num_threads for lib in blas}
+        for lib in blas:  # the rest of the test session as it was
+            lib.set_num_threads(blas_before.get(lib.filepath, lib.num_threads))
         # auto measured the candidates: ONNX Runtime fp32 at least, only fp32 ones
         assert engine.candidates and {c.precision for c in engine.candidates} == {"fp32"}
         info = c.get("/v1/info", headers={"X-API-Key": R}).json()["engine"]
