@@ -1,10 +1,14 @@
-"""The demo map that ``make serve`` builds at first start.
+"""The demo maps that ``make serve`` builds at first start: two named maps.
 
-Two maps in one index, told apart by their ``run`` and the ``map`` tag:
-- ``synthetic``: one evaluation run of the synthetic town the demo model was trained on, shipped as
+- ``town``: one evaluation run of the synthetic town the demo model was trained on, shipped as
   prepared submaps in ``service/model/demo/demo_map.npz`` (made by ``model_export.demo_assets``);
 - ``oxford``: the real Oxford RobotCar submaps of run 2015-03-10-14-18-10 from ``../shared``
   (CC BY-NC-SA 4.0, see its SOURCE.md), preprocessed like any raw upload, when that folder exists.
+
+The town's coordinates lie in the same metric frame as Oxford's, so one map holding both let a
+position prior return either; two maps keep them apart. A data dir built the old way (both in
+the ``default`` map, told apart by a ``map`` tag) is moved over once: one catalog transaction per
+map, logged in the change log like any write (``Catalog.move_to_map``).
 
 Query examples: ``service/model/demo/examples/*.bin`` (synthetic submaps of another run) and the
 Oxford run 2015-11-13-10-28-08 files in ``../shared``.
@@ -19,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from service.index.catalog import DEFAULT_MAP, Filters
 from service.paths import OXFORD_DH3D
 
 log = logging.getLogger(__name__)
@@ -30,64 +35,104 @@ OXFORD_MAP_RUN = "2015-03-10-14-18-10"
 OXFORD_QUERY_RUN = "2015-11-13-10-28-08"
 EXAMPLES_DIR = DEMO_DIR / "examples"
 
+TOWN = "town"
+OXFORD = "oxford"
+# the map the routes without /v1/maps/{map} serve in the demo (``PCAN_API__DEFAULT_MAP``)
+DEMO_DEFAULT_MAP = OXFORD
+MAP_DESCRIPTIONS = {  # at most 256 characters each
+    TOWN: "Synthetic town (pcan synth), run_00 of the demo model's evaluation set; query "
+    "examples: service/model/demo/examples (run_04).",
+    OXFORD: "Oxford RobotCar via DH3D, run 2015-03-10; query with run 2015-11-13. Data CC "
+    "BY-NC-SA 4.0 (non-commercial), W. Maddern et al., The Oxford RobotCar Dataset, IJRR 2017; "
+    "see ../shared/data/oxford_robotcar_dh3d/SOURCE.md",
+}
+# the ``map`` tag value each map's submaps carried when the demo was one map
+_OLD_TAG = {TOWN: "synthetic", OXFORD: "oxford"}
+
 
 def _ingest_prepared(
-    pipeline, ids, clouds, northing, easting, run, tag, metric=None, upsert=False
+    pipeline, map_name, ids, clouds, northing, easting, run, metric=None, upsert=False
 ) -> int:
     from service.ingest import SubmapMeta
 
     stored = 0
     for start in range(0, len(ids), 16):
         chunk = np.asarray(clouds[start : start + 16], dtype=np.float32)
-        descs, _att, _t = pipeline.embed_prepared(chunk)
-        items = [
-            SubmapMeta(
-                id=str(ids[start + j]),
-                northing=float(northing[start + j]),
-                easting=float(easting[start + j]),
-                run=run,
-                tags={"map": tag},
-            ).item(
-                descs[j],
-                pipeline.engine.sha,
-                chunk[j],
-                None if metric is None else metric[start + j],
-            )
-            for j in range(len(chunk))
-        ]
-        stored += len(pipeline.index.add_many(items, upsert=upsert))
+
+        def items(descs, sha, chunk=chunk, start=start):
+            return [
+                SubmapMeta(
+                    id=str(ids[start + j]),
+                    northing=float(northing[start + j]),
+                    easting=float(easting[start + j]),
+                    run=run,
+                    map=map_name,
+                ).item(descs[j], sha, chunk[j], None if metric is None else metric[start + j])
+                for j in range(len(chunk))
+            ]
+
+        stored += len(pipeline.store_embedded(chunk, items, upsert=upsert)[0])
     return stored
 
 
 def _oxford_needs_metric(pipeline) -> bool:
     """A demo map built before verification existed: its Oxford submaps have no metric cloud."""
-    records, _total = pipeline.index.list(offset=0, limit=1, run=OXFORD_MAP_RUN)
+    where = Filters(map=OXFORD, run=OXFORD_MAP_RUN)
+    records, _total = pipeline.index.list(offset=0, limit=1, where=where)
     return bool(records) and not pipeline.index.metric_clouds_for([records[0].int_id])
 
 
+def _ensure_maps(catalog) -> None:
+    for name, description in MAP_DESCRIPTIONS.items():
+        if not catalog.has_map(name):
+            catalog.create_map(name, description)
+
+
+def move_old_demo(pipeline) -> dict[str, int]:
+    """Move a one-map demo (both in ``default``, a ``map`` tag apart) into ``town`` and
+    ``oxford``; one transaction per map, so running it again moves nothing."""
+    catalog = pipeline.index.catalog
+    _ensure_maps(catalog)
+    moved = {}
+    for name, tag in _OLD_TAG.items():
+        where = Filters(map=DEFAULT_MAP, tags={"map": tag})
+        with pipeline.index.lock:  # the store replays the move's change-log entries
+            n = catalog.move_to_map(where, name, drop_tag="map")
+            if n:
+                pipeline.index.sync()
+        if n:
+            moved[name] = n
+    if moved:
+        log.info("demo: moved the one-map demo into named maps: %s", moved)
+    return moved
+
+
 def build_demo_map(pipeline) -> dict[str, int]:
-    """Fill an empty map index with the demo maps; a no-op when it already holds submaps
-    (except that Oxford submaps stored without a metric cloud get one, for verification)."""
-    if pipeline.index.count() > 0:
-        if OXFORD_DIR.joinpath("locations.csv").is_file() and _oxford_needs_metric(pipeline):
-            n = _add_oxford(pipeline, upsert=True)
-            log.info("demo map: %d Oxford submaps re-stored with metric clouds", n)
-            return {"oxford": n}
-        return {}
+    """Create and fill the ``town`` and ``oxford`` maps at first start; later starts only move a
+    one-map demo over and give Oxford submaps stored without a metric cloud one."""
     counts: dict[str, int] = {}
-    if DEMO_MAP.is_file():
-        with np.load(DEMO_MAP) as z:
-            run = str(z["run"])
-            counts["synthetic"] = _ingest_prepared(
-                pipeline, z["ids"], z["clouds"], z["northing"], z["easting"], run, "synthetic"
-            )
-    else:
-        log.warning("%s missing: no synthetic demo map", DEMO_MAP)
-    if (OXFORD_DIR / "locations.csv").is_file():
-        counts["oxford"] = _add_oxford(pipeline)
+    moved = move_old_demo(pipeline)
+    counts.update({f"moved_{k}": v for k, v in moved.items()})
+    catalog = pipeline.index.catalog
+    if catalog.count_where(Filters(map=TOWN)) == 0:
+        if DEMO_MAP.is_file():
+            with np.load(DEMO_MAP) as z:
+                run = str(z["run"])
+                counts[TOWN] = _ingest_prepared(
+                    pipeline, TOWN, z["ids"], z["clouds"], z["northing"], z["easting"], run
+                )
+        else:
+            log.warning("%s missing: no synthetic demo map", DEMO_MAP)
+    if OXFORD_DIR.joinpath("locations.csv").is_file():
+        if catalog.count_where(Filters(map=OXFORD)) == 0:
+            counts[OXFORD] = _add_oxford(pipeline)
+        elif _oxford_needs_metric(pipeline):
+            counts[OXFORD] = _add_oxford(pipeline, upsert=True)
+            log.info("demo map: %d Oxford submaps re-stored with metric clouds", counts[OXFORD])
     else:
         log.warning("%s missing: no Oxford demo map", OXFORD_DIR)
-    log.info("demo map built: %s", counts)
+    if counts:
+        log.info("demo maps: %s", counts)
     return counts
 
 
@@ -110,7 +155,7 @@ def _add_oxford(pipeline, upsert: bool = False) -> int:
             north.append(float(row["northing"]))
             east.append(float(row["easting"]))
     return _ingest_prepared(
-        pipeline, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, "oxford", metric, upsert
+        pipeline, OXFORD, ids, np.stack(clouds), north, east, OXFORD_MAP_RUN, metric, upsert
     )
 
 
@@ -122,6 +167,7 @@ class QueryExample:
     path: Path
     format: str
     group: str  # "synthetic" or "oxford"
+    map: str = TOWN  # the demo map it queries
     northing: float | None = None
     easting: float | None = None
 
@@ -148,6 +194,7 @@ def query_examples() -> list[QueryExample]:
                 path=path,
                 format="pnv-bin",
                 group="synthetic",
+                map=TOWN,
                 northing=float(north) if north else None,
                 easting=float(east) if east else None,
             )
@@ -162,6 +209,7 @@ def query_examples() -> list[QueryExample]:
                     path=path,
                     format="xyz32-bin",
                     group="oxford",
+                    map=OXFORD,
                     northing=float(row["northing"]),
                     easting=float(row["easting"]),
                 )

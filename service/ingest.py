@@ -143,15 +143,19 @@ def ingest(
 ) -> Ingested:
     """Decode, preprocess, embed and store one submap; durable when this returns."""
     cloud, prep, timings = pipeline.prepare_bytes(data, fmt, filename=filename, prepared=prepared)
-    desc, _att, t_model = pipeline.embed_prepared(prep.points[None])
-    timings.update(t_model)
-    item = meta.item(
-        desc[0],
-        pipeline.engine.sha,
-        prep.points if store_cloud else None,
-        metric_points(cloud, prep) if store_cloud else None,
+    (record,), t_model = pipeline.store_embedded(
+        prep.points[None],
+        lambda desc, sha: [
+            meta.item(
+                desc[0],
+                sha,
+                prep.points if store_cloud else None,
+                metric_points(cloud, prep) if store_cloud else None,
+            )
+        ],
+        upsert=upsert,
     )
-    (record,) = pipeline.index.add_many([item], upsert=upsert)
+    timings.update(t_model)
     return Ingested(record, prep, int(cloud.xyz.shape[0]), timings)
 
 
@@ -276,20 +280,23 @@ def ingest_run(
         ready.append((meta, prep.points, metric_points(cloud, prep)))
     if not ready:
         return report
-    descs, _att, _t = pipeline.embed_prepared(np.stack([r[1] for r in ready]))
-    sha = pipeline.engine.sha
-    items = [
-        meta.item(desc, sha, points if store_cloud else None, metric)
-        for (meta, points, metric), desc in zip(ready, descs, strict=True)
-    ]
     # Ids stored meanwhile are 409 too (unless upsert); the rest is one transaction.
     if not upsert:
-        existing = catalog.existing([it["id"] for it in items])
-        for it in items:
-            if it["id"] in existing:
-                report.fail(it["id"], 409, "exists (upsert=true replaces)", row_of[it["id"]])
-        items = [it for it in items if it["id"] not in existing]
-    if items:
-        for record in pipeline.index.add_many(items, upsert=upsert):
-            report.stored(record.id, row_of[record.id])
+        existing = catalog.existing([meta.id for meta, _p, _m in ready])
+        for meta, _p, _m in ready:
+            if meta.id in existing:
+                report.fail(meta.id, 409, "exists (upsert=true replaces)", row_of[meta.id])
+        ready = [r for r in ready if r[0].id not in existing]
+    if not ready:
+        return report
+
+    def items(descs, sha):
+        return [
+            meta.item(desc, sha, points if store_cloud else None, metric)
+            for (meta, points, metric), desc in zip(ready, descs, strict=True)
+        ]
+
+    records, _t = pipeline.store_embedded(np.stack([r[1] for r in ready]), items, upsert=upsert)
+    for record in records:
+        report.stored(record.id, row_of[record.id])
     return report

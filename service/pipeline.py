@@ -6,18 +6,20 @@ renders answers. Stage timings are measured here so /v1/query and /metrics repor
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from service.errors import InvalidInput, PcanError
+from service.errors import InvalidInput, ModelMismatch, PcanError
 from service.index.catalog import Filters, SubmapRecord
-from service.index.map_index import MapIndex
+from service.index.map_index import MapIndex, ModelSwitched
 from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
@@ -25,6 +27,7 @@ from service.pointcloud.registration import Alignment, PreparedCloud, QueryFrame
 
 AttentionMode = Literal["none", "points", "input"]
 VerifyMode = Literal["auto", "on", "off"]
+log = logging.getLogger(__name__)
 STAGES = ("decode", "preprocess", "grouping", "model", "search", "verify")
 
 
@@ -209,11 +212,41 @@ class Pipeline:
         return cloud, prep, {"decode": (t1 - t0) * 1e3, "preprocess": (t2 - t1) * 1e3}
 
     def embed_prepared(
-        self, clouds: NDArray[np.float32], *, cancel: CancelToken | None = None
+        self,
+        clouds: NDArray[np.float32],
+        *,
+        cancel: CancelToken | None = None,
+        engine: Engine | None = None,
     ) -> tuple[NDArray, NDArray, dict]:
         """Prepared submaps (B, N, 3) -> descriptors (B, D), attention (B, N), timings."""
-        result = self.engine.embed(clouds, check=None if cancel is None else cancel.check)
+        engine = engine or self.engine
+        result = engine.embed(clouds, check=None if cancel is None else cancel.check)
         return result.descriptors, result.attention, result.timings_ms
+
+    def store_embedded(
+        self,
+        clouds: NDArray[np.float32],
+        make_items: Callable[[NDArray[np.float32], str], list[dict]],
+        *,
+        upsert: bool = False,
+    ) -> tuple[list[SubmapRecord], dict[str, float]]:
+        """Embed prepared submaps (B, N, 3) and store ``make_items(descriptors, model_sha)`` in one
+        transaction -> (records, model timings); the one write path of a computed descriptor.
+
+        An online model rollout (``service/rollout.py``) may switch the model between the embed
+        and the commit: the index then refuses the old model's descriptors, and they are
+        computed again with the model now serving, so no write is lost to a switch.
+        """
+        for _attempt in range(3):
+            engine = self.engine
+            descs, _att, timings = self.embed_prepared(clouds, engine=engine)
+            try:
+                return self.index.add_many(make_items(descs, engine.sha), upsert=upsert), timings
+            except ModelMismatch:
+                if self.engine is engine:
+                    raise
+                log.info("the model switched during a write: embedding it again")
+        raise ModelMismatch("the model switched three times during one write", field="model_sha")
 
     def query(
         self,
@@ -236,7 +269,12 @@ class Pipeline:
         whose client left raises ``Cancelled`` instead of running the rest (a stage already
         running is not interrupted).
         """
-        emb = self.embed_bytes(data, fmt, filename=filename, prepared=prepared, cancel=cancel)
+        cloud, prep, timings = self.prepare_bytes(
+            data, fmt, filename=filename, prepared=prepared, cancel=cancel
+        )
+        emb, matches, t_search = self._embed_and_search(
+            cloud, prep, timings, top_k, verify, verify_top, near, where, cancel
+        )
         query_metric = emb.metric_points()
         if verify == "on" and query_metric is None:
             raise InvalidInput(
@@ -246,14 +284,8 @@ class Pipeline:
                 field="verify",
             )
         check = cancel.check if cancel is not None else _go_on
-        check("search")
-        t0 = time.perf_counter()
-        # 5. search (optionally restricted to submaps near a position prior); verification
-        # looks at verify_top candidates even when fewer are returned
-        want = max(top_k, verify_top) if verify != "off" else top_k
-        matches = self.index.search(emb.descriptor[None], want, near=near, where=where)[0]
         timings = dict(emb.timings_ms)
-        timings["search"] = (time.perf_counter() - t0) * 1e3
+        timings["search"] = t_search
         ranks = list(range(1, len(matches) + 1))
         # 6. verify: align the query onto each candidate's metric cloud, re-rank
         if verify == "off":
@@ -280,6 +312,32 @@ class Pipeline:
             verification=ver,
             descriptor_ranks=ranks[:top_k],
         )
+
+    def _embed_and_search(
+        self, cloud, prep, timings, top_k, verify, verify_top, near, where, cancel
+    ) -> tuple[Embedded, list[tuple[SubmapRecord, float]], float]:
+        """3-5. grouping + model + search with one model: a query embedded by a model that an
+        online rollout retired meanwhile is embedded again by the new one."""
+        check = cancel.check if cancel is not None else _go_on
+        for _attempt in range(3):
+            engine = self.engine
+            descs, atts, t_model = self.embed_prepared(
+                prep.points[None], cancel=cancel, engine=engine
+            )
+            emb = Embedded(cloud, prep, descs[0], atts[0], {**timings, **t_model})
+            check("search")
+            t0 = time.perf_counter()
+            # 5. search (optionally restricted to submaps near a position prior); verification
+            # looks at verify_top candidates even when fewer are returned
+            want = max(top_k, verify_top) if verify != "off" else top_k
+            try:
+                matches = self.index.search(
+                    emb.descriptor[None], want, near=near, where=where, model_sha=engine.sha
+                )[0]
+            except ModelSwitched:
+                continue
+            return emb, matches, (time.perf_counter() - t0) * 1e3
+        raise ModelMismatch("the model switched three times during one query", field="model_sha")
 
     def _cached_candidates(
         self, head: list[tuple[SubmapRecord, float]]

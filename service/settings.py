@@ -238,6 +238,12 @@ class ApiSettings(BaseModel):
         1024, ge=0, le=1 << 30, description="Answers at least this large are gzipped."
     )
     gzip_level: int = Field(5, ge=0, le=9, description="zlib level of gzipped answers; 0: off.")
+    default_map: str = Field(
+        "default",
+        pattern=r"^[a-z0-9][a-z0-9_-]{0,63}$",
+        description="The map the routes without /v1/maps/{map} serve (/v1/query, /v1/submaps); "
+        "`pcan serve --demo` makes it `oxford` unless set.",
+    )
 
 
 class AuthSettings(BaseModel):

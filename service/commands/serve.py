@@ -174,8 +174,10 @@ def register(app: typer.Typer) -> None:
         if demo:
             from pydantic import SecretStr
 
-            from service.demo import build_demo_map
+            from service.demo import DEMO_DEFAULT_MAP, build_demo_map
 
+            if "default_map" not in settings.api.model_fields_set:
+                settings.api.default_map = DEMO_DEFAULT_MAP
             if not settings.auth.write_keys:
                 key = _demo_key(settings.index.data_dir)
                 settings.auth.write_keys = [SecretStr(key)]
@@ -183,19 +185,27 @@ def register(app: typer.Typer) -> None:
                     f"demo write key (kept in {settings.index.data_dir}/demo_write_key.txt): {key}"
                 )
         pipeline = None
+        demo_lock = None
         if demo:
             from service.errors import PcanError
             from service.factory import get_pipeline
+            from service.index.lock import DataDirLock
 
             try:
+                # held for the life of the process, as the lifespan holds it without --demo
+                demo_lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
                 pipeline = get_pipeline(settings)
             except PcanError as exc:
                 typer.echo(f"error: {exc.title}: {exc.detail}", err=True)
                 raise typer.Exit(2) from None
             counts = build_demo_map(pipeline)
             if counts:
-                typer.echo(f"demo map built: {counts}")
-            typer.echo(f"demo map: {pipeline.index.count()} submaps in {settings.index.data_dir}")
+                typer.echo(f"demo maps built: {counts}")
+            maps = ", ".join(f"{m['name']} ({m['count']})" for m in pipeline.index.catalog.maps())
+            typer.echo(
+                f"demo maps in {settings.index.data_dir}: {maps}; the routes without "
+                f"/v1/maps/{{map}} serve {settings.api.default_map!r}"
+            )
         typer.echo(f"serving on http://{settings.api.host}:{settings.api.port}  (docs at /docs)")
         app = create_app(settings, pipeline=pipeline)
         api = settings.api
@@ -208,6 +218,10 @@ def register(app: typer.Typer) -> None:
             timeout_graceful_shutdown=5,
             **uvicorn_options(api, app.state.metrics),
         )
+        if pipeline is not None:
+            pipeline.index.close()  # a checkpoint of what changed (the lifespan owns no pipeline)
+        if demo_lock is not None:
+            demo_lock.release()
 
     @app.command("openapi")
     def openapi(

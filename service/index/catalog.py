@@ -901,6 +901,27 @@ class Catalog(CatalogBase):
             cur.execute("DELETE FROM maps WHERE name = ?", (name,))
         return len(ids)
 
+    def move_to_map(self, where: Filters, dest: str, *, drop_tag: str | None = None) -> int:
+        """Move every submap matching ``where`` into map ``dest`` (and drop tag ``drop_tag``) in
+        one transaction; how many. Each moved row is logged as remove + add, so a vector index
+        that keeps the map beside the vector re-reads it from the change log."""
+        sql, params = where.sql()
+        with self._write() as cur:
+            self._require_map(cur, dest)
+            ids = [int(r[0]) for r in cur.execute(f"SELECT int_id FROM submaps{sql}", params)]
+            for int_id in ids:
+                cur.execute("UPDATE submaps SET map = ? WHERE int_id = ?", (dest, int_id))
+                if drop_tag is not None:
+                    cur.execute(
+                        "UPDATE submaps SET tags = json_remove(tags, ?) WHERE int_id = ?",
+                        ("$." + json.dumps(drop_tag), int_id),
+                    )
+                cur.executemany(
+                    "INSERT INTO changes (op, int_id) VALUES (?, ?)",
+                    [("remove", int_id), ("add", int_id)],
+                )
+        return len(ids)
+
     def prune_changes(self, through: int) -> int:
         """Drop change-log entries with ``seq <= through`` (a checkpoint covers them)."""
         with self._write() as cur:

@@ -44,6 +44,11 @@ WRITE_PROBE_INTERVAL_S = 5.0  # write_health() re-tests a failing catalog at mos
 Match = tuple[SubmapRecord, float]
 
 
+class ModelSwitched(Exception):
+    """A search with a descriptor of a model the index no longer serves (an online rollout
+    switched meanwhile): embed again with the pipeline's current model."""
+
+
 class MapIndex:
     """Catalog + vector store behind one object: ingest, delete, search, checkpoint, reindex."""
 
@@ -103,6 +108,8 @@ class MapIndex:
         self._checkpoint_error: str | None = None  # why the last checkpoint failed, if it did
         self._checkpoint_retry_at = 0.0  # time.monotonic() before which no automatic retry
         self._last_probe = 0.0
+        # an online rollout reads the change log from here on: checkpoints must not prune it
+        self.prune_floor: int | None = None
 
     @property
     def catalog_path(self) -> Path:
@@ -131,6 +138,11 @@ class MapIndex:
     @property
     def is_open(self) -> bool:
         return self._store is not None
+
+    @property
+    def lock(self) -> threading.RLock:
+        """The mutation lock (held: no write commits, no checkpoint runs)."""
+        return self._lock
 
     # --- lifecycle --------------------------------------------------------------------------------
     def open(self) -> None:
@@ -409,7 +421,10 @@ class MapIndex:
             self._checkpoint_error = None
             self._checkpoint_gen = self._applied_gen
             self._since_checkpoint = 0
-            catalog.prune_changes(self._applied_gen)
+            floor = self.prune_floor
+            catalog.prune_changes(
+                self._applied_gen if floor is None else min(floor, self._applied_gen)
+            )
             log.debug("checkpoint written at generation %d", self._applied_gen)
 
     def write_health(self) -> tuple[bool, str | None]:
@@ -535,10 +550,16 @@ class MapIndex:
         *,
         near: tuple[float, float, float] | None = None,
         where: Filters | None = None,
+        model_sha: str | None = None,
     ) -> list[list[Match]]:
         """Top-k (record, L2 distance) per query descriptor (Q, D) or (D,), nearest first,
-        among the submaps matching ``where`` (map, run, tags, time) and ``near``."""
+        among the submaps matching ``where`` (map, run, tags, time) and ``near``; with
+        ``model_sha`` (the model that computed them), ``ModelSwitched`` when it is no longer
+        the index's."""
         store = self._require_store()
+        # read after the store: a switch (adopt_generation) sets the sha before the store
+        if model_sha is not None and model_sha != self.model_sha:
+            raise ModelSwitched(model_sha)
         q = np.asarray(descriptors, dtype=np.float32)
         if q.ndim == 1:
             q = q[None]
@@ -603,6 +624,35 @@ class MapIndex:
             "tail_error": self.tail_error,
             "checkpoint_error": self._checkpoint_error,
         }
+
+    # --- online rollout: a new generation built beside the serving one ---------------------------
+    def new_store(self) -> VectorStore:
+        """An empty vector store configured like the serving one."""
+        return VectorStore(self.dim, self.kind, **self._store_args)
+
+    def adopt_generation(
+        self, model_sha: str, store: VectorStore, int_ids: NDArray[np.int64], desc: NDArray
+    ) -> None:
+        """Switch to a new model's generation atomically: its descriptors (n, D) of every
+        submap ``int_ids`` (n,) replace the old ones in one catalog transaction, then ``store``
+        (holding exactly them) serves. Call with ``lock`` held and the change log caught up."""
+        with self._lock:
+            self._require_store()
+            self.catalog.set_descriptors(int_ids.tolist(), desc, model_sha=model_sha)
+            generation = self.catalog.generation()
+            old = self.model_sha
+            self.model_sha = model_sha  # before the store: see search()
+            self._store = store
+            self._applied_gen = generation
+            self._checkpoint_gen = None
+            self._since_checkpoint = 0
+            log.info(
+                "switched from model %s to %s (%d submaps)", old[:12], model_sha[:12], len(int_ids)
+            )
+            try:
+                self.checkpoint()
+            except StorageUnavailable as exc:  # serve anyway: the next start rebuilds
+                log.warning("no checkpoint after the switch: %s", exc.detail)
 
     # --- reindex ----------------------------------------------------------------------------------
     def reindex(

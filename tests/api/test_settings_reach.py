@@ -105,6 +105,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "api.max_header_bytes": ("20000", 20_000),
         "api.gzip_min_bytes": ("2048", 2048),
         "api.gzip_level": ("4", 4),
+        "api.default_map": ("reach", "reach"),
         "auth.write_keys": (json.dumps([W]), W),
         "auth.read_keys": (json.dumps([R]), R),
         "auth.max_failures": ("5", 5),
@@ -234,6 +235,9 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         assert c.get("/v1/info").status_code == 401
         got["auth.read_keys"] = R if c.get("/v1/info", headers={"X-API-Key": R}).is_success else 0
         files = {"file": ("a.bin", pnv_bytes(1), "application/octet-stream")}
+        assert c.post("/v1/submaps", files=files, headers={"X-API-Key": W}).status_code == 404
+        made = c.post("/v1/maps", json={"name": "reach"}, headers={"X-API-Key": W})
+        assert made.status_code == 201, made.text
         r = c.post(
             "/v1/submaps",
             data={"id": "a", "format": "pnv-bin"},
@@ -242,6 +246,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         )
         assert r.status_code == 201, r.text
         got["auth.write_keys"] = W
+        got["api.default_map"] = index.get("a").map  # the unscoped route wrote into that map
         got["index.store_clouds"] = index.catalog.get_cloud("a") is not None
         q = {"file": ("q.bin", pnv_bytes(1), "application/octet-stream")}
         ok = c.post(

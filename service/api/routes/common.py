@@ -169,9 +169,18 @@ def parse_near(
 MAP_404 = {"model": Problem, "description": "No such map."}
 
 
-def default_map() -> str:
-    """The map of the routes without /maps/{map_name}."""
-    return DEFAULT_MAP
+def default_map(request: Request) -> str:
+    """The map of the routes without /maps/{map_name} (``PCAN_API__DEFAULT_MAP``)."""
+    name = request.app.state.settings.api.default_map
+    if name != DEFAULT_MAP:  # the catalog always has "default"; another may be missing
+        pipeline = getattr(request.app.state, "pipeline", None)
+        if pipeline is not None and not pipeline.index.catalog.has_map(name):
+            raise NotFound(
+                f"map {name!r} (PCAN_API__DEFAULT_MAP, served by the routes without "
+                "/v1/maps/{map}) does not exist (POST /v1/maps creates it)",
+                field="map",
+            )
+    return name
 
 
 def path_map(

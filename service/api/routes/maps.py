@@ -1,5 +1,6 @@
 """Named maps: create, list, describe and delete them, and the submap and query routes of one
-map under ``/v1/maps/{map_name}/...`` (the routes without it work on the ``default`` map).
+map under ``/v1/maps/{map_name}/...`` (the routes without it work on the map
+``PCAN_API__DEFAULT_MAP`` names: ``default`` unless set; ``oxford`` in ``pcan serve --demo``).
 
 Submap ids are unique across maps (a second map cannot reuse an id: 409 names the map that has
 it), so ``/v1/submaps/{id}`` style links stay unambiguous.
@@ -11,12 +12,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Response
 
-from service.api.deps import PipelineDep, ReadAuth, WriteAuth
+from service.api.deps import PipelineDep, ReadAuth, SettingsDep, WriteAuth
 from service.api.errors import Problem
 from service.api.routes import query as query_routes
 from service.api.routes import submaps as submap_routes
 from service.api.routes.common import MAP_404, PathMap, PathMapFilters
 from service.api.schemas import MapCreate, MapInfo, MapList
+from service.errors import AlreadyExists
 from service.index.catalog import MAP_NAME_PATTERN
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"])
@@ -77,14 +79,26 @@ def describe_map(
     responses={
         **_WRITE,
         404: MAP_404,
-        409: {"model": Problem, "description": "The default map cannot be deleted."},
+        409: {
+            "model": Problem,
+            "description": "The `default` map, or the map the routes without /v1/maps/{map} "
+            "serve (PCAN_API__DEFAULT_MAP), cannot be deleted.",
+        },
     },
     dependencies=[WriteAuth],
     summary="Delete a map and all its submaps (one transaction)",
 )
 def delete_map(
-    pipeline: PipelineDep, map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)]
+    pipeline: PipelineDep,
+    settings: SettingsDep,
+    map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)],
 ) -> Response:
+    if map_name == settings.api.default_map and pipeline.index.catalog.has_map(map_name):
+        raise AlreadyExists(
+            f"map {map_name!r} is the one the routes without /v1/maps/{{map}} serve "
+            "(PCAN_API__DEFAULT_MAP): delete its submaps by filter, or serve another map first",
+            field="map",
+        )
     pipeline.index.delete_map(map_name)
     return Response(status_code=204)
 
