@@ -383,6 +383,16 @@ class PcanClient:
             raw=dict(body),
         )
 
+    def start_reindex(self, model_path: str, *, sha256: str | None = None) -> dict[str, Any]:
+        """POST /v1/admin/reindex (an admin key): roll out the model file at ``model_path`` on
+        the server online; the rollout's status (202)."""
+        body = {"model_path": str(model_path), "sha256": sha256}
+        return self._send("POST", "/v1/admin/reindex", json_body=body, idempotent=False)
+
+    def reindex_status(self) -> dict[str, Any]:
+        """GET /v1/admin/reindex: state, done/total, from/to sha of the current or last rollout."""
+        return self._send("GET", "/v1/admin/reindex")
+
     def ready(self) -> bool:
         """GET /readyz answered 200 (no retries)."""
         try:
@@ -402,6 +412,7 @@ class PcanClient:
         idempotent: bool | None = None,
         content_type: str = "application/octet-stream",
         with_status: bool = False,
+        json_body: Any = None,
     ) -> Any:
         """One request with the retry rules of the module docstring; the JSON body (or None)."""
         safe = method in ("GET", "PUT", "DELETE") if idempotent is None else idempotent
@@ -417,7 +428,9 @@ class PcanClient:
         attempt = 0
         while True:
             try:
-                r = self._http.request(method, path, params=query, data=data, files=files)
+                r = self._http.request(
+                    method, path, params=query, data=data, files=files, json=json_body
+                )
             except httpx.TransportError as exc:
                 sent_nothing = isinstance(exc, httpx.ConnectError | httpx.ConnectTimeout)
                 if attempt >= self.retries or not (safe or sent_nothing):

@@ -130,12 +130,67 @@ def get_preprocess(settings: Settings, manifest: Manifest) -> PreprocessParams:
     return PreprocessParams(**{**manifest_preprocess(manifest), **settings.preprocess.overrides()})
 
 
+def get_engine_at(settings: Settings, path) -> Engine:
+    """An engine of ``settings.model`` for another model file (an online rollout's)."""
+    other = settings.model_copy(deep=True)
+    other.model.path = path
+    return get_engine(other)
+
+
+def rolled_out_model(settings: Settings, engine: Engine):
+    """The model an online rollout switched this data dir to, when the configured one is not
+    the catalog's and that file still has the catalog's sha; else None."""
+    from service.index.map_index import MapIndex
+    from service.rollout import META_PATH, META_SHA
+
+    index = MapIndex(settings.index.data_dir, model_sha=engine.sha, dim=engine.descriptor_dim)
+    try:
+        path, sha = index.catalog.get_meta(META_PATH), index.catalog.get_meta(META_SHA)
+        if not path or set(index.catalog.model_shas()) != {sha}:
+            return None
+    finally:
+        index.close()
+    rolled = get_engine_at(settings, path)
+    if rolled.sha != sha:
+        return None
+    log.warning(
+        "the configured model %s is not the one this data dir was rolled out to online: "
+        "serving %s (sha %s); set PCAN_MODEL__PATH to it",
+        settings.model.path,
+        path,
+        sha[:12],
+    )
+    return rolled
+
+
+def get_rollout(settings: Settings, pipeline: Pipeline):
+    """The online rollout controller of a serving pipeline."""
+    from service.rollout import Rollout
+
+    return Rollout(
+        pipeline,
+        lambda path: get_engine_at(settings, path),
+        batch_size=settings.model.max_batch,
+        store_clouds=settings.index.store_clouds,
+        nice=settings.api.bulk_nice,
+    )
+
+
 def get_pipeline(settings: Settings) -> Pipeline:
-    """Load the ONNX engine and open the map index described by ``settings``."""
+    """Load the ONNX engine and open the map index described by ``settings`` (the model an
+    online rollout switched the data dir to, if the configured one is older)."""
+    from service.errors import ModelMismatch
     from service.pipeline import Pipeline
 
     engine = get_engine(settings)
-    index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
+    try:
+        index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
+    except ModelMismatch:
+        rolled = rolled_out_model(settings, engine)
+        if rolled is None:
+            raise
+        engine = rolled
+        index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
     params = get_preprocess(settings, engine.manifest)
     return Pipeline(
         engine,

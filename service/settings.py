@@ -253,6 +253,11 @@ class AuthSettings(BaseModel):
     read_keys: list[SecretStr] = Field(
         default_factory=list, description="Keys allowed to query. Empty: queries need no key."
     )
+    admin_keys: list[SecretStr] = Field(
+        default_factory=list,
+        description="Keys allowed to use the admin routes (/v1/admin/...: online model "
+        "rollout), and only those. Empty: the admin routes are disabled.",
+    )
     max_failures: int = Field(
         20,
         ge=1,
@@ -311,5 +316,6 @@ class Settings(BaseSettings):
         data["auth"] = {
             "write_keys": len(self.auth.write_keys),
             "read_keys": len(self.auth.read_keys),
+            "admin_keys": len(self.auth.admin_keys),
         }
         return data

@@ -21,7 +21,7 @@ from service.api.middleware import (
     BodyLimitMiddleware,
     RequestContextMiddleware,
 )
-from service.api.routes import maps, ops, query, submaps, ui
+from service.api.routes import admin, maps, ops, query, submaps, ui
 from service.factory import effective_preprocess, get_pipeline, set_blas_threads
 from service.index.lock import DataDirLock
 from service.settings import Settings
@@ -64,6 +64,7 @@ ROUTERS = (  # included without a prefix
     maps.submaps_router,
     maps.query_router,
     ops.router,
+    admin.router,
 )
 
 
@@ -99,8 +100,12 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         try:
             yield
         finally:
-            # a running bulk ingest commits before the index closes
+            # a running bulk ingest commits before the index closes; a rollout stops (the old
+            # model keeps the data dir)
             await anyio.to_thread.run_sync(app.state.admission.close)
+            rollout = getattr(app.state, "rollout", None)
+            if rollout is not None:
+                await anyio.to_thread.run_sync(rollout.stop)
             if owned is not None:
                 owned.index.close()
             if lock is not None:
@@ -121,6 +126,7 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         lambda: app.state.pipeline.index.size if app.state.pipeline is not None else 0
     )
     app.state.pipeline = pipeline
+    app.state.rollout = None  # service.api.routes.admin makes it on first use
     app.state.not_ready_reason = "starting: model and index not loaded yet"
     install_error_handlers(app)
     for router in ROUTERS:

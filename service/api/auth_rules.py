@@ -1,6 +1,7 @@
 """Which requests need which API key: one table, built once from the routes' dependencies.
 
-A route that depends on ``require_write`` (``WriteAuth``) needs a write key, one on
+A route that depends on ``require_admin`` (``AdminAuth``) needs an admin key (and no other key
+opens it), one on ``require_write`` (``WriteAuth``) a write key, one on
 ``require_read`` (``ReadAuth``) a read key when read keys are configured; any other route is
 open. The auth gate (``AuthGateMiddleware``, before any body is read) and the tests use this
 table; the dependencies themselves check the keys again per route (and document them in OpenAPI).
@@ -18,7 +19,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-Kind = Literal["write", "read"]
+Kind = Literal["admin", "write", "read"]
 MUTATING = frozenset({"POST", "PUT", "DELETE", "PATCH"})
 
 
@@ -43,7 +44,7 @@ class AuthRules:
         as their routers declare them, full paths: ``service.api.app.route_rules``)."""
         from fastapi.routing import APIRoute
 
-        from service.api.deps import require_read, require_write
+        from service.api.deps import require_admin, require_read, require_write
 
         rules = []
         for route in routes:
@@ -51,17 +52,25 @@ class AuthRules:
                 continue
             deps = {d.dependency for d in route.dependencies}
             kind: Kind | None = (
-                "write" if require_write in deps else "read" if require_read in deps else None
+                "admin"
+                if require_admin in deps
+                else "write"
+                if require_write in deps
+                else "read"
+                if require_read in deps
+                else None
             )
             if kind is not None:
                 prefix = route.path.split("{")[0].rstrip("/")
+                if kind == "admin":  # every path under /v1/admin is the admin family
+                    prefix = "/".join(route.path.split("/")[:3])
                 rules.append(
                     Rule(route.path_regex, frozenset(route.methods), kind, prefix, route.path)
                 )
         return cls(rules)
 
     def kind(self, method: str, path: str) -> Kind | None:
-        """'write', 'read' or None (open) for a request."""
+        """'admin', 'write', 'read' or None (open) for a request."""
         method = method.upper()
         for rule in self.rules:
             if method in rule.methods and rule.regex.match(path):
@@ -69,6 +78,8 @@ class AuthRules:
         family = [r for r in self.rules if path == r.prefix or path.startswith(r.prefix + "/")]
         if not family:
             return None
+        if all(r.kind == "admin" for r in family):
+            return "admin"
         if method in MUTATING and any(r.kind == "write" for r in family):
             return "write"
         return "read"

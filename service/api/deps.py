@@ -49,8 +49,22 @@ def _matches(key: str, candidates) -> bool:
 _WWW = {"WWW-Authenticate": 'Bearer realm="pcan"'}
 
 
-def check_key(auth, key: str | None, *, write: bool) -> tuple[int, str] | None:
-    """None when ``key`` may use a read (write=False) or write route, else (status, detail)."""
+def check_key(auth, key: str | None, *, write: bool, admin: bool = False) -> tuple[int, str] | None:
+    """None when ``key`` may use a read (write=False), write or admin route, else
+    (status, detail). Admin keys open the admin routes only; no other key opens them."""
+    if admin:
+        if key is None:
+            return 401, "this route needs an admin API key (Authorization: Bearer or X-API-Key)"
+        if _matches(key, auth.admin_keys):
+            return None
+        if _matches(key, auth.write_keys) or _matches(key, auth.read_keys):
+            return 403, "this API key may not use the admin routes"
+        if not auth.admin_keys:
+            return (
+                403,
+                "admin routes are disabled: no admin keys configured (PCAN_AUTH__ADMIN_KEYS)",
+            )
+        return 401, "unknown API key"
     if not write:
         if not auth.read_keys:
             return None
@@ -58,6 +72,8 @@ def check_key(auth, key: str | None, *, write: bool) -> tuple[int, str] | None:
             return 401, "this route needs an API key (Authorization: Bearer or X-API-Key)"
         if _matches(key, auth.read_keys) or _matches(key, auth.write_keys):
             return None
+        if _matches(key, auth.admin_keys):
+            return 403, "an admin API key opens the admin routes only"
         return 401, "unknown API key"
     if key is None:
         return 401, "this route needs a write API key (Authorization: Bearer or X-API-Key)"
@@ -65,6 +81,8 @@ def check_key(auth, key: str | None, *, write: bool) -> tuple[int, str] | None:
         return None
     if _matches(key, auth.read_keys):
         return 403, "this API key may query but not change the map"
+    if _matches(key, auth.admin_keys):
+        return 403, "an admin API key opens the admin routes only"
     if not auth.write_keys:
         return 403, "map writes are disabled: no write keys configured (PCAN_AUTH__WRITE_KEYS)"
     return 401, "unknown API key"
@@ -96,7 +114,24 @@ def require_write(
         raise HTTPException(denied[0], denied[1], _WWW if denied[0] == 401 else None)
 
 
+def require_admin(
+    request: Request,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    header_key: Annotated[str | None, Depends(_api_key)],
+) -> None:
+    """Admin routes (model rollout): an admin key; without any configured, they are disabled."""
+    denied = check_key(
+        request.app.state.settings.auth,
+        _presented_key(bearer, header_key),
+        write=True,
+        admin=True,
+    )
+    if denied:
+        raise HTTPException(denied[0], denied[1], _WWW if denied[0] == 401 else None)
+
+
 PipelineDep = Annotated[Pipeline, Depends(get_pipeline)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 ReadAuth = Depends(require_read)
 WriteAuth = Depends(require_write)
+AdminAuth = Depends(require_admin)

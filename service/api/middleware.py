@@ -236,10 +236,9 @@ class AuthGateMiddleware:
         self.rules = rules  # built once from the routes (service/api/auth_rules.py)
         self.failures = FailureLimiter(auth.max_failures, auth.failure_window_s)
 
-    def _needs(self, method: str, path: str) -> bool | None:
-        """True: write key, False: read key, None: open route."""
-        kind = self.rules.kind(method, path)
-        return None if kind is None else kind == "write"
+    def _needs(self, method: str, path: str) -> str | None:
+        """'admin', 'write' or 'read': the key the route needs; None: an open route."""
+        return self.rules.kind(method, path)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         from service.api.deps import check_key
@@ -247,8 +246,8 @@ class AuthGateMiddleware:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        write = self._needs(scope.get("method", ""), scope.get("path", ""))
-        if write is not None:
+        kind = self._needs(scope.get("method", ""), scope.get("path", ""))
+        if kind is not None:
             client = (scope.get("client") or ("unknown", 0))[0]
             wait = self.failures.blocked_for(client)
             if wait > 0:
@@ -265,7 +264,7 @@ class AuthGateMiddleware:
                     scheme, _, cred = value.decode("latin-1").partition(" ")
                     if scheme.lower() == "bearer" and cred.strip():
                         key = cred.strip()
-            denied = check_key(self.auth, key, write=write)
+            denied = check_key(self.auth, key, write=kind != "read", admin=kind == "admin")
             if denied and denied[0] == 401 and key is not None:
                 self.failures.record(client)
             if denied:

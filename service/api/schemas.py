@@ -194,6 +194,11 @@ class Info(BaseModel):
     )
     index: dict[str, Any]
     settings: dict[str, Any]
+    rollout: dict[str, Any] | None = Field(
+        None,
+        description="The current or last online model rollout (POST /v1/admin/reindex): "
+        "state, from/to sha, done/total; null before any.",
+    )
 
 
 class Health(BaseModel):

@@ -13,9 +13,28 @@ def register(app: typer.Typer) -> None:
         data_dir: Path | None = typer.Option(None, help="Map data dir (default from settings)."),
         model: Path | None = typer.Option(None, help="ONNX model (default from settings)."),
         batch_size: int = typer.Option(16, min=1, help="Clouds per model call."),
+        online: bool = typer.Option(
+            False,
+            "--online",
+            help="Ask the running service at --url to roll --model out without downtime "
+            "(POST /v1/admin/reindex; the path is read on the server) and follow its progress.",
+        ),
+        url: str = typer.Option("http://127.0.0.1:8000", help="--online: the service."),
+        key: str | None = typer.Option(
+            None, envvar="PCAN_ADMIN_KEY", help="--online: an admin key (or $PCAN_ADMIN_KEY)."
+        ),
+        sha256: str | None = typer.Option(None, help="--online: the sha256 the model must have."),
+        wait: bool = typer.Option(True, help="--online: follow the rollout until it ends."),
     ) -> None:
-        """Re-embed the stored prepared clouds with a new model (run with the service stopped)."""
+        """Re-embed the stored prepared clouds with a new model: offline (the service stopped,
+        the data dir locked) or, with --online, by the running service while it serves."""
         from tqdm import tqdm
+
+        if online:
+            if model is None:
+                typer.echo("pcan reindex --online needs --model (a path on the server)", err=True)
+                raise typer.Exit(2)
+            raise typer.Exit(_online(url, key, str(model.absolute()), sha256, wait))
 
         from service.factory import get_engine, get_index
         from service.index.lock import DataDirBusy, DataDirLock
@@ -59,3 +78,37 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(1)
         index.close()
         lock.release()
+
+
+def _online(url: str, key: str | None, model: str, sha256: str | None, wait: bool) -> int:
+    """Start a rollout on the service and follow it; the exit code (0 done, 1 failed)."""
+    import time
+
+    from tqdm import tqdm
+
+    from service.client import PcanClient, PcanClientError
+
+    with PcanClient(url, key=key) as client:
+        try:
+            st = client.start_reindex(model, sha256=sha256)
+        except PcanClientError as exc:
+            typer.echo(f"pcan reindex --online: {exc}", err=True)
+            return 2
+        typer.echo(f"rollout {st['from_sha'][:12]} -> {st['to_sha'][:12]} started on {url}")
+        if not wait:
+            return 0
+        bar = tqdm(desc="re-embed", unit="submap")
+        while st["state"] not in ("done", "failed"):
+            time.sleep(0.5)
+            st = client.reindex_status()
+            bar.total, bar.n = st["total"], st["done"]
+            bar.set_postfix(state=st["state"], replayed=st["replayed"])
+        bar.close()
+    if st["state"] == "failed":
+        typer.echo(f"rollout failed ({st['error']}); the old model keeps serving", err=True)
+        return 1
+    typer.echo(
+        f"rollout done: model {st['to_sha'][:12]} serves ({st['done']} submaps re-embedded, "
+        f"{st['replayed']} changes replayed)"
+    )
+    return 0

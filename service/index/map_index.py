@@ -473,17 +473,17 @@ class MapIndex:
     ) -> list[SubmapRecord]:
         """Ingest many submaps in one transaction (all or nothing)."""
         self._require_store()
-        prepared = []
-        for item in items:
-            sha = item.get("model_sha") or self.model_sha
-            if sha != self.model_sha:
-                raise ModelMismatch(
-                    f"descriptor computed with model {sha[:12]}, the index holds model "
-                    f"{self.model_sha[:12]}",
-                    field="model_sha",
-                )
-            prepared.append({**item, "model_sha": sha})
-        with self._lock:
+        with self._lock:  # the model check too: an online rollout switches under this lock
+            prepared = []
+            for item in items:
+                sha = item.get("model_sha") or self.model_sha
+                if sha != self.model_sha:
+                    raise ModelMismatch(
+                        f"descriptor computed with model {sha[:12]}, the index holds model "
+                        f"{self.model_sha[:12]}",
+                        field="model_sha",
+                    )
+                prepared.append({**item, "model_sha": sha})
             records = self.catalog.put_many(prepared, upsert=upsert)
             self._after_write()
         return records
@@ -638,7 +638,8 @@ class MapIndex:
         (holding exactly them) serves. Call with ``lock`` held and the change log caught up."""
         with self._lock:
             self._require_store()
-            self.catalog.set_descriptors(int_ids.tolist(), desc, model_sha=model_sha)
+            if len(int_ids):
+                self.catalog.set_descriptors(int_ids.tolist(), desc, model_sha=model_sha)
             generation = self.catalog.generation()
             old = self.model_sha
             self.model_sha = model_sha  # before the store: see search()

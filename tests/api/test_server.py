@@ -112,6 +112,43 @@ def test_pcan_ingest_loads_a_run_over_http_and_resumes(tiny_model: Path, tmp_pat
         proc.wait(timeout=30)
 
 
+def test_pcan_reindex_online_rolls_a_model_out_on_a_live_server(
+    tiny_model: Path, tmp_path: Path
+) -> None:
+    from model_export.export import export_tiny_model
+
+    new_model = export_tiny_model(tmp_path / "model_b", seed=1)
+    env = {**_server_env(tiny_model, tmp_path), "PCAN_AUTH__ADMIN_KEYS": '["adm"]'}
+    proc, base = _start_server(env, tmp_path / "server.log")
+    try:
+        with httpx.Client(base_url=base, timeout=60) as c:
+            for i in range(6):
+                files = {"file": (f"{i}.bin", pnv_bytes(i), "application/octet-stream")}
+                data = {"id": f"s{i}", "format": "pnv-bin"}
+                assert c.post("/v1/submaps", data=data, files=files, headers=W).is_success
+            old_sha = c.get("/v1/info").json()["model"]["sha256"]
+        # the offline reindex refuses the live data dir
+        offline = subprocess.run(
+            [sys.executable, "-m", "service.cli", "reindex", "--model", str(new_model)],
+            env=env, cwd=REPO, capture_output=True, text=True,
+        )  # fmt: skip
+        assert offline.returncode == 2 and "pcan serve" in offline.stderr, offline.stderr
+        cmd = [sys.executable, "-m", "service.cli", "reindex", "--online", "--url", base]
+        cmd += ["--model", str(new_model)]
+        wrong = subprocess.run([*cmd, "--key", WRITE_KEY], env=env, capture_output=True, text=True)
+        assert wrong.returncode == 2 and "403" in wrong.stderr, wrong.stderr
+        done = subprocess.run([*cmd, "--key", "adm"], env=env, capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        assert "rollout done" in done.stdout
+        info = httpx.get(f"{base}/v1/info", timeout=30).json()
+        new_sha = info["model"]["sha256"]
+        assert new_sha != old_sha and info["index"]["model_shas"] == {new_sha: 6}
+        assert info["rollout"]["state"] == "done" and info["rollout"]["done"] == 6
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
 def test_openapi_document_is_current() -> None:
     from service.api.app import create_app
 

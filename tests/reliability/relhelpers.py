@@ -10,6 +10,7 @@ from pathlib import Path
 
 import helpers
 from helpers import ANY_CHAR, HOSTILE_TAGS, TAGS, TAGS_FIELD, TEXT, pnv_bytes, prepared_cloud
+from pydantic import SecretStr
 
 from service.settings import Settings
 
@@ -22,6 +23,7 @@ __all__ = [
 WRITE_KEY = "rel-write-key"
 READ_KEY = "rel-read-key"
 WRONG_KEY = "rel-wrong-key"
+ADMIN_KEY = "rel-admin-key"
 W = {"X-API-Key": WRITE_KEY}
 
 # what the suite generated, by kind ("api requests", "parser inputs", ...); printed at the end
@@ -35,10 +37,13 @@ def fuzz_examples(default: int) -> int:
 
 
 def make_settings(model: Path, data_dir: Path, *, read_keys: bool = False) -> Settings:
-    """Settings for a test app: tiny model, one thread, a write key, optionally a read key."""
-    return helpers.make_settings(
+    """Settings for a test app: tiny model, one thread, a write and an admin key, optionally a
+    read key."""
+    s = helpers.make_settings(
         model, data_dir, write_key=WRITE_KEY, read_key=READ_KEY if read_keys else None
     )
+    s.auth.admin_keys = [SecretStr(ADMIN_KEY)]
+    return s
 
 
 @cache
@@ -49,6 +54,7 @@ def _rules():
 
 
 def route_kind(method: str, path: str) -> str:
-    """'write' (needs a write key), 'read' (needs a read key when configured) or 'open': the
+    """'admin' (an admin key), 'write' (a write key), 'read' (a read key when configured) or
+    'open': the
     service's own table (``service/api/auth_rules.py``)."""
     return _rules().kind(method, path) or "open"

@@ -6,6 +6,8 @@ With read and write keys configured:
   read key 403, write key anything but 401/403;
 - read routes (/v1/query*, GET /v1/submaps*, /v1/info): no key 401, unknown key 401, read or
   write key: anything but 401/403;
+- admin routes (/v1/admin/...): no key or an unknown key 401, read or write key 403, admin key
+  anything but 401/403; an admin key on any other protected route: 403;
 - open routes (/healthz, /readyz, /metrics): no key needed.
 
 Authorised calls send a minimal (usually invalid) body: only the auth outcome is asserted. The
@@ -19,7 +21,15 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from relhelpers import COUNTS, READ_KEY, WRITE_KEY, WRONG_KEY, make_settings, route_kind
+from relhelpers import (
+    ADMIN_KEY,
+    COUNTS,
+    READ_KEY,
+    WRITE_KEY,
+    WRONG_KEY,
+    make_settings,
+    route_kind,
+)
 
 from service.api.app import create_app
 from service.settings import Settings
@@ -68,7 +78,11 @@ def call(client: TestClient, method: str, path: str, key: str | None, bearer=Fal
 def test_every_route_is_classified() -> None:
     for method, path in ROUTES:
         assert (route_kind(method, path) == "open") == (path in OPEN), (method, path)
-    assert {route_kind(m, p) for m, p in ROUTES} == {"open", "read", "write"}
+    assert {route_kind(m, p) for m, p in ROUTES} == {"open", "read", "write", "admin"}
+    admins = {(m, p) for m, p in ROUTES if route_kind(m, p) == "admin"}
+    assert admins == {("POST", "/v1/admin/reindex"), ("GET", "/v1/admin/reindex")}
+    assert route_kind("DELETE", "/v1/admin/reindex") == "admin"
+    assert route_kind("GET", "/v1/admin/other") == "admin"
     # the table comes from the routes' dependencies; what it must say, written out once here
     writes = {(m, p) for m, p in ROUTES if route_kind(m, p) == "write"}
     submap_writes = {
@@ -106,14 +120,23 @@ def test_route_auth(client: TestClient, method: str, path: str) -> None:
         assert r.status_code == 401, r.text
         assert r.headers["www-authenticate"].startswith("Bearer")
         r = call(client, method, path, READ_KEY, bearer=bearer)
-        if kind == "write":
+        if kind in ("write", "admin"):
             assert r.status_code == 403, r.text
             assert r.json()["status"] == 403
         else:
             assert r.status_code not in (401, 403), r.text
         r = call(client, method, path, WRITE_KEY, bearer=bearer)
-        assert r.status_code not in (401, 403), r.text
-        assert r.status_code < 500, r.text
+        if kind == "admin":
+            assert r.status_code == 403, r.text
+        else:
+            assert r.status_code not in (401, 403), r.text
+            assert r.status_code < 500, r.text
+        r = call(client, method, path, ADMIN_KEY, bearer=bearer)
+        if kind == "admin":
+            assert r.status_code not in (401, 403), r.text
+            assert r.status_code < 500, r.text
+        else:
+            assert r.status_code == 403, r.text
 
 
 @pytest.mark.parametrize("body", sorted(BAD_BODIES))

@@ -78,6 +78,7 @@ def info(request: Request) -> Info:
     """What this instance serves."""
     from service.api.app import effective_settings
     from service.api.deps import get_pipeline
+    from service.api.routes.admin import rollout_status
 
     pipeline = get_pipeline(request)
     settings = request.app.state.settings
@@ -88,4 +89,5 @@ def info(request: Request) -> Info:
         engine=pipeline.engine.engine_info(),
         index=pipeline.index.stats(),
         settings=effective_settings(settings, pipeline),
+        rollout=rollout_status(request.app),
     )

@@ -1,0 +1,192 @@
+"""Online model rollout (service/rollout.py, POST /v1/admin/reindex): a second real tiny model is
+rolled out while queries and writes go on. Queries answer throughout (never a 5xx) from the old
+model until the switch; after it /v1/info shows the new sha, every stored and indexed vector is
+the new model's embedding of its stored cloud, and writes and deletes made during the rebuild
+are there. A restart with the old model configured serves the rolled-out one."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from apihelpers import W, make_settings, pnv_bytes, prepared_cloud
+from fastapi.testclient import TestClient
+from pydantic import SecretStr
+
+from service.api.app import create_app
+from service.factory import get_engine_at
+from service.model.engine import Engine
+from service.rollout import Rollout
+
+ADMIN = {"X-API-Key": "test-admin-key"}
+
+
+@pytest.fixture(scope="module")
+def new_model(tmp_path_factory) -> Path:
+    from model_export.export import export_tiny_model
+
+    return export_tiny_model(tmp_path_factory.mktemp("tiny_model_b"), seed=1)
+
+
+def _settings(model: Path, data_dir: Path):
+    s = make_settings(model, data_dir)
+    s.auth.admin_keys = [SecretStr("test-admin-key")]
+    s.model.max_batch = 4
+    return s
+
+
+def _put(c: TestClient, sid: str, seed: int, method: str = "POST") -> None:
+    files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
+    data = {"format": "pnv-bin"}
+    if method == "POST":
+        r = c.post("/v1/submaps", data={**data, "id": sid}, files=files, headers=W)
+    else:
+        r = c.put(f"/v1/submaps/{sid}", data=data, files=files, headers=W)
+    assert r.status_code in (200, 201), r.text
+
+
+def _query(c: TestClient, seed: int):
+    files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
+    return c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
+
+
+class GatedEngine:
+    """The new engine, held before its first batch until the test opens the gate."""
+
+    def __init__(self, engine: Engine) -> None:
+        self._engine = engine
+        self.gate = threading.Event()
+        self.waiting = threading.Event()
+
+    def __getattr__(self, name):
+        return getattr(self._engine, name)
+
+    def embed(self, clouds, **kw):
+        self.waiting.set()
+        assert self.gate.wait(60), "the test never opened the gate"
+        return self._engine.embed(clouds, **kw)
+
+
+def _wait_done(c: TestClient, timeout_s: float = 120.0) -> dict:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        st = c.get("/v1/admin/reindex", headers=ADMIN).json()
+        if st["state"] in ("done", "failed"):
+            return st
+        time.sleep(0.05)
+    raise AssertionError(f"rollout still {st} after {timeout_s} s")
+
+
+def test_online_rollout_serves_throughout_and_keeps_writes(tiny_model, new_model, tmp_path):
+    settings = _settings(tiny_model, tmp_path / "data")
+    with TestClient(create_app(settings)) as c:
+        pipeline = c.app.state.pipeline
+        old_sha = pipeline.engine.sha
+        for i in range(24):
+            _put(c, f"s{i:02d}", i)
+        gated = GatedEngine(get_engine_at(settings, new_model))
+        assert gated.sha != old_sha
+        c.app.state.rollout = Rollout(
+            pipeline, lambda _path: gated, batch_size=4, store_clouds=True
+        )
+        r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+        assert r.status_code == 202, r.text
+        assert r.json()["to_sha"] == gated.sha and r.json()["from_sha"] == old_sha
+        assert gated.waiting.wait(30)
+        # a second rollout while one runs: 409
+        again = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+        assert again.status_code == 409, again.text
+        # during the rebuild: the old model answers, writes and deletes go on
+        q = _query(c, 3)
+        assert q.status_code == 200 and q.json()["model"] == old_sha
+        assert q.json()["matches"][0]["submap"]["id"] == "s03"
+        _put(c, "during", 100)
+        _put(c, "s05", 105, method="PUT")  # an upsert: a new cloud
+        assert c.delete("/v1/submaps/s07", headers=W).status_code == 204
+        info = c.get("/v1/info").json()
+        assert info["rollout"]["state"] == "embedding" and info["index"]["model_sha"] == old_sha
+        # queries keep answering through the rest of the rebuild and the switch
+        codes: list[int] = []
+        models: list[str] = []
+        stop = threading.Event()
+
+        def ask() -> None:
+            while not stop.is_set():
+                r = _query(c, 11)
+                codes.append(r.status_code)
+                if r.status_code == 200:
+                    models.append(r.json()["model"])
+
+        asker = threading.Thread(target=ask)
+        asker.start()
+        gated.gate.set()
+        st = _wait_done(c)
+        time.sleep(0.3)
+        stop.set()
+        asker.join(30)
+        assert st["state"] == "done", st
+        assert st["total"] == 24 and st["done"] == 24 and st["replayed"] >= 3
+        assert codes and all(code == 200 for code in codes), sorted(set(codes))
+        assert models[-1] == gated.sha  # the old model answered until the switch, then the new
+        assert set(models) <= {old_sha, gated.sha}
+        # after the switch: the new sha everywhere
+        info = c.get("/v1/info").json()
+        assert info["model"]["sha256"] == gated.sha
+        assert info["index"]["model_sha"] == gated.sha
+        assert info["index"]["model_shas"] == {gated.sha: 24}
+        assert info["index"]["size"] == 24
+        ids = {s["id"] for s in c.get("/v1/submaps", params={"limit": 100}).json()["items"]}
+        assert "during" in ids and "s07" not in ids
+        # every vector is the new model's embedding of the stored cloud
+        index = pipeline.index
+        _gen, int_ids, desc = index.catalog.snapshot()
+        clouds = index.catalog.clouds_for(int_ids.tolist())
+        want = gated._engine.embed(np.stack([clouds[i] for i in int_ids])).descriptors
+        np.testing.assert_allclose(desc, want, atol=1e-5)
+        for i, (rec, dist) in zip(int_ids, (m[0] for m in index.search(want, 1)), strict=True):
+            assert rec.int_id == i and dist < 1e-3
+        assert index.get("s05").int_id > index.get("s23").int_id  # re-stored during the rebuild
+        np.testing.assert_allclose(
+            index.catalog.get_cloud("s05"), prepared_cloud(105), atol=1e-6
+        )  # the upsert's cloud, embedded by the new model above
+        # a write after the switch is embedded by the new model
+        _put(c, "after", 200)
+        assert index.get("after").model_sha == gated.sha
+        same = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+        assert same.status_code == 409 and "serving already" in same.json()["detail"]
+    # a restart with the old model still configured serves the rolled-out one
+    with TestClient(create_app(settings)) as c:
+        assert c.get("/readyz").status_code == 200
+        assert c.get("/v1/info").json()["model"]["sha256"] == gated.sha
+        assert _query(c, 3).json()["model"] == gated.sha
+
+
+def test_rollout_refusals_are_4xx_and_change_nothing(tiny_model, new_model, tmp_path):
+    settings = _settings(tiny_model, tmp_path / "data")
+    with TestClient(create_app(settings)) as c:
+        _put(c, "a", 1)
+        sha = c.app.state.pipeline.engine.sha
+
+        def post(body, headers=ADMIN):
+            return c.post("/v1/admin/reindex", json=body, headers=headers)
+
+        assert post({"model_path": str(new_model)}, headers=W).status_code == 403
+        assert post({"model_path": str(new_model)}, headers={}).status_code == 401
+        r = post({"model_path": str(tmp_path / "nope.onnx")})
+        assert r.status_code == 422 and "no model file" in r.json()["detail"]
+        bad = tmp_path / "bad" / "model.onnx"
+        bad.parent.mkdir()
+        bad.write_bytes(b"not onnx")
+        assert post({"model_path": str(bad)}).status_code == 422
+        r = post({"model_path": str(new_model), "sha256": "0" * 64})
+        assert r.status_code == 422 and "sha256" in r.json()["detail"]
+        assert post({"model_path": str(tiny_model)}).status_code == 409  # serving already
+        assert post({"model_path": str(new_model), "extra": 1}).status_code == 422
+        assert post({}).status_code == 422
+        st = c.get("/v1/admin/reindex", headers=ADMIN).json()
+        assert st["state"] == "idle"
+        info = c.get("/v1/info").json()
+        assert info["model"]["sha256"] == sha and info["index"]["model_shas"] == {sha: 1}
