@@ -45,7 +45,7 @@ def test_health_ready_info(client: TestClient) -> None:
     assert client.get("/readyz").status_code == 200
     info = client.get("/v1/info").json()
     assert info["model"]["sha256"] and info["index"]["size"] == 0
-    assert info["settings"]["auth"] == {"write_keys": 1, "read_keys": 0}
+    assert info["settings"]["auth"] == {"write_keys": 1, "read_keys": 0, "admin_keys": 0}
     assert WRITE_KEY not in json.dumps(info)
 
 

@@ -109,6 +109,10 @@ def test_config_lists_the_examples_and_serves_only_those(tiny_model, tmp_path) -
         assert names == [e.name for e in query_examples()]
         assert "synthetic/run_04_1600345768178411.bin" in names
         assert "oxford/2015-11-13-10-28-08/111.bin" in names
+        # the page scopes queries to a map: the unscoped routes' map and each example's
+        assert config["default_map"] == c.app.state.settings.api.default_map
+        maps = {e["name"].split("/")[0]: e["map"] for e in config["examples"]}
+        assert maps == {"synthetic": "town", "oxford": "oxford"}
         first = config["examples"][0]
         got = c.get(first["url"])
         assert got.status_code == 200

@@ -29,17 +29,13 @@ def _open(watched, base: str, path: str = "/"):
 
 
 def test_map_view_draws_every_submap_and_shows_a_cloud(demo_server, watched, screenshot) -> None:
-    total = httpx.get(f"{demo_server.base}/v1/submaps?limit=1").json()["total"]
-    page = _open(watched, demo_server.base)
+    base = demo_server.base
+    town = httpx.get(f"{base}/v1/maps/town/submaps?limit=1").json()["total"]
+    page = _open(watched, base, "/?map=town")
     expect(page.locator("#map-count")).to_contain_text(" submaps")
-    assert page.inner_text("#map-count").startswith(f"{total} submaps")
-    legend = page.inner_text("#map-legend")
-    assert "synthetic" in legend
-    if OXFORD_QUERY.is_file():
-        assert "oxford" in legend
-    page.select_option("#colour-by", "run")
-    assert "town-run_00" in page.inner_text("#map-legend")
-    page.select_option("#colour-by", "map")
+    assert page.input_value("#map-pick") == "town"
+    assert page.inner_text("#map-count").startswith(f"{town} submaps")
+    assert "town-run_00" in page.inner_text("#map-legend")  # coloured by run
     # hover = the id, click = its cloud
     sid = "run_00_1600000167149192"
     at = page.evaluate("(id) => window.pcanPage.mapPoint(id)", sid)
@@ -52,13 +48,68 @@ def test_map_view_draws_every_submap_and_shows_a_cloud(demo_server, watched, scr
     assert page.inner_text("#submap-title") == sid
     assert "4096 points" in page.inner_text("#submap-view .view-label")
     assert lit_pixels(page, "#submap-view") > 500
-    if OXFORD_QUERY.is_file():  # an Oxford submap shows its metric cloud
-        oid = "oxford_2015-03-10-14-18-10_104"
-        at = page.evaluate("(id) => window.pcanPage.mapPoint(id)", oid)
-        page.mouse.click(at["x"], at["y"])
-        expect(page.locator("#submap-view .view-label")).to_contain_text("metres")
-        assert page.inner_text("#submap-title") == oid
     screenshot(page, "map")
+    watched.assert_clean()
+
+
+def test_map_picker_scopes_the_map_the_cloud_and_queries(demo_server, watched, screenshot) -> None:
+    if not OXFORD_QUERY.is_file():
+        pytest.skip("the Oxford RobotCar submaps are not in ../shared/data")
+    base = demo_server.base
+    maps = {m["name"]: m["count"] for m in httpx.get(f"{base}/v1/maps").json()["items"]}
+    page = _open(watched, base)
+    expect(page.locator("#map-count")).to_contain_text(" submaps")
+    # every map, with its count; the demo's unscoped routes serve oxford, so it comes first
+    options = page.locator("#map-pick option").all_inner_texts()
+    assert options == [f"{n} ({c})" for n, c in sorted(maps.items())]
+    assert page.input_value("#map-pick") == "oxford"
+    assert page.inner_text("#map-count").startswith(f"{maps['oxford']} submaps")
+    assert "2015-03-10-14-18-10" in page.inner_text("#map-legend")
+    assert page.evaluate("(id) => window.pcanPage.mapPoint(id)", "run_00_1600000167149192") is None
+    oid = "oxford_2015-03-10-14-18-10_104"
+    at = page.evaluate("(id) => window.pcanPage.mapPoint(id)", oid)
+    page.mouse.click(at["x"], at["y"])
+    expect(page.locator("#submap-view .view-label")).to_contain_text("metres")
+    assert page.inner_text("#submap-title") == oid
+    # another map: the list and the 3-D view follow
+    page.select_option("#map-pick", "town")
+    expect(page.locator("#map-count")).to_contain_text(f"{maps['town']} submaps")
+    assert page.evaluate("(id) => window.pcanPage.mapPoint(id)", oid) is None
+    assert page.inner_text("#submap-title") == "Submap"
+    assert "map=town" in page.url
+    # a query with a prior wide enough for both maps (all 35 + all 132 submaps lie within
+    # 1500 m of it) answers from the picked one only
+    page.click(".tab[data-view='query']")
+    page.select_option("#example", "")  # upload instead: no example switches the map
+    page.set_input_files("#file", str(OXFORD_QUERY))
+    page.select_option("#format", "xyz32-bin")
+    page.select_option("#map-pick", "oxford")
+    expect(page.locator("#map-count")).to_contain_text(f"{maps['oxford']} submaps")
+    page.check("#use-prior")
+    page.fill("#northing", "5735198.8")  # where 111.bin was recorded
+    page.fill("#easting", "620455.1")
+    page.fill("#radius", "1500")
+    page.fill("#top-k", "10")
+    page.select_option("#verify", "off")
+    page.click("#run-query")
+    page.wait_for_selector("#matches tbody tr .sid")
+    ids = page.locator("#matches tbody tr .sid").all_inner_texts()
+    assert len(ids) == 10 and all(i.startswith("oxford_") for i in ids), ids
+    assert all(
+        w.startswith("oxford ·") for w in page.locator("#matches tbody small").all_inner_texts()
+    )
+    assert any("/v1/maps/oxford/query" in u for u in watched.requests)
+    # the same upload on the town map: the town's submaps
+    page.select_option("#map-pick", "town")
+    assert page.is_hidden("#answer")  # the oxford answer is gone with its map
+    page.click("#run-query")
+    page.wait_for_selector("#matches tbody tr .sid")
+    ids = page.locator("#matches tbody tr .sid").all_inner_texts()
+    assert ids and not any(i.startswith("oxford_") for i in ids), ids
+    # picking an example of the other map switches to it
+    page.select_option("#example", "oxford/2015-11-13-10-28-08/111.bin")
+    expect(page.locator("#map-pick")).to_have_value("oxford")
+    screenshot(page, "map_picker")
     watched.assert_clean()
 
 
@@ -91,6 +142,7 @@ def test_upload_a_file_and_see_a_refusal_explained(demo_server, watched) -> None
     page = _open(watched, demo_server.base, "/#query")
     page.wait_for_selector("#example optgroup", state="attached")
     page.select_option("#example", "")  # upload instead
+    page.select_option("#map-pick", "town")  # a synthetic submap: query the town
     page.set_input_files("#file", str(REPO / "service" / "model" / "demo" / "examples" / name))
     page.select_option("#format", "")  # "from the name": a .bin is refused, with the advice
     page.click("#run-query")

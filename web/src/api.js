@@ -50,12 +50,17 @@ export async function postForm(path, form) {
   return (await request(path, { method: "POST", body: form })).json();
 }
 
-/** Every submap, page by page (at most `limit` of them). */
-export async function allSubmaps(limit = 20000, onPage = () => {}) {
+/** The path of a map's routes: /v1/maps/{name}. */
+export function mapPath(name) {
+  return `/v1/maps/${encodeURIComponent(name)}`;
+}
+
+/** Every submap of map `name`, page by page (at most `limit` of them). */
+export async function allSubmaps(name, limit = 20000, onPage = () => {}) {
   const items = [];
   let total = 0;
   for (let offset = 0; offset < limit; offset += 1000) {
-    const page = await getJson(`/v1/submaps?offset=${offset}&limit=1000`);
+    const page = await getJson(`${mapPath(name)}/submaps?offset=${offset}&limit=1000`);
     items.push(...page.items);
     total = page.total;
     onPage(items.length, total);

@@ -1,13 +1,14 @@
 // pcan-service's page: a map of every submap and a query view, over the public HTTP API.
 
-import { allSubmaps, ApiError, getBytes, getJson, hasKey, postForm, setKey } from "./api.js";
+import { allSubmaps, ApiError, getBytes, getJson, hasKey, mapPath, postForm, setKey } from "./api.js";
 import { CloudView } from "./cloudview.js";
 import { categoryColour, rampColours, rampCss } from "./colours.js";
 import { MapView } from "./mapview.js";
 import { decodeXyz, flatten, localFormat, take, transform } from "./parse.js";
 
 const $ = (sel) => document.querySelector(sel);
-const state = { config: null, submaps: [], byId: new Map(), last: null };
+// map: the picked map's name; maps: what /v1/maps listed
+const state = { config: null, map: null, maps: [], submaps: [], byId: new Map(), last: null };
 const QUERY_COLOUR = "#ff922b";
 const SUBMAP_COLOUR = "#74c0fc";
 
@@ -96,10 +97,12 @@ function colourMap() {
 }
 
 async function loadMap() {
+  if (!state.map) return;
   try {
-    const { items, total } = await allSubmaps(20000, (n, t) => {
+    const { items, total } = await allSubmaps(state.map, 20000, (n, t) => {
       $("#map-count").textContent = `loading ${n} of ${t}…`;
     });
+    if (state.loading !== state.map) return; // another map was picked meanwhile
     state.submaps = items;
     state.byId = new Map(items.map((s) => [s.id, s]));
     colourMap();
@@ -194,6 +197,10 @@ function selectedExample() {
 function exampleChanged() {
   const ex = selectedExample();
   $("#file").disabled = Boolean(ex);
+  // an example belongs to one demo map: query that map
+  if (ex && ex.map && ex.map !== state.map && state.maps.some((m) => m.name === ex.map)) {
+    pickMap(ex.map);
+  }
   if (ex) {
     $("#format").value = ex.format;
     if (ex.northing !== null) {
@@ -244,7 +251,7 @@ async function runQuery(event) {
   $("#query-status").textContent = "querying…";
   try {
     const t0 = performance.now();
-    const answer = await postForm("/v1/query", form);
+    const answer = await postForm(`${mapPath(state.map)}/query`, form);
     const ms = performance.now() - t0;
     $("#query-status").textContent = `answered in ${Math.round(ms)} ms`;
     const local = localFormat(format, filename);
@@ -291,7 +298,7 @@ function showAnswer(answer) {
     const verified =
       m.verified === true ? el("span", { class: "yes" }, "yes") : m.verified === false ? el("span", { class: "no" }, "no") : "–";
     const t = m.pose ? m.pose.translation.map((x) => x.toFixed(1)).join(", ") : "–";
-    const where = el("small", { class: "muted" }, `${(s.tags && s.tags.map) || "no map tag"} · ${s.run || "no run"}`);
+    const where = el("small", { class: "muted" }, `${s.map} · ${s.run || "no run"}`);
     const tr = el(
       "tr",
       { "data-index": String(i) },
@@ -384,6 +391,54 @@ async function showOverlay(i) {
   }
 }
 
+// --- the map picker: scopes the map view, the 3-D view and queries ------------------------------
+function pickMap(name) {
+  if (name === state.map) return;
+  state.map = name;
+  state.loading = name;
+  $("#map-pick").value = name;
+  // the last answer was another map's
+  state.last = null;
+  $("#answer").hidden = true;
+  map.setHighlights(new Map(), null);
+  queryMap.setHighlights(new Map(), null);
+  overlayView.clear();
+  submapView.clear();
+  submapView.message("click a point on the map");
+  $("#submap-title").textContent = "Submap";
+  $("#submap-meta").replaceChildren(el("dt", {}, "—"), el("dd", {}, "click a point on the map"));
+  const url = new URL(location.href);
+  url.searchParams.set("map", name);
+  history.replaceState(null, "", url);
+  loadMap();
+}
+
+async function loadMaps() {
+  try {
+    state.maps = (await getJson("/v1/maps")).items;
+  } catch (err) {
+    failed(err, "could not list the maps");
+    return;
+  }
+  const sel = $("#map-pick");
+  sel.replaceChildren(...state.maps.map((m) => el("option", { value: m.name }, `${m.name} (${m.count})`)));
+  const names = state.maps.map((m) => m.name);
+  const asked = new URL(location.href).searchParams.get("map");
+  const start =
+    [asked, state.config.default_map].find((n) => n && names.includes(n)) ||
+    (state.maps.find((m) => m.count > 0) || state.maps[0] || {}).name;
+  // the preselected example: one of the start map's, if it has any
+  const ex = selectedExample();
+  if (ex && ex.map && ex.map !== start) {
+    const own = state.config.examples.find((e) => e.map === start);
+    $("#example").value = own ? own.name : "";
+    exampleChanged();
+  }
+  if (start) pickMap(start);
+  const total = state.maps.reduce((a, m) => a + m.count, 0);
+  $("#map-pick").title = `${state.maps.length} maps, ${total} submaps in all`;
+}
+
 // --- start ---------------------------------------------------------------------------------------
 async function loadInfo() {
   try {
@@ -397,7 +452,7 @@ async function loadInfo() {
 
 function startReads() {
   loadInfo();
-  loadMap();
+  loadMaps();
 }
 
 async function start() {
@@ -405,6 +460,7 @@ async function start() {
     tab.addEventListener("click", () => showView(tab.dataset.view));
   }
   $("#colour-by").addEventListener("change", colourMap);
+  $("#map-pick").addEventListener("change", () => pickMap($("#map-pick").value));
   $("#map-fit").addEventListener("click", () => map.fit());
   $("#example").addEventListener("change", exampleChanged);
   $("#use-prior").addEventListener("change", priorToggled);

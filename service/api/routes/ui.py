@@ -50,6 +50,7 @@ def config(request: Request) -> JSONResponse:
         {
             "name": e.name,
             "group": e.group,
+            "map": e.map,
             "format": e.format,
             "northing": e.northing,
             "easting": e.easting,
@@ -60,6 +61,7 @@ def config(request: Request) -> JSONResponse:
     return JSONResponse(
         {
             "read_key_required": bool(settings.auth.read_keys),
+            "default_map": settings.api.default_map,
             "formats": list(FORMATS),
             "max_top_k": settings.api.max_top_k,
             "examples": examples,
