@@ -149,6 +149,13 @@ class Rollout:
                 "there is nothing to re-embed; re-ingest with the new model instead",
                 field="model_path",
             )
+        if getattr(index.catalog, "shared", False):
+            raise AlreadyExists(
+                "an online rollout switches one process; on a catalog shared by replicas "
+                "(PostgreSQL) the others would read the new model's descriptors with the old "
+                "model: stop the replicas and run `pcan reindex` instead",
+                field="model_path",
+            )
         if not path.is_file():
             raise InvalidInput(f"no model file at {path}", field="model_path")
         try:

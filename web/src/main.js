@@ -136,7 +136,7 @@ async function showSubmap(s) {
   }
   submapView.message("loading…");
   try {
-    const cloud = await getJson(`/v1/submaps/${encodeURIComponent(s.id)}/cloud?frame=auto`);
+    const cloud = await getJson(`${mapPath(state.map)}/submaps/${encodeURIComponent(s.id)}/cloud?frame=auto`);
     const pts = flatten(cloud.points);
     submapView.show(
       [{ positions: pts, colours: heightColours(pts), size: 2 }],
@@ -350,7 +350,7 @@ async function showOverlay(i) {
     const id = encodeURIComponent(m.submap.id);
     const att = answer.attention;
     if (m.pose && xyz && att && att.input_index) {
-      const cloud = await getJson(`/v1/submaps/${id}/cloud?frame=metric`);
+      const cloud = await getJson(`${mapPath(state.map)}/submaps/${id}/cloud?frame=metric`);
       const moved = transform(take(xyz, att.input_index), m.pose.matrix);
       overlayView.show(
         [
@@ -370,7 +370,7 @@ async function showOverlay(i) {
       note.textContent = "";
       return;
     }
-    const cloud = await getJson(`/v1/submaps/${id}/cloud?frame=auto`);
+    const cloud = await getJson(`${mapPath(state.map)}/submaps/${id}/cloud?frame=auto`);
     const layers = [{ positions: flatten(cloud.points), colour: SUBMAP_COLOUR, size: 2, name: "submap" }];
     if (cloud.frame === "normalised" && att && att.points) {
       layers.push({ positions: flatten(att.points), colour: QUERY_COLOUR, size: 2, name: "query (not aligned)" });
