@@ -391,6 +391,30 @@ class PgCatalog(CatalogBase):
             cur.execute("DELETE FROM maps WHERE name = %s", (name,))
         return n
 
+    def move_to_map(self, where: Filters, dest: str, *, drop_tag: str | None = None) -> int:
+        """Move every submap matching ``where`` into map ``dest`` (and drop tag ``drop_tag``) in
+        one transaction; how many. Each moved row is logged as remove + add (the store re-reads
+        it from the change log)."""
+        sql, params = where.sql("postgres")
+        with self._write() as cur:
+            self._require_map(cur, dest)
+            ids = [
+                int(r[0])
+                for r in cur.execute(
+                    "UPDATE submaps SET map = %s,"
+                    " tags = CASE WHEN %s::text IS NULL THEN tags ELSE tags - %s::text END"
+                    f"{sql} RETURNING int_id",
+                    [dest, drop_tag, drop_tag, *params],
+                ).fetchall()
+            ]
+            for op in ("remove", "add"):  # the last entry of each id is its add
+                if ids:
+                    cur.execute(
+                        "INSERT INTO changes (op, int_id) SELECT %s, unnest(%s::bigint[])",
+                        (op, sorted(ids)),
+                    )
+        return len(ids)
+
     def prune_changes(self, through: int) -> int:
         """Keep the log (see the module docstring): other replicas may still need it. 0."""
         return 0

@@ -308,6 +308,34 @@ def test_maps_keep_their_submaps_apart(pair: Pair) -> None:
     assert_agrees(idx, a)
 
 
+def test_move_to_map_is_one_logged_transaction(pair: Pair) -> None:
+    idx = pair.open()
+    cat = idx.catalog
+    cat.create_map("town")
+    items = make_items(12)
+    idx.add_many(items)
+    rain = Filters(map="default", tags={"weather": "rain"})
+    with pytest.raises(NotFound):
+        cat.move_to_map(rain, "nowhere")
+    assert cat.count_where(Filters(map="default")) == 12  # nothing moved
+    gen = cat.generation()
+    with idx.lock:
+        assert cat.move_to_map(rain, "town", drop_tag="weather") == 6
+        idx.sync()
+    changes = cat.changes_since(gen)
+    assert len(changes) == 12
+    last = {i: op for _seq, op, i in changes}
+    assert set(last.values()) == {"add"}  # each moved row: remove, then add
+    moved = [it for i, it in enumerate(items) if i % 2]
+    recs, total = idx.list(where=Filters(map="town"), limit=100)
+    assert total == 6 and {r.id for r in recs} == {it["id"] for it in moved}
+    assert all("weather" not in r.tags and r.tags["lane"] for r in recs)
+    assert cat.move_to_map(rain, "town") == 0  # again: nothing left to move
+    got = idx.search(moved[0]["descriptor"], 3, where=Filters(map="town"))[0]
+    assert got[0][0].id == moved[0]["id"] and got[0][1] < 1e-3
+    assert_agrees(pair.restart(idx), items)
+
+
 # --- clouds, change log, restart ----------------------------------------------------------------
 def test_clouds_and_metric_clouds_round_trip(pair: Pair) -> None:
     idx = pair.open()
