@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 
 from service.settings import Settings
 
-W, R = "w-key-reach", "r-key-reach"
+W, R, A = "w-key-reach", "r-key-reach", "a-key-reach"
 BOX = [-31.0, 32.0, -33.0, 34.0, -6.0, 21.0]
 
 
@@ -108,6 +108,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "api.default_map": ("reach", "reach"),
         "auth.write_keys": (json.dumps([W]), W),
         "auth.read_keys": (json.dumps([R]), R),
+        "auth.admin_keys": (json.dumps([A]), A),
         "auth.max_failures": ("5", 5),
         "auth.failure_window_s": ("33", 33.0),
         "verify.mode": ("off", "off"),
@@ -234,6 +235,9 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         # behaviours only these values explain
         assert c.get("/v1/info").status_code == 401
         got["auth.read_keys"] = R if c.get("/v1/info", headers={"X-API-Key": R}).is_success else 0
+        admin = c.get("/v1/admin/reindex", headers={"X-API-Key": A})
+        assert c.get("/v1/admin/reindex", headers={"X-API-Key": W}).status_code == 403
+        got["auth.admin_keys"] = A if admin.status_code == 200 else admin.text
         files = {"file": ("a.bin", pnv_bytes(1), "application/octet-stream")}
         assert c.post("/v1/submaps", files=files, headers={"X-API-Key": W}).status_code == 404
         made = c.post("/v1/maps", json={"name": "reach"}, headers={"X-API-Key": W})
