@@ -99,6 +99,7 @@ def test_map_picker_scopes_the_map_the_cloud_and_queries(demo_server, watched, s
         w.startswith("oxford ·") for w in page.locator("#matches tbody small").all_inner_texts()
     )
     assert any("/v1/maps/oxford/query" in u for u in watched.requests)
+    screenshot(page, "map_picker")
     # the same upload on the town map: the town's submaps
     page.select_option("#map-pick", "town")
     assert page.is_hidden("#answer")  # the oxford answer is gone with its map
@@ -109,7 +110,7 @@ def test_map_picker_scopes_the_map_the_cloud_and_queries(demo_server, watched, s
     # picking an example of the other map switches to it
     page.select_option("#example", "oxford/2015-11-13-10-28-08/111.bin")
     expect(page.locator("#map-pick")).to_have_value("oxford")
-    screenshot(page, "map_picker")
+    assert page.inner_text("#overlay-title") == "Overlay"  # nothing of the town's answer left
     watched.assert_clean()
 
 

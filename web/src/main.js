@@ -403,6 +403,8 @@ function pickMap(name) {
   map.setHighlights(new Map(), null);
   queryMap.setHighlights(new Map(), null);
   overlayView.clear();
+  $("#overlay-title").textContent = "Overlay";
+  $("#overlay-note").textContent = "";
   submapView.clear();
   submapView.message("click a point on the map");
   $("#submap-title").textContent = "Submap";
