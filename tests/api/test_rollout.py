@@ -190,3 +190,62 @@ def test_rollout_refusals_are_4xx_and_change_nothing(tiny_model, new_model, tmp_
         assert st["state"] == "idle"
         info = c.get("/v1/info").json()
         assert info["model"]["sha256"] == sha and info["index"]["model_shas"] == {sha: 1}
+
+
+class SwitchingEngine(GatedEngine):
+    """The old engine, which lets the switch happen right after its next embed (the race of a
+    query or write that was embedded just before the switch)."""
+
+    def __init__(self, engine: Engine, switch) -> None:
+        super().__init__(engine)
+        self.switch = switch
+
+    def embed(self, clouds, **kw):
+        out = self._engine.embed(clouds, **kw)
+        if self.switch is not None:
+            switch, self.switch = self.switch, None
+            switch()
+        return out
+
+
+def test_a_query_or_write_embedded_just_before_the_switch_is_embedded_again(
+    tiny_model, new_model, tmp_path
+):
+    settings = _settings(tiny_model, tmp_path / "data")
+    with TestClient(create_app(settings)) as c:
+        pipeline = c.app.state.pipeline
+        index = pipeline.index
+        for i in range(3):
+            _put(c, f"s{i}", i)
+        old = pipeline.engine
+        new = get_engine_at(settings, new_model)
+
+        def switch() -> None:  # what Rollout does at its end, on the stored clouds
+            with index.lock:
+                _g, ids, _d = index.catalog.snapshot()
+                clouds = index.catalog.clouds_for(ids.tolist())
+                desc = new.embed(np.stack([clouds[i] for i in ids])).descriptors
+                store = index.new_store()
+                store.add(ids, desc)
+                index.adopt_generation(new.sha, store, ids, desc)
+                pipeline.engine = new
+
+        # a query: embedded by the old model, searched after the switch -> embedded again
+        pipeline.engine = SwitchingEngine(old, switch)
+        res = pipeline.query(pnv_bytes(1), "pnv-bin", top_k=1)
+        assert pipeline.engine is new
+        rec, dist = res.matches[0]
+        assert rec.id == "s1" and dist < 1e-3  # the new model's descriptor on the new vectors
+        np.testing.assert_allclose(
+            res.embedded.descriptor, new.embed(prepared_cloud(1)[None]).descriptors[0], atol=1e-5
+        )
+        # a write: embedded by the old model, committed after the switch -> embedded again
+        newer = get_engine_at(settings, tiny_model)  # back to the first model: another switch
+        old, new = new, newer
+        pipeline.engine = SwitchingEngine(old, switch)
+        _put(c, "racing", 9)
+        assert pipeline.engine is new
+        rec = index.get("racing", with_descriptor=True)
+        assert rec.model_sha == new.sha and index.catalog.model_shas() == {new.sha: 4}
+        want = new.embed(prepared_cloud(9)[None]).descriptors[0]
+        np.testing.assert_allclose(rec.descriptor, want, atol=1e-5)
