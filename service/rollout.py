@@ -149,6 +149,12 @@ class Rollout:
                 "there is nothing to re-embed; re-ingest with the new model instead",
                 field="model_path",
             )
+        if getattr(index, "backend", "faiss") != "faiss":
+            raise AlreadyExists(
+                f"an online rollout builds the new generation in faiss; this index runs on "
+                f"{index.backend}: run `pcan reindex` with the service stopped instead",
+                field="model_path",
+            )
         if getattr(index.catalog, "shared", False):
             raise AlreadyExists(
                 "an online rollout switches one process; on a catalog shared by replicas "
