@@ -34,7 +34,7 @@ from bench.engines import cpu_flags
 from bench.grouping import cpu_model
 from bench.index_scale import NOISE, D, unit
 
-NPROBE = (8, 16, 32, 64)
+NPROBE = (8, 32, 128, 512)
 _BATCH = 5000
 
 
@@ -138,8 +138,16 @@ def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
     params.add_index("vector", index_type="IVF_FLAT", metric_type="IP", params={"nlist": nlist})
     t0 = time.perf_counter()
     client.create_index(name, params, timeout=3600)
+    # every row indexed before timing (a segment still being indexed is left out of searches)
+    while True:
+        info = client.describe_index(name, "vector", timeout=600)
+        indexed = int(info.get("indexed_rows", 0))
+        if indexed >= n or time.perf_counter() - t0 > 1200:
+            break
+        time.sleep(1)
     client.load_collection(name, timeout=3600)
     index_s = time.perf_counter() - t0
+    print(f"IVF_FLAT index: {indexed} of {n} rows indexed ({info.get('state')})", flush=True)
     store.kind = "IVF_FLAT"
     for nprobe in NPROBE:
         store.search_params = {"nprobe": nprobe}
