@@ -8,7 +8,16 @@ import { decodeXyz, flatten, localFormat, take, transform } from "./parse.js";
 
 const $ = (sel) => document.querySelector(sel);
 // map: the picked map's name; maps: what /v1/maps listed
-const state = { config: null, map: null, maps: [], submaps: [], byId: new Map(), last: null };
+const state = {
+  config: null,
+  map: null,
+  maps: [],
+  mapsReady: Promise.resolve(),
+  examplePicked: false, // the user chose an example (not the page's preselection)
+  submaps: [],
+  byId: new Map(),
+  last: null,
+};
 const QUERY_COLOUR = "#ff922b";
 const SUBMAP_COLOUR = "#74c0fc";
 
@@ -218,6 +227,11 @@ function priorToggled() {
 async function runQuery(event) {
   event.preventDefault();
   notice("");
+  await state.mapsReady; // the map a query goes to comes from /v1/maps
+  if (!state.map) {
+    notice("no map to query: /v1/maps listed none");
+    return;
+  }
   const ex = selectedExample();
   let bytes;
   let filename;
@@ -426,12 +440,14 @@ async function loadMaps() {
   sel.replaceChildren(...state.maps.map((m) => el("option", { value: m.name }, `${m.name} (${m.count})`)));
   const names = state.maps.map((m) => m.name);
   const asked = new URL(location.href).searchParams.get("map");
+  // an example the user picked while the maps loaded names its map
+  const ex = selectedExample();
+  const picked = state.examplePicked && ex && ex.map ? ex.map : null;
   const start =
-    [asked, state.config.default_map].find((n) => n && names.includes(n)) ||
+    [asked, picked, state.config.default_map].find((n) => n && names.includes(n)) ||
     (state.maps.find((m) => m.count > 0) || state.maps[0] || {}).name;
   // the preselected example: one of the start map's, if it has any
-  const ex = selectedExample();
-  if (ex && ex.map && ex.map !== start) {
+  if (!state.examplePicked && ex && ex.map && ex.map !== start) {
     const own = state.config.examples.find((e) => e.map === start);
     $("#example").value = own ? own.name : "";
     exampleChanged();
@@ -454,7 +470,7 @@ async function loadInfo() {
 
 function startReads() {
   loadInfo();
-  loadMaps();
+  state.mapsReady = loadMaps();
 }
 
 async function start() {
@@ -464,7 +480,10 @@ async function start() {
   $("#colour-by").addEventListener("change", colourMap);
   $("#map-pick").addEventListener("change", () => pickMap($("#map-pick").value));
   $("#map-fit").addEventListener("click", () => map.fit());
-  $("#example").addEventListener("change", exampleChanged);
+  $("#example").addEventListener("change", () => {
+    state.examplePicked = true;
+    exampleChanged();
+  });
   $("#use-prior").addEventListener("change", priorToggled);
   $("#query-form").addEventListener("submit", runQuery);
   $("#key-form").addEventListener("submit", (e) => {
