@@ -181,6 +181,7 @@ class HeadTrainer:
         self.bank = FeatureBank(self.trainer, bank or Path(cfg.out) / "bank")
         self.out = Path(cfg.out)
         self.step = 0
+        self.descriptors: NDArray[np.float32] | None = None
 
     def build_bank(self) -> None:
         """Features of every training, eval and real cloud the curve uses."""
@@ -274,8 +275,28 @@ class HeadTrainer:
         self.optimizer.step()
         return float(loss.detach())
 
-    def run(self, steps: int, curve_every: int) -> list[dict[str, Any]]:
-        """Train ``steps`` steps; a curve point before the first and every ``curve_every``."""
+    def mined_places(self, order: NDArray[np.int64], start: int) -> list[int]:
+        """In-batch places by descriptor: the epoch's next place, then the training places whose
+        current descriptors are nearest to it (place_spacing_m apart), each with its views."""
+        tr = self.trainer
+        assert tr.ts is not None and self.descriptors is not None
+        first = int(order[start % len(order)])
+        q = tr.queries
+        d = np.linalg.norm(self.descriptors[q] - self.descriptors[first], axis=1)
+        ranked = q[np.argsort(d, kind="stable")]
+        return tr.sample_places(np.concatenate([[first], ranked[ranked != first]]), 0)
+
+    def refresh(self) -> None:
+        """Descriptors of every training submap with the current head (for mining)."""
+        tr = self.trainer
+        assert tr.ts is not None
+        self.descriptors = self.embed([str(s.path) for s in tr.ts.submaps])
+
+    def run(self, steps: int, curve_every: int, mine_every: int = 0) -> list[dict[str, Any]]:
+        """Train ``steps`` steps; a curve point before the first and every ``curve_every``;
+        with ``mine_every`` > 0 the places are mined by descriptor, refreshed that often."""
+        if mine_every and self.cfg.place_near_m:
+            raise ValueError("mining by descriptor replaces place_near_m: set it to 0")
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "curve.jsonl").unlink(missing_ok=True)
         self.build_bank()
@@ -287,7 +308,14 @@ class HeadTrainer:
         while self.step < steps:
             epoch, k = divmod(self.step, per_epoch)
             order = tr.epoch_order(epoch)
-            window.append(self.train_step(tr.sample_places(order, k * self.cfg.places_per_step)))
+            start = k * self.cfg.places_per_step
+            if mine_every:
+                if self.step % mine_every == 0:
+                    self.refresh()
+                indices = self.mined_places(order, start)
+            else:
+                indices = tr.sample_places(order, start)
+            window.append(self.train_step(indices))
             self.step += 1
             if curve_every and self.step % curve_every == 0 or self.step == steps:
                 logger.info(
@@ -336,6 +364,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--curve-every", type=int, default=50)
     ap.add_argument("--trainable", choices=TRAINABLE, default="vlad")
+    ap.add_argument(
+        "--mine-every",
+        type=int,
+        default=0,
+        help="mine each step's places by descriptor, refreshing the descriptors every N steps",
+    )
     ap.add_argument("--bank", type=Path, help="feature-bank folder, shared by runs of one backbone")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
     args = ap.parse_args(argv)
@@ -345,10 +379,10 @@ def main(argv: list[str] | None = None) -> None:
     cfg = TrainConfig.load(args.config)
     if args.set:
         cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
-    if args.steps < 1 or args.curve_every < 0:
-        ap.error("--steps must be >= 1 and --curve-every >= 0")
+    if args.steps < 1 or args.curve_every < 0 or args.mine_every < 0:
+        ap.error("--steps must be >= 1, --curve-every and --mine-every >= 0")
     ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank)
-    points = ht.run(args.steps, args.curve_every)
+    points = ht.run(args.steps, args.curve_every, args.mine_every)
     path = ht.save()
     summary: dict[str, Any] = {"first": points[0], "last": points[-1], "checkpoint": str(path)}
     if ht.real is not None and args.trainable == "last":

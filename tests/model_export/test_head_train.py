@@ -118,3 +118,23 @@ def test_a_bank_is_reused_only_for_the_same_backbone_and_clouds(toy, tmp_path):
     other = HeadTrainer(config(toy, tmp_path / "c", seed=1), bank=bank)  # another backbone
     other.build_bank()
     assert (bank / "hidden.npy").stat().st_mtime_ns != stamp
+
+
+def test_mined_places_are_the_nearest_descriptors_far_enough_apart(toy, tmp_path):
+    ht = HeadTrainer(config(toy, tmp_path / "mine"))
+    ht.build_bank()
+    ht.refresh()
+    tr = ht.trainer
+    order = tr.epoch_order(0)
+    xy = tr._xy
+    idx = ht.mined_places(order, 0)
+    places = idx[::2]
+    assert places[0] == int(order[0]) and len(idx) == 6
+    desc = ht.descriptors
+    allowed = [
+        int(q) for q in tr.queries if q != places[0] and np.hypot(*(xy[q] - xy[places[0]])) > 25.0
+    ]
+    nearest = min(allowed, key=lambda q: np.linalg.norm(desc[q] - desc[places[0]]))
+    assert places[1] == nearest  # the hardest far-enough place comes first
+    with pytest.raises(ValueError, match="place_near_m"):
+        HeadTrainer(config(toy, tmp_path / "m2", place_near_m=60.0)).run(2, 0, mine_every=1)
