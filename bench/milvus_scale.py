@@ -142,7 +142,8 @@ def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
     while True:
         info = client.describe_index(name, "vector", timeout=600)
         indexed = int(info.get("indexed_rows", 0))
-        if indexed >= n or time.perf_counter() - t0 > 1200:
+        # Milvus Lite reports indexed_rows 0 but state "Finished"
+        if indexed >= n or info.get("state") == "Finished" or time.perf_counter() - t0 > 1200:
             break
         time.sleep(1)
     client.load_collection(name, timeout=3600)
