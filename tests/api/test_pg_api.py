@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from apihelpers import W, make_settings, pnv_bytes
@@ -40,4 +41,8 @@ def test_api_on_postgres_outage_and_recovery(tiny_model: Path, tmp_path: Path, p
         files = {"file": ("q.bin", pnv_bytes(2), "application/octet-stream")}
         top = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files).json()
         assert top["matches"][0]["submap"]["id"] == "b" and top["matches"][0]["distance"] < 1e-3
-        assert c.get("/readyz").json()["status"] == "ready"
+        # the change-log poll recovers by itself too (its next poll after the outage)
+        deadline = time.monotonic() + 15
+        while (ready := c.get("/readyz").json())["status"] != "ready":
+            assert time.monotonic() < deadline, ready
+            time.sleep(0.1)
