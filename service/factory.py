@@ -25,18 +25,21 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
-def set_blas_threads(threads: int) -> None:
+def set_blas_threads(threads: int) -> list[int]:
     """OpenBLAS threads of NumPy and SciPy (threadpoolctl), for the whole process, once at start.
 
     Process-wide and constant, so a result never depends on which other request was running;
     the ground fit's BLAS calls give the same bytes at any thread count (tests/pointcloud).
     Only the pthreads builds (NumPy's, SciPy's): faiss's OpenMP build follows its own
-    ``PCAN_INDEX__THREADS``."""
+    ``PCAN_INDEX__THREADS``. Returns each library's thread count after (OpenBLAS may cap a
+    raise above the count it started with)."""
     from threadpoolctl import ThreadpoolController
 
     blas = ThreadpoolController().select(threading_layer="pthreads")
     blas.limit(limits=threads)
-    log.info("BLAS threads: %d (%d libraries)", threads, len(blas.lib_controllers))
+    got = [lib.num_threads for lib in blas.lib_controllers]
+    log.info("BLAS threads: %d requested, %s in %d libraries", threads, got, len(got))
+    return got
 
 
 def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:

@@ -94,7 +94,10 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
                 log.exception("could not load model/index")
                 app.state.not_ready_reason = not_ready_reason(exc)
         # after the pipeline's imports, so every BLAS loaded by then (NumPy's, SciPy's) is set
-        set_blas_threads(settings.api.blas_threads)
+        app.state.blas_threads = (
+            settings.api.blas_threads,
+            set_blas_threads(settings.api.blas_threads),
+        )  # (requested, what each OpenBLAS runs)
         if app.state.pipeline is not None:
             log.info("ready: settings %s", effective_settings(settings, app.state.pipeline))
         try:

@@ -181,8 +181,13 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["model.precision"] = engine.requested_precision
         got["model.compile_cache"] = engine.cache_dir is not None
         got["model.cache_dir"] = engine.cache_dir
+        # asked of OpenBLAS, and what it runs now (it may cap a raise above its start count;
+        # tests/api/test_blas_threads.py checks the effect with counts it can take)
+        requested, running = app.state.blas_threads
+        got["api.blas_threads"] = requested
         blas = ThreadpoolController().select(threading_layer="pthreads").lib_controllers
-        (got["api.blas_threads"],) = {lib.num_threads for lib in blas}
+        assert running and [lib.num_threads for lib in blas] == running
+        assert all(1 <= n <= requested for n in running)
         for lib in blas:  # the rest of the test session as it was
             lib.set_num_threads(blas_before.get(lib.filepath, lib.num_threads))
         # auto measured the candidates: ONNX Runtime fp32 at least, only fp32 ones
