@@ -183,22 +183,22 @@ def test_input_to_kept_is_computed_on_first_use_and_kept():
 # --- BLAS threads ---------------------------------------------------------------------------------
 def test_one_blas_thread_gives_the_same_bytes_as_the_default():
     """The service runs OpenBLAS on one thread (PCAN_API__BLAS_THREADS): same bytes as the
-    NumPy path at the default thread count, on every shared KITTI scan and an Oxford submap."""
+    NumPy path on two threads, on every shared KITTI scan and two Oxford submaps."""
     from threadpoolctl import ThreadpoolController
 
-    controller = ThreadpoolController()
-    blas = controller.select(user_api="blas")
-    if not blas.lib_controllers or max(c.num_threads for c in blas.lib_controllers) < 2:
-        pytest.skip("BLAS runs on one thread here already: nothing to compare")
     if not KITTI_SCANS:
         pytest.skip(f"no KITTI scans under {KITTI_ODOMETRY}")
+    blas = ThreadpoolController().select(user_api="blas")
     raws = [np.fromfile(p, dtype=np.float32).reshape(-1, 4) for p in KITTI_SCANS]
     raws += [np.fromfile(p, dtype=np.float32).reshape(-1, 3) for p in OXFORD_SCANS[:2]]
     for ground in ("ransac", "ransac_tiles"):
         p_new, p_old = params_pair(ground=ground)
-        default = [old.preprocess(raw, p_old, seed=1) for raw in raws]
-        with controller.limit(limits=1, user_api="blas"):
+        with blas.limit(limits=2):  # earlier tests may have left the service's 1
+            if min(c.num_threads for c in blas.lib_controllers) < 2:
+                pytest.skip("OpenBLAS does not run 2 threads here: nothing to compare")
+            two = [old.preprocess(raw, p_old, seed=1) for raw in raws]
+        with blas.limit(limits=1):
             assert max(c.num_threads for c in blas.lib_controllers) == 1
             one = [new.preprocess(raw, p_new, seed=1) for raw in raws]
-        for a, b in zip(one, default, strict=True):
+        for a, b in zip(one, two, strict=True):
             assert_same(a, b)
