@@ -50,12 +50,15 @@ def install_offline_docs(app: FastAPI) -> None:
     app.mount(DOCS_STATIC_URL, StaticFiles(directory=docs_assets()), name="docs-static")
     openapi_url = app.openapi_url or "/openapi.json"
     redirect_url = app.swagger_ui_oauth2_redirect_url or "/docs/oauth2-redirect"
+    # the handlers must not close over the app: with them holding it, no app (nor its model,
+    # ~110 MB) was ever freed after shutdown, one per create_app in the test suite
+    title = app.title
 
     @app.get("/docs", include_in_schema=False)
     def swagger_ui() -> HTMLResponse:
         return get_swagger_ui_html(
             openapi_url=openapi_url,
-            title=f"{app.title} - Swagger UI",
+            title=f"{title} - Swagger UI",
             oauth2_redirect_url=redirect_url,
             swagger_js_url=f"{DOCS_STATIC_URL}/swagger-ui-bundle.js",
             swagger_css_url=f"{DOCS_STATIC_URL}/swagger-ui.css",
@@ -71,7 +74,7 @@ def install_offline_docs(app: FastAPI) -> None:
     def redoc() -> HTMLResponse:
         return get_redoc_html(
             openapi_url=openapi_url,
-            title=f"{app.title} - ReDoc",
+            title=f"{title} - ReDoc",
             redoc_js_url=REDOC_JS_URL,
             redoc_favicon_url=f"{DOCS_STATIC_URL}/favicon.png",
             with_google_fonts=False,
