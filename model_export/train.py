@@ -153,7 +153,7 @@ class TrainConfig:
             raise ValueError("loss contrastive needs sampling inbatch")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be > 0, got {self.temperature}")
-        if not self.place_spacing_m > 2 * self.pos_m:
+        if self.sampling == "inbatch" and not self.place_spacing_m > 2 * self.pos_m:
             raise ValueError(
                 f"place_spacing_m must be > 2 * pos_m = {2 * self.pos_m} (views of two places "
                 f"must not be positives of each other), got {self.place_spacing_m}"

@@ -374,6 +374,7 @@ def test_inbatch_places_near_each_other_and_apart(toy, tmp_path):
     assert np.mean(spread["far"]) > np.mean(spread["near"])
     with pytest.raises(ValueError, match="place_spacing_m"):
         small_config(toy, tmp_path, place_spacing_m=15.0, **kw)
+    small_config(toy, tmp_path, place_spacing_m=15.0)  # tuple sampling does not use it
     with pytest.raises(ValueError, match="place_near_m"):
         small_config(toy, tmp_path, place_spacing_m=25.0, place_near_m=20.0, **kw)
 
