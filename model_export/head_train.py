@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from torch import Tensor
 from tqdm import tqdm
 
-from model_export.train import TrainConfig, Trainer, stack_inputs
+from model_export.train import TrainConfig, Trainer, inbatch_loss, stack_inputs
 
 logger = logging.getLogger(__name__)
 
@@ -256,20 +256,10 @@ class HeadTrainer:
 
     def train_step(self, indices: list[int]) -> float:
         """One Adam step of the head on a place-major in-batch set -> loss."""
-        from model_export.loss import inbatch_contrastive_loss, inbatch_lazy_quadruplet_loss
-
-        tr, cfg = self.trainer, self.cfg
+        tr = self.trainer
         assert tr.ts is not None
         h, a = self.bank.take([str(tr.ts.submaps[i].path) for i in indices])
-        desc = head_descriptors(self.model, h, a)
-        if cfg.loss == "contrastive":
-            loss = inbatch_contrastive_loss(
-                desc, cfg.places_per_step, cfg.views_per_place, cfg.temperature
-            )
-        else:
-            loss = inbatch_lazy_quadruplet_loss(
-                desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
-            )
+        loss = inbatch_loss(head_descriptors(self.model, h, a), self.cfg)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

@@ -357,6 +357,17 @@ def rotate_points(points: Tensor, angles: NDArray[np.floating]) -> Tensor:
     return torch.bmm(points, r.transpose(1, 2))
 
 
+def inbatch_loss(desc: Tensor, cfg: TrainConfig) -> Tensor:
+    """The configured in-batch loss of place-major descriptors (P * V, D)."""
+    if cfg.loss == "contrastive":
+        return inbatch_contrastive_loss(
+            desc, cfg.places_per_step, cfg.views_per_place, cfg.temperature
+        )
+    return inbatch_lazy_quadruplet_loss(
+        desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
+    )
+
+
 def embed_inputs(
     model: PlaceRecognitionNet,
     clouds: Sequence[CloudInputs],
@@ -748,14 +759,7 @@ class Trainer:
             inputs[0] = rotate_points(inputs[0], angles)
         self._train_mode()
         desc, _ = self.model(*inputs)
-        if cfg.loss == "contrastive":
-            loss = inbatch_contrastive_loss(
-                desc, cfg.places_per_step, cfg.views_per_place, cfg.temperature
-            )
-        else:
-            loss = inbatch_lazy_quadruplet_loss(
-                desc, cfg.places_per_step, cfg.views_per_place, cfg.margin1, cfg.margin2
-            )
+        loss = inbatch_loss(desc, cfg)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
