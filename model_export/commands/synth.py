@@ -31,6 +31,14 @@ def register(app: typer.Typer) -> None:
             help="spinning (16-beam, 360 deg every 3 m) | pushbroom (a vertical 2D fan every "
             "0.25 m, like Oxford RobotCar's SICK LMS-151).",
         ),
+        greenery: float = typer.Option(
+            1.0,
+            "--greenery",
+            min=0.1,
+            max=10.0,
+            help="Vegetation density: street-tree lines, spacing and yard trees scale with it "
+            "(1 = the original town; 3 = Oxford-like streets).",
+        ),
     ) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
@@ -59,6 +67,7 @@ def register(app: typer.Typer) -> None:
                 command=command,
                 progress=progress,
                 sensor=sensor,
+                greenery=greenery,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -13,7 +13,7 @@ import logging
 import multiprocessing
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -105,22 +105,22 @@ _TOWNS: dict[tuple[int, str], Town] = {}
 _RUN: dict[str, object] = {}
 
 
-def get_town(seed: int, size: str) -> Town:
-    """The town of (seed, size), built once per process."""
-    key = (seed, size)
+def get_town(seed: int, size: str, greenery: float = 1.0) -> Town:
+    """The town of (seed, size, greenery), built once per process."""
+    key = (seed, size, greenery)
     if key not in _TOWNS:
         _TOWNS.clear()
-        _TOWNS[key] = build_town(seed, SIZES[size].town)
+        _TOWNS[key] = build_town(seed, replace(SIZES[size].town, greenery=greenery))
     return _TOWNS[key]
 
 
 def _run_context(
-    seed: int, size: str, run: int, sensor: str = "spinning"
+    seed: int, size: str, run: int, sensor: str = "spinning", greenery: float = 1.0
 ) -> tuple[Traversal, Scene, Lidar, dict]:
     """(traversal, scene, lidar, scan cache) of one run, built once per process and run."""
-    key = (seed, size, run, sensor)
+    key = (seed, size, run, sensor, greenery)
     if _RUN.get("key") != key:
-        town = get_town(seed, size)
+        town = get_town(seed, size, greenery)
         trav = make_traversal(town, seed, run)
         scene = build_scene(town, seed, run, trav.xy, trav.yaw)
         _RUN.clear()
@@ -130,17 +130,17 @@ def _run_context(
 
 
 def _scan(
-    seed: int, size: str, run: int, k: int, sensor: str = "spinning"
+    seed: int, size: str, run: int, k: int, sensor: str = "spinning", greenery: float = 1.0
 ) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
     """Scan number ``k`` of a run -> (world points (M, 3) float32, classes (M,))."""
-    trav, _, lidar, cache = _run_context(seed, size, run, sensor)
+    trav, _, lidar, cache = _run_context(seed, size, run, sensor, greenery)
     if k not in cache:
         params, step = sensor_setup(size, sensor)
         # the spinning streams keep their old seeds, so existing towns keep their bytes
         stream = [seed, 2, run, k] if sensor == "spinning" else [seed, 8, run, k]
         rng = np.random.default_rng(stream)
         xy, yaw = trav.at(np.array([k * step]))
-        town = get_town(seed, size)
+        town = get_town(seed, size, greenery)
         z = float(town.ground.height(xy[0, 0], xy[0, 1])) + params.mount_height_m
         cache[k] = lidar.scan(np.array([xy[0, 0], xy[0, 1], z]), float(yaw[0]), rng)
     return cache[k]
@@ -160,6 +160,7 @@ class Task:
     out: str  # <root>/<dataset>
     items: tuple[tuple[int, int, float], ...]  # (folder index, submap index, centre arc length)
     sensor: str = "spinning"
+    greenery: float = 1.0
 
 
 def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
@@ -193,7 +194,7 @@ def _submap(
     from service.errors import TooFewPoints
 
     spec = SIZES[task.size]
-    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor)
+    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor, task.greenery)
     _, step = sensor_setup(task.size, task.sensor)
     # 1. accumulate the scans of the trajectory window in the world frame
     k0 = int(np.ceil((s_c - spec.window_m / 2) / step - 1e-9))
@@ -201,13 +202,14 @@ def _submap(
     for k in [k for k in cache if k < k0 - 1]:  # forget scans behind the window
         del cache[k]
     scans = [
-        _scan(task.seed, task.size, task.run, k, task.sensor) for k in range(max(k0, 0), k1 + 1)
+        _scan(task.seed, task.size, task.run, k, task.sensor, task.greenery)
+        for k in range(max(k0, 0), k1 + 1)
     ]
     xyz = np.concatenate([s[0] for s in scans])
     lab = np.concatenate([s[1] for s in scans])
     # 2. centre on the submap's true position (ground height at the centre as z = 0)
     c, _ = trav.at(np.array([s_c]))
-    town = get_town(task.seed, task.size)
+    town = get_town(task.seed, task.size, task.greenery)
     z0 = float(town.ground.height(c[0, 0], c[0, 1]))
     local = (xyz - np.array([c[0, 0], c[0, 1], z0], np.float32)).astype(np.float32)
     # 3. the project's preprocessing; labels follow the kept points
@@ -223,7 +225,7 @@ def _submap(
 def _work(task: Task) -> list[tuple[int, int, int, float, float, float, float]]:
     """Write a task's submaps -> rows (folder, index, timestamp, north, east, true n, true e)."""
     spec = SIZES[task.size]
-    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor)
+    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor, task.greenery)
     out = Path(task.out) / task.run_name
     rows = []
     for folder, idx, s_c in task.items:
@@ -302,6 +304,7 @@ def generate(
     command: str = "",
     progress: Callable[[int, int], object] | None = None,
     sensor: str = "spinning",
+    greenery: float = 1.0,
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps."""
     if size not in SIZES:
@@ -315,7 +318,9 @@ def generate(
     names = run_names(runs)
 
     # 1. the town, every run's path, and the test regions (on the route, same for all runs)
-    town = get_town(seed, size)
+    if not 0.1 <= greenery <= 10.0:
+        raise ValueError(f"greenery must be within 0.1..10, got {greenery}")
+    town = get_town(seed, size, greenery)
     travs = [make_traversal(town, seed, r) for r in range(runs)]
     regions = choose_test_regions(
         town.route, spec.test_half_width_m, spec.test_fraction, np.random.default_rng([seed, 6])
@@ -333,7 +338,7 @@ def generate(
         for c in range(int(trav.length // spec.chunk_m) + 1):
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
-                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor))
+                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor, greenery))
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
             d.mkdir(parents=True, exist_ok=True)
@@ -393,6 +398,8 @@ def generate(
             "true_positions": TRUE_CSV,
         },
     )
+    if greenery != 1.0:  # recorded only when set, so default towns keep their dataset.json
+        info.generator["greenery"] = greenery
     info.save(out / DATASET_JSON)
     if plot:
         _overview(out, town, travs, names, regions, spec.test_half_width_m, rows, seed, size)

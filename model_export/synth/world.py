@@ -37,6 +37,10 @@ class TownParams:
     diagonal: bool = True
     n_prototypes: int = 8  # shared building designs (repeated designs = similar-looking blocks)
     ground_step_m: float = 4.0
+    # Vegetation density: street-tree lines, their spacing and yard trees scale with it. 1.0 is
+    # the original town (same bytes); ~3 gives Oxford-like streets, where DH3D's submaps hold about
+    # half as many wall points as the town's (model_export/LEARNING.md section 6).
+    greenery: float = 1.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -448,7 +452,7 @@ def build_town(seed: int, params: TownParams) -> Town:
     cross_tree = cKDTree(crossings)
     for road in roads:
         pts, s, yaw = _frontages(road)
-        lined = rng.random(2) < 0.6
+        lined = rng.random(2) < min(1.0, 0.6 * p.greenery)
         for si, side in enumerate((1.0, -1.0)):
             # lamp posts on one side
             if si == 0:
@@ -470,7 +474,7 @@ def build_town(seed: int, params: TownParams) -> Town:
                     parking.append([xy[0], xy[1], yw, slot_p])
             # street trees
             if lined[si]:
-                for pos in np.arange(rng.uniform(0, 8), s[-1], rng.uniform(8, 14)):
+                for pos in np.arange(rng.uniform(0, 8), s[-1], rng.uniform(8, 14) / p.greenery):
                     pt, _, n = _frame(pts, s, yaw, pos, side)
                     xy = pt + n * (hw + p.sidewalk_m * 0.65 + rng.normal(0, 0.2))
                     if _clear(road_tree, xy, hw + 1.0) and occ.unbuilt(xy[None]):
@@ -488,7 +492,7 @@ def build_town(seed: int, params: TownParams) -> Town:
 
     # 4. yard and park trees, and bushes, on free cells
     n_free = int((occ.grid == 0).sum())
-    for _ in range(int(n_free / 250)):
+    for _ in range(int(n_free / 250 * p.greenery)):
         xy = rng.uniform([0, 0], [W, H])
         if occ.free(xy[None]):
             trees.append(_tree(rng, xy))

@@ -155,3 +155,38 @@ def test_pushbroom_town_is_deterministic_and_differs_from_the_spinning_one(
     assert all(x.read_bytes() == y.read_bytes() for x, y in zip(fa, fb, strict=True))
     with pytest.raises(ValueError, match="sensor"):
         generate(tmp_path / "c", size="small", sensor="flash")
+
+
+def test_greenery_adds_vegetation_and_the_default_keeps_the_town(
+    gens: dict[str, Path], tmp_path: Path
+) -> None:
+    from dataclasses import replace
+
+    from model_export.synth.generate import SIZES
+    from model_export.synth.world import build_town
+
+    base = SIZES["small"].town
+    plain, leafy = build_town(3, base), build_town(3, replace(base, greenery=3.0))
+    assert len(leafy.trees) > 2 * len(plain.trees)
+    np.testing.assert_array_equal(build_town(3, replace(base, greenery=1.0)).trees, plain.trees)
+    # greenery=1 writes the very bytes of a town generated before the option existed
+    again = generate(
+        tmp_path / "one", runs=2, seed=3, size="small", workers=1, plot=False, greenery=1.0
+    )
+    assert "greenery" not in again.generator
+    mine = {k: v for k, v in _files(tmp_path / "one" / "town").items() if k.endswith(".bin")}
+    assert mine and mine == {k: v for k, v in _files(gens["a"]).items() if k.endswith(".bin")}
+    # and a green town is deterministic, with more vegetation points than buildings' share
+    info = generate(
+        tmp_path / "g", runs=2, seed=3, size="small", workers=2, plot=False, greenery=3.0
+    )
+    assert info.generator["greenery"] == 3.0
+
+    def share(root: Path, cls: str) -> float:
+        lab = np.concatenate([np.load(p) for p in sorted(root.rglob(f"*{LABELS_SUFFIX}"))])
+        return float(np.mean(lab == CLASS_NAMES.index(cls)))
+
+    assert share(tmp_path / "g", "vegetation") > 2 * share(gens["a"], "vegetation")
+    assert share(tmp_path / "g", "building") < share(gens["a"], "building")
+    with pytest.raises(ValueError, match="greenery"):
+        generate(tmp_path / "bad", size="small", greenery=0.0)
