@@ -44,15 +44,20 @@ def read_cloud(path: Path | str) -> NDArray[np.float32]:
     return read_submap(path)
 
 
-def fit_points(xyz: NDArray[np.float32], num_points: int) -> NDArray[np.float32]:
-    """(M, 3) -> (num_points, 3): as is, or a fixed random subset (same subset for every M)."""
-    m = len(xyz)
+def fit_indices(m: int, num_points: int) -> NDArray[np.int64]:
+    """Which of M points fit_points keeps (sorted (num_points,)), so labels can follow them."""
     if m == num_points:
-        return np.ascontiguousarray(xyz, dtype=np.float32)
+        return np.arange(m, dtype=np.int64)
     if m < num_points:
         raise TooFewPoints(f"cloud has {m} points, the network needs {num_points}")
-    keep = np.sort(np.random.default_rng(SUBSAMPLE_SEED).choice(m, num_points, replace=False))
-    return np.ascontiguousarray(xyz[keep], dtype=np.float32)
+    return np.sort(np.random.default_rng(SUBSAMPLE_SEED).choice(m, num_points, replace=False))
+
+
+def fit_points(xyz: NDArray[np.float32], num_points: int) -> NDArray[np.float32]:
+    """(M, 3) -> (num_points, 3): as is, or a fixed random subset (same subset for every M)."""
+    if len(xyz) == num_points:
+        return np.ascontiguousarray(xyz, dtype=np.float32)
+    return np.ascontiguousarray(xyz[fit_indices(len(xyz), num_points)], dtype=np.float32)
 
 
 def compute_inputs(

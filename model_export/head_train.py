@@ -11,6 +11,10 @@ trains:
 - ``--trainable last``: also the backbone's last 128 -> 1024 layer. The attention stays the one
   of the initial features (PCAN's attention branch reads the features), so the curve is an
   approximation; the final line re-scores the real submaps through the full network.
+- ``--trainable attention`` (PCAN): NetVLAD and the whole attention branch. The backbone is
+  frozen, so its features come from the bank and the attention is recomputed from them and the
+  cloud's cached grouping every step: exact again, about twice the cost of ``vlad``. The curve
+  then also tracks mean attention on stable minus unstable classes (issue 12's attention claim).
 
 Loss and sampling are the trainer's in-batch ones (``loss=contrastive|quadruplet``, places near
 each other with ``place_near_m``); BN is frozen (eval mode) throughout. The result is an ordinary
@@ -40,7 +44,7 @@ from model_export.train import TrainConfig, Trainer, inbatch_loss, stack_inputs
 
 logger = logging.getLogger(__name__)
 
-TRAINABLE = ("vlad", "last")
+TRAINABLE = ("vlad", "last", "attention")
 
 
 class FeatureBank:
@@ -162,6 +166,8 @@ class HeadTrainer:
             raise ValueError("head training uses in-batch sampling (sampling=inbatch)")
         if cfg.variant == "pn_max":
             raise ValueError("pn_max has no NetVLAD head")
+        if trainable == "attention" and cfg.variant != "pcan":
+            raise ValueError("trainable=attention needs variant=pcan (the contextual attention)")
         self.cfg = cfg
         self.trainable = trainable
         self.trainer = Trainer(cfg)
@@ -173,6 +179,8 @@ class HeadTrainer:
         params = list(self.model.vlad.parameters())
         if trainable == "last":
             params += list(self.model.backbone.mlp2[-1].parameters())
+        elif trainable == "attention":
+            params += list(self.model.attention.parameters())
         for p in self.model.parameters():
             p.requires_grad_(False)
         for p in params:
@@ -182,6 +190,7 @@ class HeadTrainer:
         self.out = Path(cfg.out)
         self.step = 0
         self.descriptors: NDArray[np.float32] | None = None
+        self.getters: dict[str, Any] = {}  # bank key -> contract inputs of that cloud
 
     def build_bank(self) -> None:
         """Features of every training, eval and real cloud the curve uses."""
@@ -209,15 +218,61 @@ class HeadTrainer:
             for i, inputs in enumerate(real_inputs):
                 keyed.append((f"real:{i}", lambda x=inputs: x))
         self.bank.build(keyed, batch=self.cfg.eval_batch)
+        self.getters = dict(keyed)
+
+    def descriptors_of(self, keys: list[str]) -> tuple[Tensor, Tensor]:
+        """Banked clouds -> (descriptors (B, 256), attention (B, N)) of the current head; with
+        ``trainable=attention`` the attention is recomputed from the cached grouping."""
+        h, att = self.bank.take(keys)
+        if self.trainable != "attention":
+            return head_descriptors(self.model, h, att), att
+        tr, model = self.trainer, self.model
+        inputs = stack_inputs([self.getters[k]() for k in keys], tr.names, tr.device)
+        feats = F.normalize(model.backbone.mlp2[-1](h), dim=-1)
+        att = model.attention(inputs[0], feats, inputs[1], tuple(inputs[2:5]), *inputs[5:7])
+        return F.normalize(model.vlad(feats, att), dim=1), att
 
     @torch.inference_mode()
     def embed(self, keys: list[str], batch: int = 32) -> NDArray[np.float32]:
         """Head descriptors of banked clouds (len(keys), 256)."""
         out = [np.empty((0, self.model.config.output_dim), np.float32)]
         for i in range(0, len(keys), batch):
-            h, a = self.bank.take(keys[i : i + batch])
-            out.append(head_descriptors(self.model, h, a).float().cpu().numpy())
+            out.append(self.descriptors_of(keys[i : i + batch])[0].float().cpu().numpy())
         return np.concatenate(out)
+
+    @torch.inference_mode()
+    def attention_gap(self, count: int = 64) -> float | None:
+        """Mean attention on stable minus unstable classes over ``count`` labelled held-out
+        database submaps spread over the eval runs (None without labels or attention)."""
+        from model_export.attention_report import GROUPS
+        from model_export.benchmark import load_info, read_labels
+        from model_export.grouping_cache import fit_indices
+
+        tr = self.trainer
+        assert tr.eval_sets is not None
+        if self.model.attention is None:
+            return None
+        subs = [s for run in tr.eval_sets.runs for s in tr.eval_sets.database[run]]
+        subs = [s for s in subs if s.labels_path.is_file()]
+        if not subs:
+            return None
+        subs = [subs[int(i)] for i in np.unique(np.linspace(0, len(subs) - 1, count).astype(int))]
+        classes = load_info(self.cfg.data, self.cfg.dataset).classes
+        sums = dict.fromkeys(GROUPS, 0.0)
+        counts = dict.fromkeys(GROUPS, 0)
+        for i in range(0, len(subs), 16):
+            part = subs[i : i + 16]
+            att = self.descriptors_of([str(s.path) for s in part])[1].float().cpu().numpy()
+            for s, a in zip(part, att, strict=True):
+                labels = read_labels(s)
+                names = np.asarray(classes)[labels[fit_indices(len(labels), a.shape[0])]]
+                for group, members in GROUPS.items():
+                    m = np.isin(names, members)
+                    sums[group] += float(a[m].sum())
+                    counts[group] += int(m.sum())
+        if not counts["stable"] or not counts["unstable"]:
+            return None
+        return sums["stable"] / counts["stable"] - sums["unstable"] / counts["unstable"]
 
     def curve_point(self, loss: float | None) -> dict[str, Any]:
         """Train-place recall@1, held-out AR@1 and real recall of the current head."""
@@ -244,6 +299,9 @@ class HeadTrainer:
             progress=False,
         )
         point["eval_ar@1"] = result.ar1
+        gap = self.attention_gap()
+        if gap is not None:
+            point["attention_stable_minus_unstable"] = round(gap, 4)
         if self.real is not None:
             rd = self.embed([f"real:{i}" for i in range(len(self.real.clouds))])
             r = cross_run_recall(rd, self.real.runs, self.real.xy)
@@ -258,8 +316,8 @@ class HeadTrainer:
         """One Adam step of the head on a place-major in-batch set -> loss."""
         tr = self.trainer
         assert tr.ts is not None
-        h, a = self.bank.take([str(tr.ts.submaps[i].path) for i in indices])
-        loss = inbatch_loss(head_descriptors(self.model, h, a), self.cfg)
+        desc, _ = self.descriptors_of([str(tr.ts.submaps[i].path) for i in indices])
+        loss = inbatch_loss(desc, self.cfg)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

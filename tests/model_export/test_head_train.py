@@ -59,7 +59,7 @@ def test_the_head_on_banked_features_is_the_network(toy, tmp_path, variant):
     np.testing.assert_allclose(head, full, atol=1e-5)
 
 
-@pytest.mark.parametrize("trainable", ["vlad", "last"])
+@pytest.mark.parametrize("trainable", ["vlad", "last", "attention"])
 def test_head_training_learns_only_the_head_and_saves_a_checkpoint(toy, tmp_path, trainable):
     ht = HeadTrainer(config(toy, tmp_path / trainable), trainable=trainable)
     before = {k: v.clone() for k, v in ht.model.state_dict().items()}
@@ -71,9 +71,10 @@ def test_head_training_learns_only_the_head_and_saves_a_checkpoint(toy, tmp_path
     assert any(k.startswith("vlad.") for k in changed)
     last = "backbone.mlp2.2.linear.weight"
     assert (last in changed) == (trainable == "last")
-    assert not any(
-        k.startswith(("backbone.mlp1", "attention.", "backbone.input_tnet")) for k in changed
-    )
+    assert any(k.startswith("attention.") for k in changed) == (trainable == "attention")
+    assert not any(k.startswith(("backbone.mlp1", "backbone.input_tnet")) for k in changed)
+    if trainable == "attention":  # the held-out attention gap is tracked on labelled submaps
+        assert all(isinstance(p["attention_stable_minus_unstable"], float) for p in points)
     # the checkpoint is the network, not only the head
     model, _, extra = load_checkpoint(ht.save())
     assert extra["state"]["head_trainable"] == trainable
@@ -82,13 +83,15 @@ def test_head_training_learns_only_the_head_and_saves_a_checkpoint(toy, tmp_path
     a = embed_inputs(model, [tr.cloud(s) for s in subs], tr.names, tr.device, 3)
     b = embed_inputs(ht.model, [tr.cloud(s) for s in subs], tr.names, tr.device, 3)
     np.testing.assert_allclose(a, b, atol=1e-6)
-    if trainable == "vlad":  # exact: the curve's last point is the network's
+    if trainable != "last":  # exact: the curve's last point is the network's
         np.testing.assert_allclose(ht.embed([str(s.path) for s in subs]), b, atol=1e-5)
 
 
 def test_head_training_refuses_what_it_cannot_do(toy, tmp_path):
     with pytest.raises(ValueError, match="trainable"):
         HeadTrainer(config(toy, tmp_path / "x"), trainable="all")
+    with pytest.raises(ValueError, match="variant=pcan"):
+        HeadTrainer(config(toy, tmp_path / "z", variant="pointnetvlad"), trainable="attention")
     with pytest.raises(ValueError, match="inbatch"):
         HeadTrainer(config(toy, tmp_path / "y", sampling="tuple", loss="quadruplet"))
 
