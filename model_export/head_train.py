@@ -409,7 +409,12 @@ def main(argv: list[str] | None = None) -> None:
     """Command line: train the head, write OUT/curve.jsonl, OUT/head.pt, OUT/summary.json."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", required=True, type=Path, help="a TrainConfig JSON (recipe)")
-    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument(
+        "--steps",
+        type=int,
+        default=500,
+        help="Adam steps; 0 saves the initial network (k-means centres) for comparisons",
+    )
     ap.add_argument("--curve-every", type=int, default=50)
     ap.add_argument("--trainable", choices=TRAINABLE, default="vlad")
     ap.add_argument(
@@ -427,8 +432,8 @@ def main(argv: list[str] | None = None) -> None:
     cfg = TrainConfig.load(args.config)
     if args.set:
         cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
-    if args.steps < 1 or args.curve_every < 0 or args.mine_every < 0:
-        ap.error("--steps must be >= 1, --curve-every and --mine-every >= 0")
+    if args.steps < 0 or args.curve_every < 0 or args.mine_every < 0:
+        ap.error("--steps, --curve-every and --mine-every must be >= 0")
     ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank)
     points = ht.run(args.steps, args.curve_every, args.mine_every)
     path = ht.save()

@@ -106,6 +106,12 @@ def test_command_line_writes_curve_checkpoint_and_summary(toy, tmp_path, capsys)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["last"]["global_step"] == 4 and (out / "head.pt").is_file()
     assert json.loads(capsys.readouterr().out)["checkpoint"].endswith("head.pt")
+    # --steps 0: the initial network (k-means centres), the baseline of every comparison
+    main(["--config", str(recipe), "--steps", "0", "--set", f"out={tmp_path / 'init'}"])
+    summary = json.loads((tmp_path / "init" / "summary.json").read_text())
+    assert summary["first"] == summary["last"] and summary["last"]["global_step"] == 0
+    _, _, extra = load_checkpoint(tmp_path / "init" / "head.pt")
+    assert extra["state"]["global_step"] == 0
 
 
 def test_a_bank_is_reused_only_for_the_same_backbone_and_clouds(toy, tmp_path):
