@@ -39,6 +39,14 @@ def register(app: typer.Typer) -> None:
             help="Vegetation density: street-tree lines, spacing and yard trees scale with it "
             "(1 = the original town; 3 = Oxford-like streets).",
         ),
+        max_floors: int = typer.Option(
+            7,
+            "--max-floors",
+            min=2,
+            max=20,
+            help="Buildings have 2..N storeys of 3 m (7 = the original town; 4 = Oxford-like "
+            "heights).",
+        ),
     ) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
@@ -68,6 +76,7 @@ def register(app: typer.Typer) -> None:
                 progress=progress,
                 sensor=sensor,
                 greenery=greenery,
+                max_floors=max_floors,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -105,24 +105,27 @@ _TOWNS: dict[tuple[int, str], Town] = {}
 _RUN: dict[str, object] = {}
 
 
-def get_town(seed: int, size: str, greenery: float = 1.0) -> Town:
-    """The town of (seed, size, greenery), built once per process."""
-    key = (seed, size, greenery)
+Overrides = tuple[tuple[str, float], ...]  # TownParams fields changed from the size's preset
+
+
+def get_town(seed: int, size: str, town: Overrides = ()) -> Town:
+    """The town of (seed, size, overrides), built once per process."""
+    key = (seed, size, town)
     if key not in _TOWNS:
         _TOWNS.clear()
-        _TOWNS[key] = build_town(seed, replace(SIZES[size].town, greenery=greenery))
+        _TOWNS[key] = build_town(seed, replace(SIZES[size].town, **dict(town)))
     return _TOWNS[key]
 
 
 def _run_context(
-    seed: int, size: str, run: int, sensor: str = "spinning", greenery: float = 1.0
+    seed: int, size: str, run: int, sensor: str = "spinning", town: Overrides = ()
 ) -> tuple[Traversal, Scene, Lidar, dict]:
     """(traversal, scene, lidar, scan cache) of one run, built once per process and run."""
-    key = (seed, size, run, sensor, greenery)
+    key = (seed, size, run, sensor, town)
     if _RUN.get("key") != key:
-        town = get_town(seed, size, greenery)
-        trav = make_traversal(town, seed, run)
-        scene = build_scene(town, seed, run, trav.xy, trav.yaw)
+        built = get_town(seed, size, town)
+        trav = make_traversal(built, seed, run)
+        scene = build_scene(built, seed, run, trav.xy, trav.yaw)
         _RUN.clear()
         params, _ = sensor_setup(size, sensor)
         _RUN.update(key=key, ctx=(trav, scene, Lidar(scene, params), {}))
@@ -130,18 +133,20 @@ def _run_context(
 
 
 def _scan(
-    seed: int, size: str, run: int, k: int, sensor: str = "spinning", greenery: float = 1.0
+    seed: int, size: str, run: int, k: int, sensor: str = "spinning", town: Overrides = ()
 ) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
     """Scan number ``k`` of a run -> (world points (M, 3) float32, classes (M,))."""
-    trav, _, lidar, cache = _run_context(seed, size, run, sensor, greenery)
+    trav, _, lidar, cache = _run_context(seed, size, run, sensor, town)
     if k not in cache:
         params, step = sensor_setup(size, sensor)
         # the spinning streams keep their old seeds, so existing towns keep their bytes
         stream = [seed, 2, run, k] if sensor == "spinning" else [seed, 8, run, k]
         rng = np.random.default_rng(stream)
         xy, yaw = trav.at(np.array([k * step]))
-        town = get_town(seed, size, greenery)
-        z = float(town.ground.height(xy[0, 0], xy[0, 1])) + params.mount_height_m
+        z = (
+            float(get_town(seed, size, town).ground.height(xy[0, 0], xy[0, 1]))
+            + params.mount_height_m
+        )
         cache[k] = lidar.scan(np.array([xy[0, 0], xy[0, 1], z]), float(yaw[0]), rng)
     return cache[k]
 
@@ -160,7 +165,7 @@ class Task:
     out: str  # <root>/<dataset>
     items: tuple[tuple[int, int, float], ...]  # (folder index, submap index, centre arc length)
     sensor: str = "spinning"
-    greenery: float = 1.0
+    town: Overrides = ()
 
 
 def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
@@ -194,7 +199,7 @@ def _submap(
     from service.errors import TooFewPoints
 
     spec = SIZES[task.size]
-    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor, task.greenery)
+    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor, task.town)
     _, step = sensor_setup(task.size, task.sensor)
     # 1. accumulate the scans of the trajectory window in the world frame
     k0 = int(np.ceil((s_c - spec.window_m / 2) / step - 1e-9))
@@ -202,14 +207,14 @@ def _submap(
     for k in [k for k in cache if k < k0 - 1]:  # forget scans behind the window
         del cache[k]
     scans = [
-        _scan(task.seed, task.size, task.run, k, task.sensor, task.greenery)
+        _scan(task.seed, task.size, task.run, k, task.sensor, task.town)
         for k in range(max(k0, 0), k1 + 1)
     ]
     xyz = np.concatenate([s[0] for s in scans])
     lab = np.concatenate([s[1] for s in scans])
     # 2. centre on the submap's true position (ground height at the centre as z = 0)
     c, _ = trav.at(np.array([s_c]))
-    town = get_town(task.seed, task.size, task.greenery)
+    town = get_town(task.seed, task.size, task.town)
     z0 = float(town.ground.height(c[0, 0], c[0, 1]))
     local = (xyz - np.array([c[0, 0], c[0, 1], z0], np.float32)).astype(np.float32)
     # 3. the project's preprocessing; labels follow the kept points
@@ -225,7 +230,7 @@ def _submap(
 def _work(task: Task) -> list[tuple[int, int, int, float, float, float, float]]:
     """Write a task's submaps -> rows (folder, index, timestamp, north, east, true n, true e)."""
     spec = SIZES[task.size]
-    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor, task.greenery)
+    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor, task.town)
     out = Path(task.out) / task.run_name
     rows = []
     for folder, idx, s_c in task.items:
@@ -305,6 +310,7 @@ def generate(
     progress: Callable[[int, int], object] | None = None,
     sensor: str = "spinning",
     greenery: float = 1.0,
+    max_floors: int = 7,
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps."""
     if size not in SIZES:
@@ -320,7 +326,13 @@ def generate(
     # 1. the town, every run's path, and the test regions (on the route, same for all runs)
     if not 0.1 <= greenery <= 10.0:
         raise ValueError(f"greenery must be within 0.1..10, got {greenery}")
-    town = get_town(seed, size, greenery)
+    if not 2 <= max_floors <= 20:
+        raise ValueError(f"max_floors must be within 2..20, got {max_floors}")
+    # only what differs from the preset, so default towns keep their bytes and dataset.json
+    changes: Overrides = tuple(
+        (k, v) for k, v, d in (("greenery", greenery, 1.0), ("max_floors", max_floors, 7)) if v != d
+    )
+    town = get_town(seed, size, changes)
     travs = [make_traversal(town, seed, r) for r in range(runs)]
     regions = choose_test_regions(
         town.route, spec.test_half_width_m, spec.test_fraction, np.random.default_rng([seed, 6])
@@ -338,7 +350,7 @@ def generate(
         for c in range(int(trav.length // spec.chunk_m) + 1):
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
-                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor, greenery))
+                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor, changes))
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
             d.mkdir(parents=True, exist_ok=True)
@@ -398,8 +410,7 @@ def generate(
             "true_positions": TRUE_CSV,
         },
     )
-    if greenery != 1.0:  # recorded only when set, so default towns keep their dataset.json
-        info.generator["greenery"] = greenery
+    info.generator.update(dict(changes))
     info.save(out / DATASET_JSON)
     if plot:
         _overview(out, town, travs, names, regions, spec.test_half_width_m, rows, seed, size)

@@ -41,6 +41,9 @@ class TownParams:
     # the original town (same bytes); ~3 gives Oxford-like streets, where DH3D's submaps hold about
     # half as many wall points as the town's (model_export/LEARNING.md section 6).
     greenery: float = 1.0
+    # Storeys of a building are drawn from 2..max_floors (3 m each). 7 is the original town; DH3D's
+    # Oxford submaps reach about 10 m above the road (98th percentile), the town's walls 22 m.
+    max_floors: int = 7
 
 
 # ------------------------------------------------------------------------------------------------
@@ -286,14 +289,14 @@ def _rect_samples(cx: float, cy: float, sx: float, sy: float, yaw: float) -> NDA
     return np.stack([cx + c * uu.ravel() - s * vv.ravel(), cy + s * uu.ravel() + c * vv.ravel()], 1)
 
 
-def _prototype(rng: np.random.Generator) -> list[list[float]]:
+def _prototype(rng: np.random.Generator, max_floors: int = 7) -> list[list[float]]:
     """A building design: boxes in its local frame (x along the street, y back from the front).
 
     Rows are [lx, ly, lz0, sx, sy, sz, local yaw 0, cls]; the main block is the first row.
     """
     w = rng.uniform(9.0, 30.0)
     d = rng.uniform(10.0, 22.0)
-    floors = int(rng.integers(2, 8))
+    floors = int(rng.integers(2, max_floors + 1))
     h = floors * 3.0 + rng.uniform(0.0, 1.5)
     boxes = [_row(0, d / 2, 0, w, d, h, 0, BUILDING)]
     if rng.random() < 0.35:  # L-shape: a wing at one end reaching back
@@ -389,7 +392,7 @@ def build_town(seed: int, params: TownParams) -> Town:
     occ = _Occupancy(p, road_tree)
 
     # 2. buildings along every street frontage, from shared prototypes and some unique designs
-    protos = [_prototype(rng) for _ in range(p.n_prototypes)]
+    protos = [_prototype(rng, p.max_floors) for _ in range(p.n_prototypes)]
     buildings: list[Building] = []
     walls: list[list[float]] = []
     hedges: list[list[float]] = []
@@ -405,7 +408,7 @@ def build_town(seed: int, params: TownParams) -> Town:
                     if attempt < 2:
                         proto = protos[rng.integers(len(protos))]
                         if rng.random() < 0.3:
-                            proto = _prototype(rng)
+                            proto = _prototype(rng, p.max_floors)
                     else:
                         proto = min(protos, key=lambda b: b[0][3] * max(r[1] + r[4] / 2 for r in b))
                     main = proto[0]

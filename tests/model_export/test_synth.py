@@ -190,3 +190,24 @@ def test_greenery_adds_vegetation_and_the_default_keeps_the_town(
     assert share(tmp_path / "g", "building") < share(gens["a"], "building")
     with pytest.raises(ValueError, match="greenery"):
         generate(tmp_path / "bad", size="small", greenery=0.0)
+
+
+def test_max_floors_caps_building_heights(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from model_export.synth.generate import SIZES
+    from model_export.synth.world import build_town
+
+    base = SIZES["small"].town
+
+    def tallest(town) -> float:  # top of the highest box of any building
+        return max(float((b.boxes[:, 2] + b.boxes[:, 5]).max()) for b in town.buildings)
+
+    low, plain = build_town(3, replace(base, max_floors=3)), build_town(3, base)
+    assert tallest(low) - low.ground.height(0, 0) < tallest(plain) - plain.ground.height(0, 0)
+    main_blocks = [b.boxes[0, 5] for b in low.buildings]  # sunk 1 m, scaled by up to 1.12
+    assert max(main_blocks) <= (3 * 3.0 + 1.5) * 1.12 + 1.0
+    info = generate(tmp_path, runs=2, seed=3, size="small", workers=1, plot=False, max_floors=4)
+    assert info.generator["max_floors"] == 4 and "greenery" not in info.generator
+    with pytest.raises(ValueError, match="max_floors"):
+        generate(tmp_path / "bad", size="small", max_floors=1)
