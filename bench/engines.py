@@ -7,7 +7,9 @@ cloud (counted by torch's FlopCounterMode over the PyTorch network of the manife
 block, the same restructured network that was exported) divided by the fastest fp32 SGEMM
 2048^3 measured in the same rounds at the same thread count (ONNX Runtime's MatMul, i.e. MLAS,
 and torch's ``matmul``, i.e. MKL). Then ``Engine(engine="auto")`` as the service builds it, with
-its own measurement and parity gate.
+its own measurement and parity gate. ``--fold both`` (the default) times every engine with and
+without ``fold_bn`` (BatchNormalization folded into the MatMul weights at load) in the same
+rounds, and builds ``auto`` both ways.
 """
 
 from __future__ import annotations
@@ -128,6 +130,12 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--model", type=Path, default=DEMO_MODEL)
     ap.add_argument(
+        "--fold",
+        choices=("both", "on", "off"),
+        default="both",
+        help="fold_bn for the timed engines: both (each engine twice, in the same rounds)",
+    )
+    ap.add_argument(
         "--start",
         type=int,
         default=0,
@@ -143,12 +151,15 @@ def main() -> None:
     print(
         f"python {platform.python_version()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
     )
-    engines = {"onnxruntime fp32": Engine(args.model, threads=args.threads)}
-    for p in openvino_precisions():
-        engines[f"openvino {p}"] = Engine(
-            args.model, threads=args.threads, engine="openvino", precision=p
-        )
-    ref = engines["onnxruntime fp32"]
+    folds = {"both": (False, True), "on": (True,), "off": (False,)}[args.fold]
+    kinds = [("onnxruntime", "fp32")] + [("openvino", p) for p in openvino_precisions()]
+    engines: dict[str, Engine] = {}
+    for eng, prec in kinds:
+        for fold in folds:
+            engines[f"{eng} {prec}" + " fold" * fold] = Engine(
+                args.model, threads=args.threads, engine=eng, precision=prec, fold_bn=fold
+            )
+    ref = Engine(args.model, threads=args.threads)  # FLOPs and grouping: the file as stored
     gflop = model_gflop(ref)
     gemms = gemm_calls(args.threads)
     feeds = [group_batch(c[None], ref.grouping) for c in _gate_clouds(ref.num_points)]
@@ -182,26 +193,35 @@ def main() -> None:
         )
     print(f"fp32 floor = {gflop:.2f} GFLOP / {rate:.1f} GFLOP/s = {floor:.1f} ms wall")
     print(f"  (by process CPU time: {gflop:.2f} / {cpu_rate:.1f} = {cpu_floor:.1f} ms)\n")
-    base = ms["onnxruntime fp32"]
+    base = ms.get("onnxruntime fp32", ms[next(iter(engines))])
     print(
-        "| engine | model ms wall | vs ONNX Runtime | vs fp32 floor | GFLOP/s "
-        "| model ms CPU | vs floor (CPU) | parity cosine (min) |"
+        "| engine | rewrite | model ms wall | vs ONNX Runtime | fold speed-up | vs fp32 floor "
+        "| GFLOP/s | model ms CPU | vs floor (CPU) | parity cosine (min) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, e in engines.items():
         cos = e.candidates[0].cosine_min if e.candidates else 1.0
+        plain = name.removesuffix(" fold")
+        speed = f"{ms[plain] / ms[name]:.3f}x" if name != plain and plain in ms else "-"
         print(
-            f"| {name} | {ms[name]:.1f} | {base / ms[name]:.2f}x | {ms[name] / floor:.2f}x "
-            f"| {gflop / ms[name] * 1e3:.1f} | {cpu_ms[name]:.1f} "
+            f"| {plain} | {e.rewrite or '-'} | {ms[name]:.1f} | {base / ms[name]:.2f}x | {speed} "
+            f"| {ms[name] / floor:.2f}x | {gflop / ms[name] * 1e3:.1f} | {cpu_ms[name]:.1f} "
             f"| {cpu_ms[name] / cpu_floor:.2f}x | {cos:.6f} |"
         )
-    auto = Engine(args.model, threads=args.threads, engine="auto")
-    kept = f"{auto.engine_name} {auto.precision}"
-    print(f"\nengine=auto kept {kept}: {ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor")
-    print("its own measurement at start:")
-    for c in auto.candidates:
-        t = "-" if c.model_ms is None else f"{c.model_ms:.1f} ms"
-        print(f"  {c.engine} {c.precision}: {t}, cosine {c.cosine_min}, passed {c.passed} {c.note}")
+    for fold in folds:
+        auto = Engine(args.model, threads=args.threads, engine="auto", fold_bn=fold)
+        kept = f"{auto.engine_name} {auto.precision}" + " fold" * bool(auto.rewrite)
+        print(
+            f"\nengine=auto fold_bn={fold} kept {kept}: "
+            f"{ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor (timed above)"
+        )
+        print("its own measurement at start:")
+        for c in auto.candidates:
+            t = "-" if c.model_ms is None else f"{c.model_ms:.1f} ms"
+            print(
+                f"  {c.engine} {c.precision} {c.rewrite or '-'}: {t}, cosine {c.cosine_min}, "
+                f"passed {c.passed} {c.note}"
+            )
 
 
 if __name__ == "__main__":

@@ -58,6 +58,7 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
         engine=m.engine,
         precision=m.precision,
         cache_dir=cache_dir,
+        fold_bn=m.fold_bn,
     )
 
 

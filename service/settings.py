@@ -40,6 +40,12 @@ class ModelSettings(BaseModel):
     cache_dir: Path | None = Field(
         None, description="Folder of the compiled-model cache (null: <index.data_dir>/compiled)."
     )
+    fold_bn: bool = Field(
+        True,
+        description="Fold the model's BatchNormalizations into its MatMul weights in memory at "
+        "load (the file and its sha unchanged); every engine, ONNX Runtime included, is then "
+        "gated against ONNX Runtime on the file as stored.",
+    )
 
 
 class PreprocessSettings(BaseModel):

@@ -1,10 +1,11 @@
-"""The cache of compiled models: one folder per model sha + engine + precision + CPU.
+"""The cache of compiled models: one folder per model sha + engine + precision + CPU + rewrite.
 
 OpenVINO compiles the ONNX file for the CPU at every start (seconds); with its ``CACHE_DIR`` it
 writes the compiled blob once and imports it at the next start. The service gives it a folder
 of its own per key, so an entry is never offered to another model file, engine, precision,
-engine version or CPU (a copied data directory on another machine starts a new entry), and a
-folder can be deleted at any time. ``key.json`` in each folder says what the key is made of.
+engine version, CPU or in-memory graph rewrite (a copied data directory on another machine
+starts a new entry), and a folder can be deleted at any time. ``key.json`` in each folder says
+what the key is made of.
 """
 
 from __future__ import annotations
@@ -45,10 +46,14 @@ class CacheKey:
     engine_version: str
     precision: str  # "fp32", "bf16", "int8"
     cpu: str  # cpu_identity()
+    rewrite: str = ""  # graph_rewrite tag of the in-memory graph compiled ("": the file's bytes)
 
     def folder_name(self) -> str:
-        """``<engine>-<precision>-<sha 16>-<digest of version + CPU 12>``: readable and unique."""
-        rest = hashlib.sha256(f"{self.engine_version}\n{self.cpu}".encode()).hexdigest()
+        """``<engine>-<precision>-<sha 16>-<digest of version + CPU (+ rewrite) 12>``."""
+        parts = f"{self.engine_version}\n{self.cpu}"
+        if self.rewrite:  # unrewritten entries keep the folder names they had
+            parts += f"\n{self.rewrite}"
+        rest = hashlib.sha256(parts.encode()).hexdigest()
         return f"{self.engine}-{self.precision}-{self.model_sha256[:16]}-{rest[:12]}"
 
 

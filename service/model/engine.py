@@ -7,11 +7,17 @@ parity gate against ORT; ``engine="auto"`` times every candidate this CPU offers
 keeps the fastest one that passes the gate (ORT fp32 is always a candidate, so auto is never
 slower than ORT by its own measurement). The gate: descriptor cosine >= 0.999 to ORT on the
 shipped example clouds and the same nearest other cloud for each of them.
+
+``fold_bn=True`` builds every session from the model with its BatchNormalizations folded into
+the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are). The
+gate then runs for every engine, ONNX Runtime included, against ORT on the unrewritten file;
+a rewritten ORT session that fails it is replaced by the unrewritten one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import logging
 import os
 import threading
@@ -108,6 +114,7 @@ class Candidate:
     passed: bool = False
     note: str = ""
     cache: dict = field(default_factory=dict)  # compiled-model cache: folder, hit, compile_s
+    rewrite: str = ""  # graph_rewrite tag of the graph it ran ("": the file as stored)
 
 
 def parity(
@@ -151,6 +158,8 @@ class _OpenVinoRunner:
         *,
         sha256: str = "",
         cache_dir: Path | None = None,
+        model_bytes: bytes | None = None,
+        rewrite: str = "",
     ) -> None:
         import openvino as ov
 
@@ -162,12 +171,19 @@ class _OpenVinoRunner:
         }
         core = ov.Core()
         t0 = time.perf_counter()
+        # a rewritten graph exists only in memory; rewrite is then part of the cache key
+        model = str(model_path) if model_bytes is None else core.read_model(io.BytesIO(model_bytes))
         self.cache: dict = {}
         if cache_dir is not None:
             # the key names the bytes compiled: the manifest's sha only once it was checked
             sha256 = sha256 or compiled_cache.file_sha256(model_path)
             key = compiled_cache.CacheKey(
-                sha256, "openvino", ov.get_version(), precision, compiled_cache.cpu_identity()
+                sha256,
+                "openvino",
+                ov.get_version(),
+                precision,
+                compiled_cache.cpu_identity(),
+                rewrite if model_bytes is not None else "",
             )
             try:
                 folder = compiled_cache.entry_folder(cache_dir, key)
@@ -176,11 +192,11 @@ class _OpenVinoRunner:
                 log.warning("compiled-model cache %s not usable (%s); compiling", cache_dir, exc)
                 cache_dir = None
         if cache_dir is None:
-            self.compiled = core.compile_model(str(model_path), "CPU", config)
+            self.compiled = core.compile_model(model, "CPU", config)
         else:
             try:
                 self.compiled = core.compile_model(
-                    str(model_path), "CPU", {**config, "CACHE_DIR": str(folder)}
+                    model, "CPU", {**config, "CACHE_DIR": str(folder)}
                 )
             except RuntimeError as exc:  # an entry OpenVINO cannot import: compile afresh
                 log.warning("compiled-model cache %s unusable (%s); compiling again", folder, exc)
@@ -188,7 +204,7 @@ class _OpenVinoRunner:
                 compiled_cache.entry_folder(cache_dir, key)
                 before = {}
                 self.compiled = core.compile_model(
-                    str(model_path), "CPU", {**config, "CACHE_DIR": str(folder)}
+                    model, "CPU", {**config, "CACHE_DIR": str(folder)}
                 )
             after = compiled_cache.snapshot(folder)
             self.cache = {"folder": str(folder), "hit": bool(before) and after == before}
@@ -235,6 +251,7 @@ class Engine:
         engine: str = "onnxruntime",
         precision: str = "auto",
         cache_dir: str | Path | None = None,
+        fold_bn: bool = False,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -253,14 +270,13 @@ class Engine:
         self.threads = threads
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         self._sha_checked = check_sha
-
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        self.session = ort.InferenceSession(
-            str(self.model_path), sess_options=opts, providers=["CPUExecutionProvider"]
-        )
+        self.fold_bn = fold_bn
+        self.rewrite = ""  # the rewrite of the graph being served ("": the file as stored)
+        self.rewrite_report: dict = {}
+        self._model_bytes: bytes | None = None  # the rewritten graph, while sessions are built
+        if fold_bn:
+            self._fold()
+        self.session = self._ort_session(self._model_bytes)
         _check_session_against_manifest(self.session, self.manifest)
         if engine not in ENGINES or precision not in PRECISIONS:
             raise ValueError(f"engine must be one of {ENGINES}, precision one of {PRECISIONS}")
@@ -270,8 +286,9 @@ class Engine:
         self._runner: _OpenVinoRunner | None = None  # None: ONNX Runtime (self.session)
         self.engine_name, self.precision = "onnxruntime", "fp32"
         self.candidates: list[Candidate] = []
-        if engine != "onnxruntime" or precision not in ("auto", "fp32"):
+        if engine != "onnxruntime" or precision not in ("auto", "fp32") or self.rewrite:
             self._choose(engine, precision)
+        self._model_bytes = None
         if warmup:
             out = self.embed(
                 np.zeros((1, self.num_points, 3), np.float32) + _warmup_cloud(self.num_points)
@@ -288,14 +305,45 @@ class Engine:
                     f"its manifest says num_points={self.num_points}"
                 )
         log.info(
-            "model %s (%s) loaded: sha %s, %d threads, engine %s %s",
+            "model %s (%s) loaded: sha %s, %d threads, engine %s %s, rewrite %s",
             self.model_path.name,
             self.manifest.variant,
             self.sha[:12],
             threads,
             self.engine_name,
             self.precision,
+            self.rewrite or "none",
         )
+
+    def _ort_session(self, model_bytes: bytes | None = None):
+        """An ONNX Runtime session of the file, or of ``model_bytes`` (a rewritten graph)."""
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = self.threads
+        opts.inter_op_num_threads = 1
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        source = str(self.model_path) if model_bytes is None else model_bytes
+        return ort.InferenceSession(source, sess_options=opts, providers=["CPUExecutionProvider"])
+
+    def _fold(self) -> None:
+        """The model with its BatchNormalizations folded, kept in memory for the sessions."""
+        import onnx
+
+        from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
+
+        t0 = time.perf_counter()
+        folded, report = fold_batchnorm(onnx.load(str(self.model_path)))
+        self.rewrite_report = {
+            "bn_before": report.bn_before,
+            "bn_after": report.bn_after,
+            "folded": len(report.folded),
+            "skipped": report.skipped,
+        }
+        if report.folded:
+            self._model_bytes = folded.SerializeToString()
+            self.rewrite = FOLD_BN_TAG
+        self.rewrite_report["fold_s"] = round(time.perf_counter() - t0, 3)
 
     def _run(self, feeds: dict[str, NDArray]) -> list[NDArray]:
         if self._runner is None:
@@ -313,8 +361,11 @@ class Engine:
                 wanted.append(("openvino", p))
         clouds = _gate_clouds(self.num_points)
         feeds = [group_batch(c[None], self.grouping) for c in clouds]
-        reference = np.concatenate([self.session.run(["descriptor"], f)[0] for f in feeds])
+        # the reference is always ORT on the file as stored, whatever graph the others run
+        plain = self._ort_session() if self.rewrite else self.session
+        reference = np.concatenate([plain.run(["descriptor"], f)[0] for f in feeds])
         runners: dict[tuple[str, str], _OpenVinoRunner | None] = {}
+        sessions = {"": plain, self.rewrite: self.session}  # ORT by rewrite tag
         for eng, prec in wanted:
             if eng == "openvino" and prec not in ov_precisions:
                 why = "openvino is not installed" if not ov_precisions else f"no {prec} on this CPU"
@@ -330,13 +381,21 @@ class Engine:
                     prec,
                     sha256=self.sha if self._sha_checked else "",
                     cache_dir=self.cache_dir,
+                    model_bytes=self._model_bytes,
+                    rewrite=self.rewrite,
                 )
             run = self.session.run if runner is None else runner.run
             descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])
             cosine, same, ok = parity(reference, descs)
             cache = {} if runner is None else dict(runner.cache)
-            self.candidates.append(Candidate(eng, prec, None, cosine, same, ok, cache=cache))
+            self.candidates.append(
+                Candidate(eng, prec, None, cosine, same, ok, cache=cache, rewrite=self.rewrite)
+            )
             runners[(eng, prec)] = runner
+            if eng == "onnxruntime" and self.rewrite and not ok:
+                # ORT on the file as stored is the reference: it passes by definition
+                log.warning("the rewritten graph fails the gate on ONNX Runtime (%.6f)", cosine)
+                self.candidates.append(Candidate(eng, prec, None, 1.0, True, True))
         # time the passing candidates in turns (batch 1), so a change of machine load during
         # the measurement falls on all of them alike
         timed = [i for i, c in enumerate(self.candidates) if c.passed]
@@ -345,7 +404,7 @@ class Engine:
             for i in timed:
                 c = self.candidates[i]
                 runner = runners[(c.engine, c.precision)]
-                run = self.session.run if runner is None else runner.run
+                run = sessions[c.rewrite].run if runner is None else runner.run
                 t0 = time.perf_counter()
                 run(list(OUTPUT_NAMES), f)
                 times[i].append((time.perf_counter() - t0) * 1e3)
@@ -366,6 +425,11 @@ class Engine:
         best = min(passing, key=lambda c: c.model_ms)
         self.engine_name, self.precision = best.engine, best.precision
         self._runner = runners[(best.engine, best.precision)]
+        self.rewrite = best.rewrite
+        if self._runner is None:
+            self.session = sessions[best.rewrite]
+        elif any(c.rewrite and not c.passed for c in self.candidates if c.engine == "onnxruntime"):
+            self.session = plain  # engine.session is never a graph that failed the gate
         log.info(
             "engine %s %s chosen of %s",
             best.engine,
@@ -383,6 +447,7 @@ class Engine:
             "precision": self.precision,
             "requested": {"engine": self.requested_engine, "precision": self.requested_precision},
             "candidates": [dataclasses.asdict(c) for c in self.candidates],
+            "rewrite": {"fold_bn": self.fold_bn, "applied": self.rewrite, **self.rewrite_report},
         }
 
     def embed(

@@ -1,0 +1,308 @@
+"""Exact graph rewrites applied in memory at model load (the file and its sha stay as shipped).
+
+``fold_batchnorm``: an eval-mode BatchNormalization whose input is a MatMul / Gemm output with a
+constant weight (directly, or through Reshape / Transpose that keep the channel axis whole) is
+folded into that weight: ``W' = W * s`` per output channel, ``s = gamma / sqrt(var + eps)``; the
+BN is removed and its shift ``beta - mean * s`` is an ``Add`` on the MatMul's output (a Gemm
+takes it in its C). ONNX Runtime fuses MatMul + BN only where the MatMul is 2-D and nothing sits
+between them; OpenVINO 2026.5 ran most of them as Eltwise nodes of their own. Anything
+the rules cannot prove is left as it is, with the reason in the report.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+import onnx
+from numpy.typing import NDArray
+from onnx import helper, numpy_helper
+
+# bump when the rewrite's output changes: it is part of the compiled-model cache key
+FOLD_BN_VERSION = 1
+FOLD_BN_TAG = f"fold_bn/{FOLD_BN_VERSION}"
+_FLOAT = onnx.TensorProto.FLOAT
+
+
+@dataclass
+class FoldReport:
+    """What ``fold_batchnorm`` did: folded BN names, and why each other BN was left alone."""
+
+    folded: list[str] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)
+    bn_before: int = 0
+    bn_after: int = 0
+
+
+class _Refuse(Exception):
+    """This BN cannot be proven safe to fold (the message says why)."""
+
+
+class _Graph:
+    """Lookups over one graph: producers, consumers, constants and inferred shapes."""
+
+    def __init__(self, model: onnx.ModelProto) -> None:
+        self.graph = model.graph
+        # shapes once (a fold changes no shape); data_prop follows the exported Reshapes'
+        # Shape -> Gather -> Concat shape tensors to their static channel count
+        inferred = onnx.shape_inference.infer_shapes(model, data_prop=True)
+        self.shapes: dict[str, list[int | None]] = {}
+        self.dtypes: dict[str, int] = {}
+        for v in [*inferred.graph.input, *inferred.graph.value_info, *inferred.graph.output]:
+            t = v.type.tensor_type
+            self.dtypes[v.name] = t.elem_type
+            if t.HasField("shape"):
+                dims = [d.dim_value if d.HasField("dim_value") else None for d in t.shape.dim]
+                self.shapes[v.name] = dims
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Producer / consumer lookups again, after a fold rewired nodes."""
+        g = self.graph
+        self.producer = {o: n for n in g.node for o in n.output if o}
+        self.consumers: dict[str, list[onnx.NodeProto]] = defaultdict(list)
+        for n in g.node:
+            for i in n.input:
+                if i:
+                    self.consumers[i].append(n)
+        self.subgraph_uses = _subgraph_inputs(g)
+        self.outputs = {o.name for o in g.output}
+        self.inits = {i.name: i for i in g.initializer}
+        self.taken = set(self.producer) | set(self.inits) | {i.name for i in g.input}
+
+    def uses(self, name: str) -> int:
+        return len(self.consumers[name]) + (name in self.outputs) + (name in self.subgraph_uses)
+
+    def constant(self, name: str) -> tuple[NDArray, list[str]]:
+        """The value of a constant tensor (initializer or Constant, maybe through a Cast to
+        float) and the tensor names it is made of; refuses anything computed at run time."""
+        if name in self.inits:
+            return numpy_helper.to_array(self.inits[name]), [name]
+        node = self.producer.get(name)
+        if node is None:
+            raise _Refuse(f"{name} is a graph input, not a constant")
+        if node.op_type == "Constant":
+            attrs = {a.name: a for a in node.attribute}
+            if "value" not in attrs:
+                raise _Refuse(f"{name}: Constant without a tensor value")
+            return numpy_helper.to_array(attrs["value"].t), [name]
+        if node.op_type == "Cast" and _attr(node, "to") == _FLOAT:
+            value, names = self.constant(node.input[0])
+            if not np.issubdtype(value.dtype, np.floating):
+                raise _Refuse(f"{name}: Cast of a non-float constant")
+            return value.astype(np.float32), [name, *names]
+        if node.op_type in ("DequantizeLinear", "QuantizeLinear"):
+            raise _Refuse(f"{name} is a quantised weight ({node.op_type})")
+        raise _Refuse(f"{name} is computed at run time ({node.op_type})")
+
+
+def _attr(node: onnx.NodeProto, name: str, default: object = None) -> object:
+    for a in node.attribute:
+        if a.name == name:
+            return helper.get_attribute_value(a)
+    return default
+
+
+def _subgraph_inputs(graph: onnx.GraphProto) -> set[str]:
+    """Names read inside subgraphs (If / Loop / Scan bodies): never rewired or pruned."""
+    names: set[str] = set()
+    for node in graph.node:
+        for a in node.attribute:
+            for sub in [a.g] if a.type == onnx.AttributeProto.GRAPH else list(a.graphs):
+                for n in sub.node:
+                    names.update(i for i in n.input if i)
+                names |= _subgraph_inputs(sub)
+    return names
+
+
+def _only_shape_readers(g: _Graph, name: str, keep: onnx.NodeProto) -> None:
+    """``name`` changes value when its weight is scaled: only ``keep`` and Shape may read it."""
+    if name in g.outputs or name in g.subgraph_uses:
+        raise _Refuse(f"{name} is a graph output or read by a subgraph")
+    for c in g.consumers[name]:
+        if c is not keep and c.op_type != "Shape":
+            raise _Refuse(f"{name} is also read by {c.op_type} {c.name}")
+
+
+def _channel_source(g: _Graph, bn: onnx.NodeProto, channels: int) -> tuple[onnx.NodeProto, int]:
+    """Walk from the BN's input (channel axis 1) up through Reshape / Transpose to the MatMul or
+    Gemm that made it: (that node, the channel axis of its output, counted from the last)."""
+    name, axis, reader = bn.input[0], 1, bn
+    while True:
+        _only_shape_readers(g, name, reader)
+        node = g.producer.get(name)
+        if node is None:
+            raise _Refuse("the BN's input does not come from a MatMul / Gemm")
+        out_shape = g.shapes.get(name)
+        if out_shape is None or len(out_shape) <= axis:
+            raise _Refuse(f"{name}: rank unknown")
+        if node.op_type in ("MatMul", "Gemm"):
+            return node, axis - len(out_shape)
+        if node.op_type == "Transpose":
+            perm = _attr(node, "perm")
+            if perm is None:
+                raise _Refuse(f"{node.name}: Transpose without perm")
+            axis = int(perm[axis])
+        elif node.op_type == "Reshape":
+            in_shape = g.shapes.get(node.input[0])
+            # (..., C) -> (..., C) keeps every element in its channel; nothing else is proven
+            if (
+                in_shape is None
+                or axis != len(out_shape) - 1
+                or out_shape[-1] != channels
+                or not in_shape
+                or in_shape[-1] != channels
+            ):
+                raise _Refuse(f"{node.name}: Reshape may mix the channel axis")
+            axis = len(in_shape) - 1
+        else:
+            raise _Refuse(f"the BN's input comes from {node.op_type} {node.name}")
+        reader, name = node, node.input[0]
+
+
+def _fold_one(g: _Graph, bn: onnx.NodeProto, new_inits: list[onnx.TensorProto]) -> None:
+    if _attr(bn, "training_mode", 0):
+        raise _Refuse("training-mode BatchNormalization")
+    if len([o for o in bn.output if o]) != 1:
+        raise _Refuse("BatchNormalization with running-statistics outputs")
+    if g.dtypes.get(bn.input[0]) != _FLOAT:
+        raise _Refuse("input is not float32")
+    gamma, beta, mean, var = (g.constant(n)[0].astype(np.float64) for n in bn.input[1:5])
+    channels = gamma.size
+    if any(p.shape != (channels,) for p in (gamma, beta, mean, var)):
+        raise _Refuse("BN parameters are not per-channel vectors")
+    eps = float(_attr(bn, "epsilon", 1e-5))
+    s = gamma / np.sqrt(var + eps)
+    t = beta - mean * s
+
+    node, axis = _channel_source(g, bn, channels)
+    if g.uses(node.input[1]) != 1:
+        raise _Refuse(f"weight {node.input[1]} is shared")
+    w, parts = g.constant(node.input[1])
+    if any(g.uses(p) != 1 for p in parts[1:]):
+        raise _Refuse(f"weight {node.input[1]} is shared")
+    if w.dtype != np.float32 or w.ndim != 2:
+        raise _Refuse(f"weight {node.input[1]} is not a 2-D float32 matrix")
+    trans_b = node.op_type == "Gemm" and bool(_attr(node, "transB", 0))
+    if axis != -1 or w.shape[0 if trans_b else 1] != channels:
+        raise _Refuse("the BN's channel axis is not the MatMul's output axis")
+    scale = s[:, None] if trans_b else s[None, :]
+    if node.op_type == "Gemm":
+        scale = scale * float(_attr(node, "alpha", 1.0))
+    w_new = (w.astype(np.float64) * scale).astype(np.float32)
+    c_old = np.zeros(channels)
+    if node.op_type == "Gemm" and len(node.input) > 2 and node.input[2]:
+        c, c_parts = g.constant(node.input[2])
+        if any(g.uses(p) != 1 for p in c_parts):
+            raise _Refuse("Gemm's C is shared")
+        c_old = c.astype(np.float64) * float(_attr(node, "beta", 1.0))
+
+    # proven: from here on the graph changes
+    tag = bn.name or bn.output[0]
+    w_name = _fresh(g, f"{node.input[1]}/bn_folded")
+    new_inits.append(numpy_helper.from_array(w_new, w_name))
+    node.input[1] = w_name
+    if node.op_type == "Gemm":  # the shift goes into C (Gemm's output has the channel last)
+        c_name = _fresh(g, f"{tag}/gemm_c")
+        new_inits.append(numpy_helper.from_array((c_old * s + t).astype(np.float32), c_name))
+        _set_input(node, 2, c_name)
+        _set_attr(node, "alpha", 1.0)
+        _set_attr(node, "beta", 1.0)
+    else:
+        # the shift right after the MatMul, where the channel is the last axis: ORT fuses a
+        # 2-D MatMul + Add into a Gemm; the layout nodes after it only move values
+        y = node.output[0]
+        raw = _fresh(g, f"{y}/unshifted")
+        b_name = _fresh(g, f"{tag}/shift")
+        new_inits.append(numpy_helper.from_array(t.astype(np.float32), b_name))
+        node.output[0] = raw
+        add = helper.make_node("Add", [raw, b_name], [y], name=f"{tag}/folded_shift")
+        g.graph.node.insert(list(g.graph.node).index(node) + 1, add)
+    _bypass(g, bn)
+
+
+def _bypass(g: _Graph, bn: onnx.NodeProto) -> None:
+    """Remove the BN: its readers read its input. A graph output it wrote is written by the node
+    before it instead (whose other readers are Shape only, _only_shape_readers)."""
+    out, src = bn.output[0], bn.input[0]
+    g.graph.node.remove(bn)
+    if out not in g.outputs and out not in g.subgraph_uses:
+        _rename_inputs(g.graph, out, src)
+    else:
+        for node in g.graph.node:
+            for i, name in enumerate(node.output):
+                if name == src:
+                    node.output[i] = out
+        _rename_inputs(g.graph, src, out)
+
+
+def _rename_inputs(graph: onnx.GraphProto, old: str, new: str) -> None:
+    for node in graph.node:
+        for i, name in enumerate(node.input):
+            if name == old:
+                node.input[i] = new
+
+
+def _fresh(g: _Graph, name: str) -> str:
+    out, k = name, 1
+    while out in g.taken:
+        out, k = f"{name}_{k}", k + 1
+    g.taken.add(out)
+    return out
+
+
+def _set_attr(node: onnx.NodeProto, name: str, value: float) -> None:
+    for a in list(node.attribute):
+        if a.name == name:
+            node.attribute.remove(a)
+    node.attribute.append(helper.make_attribute(name, value))
+
+
+def _set_input(node: onnx.NodeProto, index: int, name: str) -> None:
+    while len(node.input) <= index:
+        node.input.append("")
+    node.input[index] = name
+
+
+def _prune(graph: onnx.GraphProto, keep: set[str]) -> None:
+    """Drop nodes and initializers nothing reads any more (the old weights, the BN's params)."""
+    while True:
+        used = set(keep) | {o.name for o in graph.output}
+        for n in graph.node:
+            used.update(i for i in n.input if i)
+        dead = [n for n in graph.node if not any(o in used for o in n.output if o)]
+        if not dead:
+            break
+        for n in dead:
+            graph.node.remove(n)
+    used = set(keep) | {i for n in graph.node for i in n.input}
+    for init in [i for i in graph.initializer if i.name not in used]:
+        graph.initializer.remove(init)
+
+
+def fold_batchnorm(model: onnx.ModelProto) -> tuple[onnx.ModelProto, FoldReport]:
+    """A copy of ``model`` with every BatchNormalization the rules allow folded into its weight."""
+    out = onnx.ModelProto()
+    out.CopyFrom(model)
+    report = FoldReport()
+    targets = [n.output[0] for n in out.graph.node if n.op_type == "BatchNormalization"]
+    report.bn_before = len(targets)
+    if not targets:
+        return out, report
+    g = _Graph(out)
+    for target in targets:
+        bn = g.producer[target]
+        new_inits: list[onnx.TensorProto] = []
+        try:  # every refusal comes before the first change
+            _fold_one(g, bn, new_inits)
+        except _Refuse as why:
+            report.skipped[bn.name or target] = str(why)
+            continue
+        out.graph.initializer.extend(new_inits)
+        report.folded.append(bn.name or target)
+        g.refresh()
+    if report.folded:
+        _prune(out.graph, _subgraph_inputs(out.graph))
+    report.bn_after = sum(n.op_type == "BatchNormalization" for n in out.graph.node)
+    return out, report
