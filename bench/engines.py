@@ -8,8 +8,8 @@ block, the same restructured network that was exported) divided by the fastest f
 2048^3 measured in the same rounds at the same thread count (ONNX Runtime's MatMul, i.e. MLAS,
 and torch's ``matmul``, i.e. MKL). Then ``Engine(engine="auto")`` as the service builds it, with
 its own measurement and parity gate. ``--fold both`` (the default) times every engine with and
-without ``fold_bn`` (BatchNormalization folded into the MatMul weights at load) in the same
-rounds, and builds ``auto`` both ways.
+without its sessions folded (``fold_bn``: BatchNormalization folded into the MatMul weights at
+load, ONNX Runtime included) in the same rounds, and builds ``auto`` both ways.
 """
 
 from __future__ import annotations
@@ -155,9 +155,13 @@ def main() -> None:
     kinds = [("onnxruntime", "fp32")] + [("openvino", p) for p in openvino_precisions()]
     engines: dict[str, Engine] = {}
     for eng, prec in kinds:
-        for fold in folds:
+        for fold in folds:  # each engine with its own sessions folded, ORT included
             engines[f"{eng} {prec}" + " fold" * fold] = Engine(
-                args.model, threads=args.threads, engine=eng, precision=prec, fold_bn=fold
+                args.model,
+                threads=args.threads,
+                engine=eng,
+                precision=prec,
+                fold_bn=(eng,) if fold else (),
             )
     ref = Engine(args.model, threads=args.threads)  # FLOPs and grouping: the file as stored
     gflop = model_gflop(ref)
@@ -208,7 +212,7 @@ def main() -> None:
             f"| {ms[name] / floor:.2f}x | {gflop / ms[name] * 1e3:.1f} | {cpu_ms[name]:.1f} "
             f"| {cpu_ms[name] / cpu_floor:.2f}x | {cos:.6f} |"
         )
-    for fold in folds:
+    for fold in folds:  # as the service builds it: fold_bn=True folds FOLD_BN_ENGINES
         auto = Engine(args.model, threads=args.threads, engine="auto", fold_bn=fold)
         kept = f"{auto.engine_name} {auto.precision}" + " fold" * bool(auto.rewrite)
         print(

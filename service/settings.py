@@ -43,8 +43,8 @@ class ModelSettings(BaseModel):
     fold_bn: bool = Field(
         True,
         description="Fold the model's BatchNormalizations into its MatMul weights in memory at "
-        "load (the file and its sha unchanged); every engine, ONNX Runtime included, is then "
-        "gated against ONNX Runtime on the file as stored.",
+        "load (the file and its sha unchanged) for the engines it measured faster on "
+        "(OpenVINO; ONNX Runtime runs the file as stored), behind the parity gate.",
     )
 
 

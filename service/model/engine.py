@@ -8,10 +8,11 @@ keeps the fastest one that passes the gate (ORT fp32 is always a candidate, so a
 slower than ORT by its own measurement). The gate: descriptor cosine >= 0.999 to ORT on the
 shipped example clouds and the same nearest other cloud for each of them.
 
-``fold_bn=True`` builds every session from the model with its BatchNormalizations folded into
-the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are). The
-gate then runs for every engine, ONNX Runtime included, against ORT on the unrewritten file;
-a rewritten ORT session that fails it is replaced by the unrewritten one.
+``fold_bn`` names the engines whose sessions run the model with its BatchNormalizations folded
+into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are);
+``True`` means ``FOLD_BN_ENGINES``, the ones it measured faster on. The gate always compares
+with ORT on the file as stored; a rewritten ORT session is gated too, and replaced by the
+unrewritten one if it fails.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import logging
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,6 +42,9 @@ OUTPUT_NAMES = ("descriptor", "attention")
 ENGINES = ("auto", "onnxruntime", "openvino")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
 PARITY_COSINE = 0.999
+# python -m bench.engines (bench/RESULTS.md): the fold made OpenVINO fp32 1.10-1.15x and bf16
+# 1.06-1.08x faster, ONNX Runtime 0.93-0.99x (it fuses the 2-D MatMul + BN pairs itself)
+FOLD_BN_ENGINES = ("openvino",)
 _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 # python -m bench.int8 (bench/RESULTS.md): calibrated static QDQ of the demo model, measured
@@ -251,7 +255,7 @@ class Engine:
         engine: str = "onnxruntime",
         precision: str = "auto",
         cache_dir: str | Path | None = None,
-        fold_bn: bool = False,
+        fold_bn: bool | Sequence[str] = False,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -270,13 +274,19 @@ class Engine:
         self.threads = threads
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         self._sha_checked = check_sha
-        self.fold_bn = fold_bn
-        self.rewrite = ""  # the rewrite of the graph being served ("": the file as stored)
+        if isinstance(fold_bn, bool):
+            fold_bn = FOLD_BN_ENGINES if fold_bn else ()
+        self.fold_engines = tuple(fold_bn)
+        if not set(self.fold_engines) <= {"onnxruntime", "openvino"}:
+            raise ValueError(f"fold_bn names engines of onnxruntime / openvino: {fold_bn}")
+        self.fold_bn = bool(self.fold_engines)
         self.rewrite_report: dict = {}
         self._model_bytes: bytes | None = None  # the rewritten graph, while sessions are built
-        if fold_bn:
-            self._fold()
-        self.session = self._ort_session(self._model_bytes)
+        tag = self._fold() if self.fold_bn else ""
+        self._ort_rewrite = tag if "onnxruntime" in self.fold_engines else ""
+        self._ov_rewrite = tag if "openvino" in self.fold_engines else ""
+        self.rewrite = self._ort_rewrite  # of the graph being served ("": the file as stored)
+        self.session = self._ort_session(self._model_bytes if self._ort_rewrite else None)
         _check_session_against_manifest(self.session, self.manifest)
         if engine not in ENGINES or precision not in PRECISIONS:
             raise ValueError(f"engine must be one of {ENGINES}, precision one of {PRECISIONS}")
@@ -286,7 +296,7 @@ class Engine:
         self._runner: _OpenVinoRunner | None = None  # None: ONNX Runtime (self.session)
         self.engine_name, self.precision = "onnxruntime", "fp32"
         self.candidates: list[Candidate] = []
-        if engine != "onnxruntime" or precision not in ("auto", "fp32") or self.rewrite:
+        if engine != "onnxruntime" or precision not in ("auto", "fp32") or self._ort_rewrite:
             self._choose(engine, precision)
         self._model_bytes = None
         if warmup:
@@ -326,8 +336,9 @@ class Engine:
         source = str(self.model_path) if model_bytes is None else model_bytes
         return ort.InferenceSession(source, sess_options=opts, providers=["CPUExecutionProvider"])
 
-    def _fold(self) -> None:
-        """The model with its BatchNormalizations folded, kept in memory for the sessions."""
+    def _fold(self) -> str:
+        """The model with its BatchNormalizations folded, kept in memory for the sessions; its
+        rewrite tag ("" where nothing could be folded)."""
         import onnx
 
         from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
@@ -340,10 +351,11 @@ class Engine:
             "folded": len(report.folded),
             "skipped": report.skipped,
         }
-        if report.folded:
-            self._model_bytes = folded.SerializeToString()
-            self.rewrite = FOLD_BN_TAG
         self.rewrite_report["fold_s"] = round(time.perf_counter() - t0, 3)
+        if not report.folded:
+            return ""
+        self._model_bytes = folded.SerializeToString()
+        return FOLD_BN_TAG
 
     def _run(self, feeds: dict[str, NDArray]) -> list[NDArray]:
         if self._runner is None:
@@ -362,10 +374,10 @@ class Engine:
         clouds = _gate_clouds(self.num_points)
         feeds = [group_batch(c[None], self.grouping) for c in clouds]
         # the reference is always ORT on the file as stored, whatever graph the others run
-        plain = self._ort_session() if self.rewrite else self.session
+        plain = self._ort_session() if self._ort_rewrite else self.session
         reference = np.concatenate([plain.run(["descriptor"], f)[0] for f in feeds])
         runners: dict[tuple[str, str], _OpenVinoRunner | None] = {}
-        sessions = {"": plain, self.rewrite: self.session}  # ORT by rewrite tag
+        sessions = {"": plain, self._ort_rewrite: self.session}  # ORT by rewrite tag
         for eng, prec in wanted:
             if eng == "openvino" and prec not in ov_precisions:
                 why = "openvino is not installed" if not ov_precisions else f"no {prec} on this CPU"
@@ -381,18 +393,19 @@ class Engine:
                     prec,
                     sha256=self.sha if self._sha_checked else "",
                     cache_dir=self.cache_dir,
-                    model_bytes=self._model_bytes,
-                    rewrite=self.rewrite,
+                    model_bytes=self._model_bytes if self._ov_rewrite else None,
+                    rewrite=self._ov_rewrite,
                 )
             run = self.session.run if runner is None else runner.run
             descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])
             cosine, same, ok = parity(reference, descs)
             cache = {} if runner is None else dict(runner.cache)
+            rewrite = self._ort_rewrite if runner is None else self._ov_rewrite
             self.candidates.append(
-                Candidate(eng, prec, None, cosine, same, ok, cache=cache, rewrite=self.rewrite)
+                Candidate(eng, prec, None, cosine, same, ok, cache=cache, rewrite=rewrite)
             )
             runners[(eng, prec)] = runner
-            if eng == "onnxruntime" and self.rewrite and not ok:
+            if eng == "onnxruntime" and self._ort_rewrite and not ok:
                 # ORT on the file as stored is the reference: it passes by definition
                 log.warning("the rewritten graph fails the gate on ONNX Runtime (%.6f)", cosine)
                 self.candidates.append(Candidate(eng, prec, None, 1.0, True, True))
@@ -447,7 +460,11 @@ class Engine:
             "precision": self.precision,
             "requested": {"engine": self.requested_engine, "precision": self.requested_precision},
             "candidates": [dataclasses.asdict(c) for c in self.candidates],
-            "rewrite": {"fold_bn": self.fold_bn, "applied": self.rewrite, **self.rewrite_report},
+            "rewrite": {
+                "fold_bn": list(self.fold_engines),
+                "applied": self.rewrite,
+                **self.rewrite_report,
+            },
         }
 
     def embed(

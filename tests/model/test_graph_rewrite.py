@@ -3,6 +3,7 @@ exactly, and the shipped demo model through real ONNX Runtime (and OpenVINO wher
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 from onnx import TensorProto, helper, numpy_helper
 
 from service.model import compiled_cache, graph_rewrite
-from service.model.engine import Engine, _gate_clouds, openvino_precisions
+from service.model.engine import FOLD_BN_ENGINES, Engine, _gate_clouds, openvino_precisions
 from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
@@ -284,7 +285,8 @@ def test_demo_model_outputs_match(demo, demo_feeds) -> None:
 
 @pytest.fixture(scope="module")
 def folded_engine() -> Engine:
-    return Engine(DEMO_MODEL, threads=1, fold_bn=True)
+    """ONNX Runtime on the folded graph (not the service's default: FOLD_BN_ENGINES)."""
+    return Engine(DEMO_MODEL, threads=1, fold_bn=("onnxruntime",))
 
 
 def test_engine_serves_the_folded_graph_after_the_gate(folded_engine: Engine) -> None:
@@ -296,7 +298,7 @@ def test_engine_serves_the_folded_graph_after_the_gate(folded_engine: Engine) ->
     assert cand.passed and cand.rewrite == FOLD_BN_TAG and cand.cosine_min > 0.99999
     assert e.sha == compiled_cache.file_sha256(DEMO_MODEL)  # the file is the one shipped
     plain = Engine(DEMO_MODEL, threads=1)
-    assert plain.engine_info()["rewrite"] == {"fold_bn": False, "applied": ""}
+    assert plain.engine_info()["rewrite"] == {"fold_bn": [], "applied": ""}
     clouds = _gate_clouds(e.num_points)[:4]
     np.testing.assert_allclose(
         e.embed(clouds).descriptors, plain.embed(clouds).descriptors, atol=3e-5
@@ -323,16 +325,25 @@ def test_a_rewrite_failing_the_gate_falls_back_to_the_file(monkeypatch) -> None:
         return folded, report
 
     monkeypatch.setattr(graph_rewrite, "fold_batchnorm", broken)
-    e = Engine(DEMO_MODEL, threads=1, fold_bn=True)
+    e = Engine(DEMO_MODEL, threads=1, fold_bn=("onnxruntime",))
     assert [(c.rewrite, c.passed) for c in e.candidates] == [(FOLD_BN_TAG, False), ("", True)]
     assert e.rewrite == "" and e.engine_info()["rewrite"]["applied"] == ""
+
+
+def test_fold_bn_true_leaves_onnx_runtime_on_the_file() -> None:
+    # the service's setting: ORT measured no faster folded, so it runs the file, ungated
+    e = Engine(DEMO_MODEL, threads=1, fold_bn=True)
+    assert e.fold_engines == FOLD_BN_ENGINES and "onnxruntime" not in FOLD_BN_ENGINES
+    assert e.rewrite == "" and e.candidates == [] and e.engine_info()["rewrite"]["folded"] == 29
+    with pytest.raises(ValueError, match="fold_bn"):
+        Engine(DEMO_MODEL, threads=1, warmup=False, fold_bn=("tensorrt",))
 
 
 def test_cache_key_names_the_rewrite() -> None:
     key = compiled_cache.CacheKey("ab" * 32, "openvino", "2026.5", "fp32", "cpu|avx2")
     before = "openvino-fp32-abababababababab-"
     assert key.folder_name().startswith(before)
-    folded = compiled_cache.CacheKey(*[*key.__dict__.values()][:5], rewrite=FOLD_BN_TAG)
+    folded = replace(key, rewrite=FOLD_BN_TAG)
     assert folded.folder_name() != key.folder_name() and folded.folder_name().startswith(before)
 
 
@@ -351,6 +362,7 @@ def test_openvino_runs_the_folded_graph_from_its_own_cache_entry(tmp_path: Path)
     plain, folded = ov(False), ov(True)
     [p], [f] = plain.candidates, folded.candidates
     assert f.passed and f.rewrite == FOLD_BN_TAG and f.cosine_min >= 0.9999
+    assert (plain.rewrite, folded.rewrite) == ("", FOLD_BN_TAG)
     assert p.cache["folder"] != f.cache["folder"]
     assert (Path(f.cache["folder"]) / "key.json").read_text().count(FOLD_BN_TAG) == 1
     again = ov(True)
@@ -359,3 +371,12 @@ def test_openvino_runs_the_folded_graph_from_its_own_cache_entry(tmp_path: Path)
     np.testing.assert_allclose(
         again.embed(clouds).descriptors, folded.embed(clouds).descriptors, atol=1e-6
     )
+
+
+@pytest.mark.skipif(not openvino_precisions(), reason="openvino not installed")
+def test_auto_gates_the_folded_openvino_against_onnx_runtime_on_the_file() -> None:
+    e = Engine(DEMO_MODEL, threads=1, engine="auto", precision="fp32", fold_bn=True)
+    rows = {c.engine: c for c in e.candidates}
+    assert rows["onnxruntime"].rewrite == "" and rows["onnxruntime"].cosine_min > 0.9999999
+    assert rows["openvino"].rewrite == FOLD_BN_TAG and rows["openvino"].passed
+    assert e.rewrite == rows[e.engine_name].rewrite == e.engine_info()["rewrite"]["applied"]
