@@ -42,8 +42,8 @@ OUTPUT_NAMES = ("descriptor", "attention")
 ENGINES = ("auto", "onnxruntime", "openvino")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
 PARITY_COSINE = 0.999
-# python -m bench.engines (bench/RESULTS.md): the fold made OpenVINO fp32 1.10-1.15x and bf16
-# 1.06-1.08x faster, ONNX Runtime 0.93-0.99x (it fuses the 2-D MatMul + BN pairs itself)
+# python -m bench.engines (bench/RESULTS.md): the fold made OpenVINO fp32 1.08-1.15x and bf16
+# 1.06-1.09x faster, ONNX Runtime 0.93-1.02x (it fuses the 2-D MatMul + BN pairs itself)
 FOLD_BN_ENGINES = ("openvino",)
 _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
