@@ -306,6 +306,7 @@ class HeadTrainer:
             rd = self.embed([f"real:{i}" for i in range(len(self.real.clouds))])
             r = cross_run_recall(rd, self.real.runs, self.real.xy)
             point["real_recall@1"], point["real_recall@5"] = r["recall@1"], r["recall@5"]
+            point["real_recall@1_by_offset"] = {k: v["recall@1"] for k, v in r["by_offset"].items()}
         point["seconds"] = round(time.perf_counter() - t0, 1)
         with open(self.out / "curve.jsonl", "a") as f:
             f.write(json.dumps(point) + "\n")

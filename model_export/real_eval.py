@@ -27,6 +27,7 @@ logger = logging.getLogger(__name__)
 
 OXFORD_DIR = OXFORD_DH3D
 TRUE_M = 25.0
+OFFSET_BANDS_M = ((0.0, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, TRUE_M))
 EmbedFn = Callable[[NDArray[np.float32]], NDArray[np.float32]]  # (B, N, 3) -> (B, D)
 
 
@@ -75,6 +76,8 @@ def cross_run_recall(
     hits = np.zeros(top, np.int64)
     n = 0
     per_pair = {}
+    band_q = np.zeros(len(OFFSET_BANDS_M), np.int64)  # queries by their nearest true match
+    band_hit = np.zeros(len(OFFSET_BANDS_M), np.int64)
     for db in names:
         for q in names:
             if db == q:
@@ -92,6 +95,10 @@ def cross_run_recall(
                 first = np.flatnonzero(true[order])
                 if len(first) and first[0] < top:
                     ph[first[0] :] += 1
+                nearest = float(np.hypot(*(xy[d_idx] - xy[i]).T).min())
+                b = next(j for j, (_, hi) in enumerate(OFFSET_BANDS_M) if nearest < hi)
+                band_q[b] += 1
+                band_hit[b] += int(len(first) > 0 and first[0] == 0)
             per_pair[f"{db}<-{q}"] = {"queries": pn, "recall@1": ph[0] / max(pn, 1)}
             hits += ph
             n += pn
@@ -102,6 +109,11 @@ def cross_run_recall(
         "recall@5": float(curve[min(4, top - 1)]),
         "recall@N": [float(x) for x in curve],
         "pairs": per_pair,
+        # recall@1 by how far the query's nearest same-place submap is (shift, less overlap)
+        "by_offset": {
+            f"{lo:g}-{hi:g} m": {"queries": int(q), "recall@1": float(h / q) if q else None}
+            for (lo, hi), q, h in zip(OFFSET_BANDS_M, band_q, band_hit, strict=True)
+        },
     }
 
 
@@ -176,7 +188,7 @@ def main(argv: list[str] | None = None) -> None:
             model = build_network(NetworkConfig(variant=args.untrained)).eval()
         embed = torch_embed(model)
     r = evaluate_real(embed)
-    print(json.dumps({k: r[k] for k in ("queries", "recall@1", "recall@5")}))
+    print(json.dumps({k: r[k] for k in ("queries", "recall@1", "recall@5", "by_offset")}))
 
 
 if __name__ == "__main__":

@@ -19,6 +19,10 @@ def test_cross_run_recall_by_hand() -> None:
     assert r["pairs"]["a<-b"]["queries"] == 2 and r["pairs"]["a<-b"]["recall@1"] == 0.5
     assert r["queries"] == 4
     assert r["recall@N"][1] == 1.0
+    # by the nearest true match: 98<->100 are 2 m apart (both hit), 0<->5 are 5 m (both miss)
+    assert r["by_offset"]["0-5 m"] == {"queries": 2, "recall@1": 1.0}
+    assert r["by_offset"]["5-10 m"] == {"queries": 2, "recall@1": 0.0}
+    assert r["by_offset"]["15-25 m"] == {"queries": 0, "recall@1": None}
 
 
 @pytest.mark.skipif(not OXFORD_DIR.is_dir(), reason="shared Oxford RobotCar data not present")
