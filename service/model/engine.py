@@ -282,7 +282,9 @@ class Engine:
         self.fold_bn = bool(self.fold_engines)
         self.rewrite_report: dict = {}
         self._model_bytes: bytes | None = None  # the rewritten graph, while sessions are built
-        tag = self._fold() if self.fold_bn else ""
+        # fold only for an engine this start may build: the default ORT-only start pays nothing
+        may_build = {"onnxruntime"} | ({"openvino"} if engine in ("auto", "openvino") else set())
+        tag = self._fold() if set(self.fold_engines) & may_build else ""
         self._ort_rewrite = tag if "onnxruntime" in self.fold_engines else ""
         self._ov_rewrite = tag if "openvino" in self.fold_engines else ""
         self.rewrite = self._ort_rewrite  # of the graph being served ("": the file as stored)
@@ -339,8 +341,11 @@ class Engine:
     def _fold(self) -> str:
         """The model with its BatchNormalizations folded, kept in memory for the sessions; its
         rewrite tag ("" where nothing could be folded)."""
-        import onnx
-
+        try:
+            import onnx
+        except ImportError:  # a runtime-only install (no train extra): serve the file as stored
+            log.warning("fold_bn: the onnx package is not installed; BatchNorms stay unfolded")
+            return ""
         from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
 
         t0 = time.perf_counter()

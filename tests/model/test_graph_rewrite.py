@@ -334,7 +334,9 @@ def test_fold_bn_true_leaves_onnx_runtime_on_the_file() -> None:
     # the service's setting: ORT measured no faster folded, so it runs the file, ungated
     e = Engine(DEMO_MODEL, threads=1, fold_bn=True)
     assert e.fold_engines == FOLD_BN_ENGINES and "onnxruntime" not in FOLD_BN_ENGINES
-    assert e.rewrite == "" and e.candidates == [] and e.engine_info()["rewrite"]["folded"] == 29
+    assert e.rewrite == "" and e.candidates == []
+    # an ORT-only start builds no folded engine, so it does not pay for the fold either
+    assert "folded" not in e.engine_info()["rewrite"]
     with pytest.raises(ValueError, match="fold_bn"):
         Engine(DEMO_MODEL, threads=1, warmup=False, fold_bn=("tensorrt",))
 
