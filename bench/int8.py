@@ -9,12 +9,16 @@ clouds: the demo map's prepared submaps (every ``--calib-step``-th); gate clouds
 examples of another traversal (the service's gate: cosine >= 0.999 to ONNX Runtime fp32 and the
 same nearest other cloud). Each quantised model runs on ONNX Runtime and on OpenVINO (which maps
 QDQ onto its int8 kernels); model time at batch 1, 1 thread, in turns with both fp32 engines.
-Needs the ``train`` extra (``onnx``); a benchmark: prints a table, asserts nothing.
+``--ov-bf16-int8`` also runs them on OpenVINO with the bf16 hint; the fp32 / bf16 baselines are
+the service's candidates (OpenVINO with ``fold_bn``). The service's int8 (``service/model/
+quantise.py``, the same steps) is the ``--largest 3`` row on ONNX Runtime.
+Needs ``onnx``; a benchmark: prints a table, asserts nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import tempfile
 import time
 from collections.abc import Callable
@@ -24,76 +28,20 @@ import numpy as np
 
 from bench.engines import cpu_flags
 from bench.grouping import cpu_model
-from service.model.engine import _gate_clouds, parity
+from service.model.engine import _gate_clouds, openvino_precisions, parity
+
+# the service's own recipe steps (service/model/quantise.py), so the bench measures what it runs
+from service.model.quantise import fold_to_fp32, matmul_flops, quantise_static
 from service.pointcloud.grouping import GroupingParams, group_batch
 from service.settings import DEMO_MODEL
 
 DEMO_MAP = DEMO_MODEL.parent / "demo_map.npz"
 
 
-def fold_to_fp32(model: Path, out: Path) -> None:
-    """The model with its weight DequantizeLinear / Cast nodes folded into fp32 constants."""
-    import onnxruntime as ort
-
-    so = ort.SessionOptions()
-    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
-    so.optimized_model_filepath = str(out)
-    ort.InferenceSession(str(model), so, providers=["CPUExecutionProvider"])
-
-
-def matmul_flops(model: Path, feeds: dict[str, np.ndarray]) -> dict[str, float]:
-    """node name -> FLOPs of each MatMul / Gemm with a constant weight, from its real input."""
-    import onnx
-    import onnxruntime as ort
-    from onnx import numpy_helper
-
-    graph = onnx.load(str(model))
-    weights = {i.name: numpy_helper.to_array(i).shape for i in graph.graph.initializer}
-    nodes = [
-        n for n in graph.graph.node if n.op_type in ("MatMul", "Gemm") and n.input[1] in weights
-    ]
-    for n in nodes:
-        graph.graph.output.append(onnx.ValueInfoProto(name=n.input[0]))
-    sess = ort.InferenceSession(graph.SerializeToString(), providers=["CPUExecutionProvider"])
-    names = [n.input[0] for n in nodes]
-    shapes = {name: a.shape for name, a in zip(names, sess.run(names, feeds), strict=True)}
-    out = {}
-    for n in nodes:
-        rows = int(np.prod(shapes[n.input[0]][:-1]))
-        k, m = weights[n.input[1]]
-        out[n.name] = 2.0 * rows * k * m
-    return out
-
-
 def quantise(fp32: Path, out: Path, nodes: list[str], calib: list[dict]) -> float:
     """QDQ int8 of ``nodes`` with MinMax calibration on ``calib``; seconds taken."""
-    from onnxruntime.quantization import (
-        CalibrationDataReader,
-        CalibrationMethod,
-        QuantFormat,
-        QuantType,
-        quantize_static,
-    )
-
-    class Reader(CalibrationDataReader):
-        def __init__(self) -> None:
-            self.it = iter(calib)
-
-        def get_next(self) -> dict | None:
-            return next(self.it, None)
-
     t0 = time.perf_counter()
-    quantize_static(
-        str(fp32),
-        str(out),
-        Reader(),
-        quant_format=QuantFormat.QDQ,
-        nodes_to_quantize=nodes,
-        per_channel=True,
-        activation_type=QuantType.QUInt8,
-        weight_type=QuantType.QInt8,
-        calibrate_method=CalibrationMethod.MinMax,
-    )
+    quantise_static(fp32, out, nodes, calib)
     return time.perf_counter() - t0
 
 
@@ -106,11 +54,25 @@ def ort_call(path: Path) -> Callable[[dict], np.ndarray]:
     return lambda f: sess.run(["descriptor"], f)[0]
 
 
-def ov_call(path: Path) -> Callable[[dict], np.ndarray]:
+def ov_call(path: Path, precision: str = "f32", fold: bool = False) -> Callable[[dict], np.ndarray]:
+    """OpenVINO at 1 thread; ``precision`` its inference hint for what is not int8, ``fold``:
+    BatchNormalization folded first, as the service compiles it (``fold_bn``)."""
+    import onnx
     import openvino as ov
 
-    config = {"INFERENCE_NUM_THREADS": 1, "NUM_STREAMS": 1, "PERFORMANCE_HINT": "LATENCY"}
-    compiled = ov.Core().compile_model(str(path), "CPU", config)
+    from service.model.graph_rewrite import fold_batchnorm
+
+    config = {
+        "INFERENCE_NUM_THREADS": 1,
+        "NUM_STREAMS": 1,
+        "PERFORMANCE_HINT": "LATENCY",
+        "INFERENCE_PRECISION_HINT": precision,
+    }
+    core = ov.Core()
+    model = str(path)
+    if fold:
+        model = core.read_model(io.BytesIO(fold_batchnorm(onnx.load(model))[0].SerializeToString()))
+    compiled = core.compile_model(model, "CPU", config)
     request, out = compiled.create_infer_request(), compiled.output("descriptor")
     return lambda f: np.asarray(request.infer(f)[out])
 
@@ -120,6 +82,11 @@ def main() -> None:
     ap.add_argument("--largest", type=int, nargs="+", default=[3, 5, 8])
     ap.add_argument("--calib-step", type=int, default=8)
     ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument(
+        "--ov-bf16-int8",
+        action="store_true",
+        help="also run each int8 model on OpenVINO with the bf16 hint (the rest in bf16)",
+    )
     args = ap.parse_args()
     print(f"CPU: {cpu_model()}; flags: {cpu_flags()}")
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
@@ -138,7 +105,13 @@ def main() -> None:
 
     ref = ort_call(DEMO_MODEL)
     reference = np.concatenate([ref(f) for f in gate])
-    calls = {"onnxruntime fp32": ref, "openvino fp32": ov_call(DEMO_MODEL)}
+    # the service's candidates (OpenVINO folded, as fold_bn compiles it); bf16 where it runs
+    calls = {"onnxruntime fp32": ref, "openvino fp32": ov_call(DEMO_MODEL, fold=True)}
+    if "bf16" in openvino_precisions():
+        calls["openvino bf16"] = ov_call(DEMO_MODEL, "bf16", fold=True)
+    engines = [("onnxruntime", ort_call), ("openvino", ov_call)]
+    if args.ov_bf16_int8 and "bf16" in openvino_precisions():
+        engines.append(("openvino-bf16", lambda p: ov_call(p, "bf16")))
     rows = []
     for n in [*args.largest, len(ranked)]:
         nodes = ranked[:n]
@@ -146,7 +119,7 @@ def main() -> None:
         path = tmp / f"int8_{n}.onnx"
         secs = quantise(fp32, path, nodes, calib)
         share = sum(flops[x] for x in nodes) / total
-        for engine, make in (("onnxruntime", ort_call), ("openvino", ov_call)):
+        for engine, make in engines:
             call = make(path)
             cos, same, ok = parity(reference, np.concatenate([call(f) for f in gate]))
             calls[f"{engine} int8 ({name})"] = call
@@ -161,16 +134,18 @@ def main() -> None:
             times[k].append((time.perf_counter() - t0) * 1e3)
     ms = {k: float(np.median(v)) for k, v in times.items()}
     print(f"batch 1, 1 thread, median of {args.rounds} rounds in turns")
-    print(f"onnxruntime fp32 {ms['onnxruntime fp32']:.1f} ms, openvino fp32 "
-          f"{ms['openvino fp32']:.1f} ms\n")  # fmt: skip
+    base_names = [k for k in calls if "int8" not in k]
+    best = min(base_names, key=ms.get)
+    print(", ".join(f"{k} {ms[k]:.1f} ms" for k in base_names) + f" (fastest: {best})\n")
     print("| int8 nodes | share of FLOPs | engine | cosine (min) | same top-1 | gate "
-          "| model ms | vs same engine fp32 |")  # fmt: skip
-    print("|---|---:|---|---:|---|---|---:|---:|")
+          f"| model ms | vs same engine fp32 | vs {best} |")  # fmt: skip
+    print("|---|---:|---|---:|---|---|---:|---:|---:|")
     for name, share, _secs, engine, cos, same, ok in rows:
-        t, base = ms[f"{engine} int8 ({name})"], ms[f"{engine} fp32"]
+        t = ms[f"{engine} int8 ({name})"]
+        base = ms[f"{engine.split('-')[0]} fp32"]
         verdict = "pass" if ok else "FAIL"
         print(f"| {name} | {share:.0%} | {engine} | {cos:.5f} | {same} | {verdict} "
-              f"| {t:.1f} | {base / t:.2f}x |")  # fmt: skip
+              f"| {t:.1f} | {base / t:.2f}x | {ms[best] / t:.2f}x |")  # fmt: skip
     print(f"\nquantisation took {rows[-1][2]:.0f} s for every node ({tmp})")
 
 

@@ -5,7 +5,8 @@ writes the compiled blob once and imports it at the next start. The service give
 of its own per key, so an entry is never offered to another model file, engine, precision,
 engine version, CPU or in-memory graph rewrite (a copied data directory on another machine
 starts a new entry), and a folder can be deleted at any time. ``key.json`` in each folder says
-what the key is made of.
+what the key is made of. The int8 graph ONNX Runtime runs (``quantise``) is kept the same way,
+its recipe in the key's ``rewrite``.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class CacheKey:
     """What a compiled model depends on."""
 
     model_sha256: str
-    engine: str  # "openvino"
+    engine: str  # "openvino"; "onnxruntime" for the int8 graph (quantise.py)
     engine_version: str
     precision: str  # "fp32", "bf16", "int8"
     cpu: str  # cpu_identity()

@@ -13,6 +13,11 @@ into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay 
 ``True`` means ``FOLD_BN_ENGINES``, the ones it measured faster on. The gate always compares
 with ORT on the file as stored; a rewritten ORT session is gated too, and replaced by the
 unrewritten one if it fails.
+
+``precision="int8"`` (or ``auto`` with ``engine="auto"``) adds ONNX Runtime on a calibrated
+static-int8 graph of the model, quantised at load (``quantise``: the 3 largest MatMuls, QDQ,
+calibrated on the demo map's clouds), cached beside the compiled models, offered only where the
+CPU has VNNI or AMX int8, gated like the rest. OpenVINO int8 is refused (``INT8_REFUSAL``).
 """
 
 from __future__ import annotations
@@ -49,10 +54,9 @@ _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 # python -m bench.int8 (bench/RESULTS.md): calibrated static QDQ of the demo model, measured
 INT8_REFUSAL = (
-    "int8 needs a calibrated static-quantised model, and none is built here: measured on an "
-    "AVX2 AMD EPYC (python -m bench.int8), QDQ of every MatMul gave descriptor cosine 0.913 "
-    "(ONNX Runtime) / 0.567 (OpenVINO) to fp32, below the 0.999 gate; only a partial one (the "
-    "3 largest MatMuls, ONNX Runtime) passed, at 0.99965"
+    "int8 runs on ONNX Runtime only (precision=int8 with engine=onnxruntime or auto): on "
+    "OpenVINO 2026.5 any QDQ graph, even one quantised MatMul, gave descriptor cosine 0.44-0.57 "
+    "to fp32 (AVX2 EPYC and VNNI Zen 4, python -m bench.int8), far below the 0.999 gate"
 )
 
 
@@ -290,12 +294,16 @@ class Engine:
         _check_session_against_manifest(self.session, self.manifest)
         if engine not in ENGINES or precision not in PRECISIONS:
             raise ValueError(f"engine must be one of {ENGINES}, precision one of {PRECISIONS}")
-        if engine == "onnxruntime" and precision not in ("auto", "fp32"):
-            raise ManifestError(f"onnxruntime runs the model as stored (fp32), not {precision}")
+        if engine == "onnxruntime" and precision not in ("auto", "fp32", "int8"):
+            raise ManifestError(
+                f"onnxruntime runs the model as stored (fp32) or int8-quantised, not {precision}"
+            )
         self.requested_engine, self.requested_precision = engine, precision  # the settings
-        self._runner: _OpenVinoRunner | None = None  # None: ONNX Runtime (self.session)
+        # None: ONNX Runtime on self.session; else OpenVINO, or the ORT int8 session
+        self._runner: _OpenVinoRunner | None = None
         self.engine_name, self.precision = "onnxruntime", "fp32"
         self.candidates: list[Candidate] = []
+        self.int8_report: dict = {}  # the quantised graph's build / cache, where one was made
         if engine != "onnxruntime" or precision not in ("auto", "fp32") or self._ort_rewrite:
             self._choose(engine, precision)
         self._model_bytes = None
@@ -366,8 +374,10 @@ class Engine:
         """Measure the candidates engine / precision allow, keep the fastest passing the gate."""
         ov_precisions = openvino_precisions()
         wanted: list[tuple[str, str]] = []
-        if engine in ("auto", "onnxruntime") and precision in ("auto", "fp32"):
-            wanted.append(("onnxruntime", "fp32"))
+        if engine in ("auto", "onnxruntime") and precision in ("auto", "fp32", "int8"):
+            wanted.append(("onnxruntime", "fp32"))  # a requested int8 is compared with it too
+        if (engine, precision) in (("auto", "auto"), ("auto", "int8"), ("onnxruntime", "int8")):
+            wanted.append(("onnxruntime", "int8"))
         if engine in ("auto", "openvino"):
             for p in ("fp32", "bf16") if precision == "auto" else (precision,):
                 wanted.append(("openvino", p))
@@ -379,6 +389,9 @@ class Engine:
         runners: dict[tuple[str, str], _OpenVinoRunner | None] = {}
         sessions = {"": plain, self._ort_rewrite: self.session}  # ORT by rewrite tag
         for eng, prec in wanted:
+            if (eng, prec) == ("onnxruntime", "int8"):
+                self._int8_candidate(feeds, reference, runners)
+                continue
             if eng == "openvino" and prec not in ov_precisions:
                 why = "openvino is not installed" if not ov_precisions else f"no {prec} on this CPU"
                 if prec == "int8":
@@ -425,14 +438,17 @@ class Engine:
             self.candidates[i] = dataclasses.replace(
                 self.candidates[i], model_ms=float(np.median(times[i]))
             )
-        passing = [c for c in self.candidates if c.passed]
+        considered = self.candidates  # ORT fp32 is only timed beside a requested int8
+        if precision != "auto":
+            considered = [c for c in considered if c.precision == precision]
+        passing = [c for c in considered if c.passed]
         if not passing:
             raise ManifestError(
                 f"no engine passes the parity gate for engine={engine} precision={precision}: "
                 + "; ".join(
                     f"{c.engine} {c.precision}: "
                     + (c.note or f"cosine {c.cosine_min:.5f}, same top-1 {c.same_top1}")
-                    for c in self.candidates
+                    for c in considered
                 )
             )
         best = min(passing, key=lambda c: c.model_ms)
@@ -453,6 +469,43 @@ class Engine:
             ],
         )
 
+    def _int8_candidate(self, feeds: list[dict], reference: NDArray, runners: dict) -> None:
+        """ONNX Runtime on the calibrated static-int8 graph (``quantise``), gated like the rest;
+        where it is not offered, a refused candidate with the reason."""
+        from service.model import quantise
+
+        why = quantise.int8_refusal(self.num_points)
+        if why:
+            self.candidates.append(Candidate("onnxruntime", "int8", note=why))
+            return
+        recipe = quantise.Recipe()
+        try:
+            data, self.int8_report = quantise.load_or_build(
+                self.model_path,
+                self.sha if self._sha_checked else "",
+                self.grouping,
+                recipe,
+                self.cache_dir,
+            )
+            session = self._ort_session(data)
+        except Exception as exc:  # a graph the quantiser cannot take costs int8, not the start
+            log.warning("int8 quantisation failed: %s", exc, exc_info=True)
+            note = f"int8 quantisation failed: {type(exc).__name__}: {exc}"
+            self.candidates.append(Candidate("onnxruntime", "int8", note=note[:500]))
+            return
+        descs = np.concatenate([session.run(["descriptor"], f)[0] for f in feeds])
+        cosine, same, ok = parity(reference, descs)
+        cache = {
+            k: self.int8_report[k] for k in ("folder", "hit", "build_s") if k in self.int8_report
+        }
+        self.candidates.append(
+            Candidate(
+                "onnxruntime", "int8", None, cosine, same, ok, cache=cache, rewrite=recipe.tag()
+            )
+        )
+        # InferenceSession.run has the runner's signature: it is served like one
+        runners[("onnxruntime", "int8")] = session
+
     def engine_info(self) -> dict:
         """The engine in use and what was measured at start (for /v1/info)."""
         return {
@@ -465,6 +518,8 @@ class Engine:
                 "applied": self.rewrite,
                 **self.rewrite_report,
             },
+            # the quantised graph (nodes, FLOPs share, calibration, cache) where one was made
+            "int8": self.int8_report,
         }
 
     def embed(

@@ -65,7 +65,7 @@ def test_auto_keeps_the_fastest_passing_candidate(tiny_onnx: Path) -> None:
 
 
 def test_unavailable_precisions_are_refused(tiny_onnx: Path) -> None:
-    with pytest.raises(ManifestError, match="int8 needs a calibrated"):
+    with pytest.raises(ManifestError, match="int8 runs on ONNX Runtime only"):
         Engine(tiny_onnx, threads=1, engine="openvino", precision="int8")
     with pytest.raises(ManifestError, match="onnxruntime runs the model as stored"):
         Engine(tiny_onnx, threads=1, engine="onnxruntime", precision="bf16")

@@ -1,0 +1,122 @@
+"""int8: the demo model quantised at load (calibrated static QDQ on ONNX Runtime), gated like the
+other candidates, cached, and offered only where the CPU has VNNI or AMX int8."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from service.errors import ManifestError
+from service.model import quantise
+from service.model.engine import PARITY_COSINE, Engine, _gate_clouds, openvino_precisions
+from service.settings import DEMO_MODEL
+
+pytestmark = pytest.mark.skipif(not DEMO_MODEL.is_file(), reason="no demo model")
+REFUSAL = quantise.int8_refusal(4096)  # "" where this machine offers int8
+needs_int8 = pytest.mark.skipif(bool(REFUSAL), reason=REFUSAL or "int8 offered")
+
+
+def _int8(cache: Path | None) -> Engine:
+    return Engine(DEMO_MODEL, threads=1, engine="onnxruntime", precision="int8", cache_dir=cache)
+
+
+def _clouds() -> np.ndarray:
+    """Real prepared clouds: the demo map's that calibration skipped, and the shipped examples."""
+    with np.load(quantise.CALIB_CLOUDS) as z:
+        return np.concatenate([z["clouds"][1:3], _gate_clouds(4096)[:2]]).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def int8_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("int8-cache")
+
+
+@pytest.fixture(scope="module")
+def cold(int8_cache: Path) -> Engine:
+    if REFUSAL:
+        pytest.skip(REFUSAL)
+    return _int8(int8_cache)
+
+
+def test_int8_passes_the_gate_or_is_refused_with_the_reason(tmp_path: Path) -> None:
+    if REFUSAL:
+        with pytest.raises(ManifestError, match="int8 needs VNNI|needs the onnx|calibrates on"):
+            _int8(tmp_path)
+        return
+    e = _int8(tmp_path)
+    rows = {c.precision: c for c in e.candidates}
+    assert (e.engine_name, e.precision) == ("onnxruntime", "int8")
+    c = rows["int8"]
+    assert c.passed and c.cosine_min >= PARITY_COSINE and c.same_top1 and c.model_ms > 0
+    assert c.rewrite == quantise.Recipe().tag() and "int8-qdq/1" in c.rewrite
+    info = e.engine_info()
+    assert (info["engine"], info["precision"]) == ("onnxruntime", "int8")
+    assert len(info["int8"]["nodes"]) == quantise.Recipe().largest
+    assert info["int8"]["calib_clouds"] == 17 and 0.5 < info["int8"]["flops_share"] < 0.7
+
+
+@needs_int8
+def test_int8_is_deterministic_batch_invariant_and_near_fp32(cold: Engine) -> None:
+    pts = _clouds()
+    a, b = cold.embed(pts), cold.embed(pts)
+    np.testing.assert_array_equal(a.descriptors, b.descriptors)
+    np.testing.assert_array_equal(a.attention, b.attention)
+    one = [cold.embed(p[None]) for p in pts]
+    np.testing.assert_allclose(
+        np.concatenate([o.descriptors for o in one]), a.descriptors, atol=1e-4
+    )
+    np.testing.assert_allclose(np.concatenate([o.attention for o in one]), a.attention, atol=1e-4)
+    fp32 = Engine(DEMO_MODEL, threads=1).embed(pts)
+    assert (np.sum(fp32.descriptors * a.descriptors, axis=1) >= PARITY_COSINE).all()
+    # the gate reads descriptors only; attention (in (0, 1)) moves no more than under
+    # OpenVINO bf16 (max 0.094 on these clouds; int8 measured 0.084)
+    assert np.abs(fp32.attention - a.attention).max() < 0.1
+
+
+@needs_int8
+def test_second_start_reads_the_cached_graph(cold: Engine, int8_cache: Path) -> None:
+    first = {c.precision: c for c in cold.candidates}["int8"].cache
+    folder = Path(first["folder"])
+    assert first["hit"] is False and folder.parent == int8_cache
+    key = json.loads((folder / "key.json").read_text())
+    assert key["engine"] == "onnxruntime" and key["precision"] == "int8"
+    assert key["rewrite"] == quantise.Recipe().tag() and key["model_sha256"] == cold.sha
+    warm = _int8(int8_cache)
+    again = {c.precision: c for c in warm.candidates}["int8"].cache
+    assert again["hit"] is True and again["folder"] == first["folder"]
+    assert warm.engine_info()["int8"]["nodes"] == cold.engine_info()["int8"]["nodes"]
+    pts = _clouds()[:2]
+    np.testing.assert_array_equal(warm.embed(pts).descriptors, cold.embed(pts).descriptors)
+
+
+@needs_int8
+def test_a_torn_cache_entry_is_rebuilt_not_served(cold: Engine, tmp_path: Path) -> None:
+    e = _int8(tmp_path)
+    blob = Path({c.precision: c for c in e.candidates}["int8"].cache["folder"]) / "model.int8.onnx"
+    blob.write_bytes(blob.read_bytes()[:1000])
+    again = _int8(tmp_path)
+    assert {c.precision: c for c in again.candidates}["int8"].cache["hit"] is False
+    pts = _clouds()[:2]
+    cos = np.sum(again.embed(pts).descriptors * cold.embed(pts).descriptors, axis=1)
+    assert (cos > 0.9999).all()
+
+
+def test_not_offered_without_vnni_or_amx(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setattr(quantise, "cpu_flags", lambda: {"avx2", "avx512f", "fma"})
+    assert "VNNI" in quantise.int8_refusal(4096)
+    with pytest.raises(ManifestError, match="int8 needs VNNI or AMX int8"):
+        _int8(tmp_path)
+    assert not list(tmp_path.iterdir())  # nothing was quantised
+    e = Engine(DEMO_MODEL, threads=1, engine="auto", precision="auto", cache_dir=tmp_path)
+    rows = {(c.engine, c.precision): c for c in e.candidates}
+    assert not rows["onnxruntime", "int8"].passed and "VNNI" in rows["onnxruntime", "int8"].note
+    assert e.precision != "int8" and e.engine_info()["int8"] == {}
+
+
+@pytest.mark.skipif(not openvino_precisions(), reason="openvino not installed")
+def test_openvino_int8_is_refused_with_the_measured_reason() -> None:
+    with pytest.raises(ManifestError, match="int8 runs on ONNX Runtime only"):
+        Engine(DEMO_MODEL, threads=1, engine="openvino", precision="int8")
