@@ -159,7 +159,16 @@ def head_descriptors(model: torch.nn.Module, hidden: Tensor, att: Tensor) -> Ten
 class HeadTrainer:
     """In-batch training of the head on a FeatureBank; learning-curve points in one run."""
 
-    def __init__(self, cfg: TrainConfig, trainable: str = "vlad", bank: Path | None = None) -> None:
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        trainable: str = "vlad",
+        bank: Path | None = None,
+        attention_lr: float | None = None,
+    ) -> None:
+        """``attention_lr``: Adam's rate for the attention branch (``trainable=attention``;
+        None: ``cfg.lr``). The attention scales NetVLAD's assignments, so its gradient is small
+        and at the head's rate it barely moves (LEARNING.md section 6)."""
         if trainable not in TRAINABLE:
             raise ValueError(f"trainable must be one of {TRAINABLE}, got {trainable!r}")
         if cfg.sampling != "inbatch":
@@ -177,15 +186,20 @@ class HeadTrainer:
         self.model = self.trainer.model
         self.model.eval()  # BN frozen, dropout off: the head computes the embedding function
         params = list(self.model.vlad.parameters())
+        groups: list[dict[str, Any]] = [{"params": params, "lr": cfg.lr}]
         if trainable == "last":
             params += list(self.model.backbone.mlp2[-1].parameters())
         elif trainable == "attention":
-            params += list(self.model.attention.parameters())
+            att = list(self.model.attention.parameters())
+            groups.append({"params": att, "lr": cfg.lr if attention_lr is None else attention_lr})
+        elif attention_lr is not None:
+            raise ValueError("attention_lr needs trainable=attention")
         for p in self.model.parameters():
             p.requires_grad_(False)
-        for p in params:
-            p.requires_grad_(True)
-        self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        for g in groups:
+            for p in g["params"]:
+                p.requires_grad_(True)
+        self.optimizer = torch.optim.Adam(groups)
         self.bank = FeatureBank(self.trainer, bank or Path(cfg.out) / "bank")
         self.out = Path(cfg.out)
         self.step = 0
@@ -389,7 +403,11 @@ class HeadTrainer:
             self.trainer.net_cfg,
             format=CHECKPOINT_FORMAT,
             train_config=self.cfg.to_dict(),
-            state={"global_step": self.step, "head_trainable": self.trainable},
+            state={
+                "global_step": self.step,
+                "head_trainable": self.trainable,
+                "lr": [g["lr"] for g in self.optimizer.param_groups],
+            },
             git_sha=git_sha(),
         )
         return path
@@ -424,6 +442,11 @@ def main(argv: list[str] | None = None) -> None:
         default=0,
         help="mine each step's places by descriptor, refreshing the descriptors every N steps",
     )
+    ap.add_argument(
+        "--attention-lr",
+        type=float,
+        help="Adam's rate for the attention branch with --trainable attention (default: lr)",
+    )
     ap.add_argument("--bank", type=Path, help="feature-bank folder, shared by runs of one backbone")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
     args = ap.parse_args(argv)
@@ -435,7 +458,7 @@ def main(argv: list[str] | None = None) -> None:
         cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
     if args.steps < 0 or args.curve_every < 0 or args.mine_every < 0:
         ap.error("--steps, --curve-every and --mine-every must be >= 0")
-    ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank)
+    ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank, attention_lr=args.attention_lr)
     points = ht.run(args.steps, args.curve_every, args.mine_every)
     path = ht.save()
     summary: dict[str, Any] = {"first": points[0], "last": points[-1], "checkpoint": str(path)}

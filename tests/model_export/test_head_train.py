@@ -92,8 +92,18 @@ def test_head_training_refuses_what_it_cannot_do(toy, tmp_path):
         HeadTrainer(config(toy, tmp_path / "x"), trainable="all")
     with pytest.raises(ValueError, match="variant=pcan"):
         HeadTrainer(config(toy, tmp_path / "z", variant="pointnetvlad"), trainable="attention")
+    with pytest.raises(ValueError, match="attention_lr"):
+        HeadTrainer(config(toy, tmp_path / "w"), trainable="vlad", attention_lr=1e-3)
     with pytest.raises(ValueError, match="inbatch"):
         HeadTrainer(config(toy, tmp_path / "y", sampling="tuple", loss="quadruplet"))
+
+
+def test_the_attention_branch_gets_its_own_rate(toy, tmp_path):
+    ht = HeadTrainer(config(toy, tmp_path / "a"), trainable="attention", attention_lr=3e-3)
+    rates = [g["lr"] for g in ht.optimizer.param_groups]
+    assert rates == [1e-3, 3e-3]
+    att = {id(p) for p in ht.model.attention.parameters()}
+    assert {id(p) for p in ht.optimizer.param_groups[1]["params"]} == att
 
 
 def test_command_line_writes_curve_checkpoint_and_summary(toy, tmp_path, capsys):
