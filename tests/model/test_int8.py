@@ -4,6 +4,7 @@ other candidates, cached, and offered only where the CPU has VNNI or AMX int8.""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -41,12 +42,14 @@ def cold(int8_cache: Path) -> Engine:
     return _int8(int8_cache)
 
 
-def test_int8_passes_the_gate_or_is_refused_with_the_reason(tmp_path: Path) -> None:
+def test_int8_passes_the_gate_or_is_refused_with_the_reason(
+    tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
     if REFUSAL:
         with pytest.raises(ManifestError, match="int8 needs VNNI|needs the onnx|calibrates on"):
             _int8(tmp_path)
         return
-    e = _int8(tmp_path)
+    e = request.getfixturevalue("cold")  # one quantisation for the module: it takes seconds
     rows = {c.precision: c for c in e.candidates}
     assert (e.engine_name, e.precision) == ("onnxruntime", "int8")
     c = rows["int8"]
@@ -93,11 +96,15 @@ def test_second_start_reads_the_cached_graph(cold: Engine, int8_cache: Path) -> 
 
 
 @needs_int8
-def test_a_torn_cache_entry_is_rebuilt_not_served(cold: Engine, tmp_path: Path) -> None:
-    e = _int8(tmp_path)
-    blob = Path({c.precision: c for c in e.candidates}["int8"].cache["folder"]) / "model.int8.onnx"
+def test_a_torn_cache_entry_is_rebuilt_not_served(
+    cold: Engine, int8_cache: Path, tmp_path: Path
+) -> None:
+    folder = Path({c.precision: c for c in cold.candidates}["int8"].cache["folder"])
+    cache = tmp_path / "cache"
+    shutil.copytree(int8_cache, cache)  # the cold start's entry, torn in a copy
+    blob = cache / folder.name / "model.int8.onnx"
     blob.write_bytes(blob.read_bytes()[:1000])
-    again = _int8(tmp_path)
+    again = _int8(cache)
     assert {c.precision: c for c in again.candidates}["int8"].cache["hit"] is False
     pts = _clouds()[:2]
     cos = np.sum(again.embed(pts).descriptors * cold.embed(pts).descriptors, axis=1)
