@@ -13,8 +13,9 @@ trains:
   approximation; the final line re-scores the real submaps through the full network.
 - ``--trainable attention`` (PCAN): NetVLAD and the whole attention branch. The backbone is
   frozen, so its features come from the bank and the attention is recomputed from them and the
-  cloud's cached grouping every step: exact again, about twice the cost of ``vlad``. The curve
-  then also tracks mean attention on stable minus unstable classes (issue 12's attention claim).
+  cloud's cached grouping every step: exact again, two to four times the cost of ``vlad``.
+  ``--attention-lr`` gives the branch its own rate. Every curve point also tracks mean attention
+  on stable minus unstable classes (issue 12's attention claim).
 
 Loss and sampling are the trainer's in-batch ones (``loss=contrastive|quadruplet``, places near
 each other with ``place_near_m``); BN is frozen (eval mode) throughout. The result is an ordinary
