@@ -45,7 +45,7 @@ class Recipe:
     """What the quantised graph is made of (all of it goes into the cache key)."""
 
     # python -m bench.int8 on a VNNI Zen 4 (bench/RESULTS.md): the 3 largest (61 % of FLOPs)
-    # passed at cosine 0.99965; 5 failed (0.99889), 8 passed by a hair (0.99903), all failed
+    # passed at cosine 0.99965; 4 (0.99889) and 5 failed, 8 passed by a hair (0.99903), all failed
     largest: int = 3
     calib_step: int = 8  # every 8th of the demo map's 132 clouds: 17, fixed
 
