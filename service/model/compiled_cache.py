@@ -23,8 +23,8 @@ from pathlib import Path
 log = logging.getLogger(__name__)
 
 
-def cpu_identity() -> str:
-    """The CPU model name and its sorted feature flags (from /proc/cpuinfo where there is one)."""
+def _cpuinfo() -> dict[str, str]:
+    """The first value of every /proc/cpuinfo field (empty where there is none)."""
     fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:
@@ -33,9 +33,19 @@ def cpu_identity() -> str:
                 fields.setdefault(key.strip(), value.strip())
     except OSError:
         pass
-    name = fields.get("model name") or platform.processor() or platform.machine()
-    flags = fields.get("flags") or fields.get("Features") or ""
-    return f"{name}|{' '.join(sorted(flags.split()))}"
+    return fields
+
+
+def cpu_flags() -> set[str]:
+    """The CPU's feature flags ("flags" on x86, "Features" on ARM; empty where unknown)."""
+    fields = _cpuinfo()
+    return set((fields.get("flags") or fields.get("Features") or "").split())
+
+
+def cpu_identity() -> str:
+    """The CPU model name and its sorted feature flags (from /proc/cpuinfo where there is one)."""
+    name = _cpuinfo().get("model name") or platform.processor() or platform.machine()
+    return f"{name}|{' '.join(sorted(cpu_flags()))}"
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from service.model import compiled_cache
+from service.model.compiled_cache import cpu_flags  # module-level name: tests replace it
 
 log = logging.getLogger(__name__)
 
@@ -54,19 +55,6 @@ class Recipe:
             f"int8-qdq/{INT8_VERSION}:largest={self.largest},calib_step={self.calib_step},"
             "minmax,per_channel,u8s8"
         )
-
-
-def cpu_flags() -> set[str]:
-    """The CPU's feature flags (/proc/cpuinfo; empty where there is none)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                key, _, value = line.partition(":")
-                if key.strip() in ("flags", "Features"):
-                    return set(value.split())
-    except OSError:
-        pass
-    return set()
 
 
 def int8_refusal(num_points: int) -> str:
