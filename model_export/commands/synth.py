@@ -47,6 +47,14 @@ def register(app: typer.Typer) -> None:
             help="Buildings have 2..N storeys of 3 m (7 = the original town; 4 = Oxford-like "
             "heights).",
         ),
+        seasons: float = typer.Option(
+            0.0,
+            "--seasons",
+            min=0.0,
+            max=1.0,
+            help="Seasonal vegetation change between runs, 0..1: each run shrinks crowns, leaves "
+            "some trees bare and cuts hedges back (0 = the original town).",
+        ),
     ) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
@@ -77,6 +85,7 @@ def register(app: typer.Typer) -> None:
                 sensor=sensor,
                 greenery=greenery,
                 max_floors=max_floors,
+                seasons=seasons,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -311,6 +311,7 @@ def generate(
     sensor: str = "spinning",
     greenery: float = 1.0,
     max_floors: int = 7,
+    seasons: float = 0.0,
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps."""
     if size not in SIZES:
@@ -328,9 +329,17 @@ def generate(
         raise ValueError(f"greenery must be within 0.1..10, got {greenery}")
     if not 2 <= max_floors <= 20:
         raise ValueError(f"max_floors must be within 2..20, got {max_floors}")
+    if not 0.0 <= seasons <= 1.0:
+        raise ValueError(f"seasons must be within 0..1, got {seasons}")
     # only what differs from the preset, so default towns keep their bytes and dataset.json
     changes: Overrides = tuple(
-        (k, v) for k, v, d in (("greenery", greenery, 1.0), ("max_floors", max_floors, 7)) if v != d
+        (k, v)
+        for k, v, d in (
+            ("greenery", greenery, 1.0),
+            ("max_floors", max_floors, 7),
+            ("seasons", seasons, 0.0),
+        )
+        if v != d
     )
     town = get_town(seed, size, changes)
     travs = [make_traversal(town, seed, r) for r in range(runs)]

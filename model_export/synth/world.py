@@ -44,6 +44,12 @@ class TownParams:
     # Storeys of a building are drawn from 2..max_floors (3 m each). 7 is the original town; DH3D's
     # Oxford submaps reach about 10 m above the road (98th percentile), the town's walls 22 m.
     max_floors: int = 7
+    # Seasonal change of vegetation between runs, 0..1. 0 is the original town (same bytes): every
+    # run keeps 97 % of the crowns at +-15 %, so vegetation is as stable as a wall and nothing
+    # teaches attention to distrust it. S > 0: each run draws a foliage level f in [1 - S, 1];
+    # crowns shrink towards f, up to 60 % (1 - f) of them are bare (trunk only) and hedges are cut
+    # back, as between Oxford's March and November runs.
+    seasons: float = 0.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -641,6 +647,23 @@ def _cars(rng: np.random.Generator, xy: NDArray, yaw: NDArray, ground: Ground) -
     return rows
 
 
+def _season(
+    strength: float, seed: int, run: int, crowns: NDArray[np.float64], hedges: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One run's foliage: crowns (C, 8) and hedges (H, 8) boxes -> the same, shrunk or dropped.
+
+    Its own random stream, so towns without seasons keep their bytes."""
+    srng = np.random.default_rng([seed, 9, run])
+    leaf = 1.0 - strength * float(srng.uniform(0.0, 1.0))  # this run's foliage level
+    crowns = crowns.copy()
+    crowns[:, 3:6] *= (leaf * srng.uniform(0.8, 1.2, (len(crowns), 1))).clip(0.3, None)
+    bare = srng.random(len(crowns)) < 0.6 * (1.0 - leaf)
+    hedges = hedges.copy()
+    if len(hedges):
+        hedges[:, 4:6] *= srng.uniform(1.0 - 0.4 * strength, 1.0, (len(hedges), 1))
+    return crowns[~bare], hedges
+
+
 def build_scene(town: Town, seed: int, run: int, route_xy: NDArray, route_yaw: NDArray) -> Scene:
     """The town as seen on one run; ``route_xy`` (K, 2) / ``route_yaw`` (K,) is that run's path."""
     rng = np.random.default_rng([seed, 1, run])
@@ -699,6 +722,8 @@ def build_scene(town: Town, seed: int, run: int, route_xy: NDArray, route_yaw: N
     if len(hedges):
         hedges[:, 4] *= rng.uniform(0.85, 1.15, len(hedges))
         hedges[:, 5] *= rng.uniform(0.85, 1.15, len(hedges))
+    if town.params.seasons > 0:
+        crowns, hedges = _season(town.params.seasons, seed, run, crowns, hedges)
     boxes.append(hedges)
     # 3. parked cars come and go; traffic in the oncoming lane; new pedestrians
     pk = town.parking

@@ -211,3 +211,30 @@ def test_max_floors_caps_building_heights(tmp_path: Path) -> None:
     assert info.generator["max_floors"] == 4 and "greenery" not in info.generator
     with pytest.raises(ValueError, match="max_floors"):
         generate(tmp_path / "bad", size="small", max_floors=1)
+
+
+def test_seasons_change_vegetation_between_runs_only(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from model_export.synth.generate import SIZES
+    from model_export.synth.traversal import make_traversal
+    from model_export.synth.world import CLS, build_scene, build_town
+
+    town = build_town(3, replace(SIZES["small"].town, greenery=3.0, seasons=0.8))
+    plain = build_town(3, replace(SIZES["small"].town, greenery=3.0))
+    np.testing.assert_array_equal(town.trees, plain.trees)  # the layout is the same town
+
+    def veg_faces(t, run: int) -> int:
+        trav = make_traversal(t, 3, run)
+        scene = build_scene(t, 3, run, trav.xy, trav.yaw)
+        return int((scene.face_class == CLS["vegetation"]).sum())
+
+    seasonal = [veg_faces(town, r) for r in range(3)]
+    still = [veg_faces(plain, r) for r in range(3)]
+    assert all(s < p for s, p in zip(seasonal, still, strict=True))  # crowns drop, never grow
+    assert max(seasonal) - min(seasonal) > 3 * (max(still) - min(still))  # runs differ
+    assert seasonal == [veg_faces(town, r) for r in range(3)]  # deterministic by seed
+    info = generate(tmp_path, runs=2, seed=3, size="small", workers=1, plot=False, seasons=0.5)
+    assert info.generator["seasons"] == 0.5
+    with pytest.raises(ValueError, match="seasons"):
+        generate(tmp_path / "bad", size="small", seasons=1.5)
