@@ -17,6 +17,10 @@ trains:
   ``--attention-lr`` gives the branch its own rate. Every curve point also tracks mean attention
   on stable minus unstable classes (issue 12's attention claim).
 
+``--oracle-attention W...`` trains nothing: it scores the held-out runs with attention taken from
+the town's labels (W on vehicles, pedestrians and vegetation), i.e. whether retrieval on this data
+rewards PCAN's claim at all.
+
 Loss and sampling are the trainer's in-batch ones (``loss=contrastive|quadruplet``, places near
 each other with ``place_near_m``); BN is frozen (eval mode) throughout. The result is an ordinary
 checkpoint (``OUT/head.pt``) for ``pcan export`` and ``model_export.real_eval --checkpoint``.
@@ -206,6 +210,7 @@ class HeadTrainer:
         self.step = 0
         self.descriptors: NDArray[np.float32] | None = None
         self.getters: dict[str, Any] = {}  # bank key -> contract inputs of that cloud
+        self._classes: NDArray[np.str_] | None = None
 
     def build_bank(self) -> None:
         """Features of every training, eval and real cloud the curve uses."""
@@ -255,32 +260,45 @@ class HeadTrainer:
             out.append(self.descriptors_of(keys[i : i + batch])[0].float().cpu().numpy())
         return np.concatenate(out)
 
+    def _labelled_eval_maps(self, count: int | None = None) -> list[Any]:
+        """Held-out database submaps that carry labels, ``count`` of them spread over the runs."""
+        tr = self.trainer
+        assert tr.eval_sets is not None
+        subs = [s for run in tr.eval_sets.runs for s in tr.eval_sets.database[run]]
+        subs = [s for s in subs if s.labels_path.is_file()]
+        if count is not None and subs:
+            pick = np.unique(np.linspace(0, len(subs) - 1, count).astype(int))
+            subs = [subs[int(i)] for i in pick]
+        return subs
+
+    def _point_classes(self, submap: Any, n: int) -> NDArray[np.str_]:
+        """Class name of each of the network's n points of a labelled submap (n,)."""
+        from model_export.benchmark import load_info, read_labels
+        from model_export.grouping_cache import fit_indices
+
+        if self._classes is None:
+            self._classes = np.asarray(load_info(self.cfg.data, self.cfg.dataset).classes)
+        labels = read_labels(submap)
+        return self._classes[labels[fit_indices(len(labels), n)]]
+
     @torch.inference_mode()
     def attention_gap(self, count: int = 64) -> float | None:
         """Mean attention on stable minus unstable classes over ``count`` labelled held-out
         database submaps spread over the eval runs (None without labels or attention)."""
         from model_export.attention_report import GROUPS
-        from model_export.benchmark import load_info, read_labels
-        from model_export.grouping_cache import fit_indices
 
-        tr = self.trainer
-        assert tr.eval_sets is not None
         if self.model.attention is None:
             return None
-        subs = [s for run in tr.eval_sets.runs for s in tr.eval_sets.database[run]]
-        subs = [s for s in subs if s.labels_path.is_file()]
+        subs = self._labelled_eval_maps(count)
         if not subs:
             return None
-        subs = [subs[int(i)] for i in np.unique(np.linspace(0, len(subs) - 1, count).astype(int))]
-        classes = load_info(self.cfg.data, self.cfg.dataset).classes
         sums = dict.fromkeys(GROUPS, 0.0)
         counts = dict.fromkeys(GROUPS, 0)
         for i in range(0, len(subs), 16):
             part = subs[i : i + 16]
             att = self.descriptors_of([str(s.path) for s in part])[1].float().cpu().numpy()
             for s, a in zip(part, att, strict=True):
-                labels = read_labels(s)
-                names = np.asarray(classes)[labels[fit_indices(len(labels), a.shape[0])]]
+                names = self._point_classes(s, a.shape[0])
                 for group, members in GROUPS.items():
                     m = np.isin(names, members)
                     sums[group] += float(a[m].sum())
@@ -288,6 +306,58 @@ class HeadTrainer:
         if not counts["stable"] or not counts["unstable"]:
             return None
         return sums["stable"] / counts["stable"] - sums["unstable"] / counts["unstable"]
+
+    @torch.inference_mode()
+    def oracle_embed(self, keys: list[str], stable: float, unstable: float) -> NDArray[np.float32]:
+        """Descriptors (len(keys), 256) of labelled banked clouds with the attention taken from
+        their labels: ``stable`` on buildings and poles, ``unstable`` on vehicles, pedestrians
+        and vegetation, 1 on the rest. What the head would score if attention were PCAN's claim."""
+        from model_export.attention_report import GROUPS
+
+        assert self.trainer.eval_sets is not None
+        by_path = {str(s.path): s for s in self._labelled_eval_maps()}
+        out = [np.empty((0, self.model.config.output_dim), np.float32)]
+        for i in range(0, len(keys), 32):
+            part = keys[i : i + 32]
+            h, _ = self.bank.take(part)
+            rows = []
+            for k in part:
+                names = self._point_classes(by_path[k], h.shape[1])
+                a = np.ones(h.shape[1], np.float32)
+                a[np.isin(names, GROUPS["stable"])] = stable
+                a[np.isin(names, GROUPS["unstable"])] = unstable
+                rows.append(a)
+            att = torch.from_numpy(np.stack(rows)).to(h.device)
+            feats = F.normalize(self.model.backbone.mlp2[-1](h), dim=-1)
+            out.append(F.normalize(self.model.vlad(feats, att), dim=1).float().cpu().numpy())
+        return np.concatenate(out)
+
+    def oracle_attention(self, weights: list[float]) -> list[dict[str, Any]]:
+        """Held-out AR@1 / AR@5 of the current head with the network's attention, with uniform
+        attention, with each weight on the unstable classes, and the control (the smallest weight
+        on the stable classes instead). Says whether retrieval on this town rewards PCAN's claim."""
+        from model_export.evaluate import evaluate
+
+        tr = self.trainer
+        assert tr.eval_sets is not None
+        if not self._labelled_eval_maps():
+            raise ValueError("oracle attention needs labelled held-out submaps (a synthetic town)")
+        cases: list[tuple[str, float | None, float | None]] = [("network", None, None)]
+        cases.append(("uniform", 1.0, 1.0))
+        cases += [(f"unstable x{w:g}", 1.0, w) for w in weights if w != 1.0]
+        cases.append((f"control: stable x{min(weights):g}", min(weights), 1.0))
+        rows = []
+        for name, stable, unstable in cases:
+            if stable is None or unstable is None:
+                fn = lambda ss: self.embed([str(s.path) for s in ss])  # noqa: E731
+            else:
+                fn = lambda ss, a=stable, b=unstable: self.oracle_embed(  # noqa: E731
+                    [str(s.path) for s in ss], a, b
+                )
+            r = evaluate(tr.eval_sets, fn, name=name, batch_size=64, progress=False)
+            rows.append({"attention": name, "eval_ar@1": r.ar1, "eval_ar@5": r.ar5})
+            logger.info("oracle attention %s: AR@1 %.2f AR@5 %.2f", name, r.ar1, r.ar5)
+        return rows
 
     def curve_point(self, loss: float | None) -> dict[str, Any]:
         """Train-place recall@1, held-out AR@1 and real recall of the current head."""
@@ -448,6 +518,14 @@ def main(argv: list[str] | None = None) -> None:
         type=float,
         help="Adam's rate for the attention branch with --trainable attention (default: lr)",
     )
+    ap.add_argument(
+        "--oracle-attention",
+        type=float,
+        nargs="+",
+        metavar="W",
+        help="do not train: score the held-out runs with attention taken from the labels "
+        "(weight W on vehicles, pedestrians, vegetation) and write OUT/oracle_attention.json",
+    )
     ap.add_argument("--bank", type=Path, help="feature-bank folder, shared by runs of one backbone")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
     args = ap.parse_args(argv)
@@ -460,6 +538,15 @@ def main(argv: list[str] | None = None) -> None:
     if args.steps < 0 or args.curve_every < 0 or args.mine_every < 0:
         ap.error("--steps, --curve-every and --mine-every must be >= 0")
     ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank, attention_lr=args.attention_lr)
+    if args.oracle_attention:
+        if any(not 0.0 <= w <= 1.0 for w in args.oracle_attention):
+            ap.error("--oracle-attention weights must be within 0..1")
+        ht.build_bank()
+        rows = ht.oracle_attention(args.oracle_attention)
+        ht.out.mkdir(parents=True, exist_ok=True)
+        (ht.out / "oracle_attention.json").write_text(json.dumps(rows, indent=2) + "\n")
+        print(json.dumps(rows, indent=2))
+        return
     points = ht.run(args.steps, args.curve_every, args.mine_every)
     path = ht.save()
     summary: dict[str, Any] = {"first": points[0], "last": points[-1], "checkpoint": str(path)}

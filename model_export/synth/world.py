@@ -47,8 +47,8 @@ class TownParams:
     # Seasonal change of vegetation between runs, 0..1. 0 is the original town (same bytes): every
     # run keeps 97 % of the crowns at +-15 %, so vegetation is as stable as a wall and nothing
     # teaches attention to distrust it. S > 0: each run draws a foliage level f in [1 - S, 1];
-    # crowns shrink towards f, up to 60 % (1 - f) of them are bare (trunk only) and hedges are cut
-    # back, as between Oxford's March and November runs.
+    # crowns shrink by (1 + f) / 2 and +-20 % per tree, 60 % (1 - f) of them are bare (trunk only)
+    # and hedges are cut back, as between Oxford's March and November runs.
     seasons: float = 0.0
 
 
@@ -656,7 +656,8 @@ def _season(
     srng = np.random.default_rng([seed, 9, run])
     leaf = 1.0 - strength * float(srng.uniform(0.0, 1.0))  # this run's foliage level
     crowns = crowns.copy()
-    crowns[:, 3:6] *= (leaf * srng.uniform(0.8, 1.2, (len(crowns), 1))).clip(0.3, None)
+    # half of a crown's size is its leaves; each tree also changes on its own, run to run
+    crowns[:, 3:6] *= (0.5 + 0.5 * leaf) * srng.uniform(0.8, 1.2, (len(crowns), 1))
     bare = srng.random(len(crowns)) < 0.6 * (1.0 - leaf)
     hedges = hedges.copy()
     if len(hedges):

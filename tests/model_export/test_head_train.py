@@ -157,3 +157,43 @@ def test_mined_places_are_the_nearest_descriptors_far_enough_apart(toy, tmp_path
     assert places[1] == nearest  # the hardest far-enough place comes first
     with pytest.raises(ValueError, match="place_near_m"):
         HeadTrainer(config(toy, tmp_path / "m2", place_near_m=60.0)).run(2, 0, mine_every=1)
+
+
+def test_oracle_attention_takes_the_weights_from_the_labels(toy, tmp_path, capsys):
+    ht = HeadTrainer(config(toy, tmp_path / "o"))
+    ht.build_bank()
+    subs = ht._labelled_eval_maps()
+    assert subs, "the toy benchmark writes labels"
+    keys = [str(s.path) for s in subs[:6]]
+    h, _ = ht.bank.take(keys)
+    feats = torch.nn.functional.normalize(ht.model.backbone.mlp2[-1](h), dim=-1)
+    with torch.inference_mode():
+        plain = torch.nn.functional.normalize(ht.model.vlad(feats, None), dim=1).numpy()
+    # weight 1 everywhere is NetVLAD without attention, exactly
+    np.testing.assert_allclose(ht.oracle_embed(keys, 1.0, 1.0), plain, atol=1e-6)
+    unstable = [
+        np.isin(ht._point_classes(s, h.shape[1]), ("vehicle", "pedestrian", "vegetation")).any()
+        for s in subs[:6]
+    ]
+    moved = np.abs(ht.oracle_embed(keys, 1.0, 0.0) - plain).max(axis=1) > 1e-4
+    assert any(unstable) and list(moved) == unstable  # only clouds holding unstable points move
+    main(["--config", str(_recipe(toy, tmp_path)), "--oracle-attention", "0.5", "0"])
+    rows = json.loads((tmp_path / "cli_o" / "oracle_attention.json").read_text())
+    assert [r["attention"] for r in rows] == [
+        "network",
+        "uniform",
+        "unstable x0.5",
+        "unstable x0",
+        "control: stable x0",
+    ]
+    assert all(0.0 <= r["eval_ar@1"] <= r["eval_ar@5"] <= 100.0 for r in rows)
+    assert json.loads(capsys.readouterr().out) == rows
+    assert not (tmp_path / "cli_o" / "head.pt").exists()  # nothing was trained
+    with pytest.raises(SystemExit):
+        main(["--config", str(_recipe(toy, tmp_path)), "--oracle-attention", "2"])
+
+
+def _recipe(toy, tmp_path):
+    recipe = tmp_path / "o.json"
+    recipe.write_text(json.dumps(config(toy, tmp_path / "cli_o").to_dict()))
+    return recipe
