@@ -316,6 +316,9 @@ class HeadTrainer:
 
         assert self.trainer.eval_sets is not None
         by_path = {str(s.path): s for s in self._labelled_eval_maps()}
+        missing = [k for k in keys if k not in by_path]
+        if missing:
+            raise ValueError(f"oracle attention needs labels: {missing[0]} has none")
         out = [np.empty((0, self.model.config.output_dim), np.float32)]
         for i in range(0, len(keys), 32):
             part = keys[i : i + 32]
