@@ -36,16 +36,21 @@ def _cpuinfo() -> dict[str, str]:
     return fields
 
 
-def cpu_flags() -> set[str]:
-    """The CPU's feature flags ("flags" on x86, "Features" on ARM; empty where unknown)."""
-    fields = _cpuinfo()
+def _flags(fields: dict[str, str]) -> set[str]:
+    """Feature flags of parsed /proc/cpuinfo fields ("flags" on x86, "Features" on ARM)."""
     return set((fields.get("flags") or fields.get("Features") or "").split())
+
+
+def cpu_flags() -> set[str]:
+    """The CPU's feature flags (empty where unknown)."""
+    return _flags(_cpuinfo())
 
 
 def cpu_identity() -> str:
     """The CPU model name and its sorted feature flags (from /proc/cpuinfo where there is one)."""
-    name = _cpuinfo().get("model name") or platform.processor() or platform.machine()
-    return f"{name}|{' '.join(sorted(cpu_flags()))}"
+    fields = _cpuinfo()  # read once for both the name and the flags
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    return f"{name}|{' '.join(sorted(_flags(fields)))}"
 
 
 @dataclass(frozen=True)
