@@ -1,11 +1,12 @@
 """Per-stage latency on this machine: decode, preprocess, grouping, model, search.
 
 Two inputs: a prepared PNV submap (demo example, passes through preprocessing) and a raw KITTI
-scan (full preprocessing). Model: demo ONNX, batch 1, ORT threads=2. Search: flat index of 1e4
-random unit descriptors, k=5, 1 faiss thread. Prints p50/p90/p99 per stage and each stage's share
-of the p50 total. A benchmark: it prints numbers and asserts nothing about time.
+scan (full preprocessing). Model: demo ONNX, batch 1, threads=2, on the --engine chosen (ONNX
+Runtime by default; BatchNorms folded for OpenVINO, as the service does). Search: flat index of
+1e4 random unit descriptors, k=5, 1 faiss thread. Prints p50/p90/p99 per stage and each stage's
+share of the p50 total. A benchmark: it prints numbers and asserts nothing about time.
 
-    .venv/bin/python -m bench.stages [--repeats 30] [--threads 2]
+    .venv/bin/python -m bench.stages [--repeats 30] [--threads 2] [--engine auto]
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ from pathlib import Path
 import faiss
 import numpy as np
 
+from bench.grouping import cpu_model
 from service.index.store import VectorStore
-from service.model.engine import OUTPUT_NAMES, Engine
+from service.model.engine import Engine
 from service.paths import KITTI_ODOMETRY
 from service.pointcloud.formats import read_cloud
 from service.pointcloud.grouping import group_batch
@@ -31,16 +33,6 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "service/model/demo/model.onnx"
 KITTI = KITTI_ODOMETRY / "sequences/00/velodyne/000000.bin"
 STAGES = ("decode", "preprocess", "grouping", "model", "search")
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def random_flat_store(n: int, dim: int, seed: int = 0) -> VectorStore:
@@ -70,12 +62,12 @@ def measure(
     prep = preprocess(cloud.xyz, params, seed=0)
     pts = np.ascontiguousarray(prep.points[None], dtype=np.float32)
     feeds = group_batch(pts, engine.grouping)
-    desc = engine.session.run(list(OUTPUT_NAMES), feeds)[0]
+    desc = engine._run(feeds)[0]  # the runner the engine chose (ORT or OpenVINO)
     return {
         "decode": _time(lambda: read_cloud(data, fmt), repeats),
         "preprocess": _time(lambda: preprocess(cloud.xyz, params, seed=0), repeats),
         "grouping": _time(lambda: group_batch(pts, engine.grouping), repeats),
-        "model": _time(lambda: engine.session.run(list(OUTPUT_NAMES), feeds), repeats),
+        "model": _time(lambda: engine._run(feeds), repeats),
         "search": _time(lambda: store.search(desc, 5), repeats),
     }
 
@@ -98,14 +90,24 @@ def table(name: str, n_points: int, t: dict[str, np.ndarray]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=30)
-    ap.add_argument("--threads", type=int, default=2, help="ORT intra-op threads")
+    ap.add_argument("--threads", type=int, default=2, help="model intra-op threads")
+    ap.add_argument(
+        "--engine",
+        choices=("onnxruntime", "openvino", "auto"),
+        default="onnxruntime",
+        help="as PCAN_MODEL__ENGINE (auto: the candidate the engine keeps at start)",
+    )
     ap.add_argument("--kitti", type=Path, default=KITTI)
     args = ap.parse_args()
 
     faiss.omp_set_num_threads(1)
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
-    print(f"ORT threads={args.threads}, batch 1; faiss flat 1e4 x 256, k=5, 1 thread\n")
-    engine = Engine(MODEL, threads=args.threads, max_batch=1)
+    engine = Engine(MODEL, threads=args.threads, max_batch=1, engine=args.engine, fold_bn=True)
+    print(
+        f"model: {engine.engine_name} {engine.precision} (--engine {args.engine}, rewrite "
+        f"{engine.rewrite or 'none'}), {args.threads} threads, batch 1; "
+        "faiss flat 1e4 x 256, k=5, 1 thread\n"
+    )
     store = random_flat_store(10_000, engine.descriptor_dim)
 
     example = sorted(glob.glob(str(ROOT / "service/model/demo/examples/*.bin")))[0]
@@ -121,10 +123,10 @@ def main() -> None:
         if i == 0:
             gp = float(np.median(t["grouping"]) + np.median(t["preprocess"]))
             ratio = gp / float(np.median(t["model"]))
-            verdict = "meets" if ratio <= 0.25 else "misses"
+            verdict = "meets" if ratio <= 0.10 else "misses"
             print(
                 f"\n(grouping+preprocess)/model, p50, prepared submap: {ratio:.3f} "
-                f"({verdict} goal <= 0.25)"
+                f"({verdict} issue 16's goal <= 0.10)"
             )
         print()
 

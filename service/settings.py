@@ -112,7 +112,9 @@ class IndexSettings(BaseModel):
     )
     kind: Literal["flat", "hnsw", "ivf"] = "flat"
     hnsw_m: int = Field(32, ge=4, le=128)
-    ef_search: int = Field(128, ge=1)
+    ef_search: int = Field(
+        256, ge=1, description="hnsw: search breadth (256: recall@1 of revisits 0.995 at 1e6)."
+    )
     ivf_nprobe: int = Field(
         32, ge=1, le=1 << 20, description="ivf: inverted lists searched (of about 4 sqrt(n))."
     )

@@ -64,7 +64,7 @@ class MapIndex:
         checkpoint_every: int = 1000,
         threads: int = 1,
         hnsw_m: int = 32,
-        ef_search: int = 128,
+        ef_search: int = 256,
         ef_construction: int = 200,
         ivf_nprobe: int = 32,
         tombstone_fraction: float = 0.2,

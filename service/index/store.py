@@ -130,7 +130,7 @@ class VectorStore:
         kind: str = "flat",
         *,
         hnsw_m: int = 32,
-        ef_search: int = 128,
+        ef_search: int = 256,
         ef_construction: int = 200,
         ivf_nprobe: int = 32,
         threads: int = 1,

@@ -6,11 +6,13 @@ import logging
 import threading
 from pathlib import Path
 
+import faiss
 import numpy as np
 import pytest
 
 from service.errors import InvalidInput
 from service.index.store import CheckpointError, VectorStore, ivf_nlist
+from service.settings import IndexSettings
 
 log = logging.getLogger(__name__)
 
@@ -171,6 +173,24 @@ def test_save_load_round_trip(kind: str, tmp_path: Path, data) -> None:
         np.testing.assert_array_equal(a, b)
     store.save(path, generation=43)  # overwrite in place
     assert VectorStore.load(path)[1] == 43
+
+
+def test_configured_ef_search_applies_to_a_stored_hnsw_map(tmp_path: Path, data) -> None:
+    """A map checkpointed under the old default breadth (128) searches with the configured one
+    after a restart: efSearch is a search-time setting, not part of the stored graph."""
+    ids, base, q = data
+    # the default since issue 16, in the settings and in the store
+    assert IndexSettings().ef_search == VectorStore(D, "hnsw").ef_search == 256
+    store = make("hnsw", ef_search=128)
+    store.add(ids, base)
+    path = tmp_path / "v.faiss"
+    store.save(path, generation=1)
+    assert VectorStore.load(path)[0].ef_search == 128  # the checkpoint's own, where not overridden
+    loaded, _ = VectorStore.load(path, ef_search=256)
+    assert loaded.ef_search == 256
+    assert faiss.downcast_index(loaded._index.index).hnsw.efSearch == 256  # what faiss uses
+    _, want = brute(base, ids, q, 1)
+    assert (loaded.search(q, 1)[1] == want).mean() >= (store.search(q, 1)[1] == want).mean()
 
 
 def test_load_rejects_bad_files(tmp_path: Path, data) -> None:
