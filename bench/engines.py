@@ -7,9 +7,11 @@ cloud (counted by torch's FlopCounterMode over the PyTorch network of the manife
 block, the same restructured network that was exported) divided by the fastest fp32 SGEMM
 2048^3 measured in the same rounds at the same thread count (ONNX Runtime's MatMul, i.e. MLAS,
 and torch's ``matmul``, i.e. MKL). Then ``Engine(engine="auto")`` as the service builds it, with
-its own measurement and parity gate. ``--fold both`` (the default) times every engine with and
-without its sessions folded (``fold_bn``: BatchNormalization folded into the MatMul weights at
-load, ONNX Runtime included) in the same rounds, and builds ``auto`` both ways.
+its own measurement and parity gate. ``--rewrites`` (default: all four) times every engine on
+the file as stored and with each in-memory graph rewrite for it in the same rounds: ``fold``
+(BatchNormalization folded into the MatMul weights), ``long_max`` (the long max-pools in short
+ReduceMax stages) and both; then builds ``auto`` as the service does (its default rewrites) and
+with none.
 """
 
 from __future__ import annotations
@@ -27,6 +29,13 @@ from service.model.engine import Engine, _gate_clouds, openvino_precisions
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
+# variant -> (fold_bn, long_max) for the engine being timed
+REWRITES = {
+    "file": (False, False),
+    "fold": (True, False),
+    "long_max": (False, True),
+    "fold+long_max": (True, True),
+}
 FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_bf16", "amx_int8")
 GEMM_N = 2048
 
@@ -91,7 +100,8 @@ import json, sys, time
 t0 = time.perf_counter()
 from service.model.engine import Engine
 t1 = time.perf_counter()
-e = Engine(sys.argv[1], threads=1, engine=sys.argv[2], cache_dir=sys.argv[3] or None)
+e = Engine(sys.argv[1], threads=1, engine=sys.argv[2], cache_dir=sys.argv[3] or None,
+           fold_bn=True, long_max=True)
 t2 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1,
                   "cache": [c.cache for c in e.candidates if c.cache]}))
@@ -99,7 +109,8 @@ print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1,
 
 
 def start_times(model: Path, repeats: int) -> None:
-    """Engine start (a fresh process each time): no cache, cold cache, warm cache."""
+    """Engine start as the service builds it (a fresh process each time; its default rewrites):
+    no cache, cold cache, warm cache."""
     import json
     import subprocess
     import sys
@@ -130,10 +141,11 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--model", type=Path, default=DEMO_MODEL)
     ap.add_argument(
-        "--fold",
-        choices=("both", "on", "off"),
-        default="both",
-        help="fold_bn for the timed engines: both (each engine twice, in the same rounds)",
+        "--rewrites",
+        nargs="+",
+        choices=tuple(REWRITES),
+        default=list(REWRITES),
+        help="graph variants timed for each engine, in the same rounds",
     )
     ap.add_argument(
         "--start",
@@ -151,17 +163,18 @@ def main() -> None:
     print(
         f"python {platform.python_version()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
     )
-    folds = {"both": (False, True), "on": (True,), "off": (False,)}[args.fold]
     kinds = [("onnxruntime", "fp32")] + [("openvino", p) for p in openvino_precisions()]
     engines: dict[str, Engine] = {}
     for eng, prec in kinds:
-        for fold in folds:  # each engine with its own sessions folded, ORT included
-            engines[f"{eng} {prec}" + " fold" * fold] = Engine(
+        for variant in args.rewrites:  # each engine with its own sessions rewritten
+            fold, long_max = REWRITES[variant]
+            engines[f"{eng} {prec}|{variant}"] = Engine(
                 args.model,
                 threads=args.threads,
                 engine=eng,
                 precision=prec,
                 fold_bn=(eng,) if fold else (),
+                long_max=(eng,) if long_max else (),
             )
     ref = Engine(args.model, threads=args.threads)  # FLOPs and grouping: the file as stored
     gflop = model_gflop(ref)
@@ -197,27 +210,34 @@ def main() -> None:
         )
     print(f"fp32 floor = {gflop:.2f} GFLOP / {rate:.1f} GFLOP/s = {floor:.1f} ms wall")
     print(f"  (by process CPU time: {gflop:.2f} / {cpu_rate:.1f} = {cpu_floor:.1f} ms)\n")
-    base = ms.get("onnxruntime fp32", ms[next(iter(engines))])
+    base = ms.get("onnxruntime fp32|file", ms[next(iter(engines))])
     print(
-        "| engine | rewrite | model ms wall | vs ONNX Runtime | fold speed-up | vs fp32 floor "
-        "| GFLOP/s | model ms CPU | vs floor (CPU) | parity cosine (min) |"
+        "| engine | rewrite | model ms wall | vs ONNX Runtime on the file | vs the same engine "
+        "on the file | vs fp32 floor | GFLOP/s | model ms CPU | vs floor (CPU) | parity cosine "
+        "(min) |"
     )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, e in engines.items():
         cos = e.candidates[0].cosine_min if e.candidates else 1.0
-        plain = name.removesuffix(" fold")
+        kind, _ = name.split("|")
+        plain = f"{kind}|file"
         speed = f"{ms[plain] / ms[name]:.3f}x" if name != plain and plain in ms else "-"
         print(
-            f"| {plain} | {e.rewrite or '-'} | {ms[name]:.1f} | {base / ms[name]:.2f}x | {speed} "
+            f"| {kind} | {e.rewrite or '-'} | {ms[name]:.1f} | {base / ms[name]:.2f}x | {speed} "
             f"| {ms[name] / floor:.2f}x | {gflop / ms[name] * 1e3:.1f} | {cpu_ms[name]:.1f} "
             f"| {cpu_ms[name] / cpu_floor:.2f}x | {cos:.6f} |"
         )
-    for fold in folds:  # as the service builds it: fold_bn=True folds FOLD_BN_ENGINES
-        auto = Engine(args.model, threads=args.threads, engine="auto", fold_bn=fold)
-        kept = f"{auto.engine_name} {auto.precision}" + " fold" * bool(auto.rewrite)
+    for service in (True, False):  # as the service builds it (its default rewrites), and none
+        auto = Engine(
+            args.model, threads=args.threads, engine="auto", fold_bn=service, long_max=service
+        )
+        fold, long_max = (e in auto.rewrite for e in ("fold_bn", "long_max"))
+        variant = next((v for v, r in REWRITES.items() if r == (fold, long_max)), "")
+        kept = f"{auto.engine_name} {auto.precision}|{variant}"
         print(
-            f"\nengine=auto fold_bn={fold} kept {kept}: "
-            f"{ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor (timed above)"
+            f"\nengine=auto, {'the service defaults' if service else 'no rewrites'}: kept "
+            f"{auto.engine_name} {auto.precision} {auto.rewrite or '(the file)'}: "
+            f"{ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor (timed above, wall)"
         )
         print("its own measurement at start:")
         for c in auto.candidates:

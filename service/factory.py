@@ -59,6 +59,7 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
         precision=m.precision,
         cache_dir=cache_dir,
         fold_bn=m.fold_bn,
+        long_max=m.long_max,
     )
 
 

@@ -46,6 +46,12 @@ class ModelSettings(BaseModel):
         "load (the file and its sha unchanged) for the engines it measured faster on "
         "(OpenVINO; ONNX Runtime runs the file as stored), behind the parity gate.",
     )
+    long_max: bool = Field(
+        True,
+        description="Run the model's long max-pools (the T-Nets' max over every point) as short "
+        "ReduceMax stages, in memory at load, for the engines it measured faster on (ONNX "
+        "Runtime); bit-identical values, behind the parity gate.",
+    )
 
 
 class PreprocessSettings(BaseModel):

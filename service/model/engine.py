@@ -10,9 +10,11 @@ shipped example clouds and the same nearest other cloud for each of them.
 
 ``fold_bn`` names the engines whose sessions run the model with its BatchNormalizations folded
 into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are);
-``True`` means ``FOLD_BN_ENGINES``, the ones it measured faster on. The gate always compares
-with ORT on the file as stored; a rewritten ORT session is gated too, and replaced by the
-unrewritten one if it fails.
+``True`` means ``FOLD_BN_ENGINES``, the ones it measured faster on. ``long_max`` likewise names
+the engines whose long max-pools run as short ReduceMax stages (bit-identical; ``True``:
+``LONG_MAX_ENGINES``). The gate always compares with ORT on the file as stored; a rewritten ORT
+session is gated too (unless its only rewrites are bit-identical ones, ``EXACT_TAGS``), and
+replaced by the unrewritten one if it fails.
 
 ``precision="int8"`` (or ``auto`` with ``engine="auto"``) adds ONNX Runtime on a calibrated
 static-int8 graph of the model, quantised at load (``quantise``: the 3 largest MatMuls, QDQ,
@@ -50,6 +52,11 @@ PARITY_COSINE = 0.999
 # python -m bench.engines (bench/RESULTS.md): the fold made OpenVINO fp32 1.08-1.15x and bf16
 # 1.06-1.09x faster, ONNX Runtime 0.93-1.02x (it fuses the 2-D MatMul + BN pairs itself)
 FOLD_BN_ENGINES = ("openvino",)
+# python -m bench.engines (bench/RESULTS.md): the T-Nets' max over 4096 points in stages of 16
+# made ONNX Runtime 1.2x faster at batch 1 (ReduceMax 35 -> 4 ms), OpenVINO no faster
+LONG_MAX_ENGINES = ("onnxruntime",)
+REWRITABLE = ("onnxruntime", "openvino")
+EXACT_TAGS = {"long_max/1"}  # rewrites whose values are bit-identical (graph_rewrite)
 _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 # python -m bench.int8 (bench/RESULTS.md): calibrated static QDQ of the demo model, measured
@@ -149,6 +156,14 @@ def openvino_precisions() -> list[str]:
         return []
     caps = ov.Core().get_property("CPU", "OPTIMIZATION_CAPABILITIES")
     return ["fp32"] + (["bf16"] if "BF16" in caps else [])
+
+
+def _engines(name: str, value: bool | Sequence[str], default: tuple[str, ...]) -> tuple[str, ...]:
+    """A rewrite's engines: True -> ``default`` (those it measured faster on), False -> none."""
+    engines = (default if value else ()) if isinstance(value, bool) else tuple(value)
+    if not set(engines) <= set(REWRITABLE):
+        raise ValueError(f"{name} names engines of {' / '.join(REWRITABLE)}: {value}")
+    return engines
 
 
 class _OpenVinoRunner:
@@ -260,6 +275,7 @@ class Engine:
         precision: str = "auto",
         cache_dir: str | Path | None = None,
         fold_bn: bool | Sequence[str] = False,
+        long_max: bool | Sequence[str] = False,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -278,21 +294,19 @@ class Engine:
         self.threads = threads
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         self._sha_checked = check_sha
-        if isinstance(fold_bn, bool):
-            fold_bn = FOLD_BN_ENGINES if fold_bn else ()
-        self.fold_engines = tuple(fold_bn)
-        if not set(self.fold_engines) <= {"onnxruntime", "openvino"}:
-            raise ValueError(f"fold_bn names engines of onnxruntime / openvino: {fold_bn}")
-        self.fold_bn = bool(self.fold_engines)
+        self.fold_engines = _engines("fold_bn", fold_bn, FOLD_BN_ENGINES)
+        self.long_max_engines = _engines("long_max", long_max, LONG_MAX_ENGINES)
+        self.fold_bn, self.long_max = bool(self.fold_engines), bool(self.long_max_engines)
         self.rewrite_report: dict = {}
-        self._model_bytes: bytes | None = None  # the rewritten graph, while sessions are built
-        # fold only for an engine this start may build: the default ORT-only start pays nothing
-        may_build = {"onnxruntime"} | ({"openvino"} if engine in ("auto", "openvino") else set())
-        tag = self._fold() if set(self.fold_engines) & may_build else ""
-        self._ort_rewrite = tag if "onnxruntime" in self.fold_engines else ""
-        self._ov_rewrite = tag if "openvino" in self.fold_engines else ""
+        # the rewritten graph of each engine, while sessions are built; only for an engine this
+        # start may build, so an ORT-only start pays nothing for OpenVINO's fold
+        self._graphs: dict[str, bytes] = {}
+        self._parsed: dict[str, object] = {}  # the parsed file and its fold, shared by both
+        self._ort_rewrite = self._rewrite("onnxruntime")
+        self._ov_rewrite = self._rewrite("openvino") if engine in ("auto", "openvino") else ""
+        self._parsed = {}
         self.rewrite = self._ort_rewrite  # of the graph being served ("": the file as stored)
-        self.session = self._ort_session(self._model_bytes if self._ort_rewrite else None)
+        self.session = self._ort_session(self._graphs.get("onnxruntime"))
         _check_session_against_manifest(self.session, self.manifest)
         if engine not in ENGINES or precision not in PRECISIONS:
             raise ValueError(f"engine must be one of {ENGINES}, precision one of {PRECISIONS}")
@@ -306,9 +320,12 @@ class Engine:
         self.engine_name, self.precision = "onnxruntime", "fp32"
         self.candidates: list[Candidate] = []
         self.int8_report: dict = {}  # the quantised graph's build / cache, where one was made
-        if engine != "onnxruntime" or precision not in ("auto", "fp32") or self._ort_rewrite:
+        # a bit-identical rewrite (graph_rewrite.EXACT_TAGS) alone needs no gate, as ONNX
+        # Runtime's own graph optimisations have none: it is checked bit for bit in the tests
+        ort_gated = bool(set(self._ort_rewrite.split("+")) - EXACT_TAGS - {""})
+        if engine != "onnxruntime" or precision not in ("auto", "fp32") or ort_gated:
             self._choose(engine, precision)
-        self._model_bytes = None
+        self._graphs = {}
         if warmup:
             out = self.embed(
                 np.zeros((1, self.num_points, 3), np.float32) + _warmup_cloud(self.num_points)
@@ -346,29 +363,46 @@ class Engine:
         source = str(self.model_path) if model_bytes is None else model_bytes
         return ort.InferenceSession(source, sess_options=opts, providers=["CPUExecutionProvider"])
 
-    def _fold(self) -> str:
-        """The model with its BatchNormalizations folded, kept in memory for the sessions; its
-        rewrite tag ("" where nothing could be folded)."""
+    def _rewrite(self, engine: str) -> str:
+        """Build ``engine``'s graph with the rewrites configured for it (``self._graphs``); its
+        rewrite tag ("" where nothing was rewritten: the engine runs the file as stored)."""
+        fold, long_max = engine in self.fold_engines, engine in self.long_max_engines
+        if not (fold or long_max):
+            return ""
         try:
             import onnx
         except ImportError:  # a runtime-only install (no train extra): serve the file as stored
-            log.warning("fold_bn: the onnx package is not installed; BatchNorms stay unfolded")
+            log.warning("graph rewrites: the onnx package is not installed; the file runs as is")
             return ""
-        from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
+        from service.model import graph_rewrite as gr
 
         t0 = time.perf_counter()
-        folded, report = fold_batchnorm(onnx.load(str(self.model_path)))
-        self.rewrite_report = {
-            "bn_before": report.bn_before,
-            "bn_after": report.bn_after,
-            "folded": len(report.folded),
-            "skipped": report.skipped,
-        }
-        self.rewrite_report["fold_s"] = round(time.perf_counter() - t0, 3)
-        if not report.folded:
+        if "file" not in self._parsed:
+            self._parsed["file"] = onnx.load(str(self.model_path))
+        model, tags = self._parsed["file"], []
+        if fold:
+            if "folded" not in self._parsed:
+                folded, report = gr.fold_batchnorm(model)
+                self._parsed["folded"] = folded if report.folded else None
+                self.rewrite_report.update(
+                    bn_before=report.bn_before,
+                    bn_after=report.bn_after,
+                    folded=len(report.folded),
+                    skipped=report.skipped,
+                )
+            if self._parsed["folded"] is not None:
+                model = self._parsed["folded"]
+                tags.append(gr.FOLD_BN_TAG)
+        if long_max:
+            model, report = gr.split_long_max(model)
+            self.rewrite_report["long_max_pools"] = len(report.rewritten)
+            if report.rewritten:
+                tags.append(gr.LONG_MAX_TAG)
+        self.rewrite_report[f"{engine}_s"] = round(time.perf_counter() - t0, 3)
+        if not tags:
             return ""
-        self._model_bytes = folded.SerializeToString()
-        return FOLD_BN_TAG
+        self._graphs[engine] = model.SerializeToString()
+        return "+".join(tags)
 
     def _run(self, feeds: dict[str, NDArray]) -> list[NDArray]:
         if self._runner is None:
@@ -411,7 +445,7 @@ class Engine:
                     prec,
                     sha256=self.sha if self._sha_checked else "",
                     cache_dir=self.cache_dir,
-                    model_bytes=self._model_bytes if self._ov_rewrite else None,
+                    model_bytes=self._graphs.get("openvino"),
                     rewrite=self._ov_rewrite,
                 )
             run = self.session.run if runner is None else runner.run
@@ -520,6 +554,7 @@ class Engine:
             "candidates": [dataclasses.asdict(c) for c in self.candidates],
             "rewrite": {
                 "fold_bn": list(self.fold_engines),
+                "long_max": list(self.long_max_engines),
                 "applied": self.rewrite,
                 **self.rewrite_report,
             },

@@ -7,6 +7,9 @@ BN is removed and its shift ``beta - mean * s`` is an ``Add`` on the MatMul's ou
 takes it in its C). ONNX Runtime fuses MatMul + BN only where the MatMul is 2-D and nothing sits
 between them; OpenVINO 2026.5 ran most of them as Eltwise nodes of their own. Anything
 the rules cannot prove is left as it is, with the reason in the report.
+
+``split_long_max``: a max-pool over a long axis (the T-Nets' max over 4096 points) becomes short
+ReduceMax of 16 at a time; bit-identical, and 1.2x faster on ONNX Runtime at batch 1.
 """
 
 from __future__ import annotations
@@ -305,4 +308,165 @@ def fold_batchnorm(model: onnx.ModelProto) -> tuple[onnx.ModelProto, FoldReport]
     if report.folded:
         _prune(out.graph, _subgraph_inputs(out.graph))
     report.bn_after = sum(n.op_type == "BatchNormalization" for n in out.graph.node)
+    return out, report
+
+
+# --- long max-pools ---------------------------------------------------------------------------
+# bump when the rewrite's output changes: it is part of the compiled-model cache key
+LONG_MAX_VERSION = 1
+LONG_MAX_TAG = f"long_max/{LONG_MAX_VERSION}"
+LONG_MAX_MIN = 256  # a single ReduceMax over fewer elements is left as it is (cheap either way)
+_STAGE = 16  # the length of each short ReduceMax
+
+
+@dataclass
+class MaxReport:
+    """What ``split_long_max`` did: the max-pools rewritten (name -> reduced length) and why
+    each other ReduceMax was left alone."""
+
+    rewritten: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class _LongMax:
+    """One max over ``axis`` (static length ``length``) of ``source``, written to ``output``;
+    ``nodes`` are the nodes that compute it today (removed by the rewrite)."""
+
+    source: str
+    axis: int
+    rank: int
+    length: int
+    keepdims: int
+    output: str
+    nodes: list[onnx.NodeProto]
+
+
+def _reduce_axis(g: _Graph, node: onnx.NodeProto) -> int:
+    """The one axis a ReduceMax (opset 18: axes as an input) reduces, normalised."""
+    if len(node.input) < 2 or not node.input[1]:
+        raise _Refuse("ReduceMax over every axis")
+    axes = np.ravel(g.constant(node.input[1])[0])
+    rank = len(g.shapes.get(node.input[0]) or [])
+    if axes.size != 1 or not rank:
+        raise _Refuse("not one axis of a tensor of known rank")
+    return int(axes[0]) % rank
+
+
+def _find_long_max(g: _Graph, node: onnx.NodeProto) -> _LongMax:
+    """``node`` (a ReduceMax) as one long max: on its own, or as the last of the exporter's
+    two-stage split (Reshape (B, N, C) -> (B, a, b, C), ReduceMax axis 1 twice)."""
+    if g.dtypes.get(node.input[0]) != _FLOAT:
+        raise _Refuse("input is not float32")
+    keepdims = int(_attr(node, "keepdims", 1))
+    axis = _reduce_axis(g, node)
+    first = g.producer.get(node.input[0])
+    if (
+        first is not None
+        and first.op_type == "ReduceMax"
+        and axis == 1
+        and g.uses(first.output[0]) == 1
+        and int(_attr(first, "keepdims", 1)) == 0
+        and _reduce_axis(g, first) == 1
+    ):
+        reshape = g.producer.get(first.input[0])
+        if reshape is not None and reshape.op_type == "Reshape" and g.uses(reshape.output[0]) == 1:
+            x = reshape.input[0]
+            x_shape = g.shapes.get(x) or []
+            target = np.ravel(g.constant(reshape.input[1])[0]).tolist()
+            if (
+                not _attr(reshape, "allowzero", 0)
+                and len(x_shape) == 3
+                and x_shape[1]
+                and len(target) == 4
+                and target[0] == 0
+                and target[3] == -1
+                and target[1] * target[2] == x_shape[1]
+                and g.dtypes.get(x) == _FLOAT
+            ):
+                return _LongMax(
+                    x, 1, 3, x_shape[1], keepdims, node.output[0], [reshape, first, node]
+                )
+    shape = g.shapes.get(node.input[0]) or []
+    length = shape[axis] if axis < len(shape) else None
+    if not length or length < LONG_MAX_MIN:
+        raise _Refuse(f"reduces {length or 'an unknown number of'} elements")
+    return _LongMax(node.input[0], axis, len(shape), length, keepdims, node.output[0], [node])
+
+
+def _long_max_nodes(
+    g: _Graph, m: _LongMax, new_inits: list[onnx.TensorProto]
+) -> list[onnx.NodeProto]:
+    """The nodes computing ``m`` as short ReduceMax of 16, innermost first: (.., L, ..) ->
+    (.., L / 16^k, 16, .., 16, ..). Each one is short and has many rows beside it; ONNX Runtime
+    1.32 runs a long ReduceMax, or one whose only outer axis is a batch of 1, 10-20x slower."""
+    rest, inner = m.length, []
+    while rest % _STAGE == 0 and rest > _STAGE:
+        inner.append(_STAGE)
+        rest //= _STAGE
+    if not inner:
+        raise _Refuse(f"{m.length} has no factor {_STAGE}")
+    tag = f"{m.nodes[-1].name or m.output}/long_max"
+
+    def fresh(name: str, value: list[int] | None = None) -> str:
+        name = _fresh(g, f"{tag}/{name}")
+        if value is not None:
+            new_inits.append(numpy_helper.from_array(np.array(value, np.int64), name))
+        return name
+
+    dims = [rest, *inner]
+    shape = [0] * m.axis + dims + ([-1] if m.axis < m.rank - 1 else [])
+    cur = fresh("split")
+    nodes = [helper.make_node("Reshape", [m.source, fresh("shape", shape)], [cur], name=cur)]
+    for k in range(len(dims) - 1, -1, -1):
+        out = m.output if k == 0 else fresh(f"max{k}")
+        keep = m.keepdims if k == 0 else 0
+        nodes.append(
+            helper.make_node(
+                "ReduceMax", [cur, fresh(f"axis{k}", [m.axis + k])], [out], keepdims=keep, name=out
+            )
+        )
+        cur = out
+    return nodes
+
+
+def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
+    """A copy of ``model`` whose long max-pools (a ReduceMax over >= 256 elements of one axis,
+    and the exporter's two-stage split of the same) run as short ReduceMax of 16 at a time
+    (``_long_max_nodes``). The values are bit-identical (max is exact in any order); anything
+    else is left as it is, with the reason."""
+    out = onnx.ModelProto()
+    out.CopyFrom(model)
+    report = MaxReport()
+    opset = max((o.version for o in out.opset_import if o.domain in ("", "ai.onnx")), default=0)
+    targets = [n.output[0] for n in out.graph.node if n.op_type == "ReduceMax"]
+    if not targets:
+        return out, report
+    if opset < 18:  # axes and split sizes as inputs, as written below
+        report.skipped = {t: f"opset {opset} < 18" for t in targets}
+        return out, report
+    g = _Graph(out)
+    done: set[str] = set()
+    for target in reversed(targets):  # the last stage of a chain first: it takes the chain
+        node = g.producer.get(target)
+        if node is None or target in done:
+            continue  # a first stage already taken into its chain
+        new_inits: list[onnx.TensorProto] = []
+        try:  # every refusal comes before the first change
+            m = _find_long_max(g, node)
+            nodes = _long_max_nodes(g, m, new_inits)
+        except _Refuse as why:
+            report.skipped[node.name or target] = str(why)
+            continue
+        at = min(list(out.graph.node).index(n) for n in m.nodes)
+        for n in m.nodes:
+            out.graph.node.remove(n)
+            done.update(n.output)
+        for k, n in enumerate(nodes):
+            out.graph.node.insert(at + k, n)
+        out.graph.initializer.extend(new_inits)
+        report.rewritten[node.name or target] = m.length
+        g.refresh()
+    if report.rewritten:
+        _prune(out.graph, _subgraph_inputs(out.graph))
     return out, report

@@ -44,6 +44,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "model.compile_cache": ("true", True),
         "model.cache_dir": (str(tmp_path / "reach-compiled"), tmp_path / "reach-compiled"),
         "model.fold_bn": ("false", False),
+        "model.long_max": ("false", False),
         "preprocess.crop_radius_m": ("31.5", 31.5),
         "preprocess.crop_box_m": (json.dumps(BOX), tuple(BOX)),
         "preprocess.ground": ("ransac_tiles", "ransac_tiles"),
@@ -183,6 +184,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["model.compile_cache"] = engine.cache_dir is not None
         got["model.cache_dir"] = engine.cache_dir
         got["model.fold_bn"] = engine.fold_bn
+        got["model.long_max"] = engine.long_max
         # asked of OpenBLAS, and what it runs now (it may cap a raise above its start count;
         # tests/api/test_blas_threads.py checks the effect with counts it can take)
         requested, running = app.state.blas_threads
