@@ -183,12 +183,16 @@ class _OpenVinoRunner:
         cache_dir: Path | None = None,
         model_bytes: bytes | None = None,
         rewrite: str = "",
+        streams: int = 1,
     ) -> None:
         import openvino as ov
 
+        # one stream per concurrent caller, each of ``threads`` threads: with one stream the
+        # infer requests of two callers queue on it (8.1 vs ONNX Runtime's 13.1 queries/s at 8
+        # clients on 2 workers, python -m bench.serving --engines)
         config = {
-            "INFERENCE_NUM_THREADS": threads,
-            "NUM_STREAMS": 1,
+            "INFERENCE_NUM_THREADS": threads * streams,
+            "NUM_STREAMS": streams,
             "PERFORMANCE_HINT": "LATENCY",
             "INFERENCE_PRECISION_HINT": _OV_PRECISION[precision],
         }
@@ -276,6 +280,7 @@ class Engine:
         cache_dir: str | Path | None = None,
         fold_bn: bool | Sequence[str] = False,
         long_max: bool | Sequence[str] = False,
+        streams: int = 1,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
         os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
@@ -292,6 +297,9 @@ class Engine:
         self.grouping = grouping_params_from(self.manifest)
         self.max_batch = max_batch
         self.threads = threads
+        if int(streams) < 1:
+            raise ValueError(f"streams must be >= 1, got {streams}")
+        self.streams = int(streams)  # concurrent callers (OpenVINO compiles a stream for each)
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         self._sha_checked = check_sha
         self.fold_engines = _engines("fold_bn", fold_bn, FOLD_BN_ENGINES)
@@ -447,6 +455,7 @@ class Engine:
                     cache_dir=self.cache_dir,
                     model_bytes=self._graphs.get("openvino"),
                     rewrite=self._ov_rewrite,
+                    streams=self.streams,
                 )
             run = self.session.run if runner is None else runner.run
             descs = np.concatenate([run(list(OUTPUT_NAMES), f)[0] for f in feeds])
@@ -551,6 +560,8 @@ class Engine:
             "engine": self.engine_name,
             "precision": self.precision,
             "requested": {"engine": self.requested_engine, "precision": self.requested_precision},
+            "threads": self.threads,
+            "streams": self.streams,
             "candidates": [dataclasses.asdict(c) for c in self.candidates],
             "rewrite": {
                 "fold_bn": list(self.fold_engines),

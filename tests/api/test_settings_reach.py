@@ -226,6 +226,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["api.queue_timeout_s"] = adm.queue_timeout_s
         got["api.bulk_nice"] = adm.bulk_nice
         got["api.worker_threads"] = adm.pools["query"].slots
+        assert engine.streams == adm.pools["query"].slots  # a model call for each slot
         assert app.state.cpu_limiter.total_tokens == adm.pools["query"].slots
         got["api.query_queue"] = adm.pools["query"].queue
         got["api.ingest_slots"] = adm.pools["ingest"].slots

@@ -74,3 +74,33 @@ def test_unavailable_precisions_are_refused(tiny_onnx: Path) -> None:
             Engine(tiny_onnx, threads=1, engine="openvino", precision="bf16")
     with pytest.raises(ValueError):
         Engine(tiny_onnx, threads=1, engine="tensorrt")
+
+
+def test_openvino_compiles_a_stream_per_concurrent_caller(tiny_onnx: Path) -> None:
+    # with one stream two callers' infer requests queue on it (half the throughput of ORT)
+    import threading
+
+    ov = Engine(tiny_onnx, threads=1, engine="openvino", precision="fp32", streams=2)
+    compiled = ov._runner.compiled
+    assert compiled.get_property("NUM_STREAMS") == 2
+    assert compiled.get_property("INFERENCE_NUM_THREADS") == 2  # threads per stream x streams
+    assert ov.engine_info()["streams"] == 2 and ov.engine_info()["threads"] == 1
+    one = Engine(tiny_onnx, threads=1, engine="openvino", precision="fp32")
+    assert one._runner.compiled.get_property("NUM_STREAMS") == 1
+    pts = clouds(ov.num_points, 4)
+    want = one.embed(pts).descriptors
+    got: dict[int, np.ndarray] = {}
+
+    def call(i: int) -> None:
+        for _ in range(3):
+            got[i] = ov.embed(pts[i : i + 1]).descriptors[0]
+
+    threads = [threading.Thread(target=call, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(4):
+        np.testing.assert_allclose(got[i], want[i], atol=1e-4)
+    with pytest.raises(ValueError, match="streams"):
+        Engine(tiny_onnx, threads=1, warmup=False, streams=0)
