@@ -95,6 +95,27 @@ def gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], object]]
     return {"SGEMM onnxruntime (MLAS)": ort_gemm, "SGEMM torch (MKL)": torch_gemm}
 
 
+def bf16_gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], object]]:
+    """A bf16 n x n x n matmul (torch: oneDNN on AVX512-BF16 / AMX), where the CPU has bf16
+    units; issue 16's AMX target is against this rate. Empty elsewhere (it would be emulated)."""
+    from service.model.compiled_cache import cpu_flags
+
+    if not {"avx512_bf16", "amx_bf16"} & cpu_flags():
+        return {}
+    import torch
+
+    torch.set_num_threads(threads)
+    rng = np.random.default_rng(1)
+    a, b = (torch.from_numpy(rng.standard_normal((n, n), dtype=np.float32)) for _ in range(2))
+    a, b = a.bfloat16(), b.bfloat16()
+
+    def bf16_gemm() -> object:
+        with torch.inference_mode():
+            return a @ b
+
+    return {"BF16 GEMM torch": bf16_gemm}
+
+
 _START = """
 import json, sys, time
 t0 = time.perf_counter()
@@ -179,11 +200,12 @@ def main() -> None:
     ref = Engine(args.model, threads=args.threads)  # FLOPs and grouping: the file as stored
     gflop = model_gflop(ref)
     gemms = gemm_calls(args.threads)
+    bf16_gemms = bf16_gemm_calls(args.threads)
     feeds = [group_batch(c[None], ref.grouping) for c in _gate_clouds(ref.num_points)]
     calls: dict[str, Callable[[int], object]] = {
         name: (lambda r, e=e: e._run(feeds[r % len(feeds)])) for name, e in engines.items()
     }
-    calls.update({name: (lambda r, g=g: g()) for name, g in gemms.items()})
+    calls.update({name: (lambda r, g=g: g()) for name, g in {**gemms, **bf16_gemms}.items()})
     for call in calls.values():  # warm-up
         call(0)
     times: dict[str, list[float]] = {name: [] for name in calls}
@@ -209,7 +231,14 @@ def main() -> None:
             f"{cpu_ms[name]:.1f} ms CPU"
         )
     print(f"fp32 floor = {gflop:.2f} GFLOP / {rate:.1f} GFLOP/s = {floor:.1f} ms wall")
-    print(f"  (by process CPU time: {gflop:.2f} / {cpu_rate:.1f} = {cpu_floor:.1f} ms)\n")
+    print(f"  (by process CPU time: {gflop:.2f} / {cpu_rate:.1f} = {cpu_floor:.1f} ms)")
+    floors = {"fp32": floor}
+    for name in bf16_gemms:
+        g = 2 * GEMM_N**3 / ms[name] / 1e6
+        floors["bf16"] = gflop / g * 1e3
+        print(f"{name} {GEMM_N}^3: {ms[name]:.1f} ms wall = {g:.1f} GFLOP/s")
+        print(f"bf16 floor = {gflop:.2f} GFLOP / {g:.1f} GFLOP/s = {floors['bf16']:.1f} ms wall")
+    print()
     base = ms.get("onnxruntime fp32|file", ms[next(iter(engines))])
     print(
         "| engine | rewrite | model ms wall | vs ONNX Runtime on the file | vs the same engine "
@@ -234,10 +263,13 @@ def main() -> None:
         fold, long_max = (e in auto.rewrite for e in ("fold_bn", "long_max"))
         variant = next((v for v, r in REWRITES.items() if r == (fold, long_max)), "")
         kept = f"{auto.engine_name} {auto.precision}|{variant}"
+        own = floors.get(auto.precision, floor)  # the floor of the precision it runs in
         print(
             f"\nengine=auto, {'the service defaults' if service else 'no rewrites'}: kept "
             f"{auto.engine_name} {auto.precision} {auto.rewrite or '(the file)'}: "
-            f"{ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor (timed above, wall)"
+            f"{ms.get(kept, float('nan')) / floor:.2f}x the fp32 floor, "
+            f"{ms.get(kept, float('nan')) / own:.2f}x the {auto.precision} floor where measured "
+            "(timed above, wall)"
         )
         print("its own measurement at start:")
         for c in auto.candidates:
