@@ -6,7 +6,7 @@ with a recipe (``--device cuda``) until ``--minutes`` are spent (chunks of ``--c
 trainer's own resumable loop), and scores, in the same run, the network **before training** (its
 random init) and after: AR@1 / AR@5 on a fresh-seed town no recipe was tuned on, and cross-run
 recall@1 on the real Oxford submaps. Writes to ``--out`` (the device's ``$OUT``):
-``results.json``, the trainer's ``metrics.jsonl`` / ``curve.jsonl``, and the trained network as a
+``results.json`` (with the trainer's evaluations and learning curve), and the trained network as a
 checkpoint with fp16 weights split into parts of at most 15 MiB (``model.pt.partN``; files back
 from the machine are at most 16 MiB each). Put it back together here with
 ``python -m model_export.device_train join OUT/model.pt.part* runs/gpu/model.pt``.
@@ -193,9 +193,11 @@ def run(args: argparse.Namespace) -> dict:
         keep = {k: extra[k] for k in ("format", "train_config", "state", "git_sha") if k in extra}
         save_checkpoint(small, model, net_cfg, **keep)
         result["parts"] = _split(small, out)
-    for name in ("metrics.jsonl", "curve.jsonl"):
-        if (Path(cfg.out) / name).is_file():
-            (out / name).write_bytes((Path(cfg.out) / name).read_bytes())
+    # the trainer's evaluations and learning curve inside results.json: 8 files come back at most
+    for key, name in (("metrics", "metrics.jsonl"), ("curve", "curve.jsonl")):
+        path = Path(cfg.out) / name
+        lines = path.read_text().splitlines() if path.is_file() else []
+        result[key] = [json.loads(line) for line in lines if line.strip()]
     (out / "results.json").write_text(json.dumps(result, indent=2, default=str) + "\n")
     return result
 

@@ -99,6 +99,8 @@ def test_device_run_trains_within_budget_and_scores_before_and_after(
                 "max_steps_per_epoch": 2,
                 "checkpoint_every": 0,
                 "eval_every": 0,
+                "curve_every_steps": 2,
+                "curve_train_submaps": 10,
                 "lr": 1e-4,
             }
         )
@@ -114,6 +116,9 @@ def test_device_run_trains_within_budget_and_scores_before_and_after(
     # the budget is far below one chunk: one chunk of 2 steps runs, then it stops
     assert res["steps"] == 2 and len(res["chunks"]) == 1 and res["device"] == "cpu"
     assert res["config"]["data"] == str(work / "data" / "toybench")
+    # the learning curve (untrained point included) travels inside results.json
+    assert [c["global_step"] for c in res["curve"]] == [0, 2] and res["metrics"] == []
+    assert sorted(p.name for p in out.iterdir()) == ["model.pt.part0", "results.json"]
     for when in ("untrained", "trained"):
         fresh = res[when]["fresh_town"]
         assert fresh["pairs"] > 0 and 0.0 <= fresh["ar1"] <= fresh["ar5"] <= 100.0
