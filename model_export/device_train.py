@@ -154,8 +154,12 @@ def run(args: argparse.Namespace) -> dict:
         progress=False,
         cache_workers=args.cache_workers,
     )
-    for key, value in args.set or []:
-        cfg = cfg.override(**{key: type(getattr(cfg, key))(value)})
+    for key, value in args.set or []:  # JSON values (true, 3e-4, [..]); else the string
+        try:
+            parsed = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        cfg = cfg.override(**{key: parsed})
     trainer = Trainer(cfg, command=" ".join(sys.argv))
     untrained = _score(trainer.model.eval(), fresh_root, args.fresh_dataset, args.oxford)
     budget = args.minutes * 60.0
@@ -229,7 +233,11 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--out", type=Path, required=True)
     r.add_argument("--no-weights", action="store_true", help="results only (a baseline's run)")
     r.add_argument(
-        "--set", nargs=2, action="append", metavar=("KEY", "VALUE"), help="TrainConfig override"
+        "--set",
+        nargs=2,
+        action="append",
+        metavar=("KEY", "VALUE"),
+        help="TrainConfig override, VALUE as JSON (lr 3e-4, hard_mining false)",
     )
     j = sub.add_parser("join", help="model.pt.partN files -> one float32 checkpoint")
     j.add_argument("parts", type=Path, nargs="+")

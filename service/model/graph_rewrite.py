@@ -406,6 +406,8 @@ def _long_max_nodes(
         rest //= _STAGE
     if not inner:
         raise _Refuse(f"{m.length} has no factor {_STAGE}")
+    if m.rank - m.axis - 1 > 1:  # the axes after it are written as one -1: only one may follow
+        raise _Refuse(f"{m.rank - m.axis - 1} axes follow the reduced one")
     tag = f"{m.nodes[-1].name or m.output}/long_max"
 
     def fresh(name: str, value: list[int] | None = None) -> str:

@@ -112,6 +112,7 @@ def test_the_exporters_two_stage_split_is_taken_whole() -> None:
         (*_reduce(1, 0), [2, 64, 8], "reduces 64"),  # short: cheap as it is
         (*_reduce(1, 0), [2, "n", 8], "unknown number"),  # length not static
         (*_reduce(1, 0), [2, 257, 8], "no factor 16"),
+        (*_reduce(1, 0), [2, 512, 3, 4], "2 axes follow"),
         (
             [helper.make_node("ReduceMax", ["x", "ax"], ["y"], keepdims=0, name="max")],
             [_i64("ax", 1, 2)],

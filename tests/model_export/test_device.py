@@ -111,11 +111,13 @@ def test_device_run_trains_within_budget_and_scores_before_and_after(
     argv = ["run", "--town", str(tmp_path / "town.npz"), "--fresh", str(tmp_path / "town.npz")]
     argv += ["--fresh-dataset", "toy", "--recipe", str(recipe), "--device", "cpu"]
     argv += ["--minutes", "0.01", "--chunk", "2", "--threads", "1", "--cache-workers", "1"]
+    argv += ["--set", "lr", "2e-4", "--set", "rotation", "0.5"]
     main([*argv, *oxford, "--work", str(work), "--out", str(out)])
     res = json.loads((out / "results.json").read_text())
     # the budget is far below one chunk: one chunk of 2 steps runs, then it stops
     assert res["steps"] == 2 and len(res["chunks"]) == 1 and res["device"] == "cpu"
     assert res["config"]["data"] == str(work / "data" / "toybench")
+    assert (res["config"]["lr"], res["config"]["rotation"]) == (2e-4, 0.5)  # --set, as JSON
     # the learning curve (untrained point included) travels inside results.json
     assert [c["global_step"] for c in res["curve"]] == [0, 2] and res["metrics"] == []
     assert sorted(p.name for p in out.iterdir()) == ["model.pt.part0", "results.json"]
