@@ -16,6 +16,10 @@ the engines whose long max-pools run as short ReduceMax stages (bit-identical; `
 session is gated too (unless its only rewrites are bit-identical ones, ``EXACT_TAGS``), and
 replaced by the unrewritten one if it fails.
 
+``streams`` is how many callers run the model at once (the service: its API workers): OpenVINO
+compiles one stream of ``threads`` threads for each, as ONNX Runtime's one session serves them
+side by side.
+
 ``precision="int8"`` (or ``auto`` with ``engine="auto"``) adds ONNX Runtime on a calibrated
 static-int8 graph of the model, quantised at load (``quantise``: the 3 largest MatMuls, QDQ,
 calibrated on the demo map's clouds), cached beside the compiled models, offered only where the
