@@ -90,8 +90,9 @@ def _town(packed: Path | None, spec: str | None, root: Path, workers: int) -> in
     from model_export.synth.generate import generate
 
     marker = root / ".device_synth.json"  # a second run in the same --work reuses the town
-    if marker.is_file() and json.loads(marker.read_text())["spec"] == spec:
-        return int(json.loads(marker.read_text())["submaps"])
+    done = json.loads(marker.read_text()) if marker.is_file() else {}
+    if done.get("spec") == spec:
+        return int(done["submaps"])
     info = generate(root, workers=workers, plot=False, **synth_args(spec or ""))
     n = sum(sum(v.values()) for v in info.generator["submaps"].values())
     marker.write_text(json.dumps({"spec": spec, "submaps": n}))
