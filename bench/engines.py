@@ -41,9 +41,11 @@ GEMM_N = 2048
 
 
 def cpu_flags() -> str:
-    try:
-        words = set(Path("/proc/cpuinfo").read_text().split())
-    except OSError:
+    """The flags of FLAGS this CPU has, for the report line (the service's own reading)."""
+    from service.model import compiled_cache
+
+    words = compiled_cache.cpu_flags()
+    if not words:
         return "unknown"
     return " ".join(f for f in FLAGS if f in words) or "none of " + " ".join(FLAGS)
 

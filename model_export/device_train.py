@@ -173,16 +173,25 @@ def run(args: argparse.Namespace) -> dict:
         "data_s": round(data_s, 1),
         "untrained": untrained,
         "chunks": [],
+        "scores": [],  # --score-every: the targets themselves against steps
     }
     steps_per_epoch = trainer.steps_per_epoch() if trainer.ts is not None else None
+    score_s = 0.0  # the budget check must not count a score as a chunk's cost
     while True:
         target = trainer.state.global_step + args.chunk
         final = trainer.run(stop_after_steps=target)
         elapsed = time.perf_counter() - t_start
-        result["chunks"].append({"step": trainer.state.global_step, "elapsed_s": round(elapsed, 1)})
-        per_chunk = elapsed / len(result["chunks"])
+        step = trainer.state.global_step
+        result["chunks"].append({"step": step, "elapsed_s": round(elapsed, 1)})
+        per_chunk = (elapsed - score_s) / len(result["chunks"])
         if final is not None or elapsed + per_chunk + EVAL_RESERVE_S > budget:
             break
+        if args.score_every and step % args.score_every == 0:
+            t_score = time.perf_counter()
+            point = _score(trainer.model.eval(), fresh_root, args.fresh_dataset, args.oxford)
+            score_s += time.perf_counter() - t_score
+            result["scores"].append({"step": step, "elapsed_s": round(elapsed, 1), **point})
+            (out / "results.json").write_text(json.dumps(result, indent=2, default=str) + "\n")
     trainer.save()
     result["steps"] = trainer.state.global_step
     result["steps_per_epoch"] = steps_per_epoch or trainer.steps_per_epoch()
@@ -228,6 +237,12 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--device", default="cuda")
     r.add_argument("--minutes", type=float, default=7.0, help="wall-clock budget, all included")
     r.add_argument("--chunk", type=int, default=100, help="steps between budget checks")
+    r.add_argument(
+        "--score-every",
+        type=int,
+        default=0,
+        help="score fresh town and real submaps every N steps (a multiple of --chunk; 0 = off)",
+    )
     r.add_argument("--threads", type=int, default=8)
     r.add_argument("--cache-workers", type=int, default=12)
     r.add_argument("--work", type=Path, default=Path("/tmp/pcan_device"))

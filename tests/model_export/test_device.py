@@ -182,3 +182,26 @@ def test_the_shared_data_folder_can_be_moved(tmp_path: Path) -> None:
         cwd=Path(__file__).parents[2],
     ).stdout.strip()
     assert out == f"{tmp_path}|{tmp_path / 'oxford_robotcar_dh3d'}"
+
+
+def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path) -> None:
+    recipe = tmp_path / "recipe.json"
+    cfg = {"data": "data/toybench", "dataset": "toy", "num_points": 256, "num_centroids": 32}
+    cfg |= {"network": SMALL_NET, "positives": 2, "negatives": 2, "hard_mining": False}
+    cfg |= {"epochs": 2, "max_steps_per_epoch": 2, "checkpoint_every": 0, "eval_every": 0}
+    cfg |= {"curve_every_steps": 0, "lr": 1e-4}
+    recipe.write_text(json.dumps(cfg))
+    pack(toy, tmp_path / "town.npz")
+    out, work = tmp_path / "out", tmp_path / "work"
+    argv = ["run", "--town", str(tmp_path / "town.npz"), "--fresh", str(tmp_path / "town.npz")]
+    argv += ["--fresh-dataset", "toy", "--recipe", str(recipe), "--device", "cpu"]
+    argv += ["--minutes", "30", "--chunk", "1", "--score-every", "2", "--threads", "1"]
+    argv += ["--cache-workers", "1", "--no-weights", "--work", str(work), "--out", str(out)]
+    main(argv)
+    res = json.loads((out / "results.json").read_text())
+    # 4 steps in all; the last chunk ends the recipe, so only step 2 is scored mid-run
+    assert res["steps"] == 4 and [c["step"] for c in res["chunks"]] == [1, 2, 3, 4]
+    assert [s["step"] for s in res["scores"]] == [2]
+    point = res["scores"][0]["fresh_town"]
+    assert point["pairs"] == res["trained"]["fresh_town"]["pairs"] > 0
+    assert 0.0 <= point["ar1"] <= point["ar5"] <= 100.0
