@@ -154,11 +154,17 @@ def real_cloud_inputs(clouds: NDArray[np.float32], net_cfg: Any) -> list[dict[st
     return out
 
 
+def vlad_descriptors(model: torch.nn.Module, hidden: Tensor, weight: Tensor | None) -> Tensor:
+    """Descriptors (B, 256) from the cached last-layer input (B, N, C) and per-point NetVLAD
+    weights (B, N), or None for uniform weights."""
+    feats = F.normalize(model.backbone.mlp2[-1](hidden), dim=-1)
+    return F.normalize(model.vlad(feats, weight), dim=1)
+
+
 def head_descriptors(model: torch.nn.Module, hidden: Tensor, att: Tensor) -> Tensor:
     """The network's descriptor from the cached last-layer input and attention (B, 256)."""
-    feats = F.normalize(model.backbone.mlp2[-1](hidden), dim=-1)
     weight = None if model.config.variant == "pointnetvlad" else att
-    return F.normalize(model.vlad(feats, weight), dim=1)
+    return vlad_descriptors(model, hidden, weight)
 
 
 class HeadTrainer:
@@ -331,8 +337,7 @@ class HeadTrainer:
                 a[np.isin(names, GROUPS["unstable"])] = unstable
                 rows.append(a)
             att = torch.from_numpy(np.stack(rows)).to(h.device)
-            feats = F.normalize(self.model.backbone.mlp2[-1](h), dim=-1)
-            out.append(F.normalize(self.model.vlad(feats, att), dim=1).float().cpu().numpy())
+            out.append(vlad_descriptors(self.model, h, att).float().cpu().numpy())
         return np.concatenate(out)
 
     def oracle_attention(self, weights: list[float]) -> list[dict[str, Any]]:
