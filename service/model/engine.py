@@ -539,6 +539,9 @@ class Engine:
                 recipe,
                 self.cache_dir,
             )
+            tag = recipe.tag()
+            if "onnxruntime" in self.long_max_engines:  # bit-identical; the QDQ keeps ReduceMax
+                data, tag = self._int8_long_max(data, tag)
             session = self._ort_session(data)
         except Exception as exc:  # a graph the quantiser cannot take costs int8, not the start
             log.warning("int8 quantisation failed: %s", exc, exc_info=True)
@@ -552,11 +555,26 @@ class Engine:
         }
         self.candidates.append(
             Candidate(
-                "onnxruntime", "int8", None, cosine, same, ok, cache=cache, rewrite=recipe.tag()
+                "onnxruntime", "int8", None, cosine, same, ok, cache=cache, rewrite=tag
             )
         )
         # InferenceSession.run has the runner's signature: it is served like one
         runners[("onnxruntime", "int8")] = session
+
+    def _int8_long_max(self, data: bytes, tag: str) -> tuple[bytes, str]:
+        """The int8 graph with ONNX Runtime's long max-pools split (as its fp32 graph), applied
+        after the cache (the cached blob stays the quantiser's) -> (graph bytes, rewrite tag)."""
+        import onnx
+
+        from service.model import graph_rewrite as gr
+
+        t0 = time.perf_counter()
+        model, report = gr.split_long_max(onnx.load_from_string(data))
+        self.int8_report["long_max_pools"] = len(report.rewritten)
+        self.int8_report["long_max_s"] = round(time.perf_counter() - t0, 3)
+        if not report.rewritten:
+            return data, tag
+        return model.SerializeToString(), f"{tag}+{gr.LONG_MAX_TAG}"
 
     def engine_info(self) -> dict:
         """The engine in use and what was measured at start (for /v1/info)."""

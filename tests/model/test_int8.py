@@ -96,6 +96,26 @@ def test_second_start_reads_the_cached_graph(cold: Engine, int8_cache: Path) -> 
 
 
 @needs_int8
+def test_long_max_applies_to_the_int8_graph_bit_for_bit(cold: Engine, int8_cache: Path) -> None:
+    split = Engine(
+        DEMO_MODEL,
+        threads=1,
+        engine="onnxruntime",
+        precision="int8",
+        cache_dir=int8_cache,
+        long_max=True,
+    )
+    c = {c.precision: c for c in split.candidates}["int8"]
+    assert c.passed and c.cache["hit"] is True  # the cached blob is the quantiser's, unsplit
+    assert c.rewrite == f"{quantise.Recipe().tag()}+long_max/1"
+    assert split.engine_info()["int8"]["long_max_pools"] >= 2  # the two T-Net max-pools
+    pts = _clouds()
+    a, b = split.embed(pts), cold.embed(pts)
+    np.testing.assert_array_equal(a.descriptors, b.descriptors)
+    np.testing.assert_array_equal(a.attention, b.attention)
+
+
+@needs_int8
 def test_a_torn_cache_entry_is_rebuilt_not_served(
     cold: Engine, int8_cache: Path, tmp_path: Path
 ) -> None:
