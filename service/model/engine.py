@@ -554,9 +554,7 @@ class Engine:
             k: self.int8_report[k] for k in ("folder", "hit", "build_s") if k in self.int8_report
         }
         self.candidates.append(
-            Candidate(
-                "onnxruntime", "int8", None, cosine, same, ok, cache=cache, rewrite=tag
-            )
+            Candidate("onnxruntime", "int8", None, cosine, same, ok, cache=cache, rewrite=tag)
         )
         # InferenceSession.run has the runner's signature: it is served like one
         runners[("onnxruntime", "int8")] = session
