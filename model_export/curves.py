@@ -3,6 +3,11 @@
 ``python -m model_export.curves runs/a runs/b --out curves.png`` draws, against global steps, the
 loss, recall@1 on training places, held-out AR@1 and real Oxford recall@1 of every run; each
 run's step-0 point (the untrained network, same preprocessing) is a dashed line of its colour.
+
+``python -m model_export.curves out/pcan/results.json out/pnv/results.json --out s.png`` draws the
+issue's targets themselves from ``device_train run`` results (``--score-every``): AR@1 and AR@5 on
+the fresh-seed town and real Oxford recall@1 against steps, from the untrained network (step 0,
+also a dashed line) through every mid-run score to the trained network.
 """
 
 from __future__ import annotations
@@ -24,6 +29,61 @@ def read_curve(run: Path) -> list[dict]:
     path = Path(run) / "curve.jsonl"
     points = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return sorted(points, key=lambda p: p["global_step"])
+
+
+SCORE_PANELS = (
+    ("fresh_town", "ar1", "AR@1, fresh-seed town (%)", 1.0),
+    ("fresh_town", "ar5", "AR@5, fresh-seed town (%)", 1.0),
+    ("oxford", "recall@1", "recall@1, real Oxford cross-run (%)", 100.0),
+)
+
+
+def read_scores(results: Path) -> list[dict]:
+    """``results.json`` of ``device_train run`` -> [{"step", "fresh_town", "oxford"}, ...] in step
+    order: the untrained network at step 0, the mid-run scores, the trained network last."""
+    res = json.loads(Path(results).read_text())
+    points = [{"step": 0, **res["untrained"]}]
+    points += [p for p in res.get("scores", []) if p["step"] > 0]
+    if "trained" in res and res.get("steps", 0) > points[-1]["step"]:
+        points.append({"step": res["steps"], **res["trained"]})
+    return points
+
+
+def plot_scores(results: list[Path], out: Path, title: str = "") -> Path:
+    """One PNG with a panel per target and a line per ``results.json``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(SCORE_PANELS), figsize=(4.2 * len(SCORE_PANELS), 3.6))
+    for i, path in enumerate(results):
+        points = read_scores(path)
+        res = json.loads(Path(path).read_text())
+        name = res.get("config", {}).get("variant") or Path(path).parent.name
+        for ax, (group, key, label, scale) in zip(axes, SCORE_PANELS, strict=True):
+            have = [p for p in points if p.get(group, {}).get(key) is not None]
+            if not have:
+                continue
+            xs = [p["step"] for p in have]
+            ys = [p[group][key] * scale for p in have]
+            ax.plot(xs, ys, "o-", color=f"C{i}", label=name, ms=3)
+            if xs[0] == 0:
+                ax.axhline(ys[0], color=f"C{i}", ls="--", lw=0.8)
+            ax.set_title(label, fontsize=9)
+            ax.set_xlabel("step")
+    axes[0].legend(fontsize=7)
+    return _save(fig, plt, out, title)
+
+
+def _save(fig, plt, out: Path, title: str) -> Path:  # noqa: ANN001 - matplotlib objects
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
 
 
 def plot_curves(runs: list[Path], out: Path, title: str = "") -> Path:
@@ -48,22 +108,26 @@ def plot_curves(runs: list[Path], out: Path, title: str = "") -> Path:
             ax.set_title(label, fontsize=9)
             ax.set_xlabel("step")
     axes[0].legend(fontsize=7)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(fig, plt, out, title)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders holding curve.jsonl")
+    parser.add_argument(
+        "runs",
+        nargs="+",
+        type=Path,
+        help="run folders holding curve.jsonl, or device_train results.json files",
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/curves.png"))
     parser.add_argument("--title", default="")
     args = parser.parse_args(argv)
-    print(plot_curves(args.runs, args.out, args.title))
+    if all(p.is_file() and p.suffix == ".json" for p in args.runs):
+        print(plot_scores(args.runs, args.out, args.title))
+    elif any(p.is_file() for p in args.runs):
+        parser.error("give either run folders (curve.jsonl) or results.json files, not both")
+    else:
+        print(plot_curves(args.runs, args.out, args.title))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,52 @@
+"""Learning-curve pictures: the targets against steps from device_train's results.json."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from model_export.curves import main, read_scores
+
+S8 = Path(__file__).parents[2] / "bench" / "learning" / "s8_cpu_gpu_recipe_oxseason_120steps.json"
+
+
+def _results(tmp_path: Path, name: str, scores: list[dict], steps: int) -> Path:
+    point = {"fresh_town": {"ar1": 30.0, "ar5": 60.0}, "oxford": {"recall@1": 0.7}}
+    res = {"config": {"variant": name}, "untrained": point, "scores": scores, "steps": steps}
+    res["trained"] = {"fresh_town": {"ar1": 45.0, "ar5": 70.0}, "oxford": {"recall@1": 0.75}}
+    path = tmp_path / name / "results.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps(res))
+    return path
+
+
+def test_scores_run_from_untrained_through_mid_run_to_trained(tmp_path: Path) -> None:
+    mid = {"step": 60, "fresh_town": {"ar1": 40.0, "ar5": 65.0}, "oxford": {"recall@1": 0.72}}
+    points = read_scores(_results(tmp_path, "pcan", [mid], steps=130))
+    assert [p["step"] for p in points] == [0, 60, 130]
+    assert [p["fresh_town"]["ar1"] for p in points] == [30.0, 40.0, 45.0]
+
+
+def test_a_score_at_the_last_step_is_not_drawn_twice(tmp_path: Path) -> None:
+    last = {"step": 120, "fresh_town": {"ar1": 44.0, "ar5": 70.0}, "oxford": {"recall@1": 0.7}}
+    points = read_scores(_results(tmp_path, "pcan", [last], steps=120))
+    assert [p["step"] for p in points] == [0, 120]
+
+
+def test_a_real_run_without_mid_run_scores_is_two_points() -> None:
+    points = read_scores(S8)
+    assert [p["step"] for p in points] == [0, 120]
+    assert points[0]["fresh_town"]["ar1"] == pytest.approx(32.57, abs=0.01)
+
+
+def test_the_cli_draws_a_png_and_refuses_mixed_inputs(tmp_path: Path, capsys) -> None:
+    a = _results(tmp_path, "pcan", [], steps=10)
+    b = _results(tmp_path, "pointnetvlad", [], steps=10)
+    out = tmp_path / "scores.png"
+    main([str(a), str(b), "--out", str(out)])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    with pytest.raises(SystemExit) as err:
+        main([str(a), str(tmp_path), "--out", str(out)])
+    assert err.value.code == 2 and "not both" in capsys.readouterr().err
