@@ -7,7 +7,8 @@ run's step-0 point (the untrained network, same preprocessing) is a dashed line 
 ``python -m model_export.curves out/pcan/results.json out/pnv/results.json --out s.png`` draws the
 issue's targets themselves from ``device_train run`` results (``--score-every``): AR@1 and AR@5 on
 the fresh-seed town and real Oxford recall@1 against steps, from the untrained network (step 0,
-also a dashed line) through every mid-run score to the trained network.
+also a dashed line) through every mid-run score to the trained network, with issue 12's target
+(dotted, from the first file's untrained value).
 """
 
 from __future__ import annotations
@@ -36,6 +37,15 @@ SCORE_PANELS = (
     ("fresh_town", "ar5", "AR@5, fresh-seed town (%)", 1.0),
     ("oxford", "recall@1", "recall@1, real Oxford cross-run (%)", 100.0),
 )
+
+
+def target(group: str, key: str, untrained: float) -> float | None:
+    """Issue 12's target for a panel, from the untrained value (in the panel's units)."""
+    if (group, key) == ("fresh_town", "ar1"):
+        return untrained + 15.0
+    if (group, key) == ("oxford", "recall@1"):
+        return max(untrained + 10.0, 80.0)
+    return None
 
 
 def read_scores(results: Path) -> list[dict]:
@@ -70,6 +80,9 @@ def plot_scores(results: list[Path], out: Path, title: str = "") -> Path:
             ax.plot(xs, ys, "o-", color=f"C{i}", label=name, ms=3)
             if xs[0] == 0:
                 ax.axhline(ys[0], color=f"C{i}", ls="--", lw=0.8)
+                goal = target(group, key, ys[0]) if i == 0 else None
+                if goal is not None:
+                    ax.axhline(goal, color="0.4", ls=":", lw=1.0, label="target")
             ax.set_title(label, fontsize=9)
             ax.set_xlabel("step")
     axes[0].legend(fontsize=7)

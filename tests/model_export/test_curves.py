@@ -50,3 +50,12 @@ def test_the_cli_draws_a_png_and_refuses_mixed_inputs(tmp_path: Path, capsys) ->
     with pytest.raises(SystemExit) as err:
         main([str(a), str(tmp_path), "--out", str(out)])
     assert err.value.code == 2 and "not both" in capsys.readouterr().err
+
+
+def test_targets_follow_the_issue() -> None:
+    from model_export.curves import target
+
+    assert target("fresh_town", "ar1", 32.6) == pytest.approx(47.6)
+    assert target("oxford", "recall@1", 72.5) == 82.5
+    assert target("oxford", "recall@1", 60.0) == 80.0
+    assert target("fresh_town", "ar5", 60.0) is None
