@@ -46,11 +46,19 @@ def cpu_flags() -> set[str]:
     return _flags(_cpuinfo())
 
 
+def _name(fields: dict[str, str]) -> str:
+    return fields.get("model name") or platform.processor() or platform.machine() or "unknown"
+
+
+def cpu_name() -> str:
+    """The CPU's model name (/proc/cpuinfo, else what platform says)."""
+    return _name(_cpuinfo())
+
+
 def cpu_identity() -> str:
     """The CPU model name and its sorted feature flags (from /proc/cpuinfo where there is one)."""
     fields = _cpuinfo()  # read once for both the name and the flags
-    name = fields.get("model name") or platform.processor() or platform.machine()
-    return f"{name}|{' '.join(sorted(_flags(fields)))}"
+    return f"{_name(fields)}|{' '.join(sorted(_flags(fields)))}"
 
 
 @dataclass(frozen=True)

@@ -154,3 +154,11 @@ def test_an_unchecked_manifest_sha_does_not_name_the_entry(tiny_onnx: Path, tmp_
     key = json.loads((Path(_cache(e)["folder"]) / "key.json").read_text())
     assert e.sha == "0" * 64
     assert key["model_sha256"] == compiled_cache.file_sha256(model) != e.sha
+
+
+def test_the_cpu_name_is_the_identity_before_its_flags() -> None:
+    from service.model.compiled_cache import cpu_flags, cpu_identity, cpu_name
+
+    name, _, flags = cpu_identity().partition("|")
+    assert name == cpu_name() != ""
+    assert set(flags.split()) == cpu_flags()
