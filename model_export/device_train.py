@@ -48,10 +48,10 @@ def _score(
     if fresh_root is not None:
         from model_export.benchmark import build_eval_sets
         from model_export.evaluate import evaluate
-        from model_export.network_embed import _read_cloud
+        from model_export.network_embed import read_cloud
 
         def embed(submaps) -> np.ndarray:  # noqa: ANN001 - benchmark submaps
-            clouds = np.stack([_read_cloud(s) for s in submaps])
+            clouds = np.stack([read_cloud(s) for s in submaps])
             return embed_clouds(model, clouds.astype(np.float32))[0]
 
         sets = build_eval_sets(fresh_root, fresh_dataset)

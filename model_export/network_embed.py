@@ -81,7 +81,7 @@ def embed_clouds(
     return desc.cpu().numpy(), att.cpu().numpy()
 
 
-def _read_cloud(submap: Any) -> NDArray[np.float32]:
+def read_cloud(submap: Any) -> NDArray[np.float32]:
     """A submap (an object with .path, or a path) -> float32 (N, 3)."""
     path = getattr(submap, "path", submap)
     try:
@@ -104,7 +104,7 @@ def checkpoint_embed(
     def embed(submaps: Sequence[Any]) -> NDArray[np.float32]:
         out = [np.empty((0, config.output_dim), np.float32)]
         for i in range(0, len(submaps), batch_size):
-            clouds = np.stack([_read_cloud(s) for s in submaps[i : i + batch_size]])
+            clouds = np.stack([read_cloud(s) for s in submaps[i : i + batch_size]])
             out.append(embed_clouds(model, clouds)[0])
         return np.concatenate(out).astype(np.float32, copy=False)
 
