@@ -79,7 +79,8 @@ class _Graph:
 
     def constant(self, name: str) -> tuple[NDArray, list[str]]:
         """The value of a constant tensor (initializer or Constant, maybe through a Cast to
-        float) and the tensor names it is made of; refuses anything computed at run time."""
+        float or an Identity) and the tensor names it is made of; refuses anything computed at
+        run time."""
         if name in self.inits:
             return numpy_helper.to_array(self.inits[name]), [name]
         node = self.producer.get(name)
@@ -95,6 +96,9 @@ class _Graph:
             if not np.issubdtype(value.dtype, np.floating):
                 raise _Refuse(f"{name}: Cast of a non-float constant")
             return value.astype(np.float32), [name, *names]
+        if node.op_type == "Identity":  # torch.onnx shares equal initialisers this way
+            value, names = self.constant(node.input[0])
+            return value, [name, *names]
         if node.op_type in ("DequantizeLinear", "QuantizeLinear"):
             raise _Refuse(f"{name} is a quantised weight ({node.op_type})")
         raise _Refuse(f"{name} is computed at run time ({node.op_type})")

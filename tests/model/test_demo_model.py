@@ -97,6 +97,7 @@ def test_real_oxford_other_traversal_finds_the_same_place() -> None:
         order = np.argsort(np.linalg.norm(da - d, axis=1), kind="stable")
         hits1 += bool(true[order[0]])
         hits5 += bool(true[order[:5]].any())
-    # measured with this model: 24 queries, recall@1 0.750, recall@5 0.875 (chance@1 ~0.06)
+    # measured with this model: 24 queries, 19 first (0.792), 22 in the top 5 (0.917); the
+    # model shipped before it: 18 / 21; chance@1 ~0.06. One query of slack for int8 across CPUs.
     assert n == 24
-    assert hits1 / n >= 0.6 and hits5 / n >= 0.8
+    assert hits1 >= 18 and hits5 >= 21

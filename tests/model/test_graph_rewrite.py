@@ -139,6 +139,38 @@ def test_transpose_that_keeps_the_channel_axis_folds() -> None:
     np.testing.assert_allclose(_run(folded, {"x": x})[0], _run(model, {"x": x})[0], atol=1e-5)
 
 
+def test_bn_statistics_shared_through_identity_fold() -> None:
+    """torch.onnx stores equal initialisers once and reads the copies through Identity nodes
+    (a network trained with frozen BN has every layer's running mean 0 and variance 1)."""
+    mean, var = np.zeros(3, np.float32), np.ones(3, np.float32)
+    inits = [
+        _w("w1", (4, 3)),
+        _w("w2", (3, 3)),
+        numpy_helper.from_array(mean, "m"),
+        numpy_helper.from_array(var, "v"),
+        *(
+            numpy_helper.from_array(RNG.uniform(0.5, 2, 3).astype(np.float32), f"g{i}")
+            for i in (1, 2)
+        ),
+        *(numpy_helper.from_array(RNG.normal(size=3).astype(np.float32), f"b{i}") for i in (1, 2)),
+    ]
+    g = helper.make_node
+    nodes = [
+        *(g("Identity", [t], [f"{t}{i}"]) for t in ("m", "v") for i in (1, 2)),
+        g("MatMul", ["x", "w1"], ["y1"]),
+        g("BatchNormalization", ["y1", "g1", "b1", "m1", "v1"], ["n1"], name="bn1", epsilon=EPS),
+        g("MatMul", ["n1", "w2"], ["y2"]),
+        g("BatchNormalization", ["y2", "g2", "b2", "m2", "v2"], ["out"], name="bn2", epsilon=EPS),
+    ]
+    model = _model(nodes, [_vi("x", [5, 4])], [_vi("out", [5, 3])], inits)
+    folded, report = fold_batchnorm(model)
+    assert sorted(report.folded) == ["bn1", "bn2"] and _count(folded) == 0
+    assert _count(folded, "Identity") == 0  # the copies went with the BNs they fed
+    onnx.checker.check_model(folded)
+    x = RNG.normal(size=(5, 4)).astype(np.float32)
+    np.testing.assert_allclose(_run(folded, {"x": x})[0], _run(model, {"x": x})[0], atol=1e-5)
+
+
 def test_gemm_takes_the_bn_in_its_c() -> None:
     nodes = [
         helper.make_node("Gemm", ["x", "w", "c"], ["y"], transB=1, alpha=0.5, beta=2.0),
@@ -275,12 +307,33 @@ def test_demo_model_outputs_match(demo, demo_feeds) -> None:
     batch = {k: np.concatenate([f[k] for f in demo_feeds]) for k in demo_feeds[0]}
     want_d, want_a = _run(model, batch)
     got_d, got_a = _run(folded, batch)
-    assert want_a.std(axis=1).min() > 1e-3  # attention is not constant: parity is not trivial
+    # the demo's attention is switched off (model_export.graft): 0.5 at every point, folded or
+    # not; the attention branch's folds are checked on the tiny model below
+    np.testing.assert_array_equal(want_a, np.full_like(want_a, 0.5))
     np.testing.assert_allclose(got_a, want_a, atol=1e-5)
     # descriptors: 1.4e-5 measured; the unrewritten model's own batch-4 vs batch-1 is 1.2e-5
     np.testing.assert_allclose(got_d, want_d, atol=3e-5)
     cos = (got_d * want_d).sum(1) / np.linalg.norm(got_d, axis=1) / np.linalg.norm(want_d, axis=1)
     assert cos.min() > 0.99999
+
+
+def test_tiny_model_outputs_match_with_attention_that_varies(tiny_onnx: Path) -> None:
+    """A random PCAN whose attention varies: the attention branch's folds are not trivial."""
+    from service.model.engine import grouping_params_from
+    from service.model.manifest import load_manifest
+
+    model = onnx.load(str(tiny_onnx))
+    folded, report = fold_batchnorm(model)
+    assert report.folded and report.bn_after < report.bn_before
+    manifest = load_manifest(tiny_onnx)
+    rng = np.random.default_rng(3)
+    clouds = rng.uniform(-1, 1, (3, manifest.num_points, 3)).astype(np.float32)
+    batch = group_batch(clouds, grouping_params_from(manifest))
+    want_d, want_a = _run(model, batch)
+    got_d, got_a = _run(folded, batch)
+    assert want_a.std(axis=1).min() > 1e-3  # attention is not constant: parity is not trivial
+    np.testing.assert_allclose(got_a, want_a, atol=1e-5)
+    np.testing.assert_allclose(got_d, want_d, atol=3e-5)
 
 
 @pytest.fixture(scope="module")
