@@ -131,6 +131,9 @@ def test_query_a_shipped_example_through_the_page(demo_server, watched, screensh
     assert "4096 kept points" in page.inner_text("#query-view .view-label")
     assert lit_pixels(page, "#query-view") > 500
     assert not page.is_hidden("#attention-bar")
+    # the demo model's attention is switched off (0.5 everywhere): said, not drawn as a ramp
+    expect(page.locator("#attention-bar")).to_contain_text("5.00e-1 at every point")
+    assert page.is_hidden("#attention-bar i")
     expect(page.locator("#overlay-note")).to_contain_text("No overlay")
     assert "no metric frame" in page.inner_text("#overlay-note")
     screenshot(page, "query_synthetic")

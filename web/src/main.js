@@ -343,9 +343,14 @@ function showAnswer(answer) {
     const bar = $("#attention-bar");
     bar.hidden = false;
     const [loEl, gradient, hiEl] = bar.children;
-    loEl.textContent = `attention ${lo.toExponential(2)}`;
+    // a model without trained attention (the demo's attention is switched off) weights all alike
+    const flat = hi === lo;
+    loEl.textContent = flat
+      ? `attention ${lo.toExponential(2)} at every point: this model weights no point above another`
+      : `attention ${lo.toExponential(2)}`;
+    gradient.hidden = flat;
     gradient.style.background = rampCss();
-    hiEl.textContent = hi.toExponential(2);
+    hiEl.textContent = flat ? "" : hi.toExponential(2);
   }
   if (answer.matches.length) showOverlay(0);
   else overlayView.clear();
