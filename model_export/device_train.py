@@ -21,6 +21,7 @@ CPU dry run of the same path (what the tests do, tiny):
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import logging
 import os
@@ -89,14 +90,19 @@ def _town(packed: Path | None, spec: str | None, root: Path, workers: int) -> in
         return unpack(packed, root)
     from model_export.synth.generate import generate
 
-    marker = root / ".device_synth.json"  # a second run in the same --work reuses the town
-    done = json.loads(marker.read_text()) if marker.is_file() else {}
-    if done.get("spec") == spec:
-        return int(done["submaps"])
-    info = generate(root, workers=workers, plot=False, **synth_args(spec or ""))
-    n = sum(sum(v.values()) for v in info.generator["submaps"].values())
-    marker.write_text(json.dumps({"spec": spec, "submaps": n}))
-    return n
+    root.parent.mkdir(parents=True, exist_ok=True)
+    # two runs started in one --work wrote the same files at once and left submaps missing: the
+    # second now waits for the first's town, then reuses it
+    with open(root.parent / f".{root.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        marker = root / ".device_synth.json"
+        done = json.loads(marker.read_text()) if marker.is_file() else {}
+        if done.get("spec") == spec:
+            return int(done["submaps"])
+        info = generate(root, workers=workers, plot=False, **synth_args(spec or ""))
+        n = sum(sum(v.values()) for v in info.generator["submaps"].values())
+        marker.write_text(json.dumps({"spec": spec, "submaps": n}))
+        return n
 
 
 def _split(path: Path, out: Path) -> list[str]:

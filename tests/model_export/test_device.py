@@ -158,6 +158,43 @@ def test_a_town_spec_becomes_generate_keywords() -> None:
             synth_args(bad)
 
 
+def test_two_runs_in_one_work_folder_generate_the_town_once(tmp_path: Path, monkeypatch) -> None:
+    """Started together, the second waits for the first's town and reuses it whole."""
+    import importlib
+    import threading
+
+    from model_export import device_train
+    from model_export.benchmark import load_run
+
+    gen_mod = importlib.import_module("model_export.synth.generate")
+
+    calls: list[Path] = []
+    real = gen_mod.generate
+
+    def counted(root, **kw):  # noqa: ANN001, ANN202 - the real generator, counted
+        calls.append(root)
+        return real(root, **kw)
+
+    monkeypatch.setattr(gen_mod, "generate", counted)
+    root = tmp_path / "work" / "data" / "town_small"
+    got: list[int] = []
+    threads = [
+        threading.Thread(
+            target=lambda: got.append(device_train._town(None, "runs=2,seed=3,size=small", root, 1))
+        )
+        for _ in range(2)
+    ]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert len(calls) == 1 and len(got) == 2 and got[0] == got[1] > 0
+    runs = sorted(p.name for p in (root / "town").iterdir() if p.is_dir())
+    assert len(runs) == 2
+    for run in runs:  # each raises NotFound when a listed submap is missing
+        assert load_run(root, "town", run, "eval") and load_run(root, "town", run, "train")
+
+
 def test_run_wants_exactly_one_town(tmp_path: Path) -> None:
     recipe = Path(__file__).parents[2] / "model_export/recipes/gpu_pcan_oxseason.json"
     base = ["run", "--recipe", str(recipe), "--out", str(tmp_path / "o"), "--device", "cpu"]
