@@ -51,7 +51,10 @@ def target(group: str, key: str, untrained: float) -> float | None:
 def read_scores(results: Path) -> list[dict]:
     """``results.json`` of ``device_train run`` -> [{"step", "fresh_town", "oxford"}, ...] in step
     order: the untrained network at step 0, the mid-run scores, the trained network last."""
-    res = json.loads(Path(results).read_text())
+    return _score_points(json.loads(Path(results).read_text()))
+
+
+def _score_points(res: dict) -> list[dict]:
     points = [{"step": 0, **res["untrained"]}]
     points += [p for p in res.get("scores", []) if p["step"] > 0]
     if "trained" in res and res.get("steps", 0) > points[-1]["step"]:
@@ -61,15 +64,10 @@ def read_scores(results: Path) -> list[dict]:
 
 def plot_scores(results: list[Path], out: Path, title: str = "") -> Path:
     """One PNG with a panel per target and a line per ``results.json``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(SCORE_PANELS), figsize=(4.2 * len(SCORE_PANELS), 3.6))
+    fig, axes, plt = _figure(len(SCORE_PANELS))
     for i, path in enumerate(results):
-        points = read_scores(path)
         res = json.loads(Path(path).read_text())
+        points = _score_points(res)
         name = res.get("config", {}).get("variant") or Path(path).parent.name
         for ax, (group, key, label, scale) in zip(axes, SCORE_PANELS, strict=True):
             have = [p for p in points if p.get(group, {}).get(key) is not None]
@@ -77,16 +75,39 @@ def plot_scores(results: list[Path], out: Path, title: str = "") -> Path:
                 continue
             xs = [p["step"] for p in have]
             ys = [p[group][key] * scale for p in have]
-            ax.plot(xs, ys, "o-", color=f"C{i}", label=name, ms=3)
-            if xs[0] == 0:
-                ax.axhline(ys[0], color=f"C{i}", ls="--", lw=0.8)
-                goal = target(group, key, ys[0]) if i == 0 else None
-                if goal is not None:
-                    ax.axhline(goal, color="0.4", ls=":", lw=1.0, label="target")
-            ax.set_title(label, fontsize=9)
-            ax.set_xlabel("step")
+            _line(ax, xs, ys, f"C{i}", name, label, baseline=True)
+            goal = target(group, key, ys[0]) if i == 0 and xs[0] == 0 else None
+            if goal is not None:
+                ax.axhline(goal, color="0.4", ls=":", lw=1.0, label="target")
     axes[0].legend(fontsize=7)
     return _save(fig, plt, out, title)
+
+
+def _figure(n_panels: int):  # noqa: ANN202 - matplotlib objects, imported late
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, n_panels, figsize=(4.2 * n_panels, 3.6))
+    return fig, axes, plt
+
+
+def _line(
+    ax,  # noqa: ANN001 - a matplotlib Axes
+    xs: list,
+    ys: list,
+    colour: str,
+    name: str,
+    label: str,
+    baseline: bool,
+) -> None:
+    """One run in one panel; its step-0 value (the untrained network) dashed across."""
+    ax.plot(xs, ys, "o-", color=colour, label=name, ms=3)
+    if baseline and xs[0] == 0:
+        ax.axhline(ys[0], color=colour, ls="--", lw=0.8)
+    ax.set_title(label, fontsize=9)
+    ax.set_xlabel("step")
 
 
 def _save(fig, plt, out: Path, title: str) -> Path:  # noqa: ANN001 - matplotlib objects
@@ -101,25 +122,14 @@ def _save(fig, plt, out: Path, title: str) -> Path:  # noqa: ANN001 - matplotlib
 
 def plot_curves(runs: list[Path], out: Path, title: str = "") -> Path:
     """One PNG with a panel per metric and a line per run."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
+    fig, axes, plt = _figure(len(PANELS))
     for i, run in enumerate(runs):
         points = read_curve(run)
-        colour = f"C{i}"
         for ax, (key, label, scale) in zip(axes, PANELS, strict=True):
             xs = [p["global_step"] for p in points if p.get(key) is not None]
             ys = [p[key] * scale for p in points if p.get(key) is not None]
-            if not xs:
-                continue
-            ax.plot(xs, ys, "o-", color=colour, label=Path(run).name, ms=3)
-            if xs[0] == 0 and key != "loss":
-                ax.axhline(ys[0], color=colour, ls="--", lw=0.8)
-            ax.set_title(label, fontsize=9)
-            ax.set_xlabel("step")
+            if xs:
+                _line(ax, xs, ys, f"C{i}", Path(run).name, label, baseline=key != "loss")
     axes[0].legend(fontsize=7)
     return _save(fig, plt, out, title)
 
