@@ -185,12 +185,16 @@ def run(args: argparse.Namespace) -> dict:
     score_s = 0.0  # the budget check must not count a score as a chunk's cost
     while True:
         target = trainer.state.global_step + args.chunk
+        if args.steps is not None:
+            target = min(target, args.steps)
         final = trainer.run(stop_after_steps=target)
         elapsed = time.perf_counter() - t_start
         step = trainer.state.global_step
         result["chunks"].append({"step": step, "elapsed_s": round(elapsed, 1)})
         per_chunk = (elapsed - score_s) / len(result["chunks"])
         if final is not None or elapsed + per_chunk + EVAL_RESERVE_S > budget:
+            break
+        if args.steps is not None and step >= args.steps:
             break
         if args.score_every and step % args.score_every == 0:
             t_score = time.perf_counter()
@@ -243,6 +247,12 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--device", default="cuda")
     r.add_argument("--minutes", type=float, default=7.0, help="wall-clock budget, all included")
     r.add_argument("--chunk", type=int, default=100, help="steps between budget checks")
+    r.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="stop after this many global steps (within --minutes): one exact checkpoint",
+    )
     r.add_argument(
         "--score-every",
         type=int,

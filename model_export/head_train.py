@@ -17,6 +17,14 @@ trains:
   ``--attention-lr`` gives the branch its own rate. Every curve point also tracks mean attention
   on stable minus unstable classes (issue 12's attention claim).
 
+``--init CKPT`` starts from a trained network instead of a fresh one (e.g. the shipped demo's
+``model_export.graft`` of a PointNetVLAD, whose attention is 0.5 everywhere): with ``--trainable
+attention`` the backbone it learned stays and only NetVLAD and the attention train.
+``--attention-labels L`` adds L x binary cross-entropy of each training point's attention
+against its class in the town's labels (1 on buildings and poles, 0 on vehicles, pedestrians and
+vegetation, other classes free): supervised attention, not the paper's emergent kind, so its
+figures say which it is.
+
 ``--oracle-attention W...`` trains nothing: it scores the held-out runs with attention taken from
 the town's labels (W on vehicles, pedestrians and vegetation), i.e. whether retrieval on this data
 rewards PCAN's claim at all.
@@ -176,10 +184,20 @@ class HeadTrainer:
         trainable: str = "vlad",
         bank: Path | None = None,
         attention_lr: float | None = None,
+        init: Path | None = None,
+        attention_labels: float = 0.0,
+        attention_bn: str = "frozen",
     ) -> None:
         """``attention_lr``: Adam's rate for the attention branch (``trainable=attention``;
         None: ``cfg.lr``). The attention scales NetVLAD's assignments, so its gradient is small
-        and at the head's rate it barely moves (LEARNING.md section 6)."""
+        and at the head's rate it barely moves (LEARNING.md section 6). ``init``: a checkpoint
+        of the same network to start from (no k-means centres then). ``attention_labels``: the
+        weight of the supervised attention term (``trainable=attention`` only).
+        ``attention_bn="batch"``: the attention branch's BatchNorms normalise by the step's batch
+        statistics while it trains (the paper's mode; the backbone's stay frozen), and their
+        running statistics are re-estimated over the training clouds at the end. Frozen at
+        their initial statistics (mean 0, var 1) the branch's activations are tiny and its
+        one-channel ReLU bottleneck can die for every point (LEARNING.md section 10)."""
         if trainable not in TRAINABLE:
             raise ValueError(f"trainable must be one of {TRAINABLE}, got {trainable!r}")
         if cfg.sampling != "inbatch":
@@ -188,13 +206,27 @@ class HeadTrainer:
             raise ValueError("pn_max has no NetVLAD head")
         if trainable == "attention" and cfg.variant != "pcan":
             raise ValueError("trainable=attention needs variant=pcan (the contextual attention)")
+        if attention_labels < 0:
+            raise ValueError(f"attention_labels must be >= 0, got {attention_labels}")
+        if attention_labels and trainable != "attention":
+            raise ValueError("attention_labels needs trainable=attention")
+        if attention_bn not in ("frozen", "batch"):
+            raise ValueError(f"attention_bn must be frozen or batch, got {attention_bn!r}")
+        if attention_bn == "batch" and trainable != "attention":
+            raise ValueError("attention_bn=batch needs trainable=attention")
+        self.attention_bn = attention_bn
         self.cfg = cfg
         self.trainable = trainable
         self.trainer = Trainer(cfg)
         self.trainer.load_data()
-        if cfg.vlad_init == "kmeans":
+        self.init = init
+        if init is not None:
+            self._load_init(init)
+        elif cfg.vlad_init == "kmeans":
             self.trainer.init_vlad_kmeans()
         self.model = self.trainer.model
+        self.attention_labels = float(attention_labels)
+        self._targets: dict[str, tuple[Tensor, Tensor]] = {}  # submap -> (target, mask) (N,)
         self.model.eval()  # BN frozen, dropout off: the head computes the embedding function
         params = list(self.model.vlad.parameters())
         groups: list[dict[str, Any]] = [{"params": params, "lr": cfg.lr}]
@@ -217,6 +249,65 @@ class HeadTrainer:
         self.descriptors: NDArray[np.float32] | None = None
         self.getters: dict[str, Any] = {}  # bank key -> contract inputs of that cloud
         self._classes: NDArray[np.str_] | None = None
+
+    def _load_init(self, path: Path) -> None:
+        """Weights of a checkpoint of this network (same NetworkConfig) into the trainer's."""
+        from model_export.network_embed import load_checkpoint
+
+        model, net_cfg, _ = load_checkpoint(path)
+        if net_cfg != self.trainer.net_cfg:
+            raise ValueError(
+                f"--init {path} holds a {net_cfg} network, the config asks for "
+                f"{self.trainer.net_cfg}"
+            )
+        self.trainer.model.load_state_dict(model.state_dict())
+        logger.info("head training starts from %s", path)
+
+    def _attention_bns(self) -> list[torch.nn.BatchNorm1d]:
+        return [m for m in self.model.attention.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+
+    def _set_attention_bn(self, batch_stats: bool) -> None:
+        """The attention branch's BNs by batch statistics (train) or running ones (eval)."""
+        if self.attention_bn == "batch":
+            for bn in self._attention_bns():
+                bn.train(batch_stats)
+
+    @torch.no_grad()
+    def recalibrate_attention_bn(self, batch: int = 8) -> None:
+        """Running statistics of the attention branch's BNs as the mean over every training
+        cloud's batch statistics (no weights change), so eval mode computes what training saw."""
+        tr = self.trainer
+        assert tr.ts is not None
+        bns = self._attention_bns()
+        momenta = [bn.momentum for bn in bns]
+        for bn in bns:
+            bn.reset_running_stats()
+            bn.momentum = None  # cumulative average
+        self._set_attention_bn(True)
+        keys = [str(s.path) for s in tr.ts.submaps]
+        for i in range(0, len(keys), batch):
+            self.descriptors_of(keys[i : i + batch])
+        self._set_attention_bn(False)
+        for bn, m in zip(bns, momenta, strict=True):
+            bn.momentum = m
+
+    def attention_targets(self, submap: Any, n: int) -> tuple[Tensor, Tensor]:
+        """Supervised attention of a labelled submap's n points: target (N,) float32, 1 on
+        stable and 0 on unstable classes, and mask (N,) bool of the points that have one."""
+        from model_export.attention_report import GROUPS
+
+        key = str(submap.path)
+        if key not in self._targets:
+            if not submap.labels_path.is_file():
+                raise ValueError(f"--attention-labels needs labelled submaps: {key} has none")
+            names = self._point_classes(submap, n)
+            stable = np.isin(names, GROUPS["stable"])
+            mask = stable | np.isin(names, GROUPS["unstable"])
+            self._targets[key] = (
+                torch.from_numpy(stable.astype(np.float32)),
+                torch.from_numpy(mask),
+            )
+        return self._targets[key]
 
     def build_bank(self) -> None:
         """Features of every training, eval and real cloud the curve uses."""
@@ -410,8 +501,19 @@ class HeadTrainer:
         """One Adam step of the head on a place-major in-batch set -> loss."""
         tr = self.trainer
         assert tr.ts is not None
-        desc, _ = self.descriptors_of([str(tr.ts.submaps[i].path) for i in indices])
+        self._set_attention_bn(True)
+        try:
+            desc, att = self.descriptors_of([str(tr.ts.submaps[i].path) for i in indices])
+        finally:
+            self._set_attention_bn(False)
         loss = inbatch_loss(desc, self.cfg)
+        if self.attention_labels:
+            pairs = [self.attention_targets(tr.ts.submaps[i], att.shape[1]) for i in indices]
+            target = torch.stack([t for t, _ in pairs]).to(att.device)
+            mask = torch.stack([m for _, m in pairs]).to(att.device)
+            if mask.any():
+                p = att[mask].clamp(1e-6, 1.0 - 1e-6)
+                loss = loss + self.attention_labels * F.binary_cross_entropy(p, target[mask])
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -459,6 +561,8 @@ class HeadTrainer:
                 indices = tr.sample_places(order, start)
             window.append(self.train_step(indices))
             self.step += 1
+            if self.step == steps and self.attention_bn == "batch":
+                self.recalibrate_attention_bn()
             if curve_every and self.step % curve_every == 0 or self.step == steps:
                 logger.info(
                     "step %d: loss %.4f, %.1f steps/s",
@@ -475,6 +579,7 @@ class HeadTrainer:
         from model_export.network_embed import save_checkpoint
         from model_export.train import CHECKPOINT_FORMAT, git_sha
 
+        self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / "head.pt"
         save_checkpoint(
             path,
@@ -485,6 +590,9 @@ class HeadTrainer:
             state={
                 "global_step": self.step,
                 "head_trainable": self.trainable,
+                "head_init": None if self.init is None else str(self.init),
+                "attention_labels": self.attention_labels,
+                "attention_bn": self.attention_bn,
                 "lr": [g["lr"] for g in self.optimizer.param_groups],
             },
             git_sha=git_sha(),
@@ -534,6 +642,24 @@ def main(argv: list[str] | None = None) -> None:
         help="do not train: score the held-out runs with attention taken from the labels "
         "(weight W on vehicles, pedestrians, vegetation) and write OUT/oracle_attention.json",
     )
+    ap.add_argument(
+        "--init", type=Path, help="start from this checkpoint of the same network (no k-means)"
+    )
+    ap.add_argument(
+        "--attention-labels",
+        type=float,
+        default=0.0,
+        metavar="L",
+        help="with --trainable attention: add L x cross-entropy of the attention against the "
+        "town's labels (1 stable, 0 unstable classes); supervised, 0 = off",
+    )
+    ap.add_argument(
+        "--attention-bn",
+        choices=("frozen", "batch"),
+        default="frozen",
+        help="with --trainable attention: the branch's BNs by batch statistics while training "
+        "(re-estimated at the end) or frozen like the rest",
+    )
     ap.add_argument("--bank", type=Path, help="feature-bank folder, shared by runs of one backbone")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides")
     args = ap.parse_args(argv)
@@ -545,7 +671,20 @@ def main(argv: list[str] | None = None) -> None:
         cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
     if args.steps < 0 or args.curve_every < 0 or args.mine_every < 0:
         ap.error("--steps, --curve-every and --mine-every must be >= 0")
-    ht = HeadTrainer(cfg, trainable=args.trainable, bank=args.bank, attention_lr=args.attention_lr)
+    if args.attention_labels < 0:
+        ap.error("--attention-labels must be >= 0")
+    try:
+        ht = HeadTrainer(
+            cfg,
+            trainable=args.trainable,
+            bank=args.bank,
+            attention_lr=args.attention_lr,
+            init=args.init,
+            attention_labels=args.attention_labels,
+            attention_bn=args.attention_bn,
+        )
+    except ValueError as e:
+        ap.error(str(e))
     if args.oracle_attention:
         if any(not 0.0 <= w <= 1.0 for w in args.oracle_attention):
             ap.error("--oracle-attention weights must be within 0..1")

@@ -221,7 +221,8 @@ def test_the_shared_data_folder_can_be_moved(tmp_path: Path) -> None:
     assert out == f"{tmp_path}|{tmp_path / 'oxford_robotcar_dh3d'}"
 
 
-def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path) -> None:
+def _toy_run(toy: Path, tmp_path: Path) -> tuple[list[str], Path]:
+    """device_train run's arguments on the toy town (a 4-step recipe) and its --out folder."""
     recipe = tmp_path / "recipe.json"
     cfg = {"data": "data/toybench", "dataset": "toy", "num_points": 256, "num_centroids": 32}
     cfg |= {"network": SMALL_NET, "positives": 2, "negatives": 2, "hard_mining": False}
@@ -232,9 +233,14 @@ def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path
     out, work = tmp_path / "out", tmp_path / "work"
     argv = ["run", "--town", str(tmp_path / "town.npz"), "--fresh", str(tmp_path / "town.npz")]
     argv += ["--fresh-dataset", "toy", "--recipe", str(recipe), "--device", "cpu"]
-    argv += ["--minutes", "30", "--chunk", "1", "--score-every", "2", "--threads", "1"]
+    argv += ["--minutes", "30", "--threads", "1"]
     argv += ["--cache-workers", "1", "--no-weights", "--work", str(work), "--out", str(out)]
-    main(argv)
+    return argv, out
+
+
+def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path) -> None:
+    argv, out = _toy_run(toy, tmp_path)
+    main([*argv, "--chunk", "1", "--score-every", "2"])
     res = json.loads((out / "results.json").read_text())
     # 4 steps in all; the last chunk ends the recipe, so only step 2 is scored mid-run
     assert res["steps"] == 4 and [c["step"] for c in res["chunks"]] == [1, 2, 3, 4]
@@ -242,3 +248,11 @@ def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path
     point = res["scores"][0]["fresh_town"]
     assert point["pairs"] == res["trained"]["fresh_town"]["pairs"] > 0
     assert 0.0 <= point["ar1"] <= point["ar5"] <= 100.0
+
+
+def test_steps_stops_at_that_global_step_inside_a_chunk(toy: Path, tmp_path: Path) -> None:
+    argv, out = _toy_run(toy, tmp_path)
+    main([*argv, "--chunk", "2", "--steps", "3"])
+    res = json.loads((out / "results.json").read_text())
+    assert res["steps"] == 3 and [c["step"] for c in res["chunks"]] == [2, 3]
+    assert res["trained"]["fresh_town"]["pairs"] > 0

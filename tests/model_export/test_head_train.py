@@ -197,3 +197,75 @@ def _recipe(toy, tmp_path):
     recipe = tmp_path / "o.json"
     recipe.write_text(json.dumps(config(toy, tmp_path / "cli_o").to_dict()))
     return recipe
+
+
+def test_init_starts_from_a_checkpoint_of_the_same_network(toy, tmp_path):
+    src = HeadTrainer(config(toy, tmp_path / "src", seed=3), trainable="attention")
+    src.run(steps=2, curve_every=0)
+    ckpt = src.save()
+    ht = HeadTrainer(config(toy, tmp_path / "b"), trainable="attention", init=ckpt)
+    want = load_checkpoint(ckpt)[0].state_dict()
+    got = ht.model.state_dict()
+    assert all(torch.equal(want[k], got[k]) for k in want)  # no k-means, no seed-0 weights
+    _, _, extra = load_checkpoint(ht.save())
+    assert extra["state"]["head_init"] == str(ckpt)
+    other = dict(SMALL_NET, clusters=4)
+    with pytest.raises(ValueError, match="--init"):
+        HeadTrainer(config(toy, tmp_path / "c", network=other), init=ckpt)
+
+
+def test_supervised_attention_follows_the_labels(toy, tmp_path):
+    runs = {}
+    for weight in (0.0, 100.0):
+        ht = HeadTrainer(
+            config(toy, tmp_path / f"l{weight:g}"),
+            trainable="attention",
+            attention_lr=1e-2,
+            attention_labels=weight,
+            attention_bn="batch",
+        )
+        sub = ht.trainer.ts.submaps[0]
+        target, mask = ht.attention_targets(sub, 256)
+        names = ht._point_classes(sub, 256)
+        assert (
+            mask.numpy().tolist()
+            == np.isin(
+                names, ("building", "pole_sign", "vehicle", "pedestrian", "vegetation")
+            ).tolist()
+        )
+        assert target.numpy()[np.isin(names, ("building", "pole_sign"))].min() == 1.0
+        assert target.numpy()[np.isin(names, ("vehicle", "pedestrian", "vegetation"))].max() == 0
+        runs[weight] = ht.run(steps=40, curve_every=40)[-1]["attention_stable_minus_unstable"]
+    # the held-out runs' attention (never trained on) takes the labels' order
+    assert runs[100.0] > 0.1 and runs[100.0] > runs[0.0] + 0.05
+    with pytest.raises(ValueError, match="attention_labels"):
+        HeadTrainer(config(toy, tmp_path / "v"), trainable="vlad", attention_labels=1.0)
+    with pytest.raises(ValueError, match="attention_bn"):
+        HeadTrainer(config(toy, tmp_path / "v"), trainable="vlad", attention_bn="batch")
+    with pytest.raises(SystemExit):
+        main(["--config", str(_recipe(toy, tmp_path)), "--attention-labels", "-1"])
+
+
+def test_batch_statistics_train_the_attention_and_are_re_estimated_at_the_end(toy, tmp_path):
+    ht = HeadTrainer(
+        config(toy, tmp_path / "bn"), trainable="attention", attention_lr=1e-2, attention_bn="batch"
+    )
+    bns = ht._attention_bns()
+    assert len(bns) > 10
+    frozen = backbone_stats(ht)
+    ht.run(steps=3, curve_every=0)
+    assert not any(bn.training for bn in bns)  # eval mode outside a step
+    assert all(bn.momentum == ht.trainer.net_cfg.bn_momentum for bn in bns)
+    # the re-estimated statistics are the training clouds' mean: a second pass changes nothing
+    stats = [bn.running_mean.clone() for bn in bns]
+    assert any(s.abs().max() > 0 for s in stats)  # no longer the initial zeros
+    ht.recalibrate_attention_bn()
+    for bn, s in zip(bns, stats, strict=True):
+        torch.testing.assert_close(bn.running_mean, s, rtol=1e-5, atol=1e-6)
+    # the backbone's BNs never leave their frozen statistics
+    assert all(torch.equal(a, b) for a, b in zip(backbone_stats(ht), frozen, strict=True))
+
+
+def backbone_stats(ht):
+    bns = [m for m in ht.model.backbone.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+    return [t.clone() for m in bns for t in (m.running_mean, m.running_var)]
