@@ -187,12 +187,14 @@ class HeadTrainer:
         init: Path | None = None,
         attention_labels: float = 0.0,
         attention_bn: str = "frozen",
+        attention_targets: tuple[float, float] = (1.0, 0.0),
     ) -> None:
         """``attention_lr``: Adam's rate for the attention branch (``trainable=attention``;
         None: ``cfg.lr``). The attention scales NetVLAD's assignments, so its gradient is small
         and at the head's rate it barely moves (LEARNING.md section 6). ``init``: a checkpoint
         of the same network to start from (no k-means centres then). ``attention_labels``: the
-        weight of the supervised attention term (``trainable=attention`` only).
+        weight of the supervised attention term (``trainable=attention`` only), whose targets
+        are ``attention_targets`` (stable, unstable).
         ``attention_bn="batch"``: the attention branch's BatchNorms normalise by the step's batch
         statistics while it trains (the paper's mode; the backbone's stay frozen), and their
         running statistics are re-estimated over the training clouds at the end. Frozen at
@@ -215,6 +217,9 @@ class HeadTrainer:
         if attention_bn == "batch" and trainable != "attention":
             raise ValueError("attention_bn=batch needs trainable=attention")
         self.attention_bn = attention_bn
+        if not all(0.0 <= t <= 1.0 for t in attention_targets):
+            raise ValueError(f"attention_targets must be within 0..1, got {attention_targets}")
+        self.attention_target_values = tuple(float(t) for t in attention_targets)
         self.cfg = cfg
         self.trainable = trainable
         self.trainer = Trainer(cfg)
@@ -292,8 +297,9 @@ class HeadTrainer:
             bn.momentum = m
 
     def attention_targets(self, submap: Any, n: int) -> tuple[Tensor, Tensor]:
-        """Supervised attention of a labelled submap's n points: target (N,) float32, 1 on
-        stable and 0 on unstable classes, and mask (N,) bool of the points that have one."""
+        """Supervised attention of a labelled submap's n points: target (N,) float32 (by
+        default 1 on stable and 0 on unstable classes: ``attention_targets``), and mask (N,)
+        bool of the points that have one."""
         from model_export.attention_report import GROUPS
 
         key = str(submap.path)
@@ -303,8 +309,9 @@ class HeadTrainer:
             names = self._point_classes(submap, n)
             stable = np.isin(names, GROUPS["stable"])
             mask = stable | np.isin(names, GROUPS["unstable"])
+            hi, lo = self.attention_target_values
             self._targets[key] = (
-                torch.from_numpy(stable.astype(np.float32)),
+                torch.from_numpy(np.where(stable, hi, lo).astype(np.float32)),
                 torch.from_numpy(mask),
             )
         return self._targets[key]
@@ -593,6 +600,7 @@ class HeadTrainer:
                 "head_init": None if self.init is None else str(self.init),
                 "attention_labels": self.attention_labels,
                 "attention_bn": self.attention_bn,
+                "attention_targets": list(self.attention_target_values),
                 "lr": [g["lr"] for g in self.optimizer.param_groups],
             },
             git_sha=git_sha(),
@@ -654,6 +662,14 @@ def main(argv: list[str] | None = None) -> None:
         "town's labels (1 stable, 0 unstable classes); supervised, 0 = off",
     )
     ap.add_argument(
+        "--attention-targets",
+        type=float,
+        nargs=2,
+        default=(1.0, 0.0),
+        metavar=("STABLE", "UNSTABLE"),
+        help="the --attention-labels targets (default 1 0)",
+    )
+    ap.add_argument(
         "--attention-bn",
         choices=("frozen", "batch"),
         default="frozen",
@@ -682,6 +698,7 @@ def main(argv: list[str] | None = None) -> None:
             init=args.init,
             attention_labels=args.attention_labels,
             attention_bn=args.attention_bn,
+            attention_targets=tuple(args.attention_targets),
         )
     except ValueError as e:
         ap.error(str(e))

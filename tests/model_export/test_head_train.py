@@ -240,6 +240,16 @@ def test_supervised_attention_follows_the_labels(toy, tmp_path):
     assert runs[100.0] > 0.1 and runs[100.0] > runs[0.0] + 0.05
     with pytest.raises(ValueError, match="attention_labels"):
         HeadTrainer(config(toy, tmp_path / "v"), trainable="vlad", attention_labels=1.0)
+    soft = HeadTrainer(
+        config(toy, tmp_path / "soft"),
+        trainable="attention",
+        attention_labels=1.0,
+        attention_targets=(0.8, 0.4),
+    )
+    target, mask = soft.attention_targets(sub, 256)
+    assert sorted(set(target.numpy()[mask.numpy()].tolist())) == pytest.approx([0.4, 0.8])
+    with pytest.raises(ValueError, match="attention_targets"):
+        HeadTrainer(config(toy, tmp_path / "t"), trainable="attention", attention_targets=(1, 2))
     with pytest.raises(ValueError, match="attention_bn"):
         HeadTrainer(config(toy, tmp_path / "v"), trainable="vlad", attention_bn="batch")
     with pytest.raises(SystemExit):
