@@ -97,7 +97,8 @@ def test_real_oxford_other_traversal_finds_the_same_place() -> None:
         order = np.argsort(np.linalg.norm(da - d, axis=1), kind="stable")
         hits1 += bool(true[order[0]])
         hits5 += bool(true[order[:5]].any())
-    # measured with this model: 24 queries, 19 first (0.792), 22 in the top 5 (0.917); the
-    # model shipped before it: 18 / 21; chance@1 ~0.06. One query of slack for int8 across CPUs.
+    # measured with this model: 24 queries, 20 first (0.833), 22 in the top 5 (0.917); the
+    # models shipped before it: 19 / 22 and 18 / 21; chance@1 ~0.06. One query of slack for int8
+    # across CPUs.
     assert n == 24
-    assert hits1 >= 18 and hits5 >= 21
+    assert hits1 >= 19 and hits5 >= 21

@@ -307,9 +307,9 @@ def test_demo_model_outputs_match(demo, demo_feeds) -> None:
     batch = {k: np.concatenate([f[k] for f in demo_feeds]) for k in demo_feeds[0]}
     want_d, want_a = _run(model, batch)
     got_d, got_a = _run(folded, batch)
-    # the demo's attention is switched off (model_export.graft): 0.5 at every point, folded or
-    # not; the attention branch's folds are checked on the tiny model below
-    np.testing.assert_array_equal(want_a, np.full_like(want_a, 0.5))
+    # the demo's attention varies (trained against the town's labels): the folds of the
+    # attention branch are not trivial on the shipped file either
+    assert want_a.std(axis=1).min() > 0.05
     np.testing.assert_allclose(got_a, want_a, atol=1e-5)
     # descriptors: 1.4e-5 measured; the unrewritten model's own batch-4 vs batch-1 is 1.2e-5
     np.testing.assert_allclose(got_d, want_d, atol=3e-5)

@@ -131,12 +131,34 @@ def test_query_a_shipped_example_through_the_page(demo_server, watched, screensh
     assert "4096 kept points" in page.inner_text("#query-view .view-label")
     assert lit_pixels(page, "#query-view") > 500
     assert not page.is_hidden("#attention-bar")
-    # the demo model's attention is switched off (0.5 everywhere): said, not drawn as a ramp
-    expect(page.locator("#attention-bar")).to_contain_text("5.00e-1 at every point")
-    assert page.is_hidden("#attention-bar i")
+    # the demo model's attention varies: a ramp from the lowest value to the highest
+    assert not page.is_hidden("#attention-bar i")
+    lo, hi = (float(v) for v in re.findall(r"\d\.\d+e[-+]\d+", page.inner_text("#attention-bar")))
+    assert 0.0 < lo < hi < 1.0
     expect(page.locator("#overlay-note")).to_contain_text("No overlay")
     assert "no metric frame" in page.inner_text("#overlay-note")
     screenshot(page, "query_synthetic")
+    watched.assert_clean()
+
+
+def test_attention_the_same_at_every_point_is_said_not_drawn(demo_server, watched) -> None:
+    """A model whose attention is constant (PointNetVLAD grafted into PCAN's graph): the page
+    says so instead of a one-value ramp. The service's real answer, its attention set to 0.5."""
+    page = _open(watched, demo_server.base, "/#query")
+
+    def flatten(route) -> None:
+        response = route.fetch()
+        body = response.json()
+        body["attention"]["values"] = [0.5] * len(body["attention"]["values"])
+        route.fulfill(response=response, json=body)
+
+    page.route(re.compile(r".*/query(\?.*)?$"), flatten)
+    page.wait_for_selector(f"#example option[value='synthetic/{SYNTH_EXAMPLE}']", state="attached")
+    page.select_option("#example", f"synthetic/{SYNTH_EXAMPLE}")
+    page.click("#run-query")
+    page.wait_for_selector("#matches tbody tr .sid")
+    expect(page.locator("#attention-bar")).to_contain_text("5.00e-1 at every point")
+    assert page.is_hidden("#attention-bar i")
     watched.assert_clean()
 
 
