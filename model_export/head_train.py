@@ -198,8 +198,9 @@ class HeadTrainer:
         ``attention_bn="batch"``: the attention branch's BatchNorms normalise by the step's batch
         statistics while it trains (the paper's mode; the backbone's stay frozen), and their
         running statistics are re-estimated over the training clouds at the end. Frozen at
-        their initial statistics (mean 0, var 1) the branch's activations are tiny and its
-        one-channel ReLU bottleneck can die for every point (LEARNING.md section 10)."""
+        their initial statistics (mean 0, var 1) the branch's activations are tiny, and at an
+        attention rate of 1e-2 its output became one value for every point (LEARNING.md
+        section 10)."""
         if trainable not in TRAINABLE:
             raise ValueError(f"trainable must be one of {TRAINABLE}, got {trainable!r}")
         if cfg.sampling != "inbatch":
