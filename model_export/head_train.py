@@ -688,9 +688,7 @@ def main(argv: list[str] | None = None) -> None:
         cfg = cfg.override(**dict(_key_value(kv) for kv in args.set))
     if args.steps < 0 or args.curve_every < 0 or args.mine_every < 0:
         ap.error("--steps, --curve-every and --mine-every must be >= 0")
-    if args.attention_labels < 0:
-        ap.error("--attention-labels must be >= 0")
-    try:
+    try:  # HeadTrainer checks the attention options' values and combinations
         ht = HeadTrainer(
             cfg,
             trainable=args.trainable,
