@@ -10,7 +10,8 @@ and torch's ``matmul``, i.e. MKL). Then ``Engine(engine="auto")`` as the service
 its own measurement and parity gate. ``--rewrites`` (default: all four) times every engine on
 the file as stored and with each in-memory graph rewrite for it in the same rounds: ``fold``
 (BatchNormalization folded into the MatMul weights), ``long_max`` (the long max-pools in short
-ReduceMax stages) and both; then builds ``auto`` as the service does (its default rewrites) and
+ReduceMax stages), ``tile`` (the T-Nets' 1024-wide layer and its max in tiles of 256 points)
+and their combinations; then builds ``auto`` as the service does (its default rewrites) and
 with none.
 """
 
@@ -29,12 +30,14 @@ from service.model.engine import Engine, _gate_clouds, openvino_precisions
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
-# variant -> (fold_bn, long_max) for the engine being timed
+# variant -> (fold_bn, long_max, tile_max) for the engine being timed
 REWRITES = {
-    "file": (False, False),
-    "fold": (True, False),
-    "long_max": (False, True),
-    "fold+long_max": (True, True),
+    "file": (False, False, False),
+    "fold": (True, False, False),
+    "long_max": (False, True, False),
+    "fold+long_max": (True, True, False),
+    "fold+tile": (True, False, True),  # tile_max needs the fold (a BN in the layer is refused)
+    "fold+tile+long_max": (True, True, True),
 }
 FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_bf16", "amx_int8")
 GEMM_N = 2048
@@ -124,7 +127,7 @@ t0 = time.perf_counter()
 from service.model.engine import Engine
 t1 = time.perf_counter()
 e = Engine(sys.argv[1], threads=1, engine=sys.argv[2], cache_dir=sys.argv[3] or None,
-           fold_bn=True, long_max=True)
+           fold_bn=True, long_max=True, tile_max=True)
 t2 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1,
                   "cache": [c.cache for c in e.candidates if c.cache]}))
@@ -190,7 +193,7 @@ def main() -> None:
     engines: dict[str, Engine] = {}
     for eng, prec in kinds:
         for variant in args.rewrites:  # each engine with its own sessions rewritten
-            fold, long_max = REWRITES[variant]
+            fold, long_max, tile = REWRITES[variant]
             engines[f"{eng} {prec}|{variant}"] = Engine(
                 args.model,
                 threads=args.threads,
@@ -198,6 +201,7 @@ def main() -> None:
                 precision=prec,
                 fold_bn=(eng,) if fold else (),
                 long_max=(eng,) if long_max else (),
+                tile_max=(eng,) if tile else (),
             )
     ref = Engine(args.model, threads=args.threads)  # FLOPs and grouping: the file as stored
     gflop = model_gflop(ref)
@@ -260,10 +264,15 @@ def main() -> None:
         )
     for service in (True, False):  # as the service builds it (its default rewrites), and none
         auto = Engine(
-            args.model, threads=args.threads, engine="auto", fold_bn=service, long_max=service
+            args.model,
+            threads=args.threads,
+            engine="auto",
+            fold_bn=service,
+            long_max=service,
+            tile_max=service,
         )
-        fold, long_max = (e in auto.rewrite for e in ("fold_bn", "long_max"))
-        variant = next((v for v, r in REWRITES.items() if r == (fold, long_max)), "")
+        applied = tuple(e in auto.rewrite for e in ("fold_bn", "long_max", "tile_max"))
+        variant = next((v for v, r in REWRITES.items() if r == applied), "")
         kept = f"{auto.engine_name} {auto.precision}|{variant}"
         own = floors.get(auto.precision, floor)  # the floor of the precision it runs in
         print(

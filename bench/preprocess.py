@@ -85,7 +85,13 @@ def versus_model(raw: np.ndarray, engine_name: str, rounds: int) -> None:
     from service.pointcloud.grouping import group_batch
 
     engine = Engine(  # with the graph rewrites the service applies by default
-        DEMO_MODEL, threads=1, max_batch=1, engine=engine_name, fold_bn=True, long_max=True
+        DEMO_MODEL,
+        threads=1,
+        max_batch=1,
+        engine=engine_name,
+        fold_bn=True,
+        long_max=True,
+        tile_max=True,
     )
     prepared = compiled.preprocess(raw)
     feeds = group_batch(prepared.points[None], engine.grouping)

@@ -102,7 +102,15 @@ def main() -> None:
 
     faiss.omp_set_num_threads(1)
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
-    engine = Engine(MODEL, threads=args.threads, max_batch=1, engine=args.engine, fold_bn=True)
+    engine = Engine(  # the service's default rewrites
+        MODEL,
+        threads=args.threads,
+        max_batch=1,
+        engine=args.engine,
+        fold_bn=True,
+        long_max=True,
+        tile_max=True,
+    )
     print(
         f"model: {engine.engine_name} {engine.precision} (--engine {args.engine}, rewrite "
         f"{engine.rewrite or 'none'}), {args.threads} threads, batch 1; "

@@ -60,6 +60,7 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
         cache_dir=cache_dir,
         fold_bn=m.fold_bn,
         long_max=m.long_max,
+        tile_max=m.tile_max,
         streams=settings.api.worker_threads,  # the most model calls that run at once
     )
 

@@ -52,6 +52,12 @@ class ModelSettings(BaseModel):
         "ReduceMax stages, in memory at load, for the engines it measured faster on (ONNX "
         "Runtime); bit-identical values, behind the parity gate.",
     )
+    tile_max: bool = Field(
+        True,
+        description="Run the T-Nets' 1024-wide layer and its max over the points tile by tile "
+        "(16 tiles of 256 points), in memory at load, for the engines it measured faster on "
+        "(OpenVINO, after the fold), behind the parity gate.",
+    )
 
 
 class PreprocessSettings(BaseModel):

@@ -12,7 +12,10 @@ shipped example clouds and the same nearest other cloud for each of them.
 into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are);
 ``True`` means ``FOLD_BN_ENGINES``, the ones it measured faster on. ``long_max`` likewise names
 the engines whose long max-pools run as short ReduceMax stages (bit-identical; ``True``:
-``LONG_MAX_ENGINES``). The gate always compares with ORT on the file as stored; a rewritten ORT
+``LONG_MAX_ENGINES``). ``tile_max`` names the engines whose T-Net max-pools run tile by tile (the
+1024-wide layer and its max over 256 points at a time, so its (4096, 1024) output is never
+written whole; ``TILE_MAX_ENGINES``); it needs the fold (a BN left in the layer is refused). The
+gate always compares with ORT on the file as stored; a rewritten ORT
 session is gated too (unless its only rewrites are bit-identical ones, ``EXACT_TAGS``), and
 replaced by the unrewritten one if it fails.
 
@@ -59,6 +62,9 @@ FOLD_BN_ENGINES = ("openvino",)
 # python -m bench.engines (bench/RESULTS.md): the T-Nets' max over 4096 points in stages of 16
 # made ONNX Runtime 1.2x faster at batch 1 (ReduceMax 35 -> 4 ms), OpenVINO no faster
 LONG_MAX_ENGINES = ("onnxruntime",)
+# python -m bench.engines (bench/RESULTS.md): the T-Nets' 1024-wide layer and max in 16 tiles of
+# 256 points made folded OpenVINO fp32 1.08x faster on the AVX2 EPYC (bit-identical to the fold)
+TILE_MAX_ENGINES = ("openvino",)
 REWRITABLE = ("onnxruntime", "openvino")
 EXACT_TAGS = {"long_max/1"}  # rewrites whose values are bit-identical (graph_rewrite)
 _EXAMPLES = Path(__file__).resolve().parent / "demo" / "examples"
@@ -284,6 +290,7 @@ class Engine:
         cache_dir: str | Path | None = None,
         fold_bn: bool | Sequence[str] = False,
         long_max: bool | Sequence[str] = False,
+        tile_max: bool | Sequence[str] = False,
         streams: int = 1,
     ) -> None:
         # ORT 1.2x+ writes a telemetry database under ~/.cache unless told not to before import.
@@ -308,7 +315,9 @@ class Engine:
         self._sha_checked = check_sha
         self.fold_engines = _engines("fold_bn", fold_bn, FOLD_BN_ENGINES)
         self.long_max_engines = _engines("long_max", long_max, LONG_MAX_ENGINES)
+        self.tile_max_engines = _engines("tile_max", tile_max, TILE_MAX_ENGINES)
         self.fold_bn, self.long_max = bool(self.fold_engines), bool(self.long_max_engines)
+        self.tile_max = bool(self.tile_max_engines)
         self.rewrite_report: dict = {}
         # the rewritten graph of each engine, while sessions are built; only for an engine this
         # start may build, so an ORT-only start pays nothing for OpenVINO's fold
@@ -379,7 +388,8 @@ class Engine:
         """Build ``engine``'s graph with the rewrites configured for it (``self._graphs``); its
         rewrite tag ("" where nothing was rewritten: the engine runs the file as stored)."""
         fold, long_max = engine in self.fold_engines, engine in self.long_max_engines
-        if not (fold or long_max):
+        tile = engine in self.tile_max_engines
+        if not (fold or long_max or tile):
             return ""
         try:
             import onnx
@@ -405,6 +415,11 @@ class Engine:
             if self._parsed["folded"] is not None:
                 model = self._parsed["folded"]
                 tags.append(gr.FOLD_BN_TAG)
+        if tile:  # before long_max: it tiles the layer's max, long_max then splits each tile's
+            model, tiled = gr.tile_point_max(model)
+            self.rewrite_report["tiled_max_pools"] = len(tiled.rewritten)
+            if tiled.rewritten:
+                tags.append(gr.TILE_MAX_TAG)
         if long_max:
             model, report = gr.split_long_max(model)
             self.rewrite_report["long_max_pools"] = len(report.rewritten)
@@ -586,6 +601,7 @@ class Engine:
             "rewrite": {
                 "fold_bn": list(self.fold_engines),
                 "long_max": list(self.long_max_engines),
+                "tile_max": list(self.tile_max_engines),
                 "applied": self.rewrite,
                 **self.rewrite_report,
             },

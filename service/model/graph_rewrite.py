@@ -476,3 +476,223 @@ def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
     if report.rewritten:
         _prune(out.graph, _subgraph_inputs(out.graph))
     return out, report
+
+
+# --- point-tiled max-pools --------------------------------------------------------------------
+# bump when the rewrite's output changes: it is part of the compiled-model cache key
+TILE_MAX_VERSION = 1
+TILE_MAX_TAG = f"tile_max/{TILE_MAX_VERSION}"
+TILE_MAX_TILES = 16  # 4096 points as 16 tiles of 256: a tile's (256, 1024) output is 1 MiB
+TILE_MAX_MIN = 1024  # fewer points (the attention's 256 centroids): too few rows to tile
+_ROW_WISE = ("Add", "Mul")  # with a per-channel constant: they act on each point alone
+
+
+@dataclass
+class TileReport:
+    """What ``tile_point_max`` did: the max-pools tiled (name -> tiles) and why each other
+    ReduceMax was left alone."""
+
+    rewritten: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class _PointMlp:
+    """``max over points of relu-chain(x @ weight)``: the layer a tiled max recomputes per tile.
+    ``ops`` are the row-wise nodes after the MatMul, in order (Reshapes dropped); ``nodes`` every
+    node the rewrite removes. Each op is (node, index of its chain input)."""
+
+    x: str
+    weight: str
+    points: int
+    ops: list[tuple[onnx.NodeProto, int]]
+    nodes: list[onnx.NodeProto]
+
+
+def _row_wise_input(g: _Graph, node: onnx.NodeProto, channels: int) -> int:
+    """Which input of an Add / Mul is the computed one; the other must be a per-channel
+    constant (one value, or ``channels`` values along the last axis)."""
+    if len(node.input) != 2:
+        raise _Refuse(f"{node.name}: {len(node.input)} inputs")
+    computed = []
+    for k, name in enumerate(node.input):
+        try:
+            value = g.constant(name)[0]
+        except _Refuse:
+            computed.append(k)
+            continue
+        if value.size != 1 and not (value.ndim and value.shape[-1] == value.size == channels):
+            raise _Refuse(f"{node.name}: constant of shape {value.shape} is not per channel")
+    if len(computed) != 1:
+        raise _Refuse(f"{node.name}: not one computed input and one constant")
+    return computed[0]
+
+
+def _dead_without(g: _Graph, node: onnx.NodeProto, removed: set[int], memo: dict) -> bool:
+    """Whether ``node`` feeds nothing but the ``removed`` nodes (by id), directly or through
+    nodes that do the same: then it is pruned with them."""
+    if id(node) not in memo:
+        memo[id(node)] = False  # a cycle cannot occur in a valid graph; refuse if it did
+        memo[id(node)] = all(
+            o not in g.outputs
+            and o not in g.subgraph_uses
+            and all(id(c) in removed or _dead_without(g, c, removed, memo) for c in g.consumers[o])
+            for o in node.output
+            if o
+        )
+    return memo[id(node)]
+
+
+def _find_point_mlp(g: _Graph, m: _LongMax) -> _PointMlp:
+    """The MatMul (constant weight) and row-wise chain (Add / Mul by a per-channel constant,
+    Relu, Reshapes that keep the channel axis last) that ``m``'s source is made by, each used
+    only by the chain."""
+    if m.axis != 1 or m.rank != 3:
+        raise _Refuse(f"max over axis {m.axis} of a rank-{m.rank} tensor, not over points")
+    shape = g.shapes.get(m.source) or []
+    channels = shape[-1] if shape else None
+    if not channels:
+        raise _Refuse("unknown channel count")
+    ops: list[tuple[onnx.NodeProto, int]] = []
+    nodes: list[onnx.NodeProto] = []
+    shape_readers: list[onnx.NodeProto] = []  # the exporter's Reshapes read their input's Shape
+    name, reader = m.source, m.nodes[0]
+    while True:
+        node = g.producer.get(name)
+        if node is None:
+            raise _Refuse(f"{name} is a graph input, not a layer's output")
+        if name in g.outputs or name in g.subgraph_uses:
+            raise _Refuse(f"{name} is a graph output or read by a subgraph")
+        for c in g.consumers[name]:
+            if c is not reader and c.op_type != "Shape":
+                raise _Refuse(f"{name} is also read by {c.op_type} {c.name}")
+            if c is not reader:
+                shape_readers.append(c)
+        nodes.append(node)
+        reader = node
+        out_shape = g.shapes.get(node.output[0]) or []
+        if node.op_type == "MatMul":
+            x_shape = g.shapes.get(node.input[0]) or []
+            weight, _ = g.constant(node.input[1])
+            if weight.ndim != 2 or weight.shape[1] != channels:
+                raise _Refuse(f"{node.name}: weight {weight.shape} is not (K, {channels})")
+            if len(x_shape) != 3 or x_shape[1] != m.length:
+                raise _Refuse(f"{node.name}: input {x_shape} is not (B, {m.length}, K)")
+            if g.dtypes.get(node.input[0]) != _FLOAT:
+                raise _Refuse(f"{node.name}: input is not float32")
+            removed = {id(n) for n in [*m.nodes, *nodes]}
+            for c in shape_readers:
+                if not _dead_without(g, c, removed, {}):
+                    raise _Refuse(f"the shape {c.name} reads is used beyond the layer")
+            ops.reverse()
+            return _PointMlp(node.input[0], node.input[1], m.length, ops, nodes)
+        if not out_shape or out_shape[-1] != channels:
+            raise _Refuse(f"{node.name}: output {out_shape} does not keep {channels} channels last")
+        if node.op_type == "Reshape":
+            in_shape = g.shapes.get(node.input[0]) or []
+            if not in_shape or in_shape[-1] != channels:
+                raise _Refuse(f"{node.name}: reshape of {in_shape} moves the channel axis")
+            name = node.input[0]
+            continue
+        if node.op_type == "Relu":
+            ops.append((node, 0))
+            name = node.input[0]
+            continue
+        if node.op_type in _ROW_WISE:
+            k = _row_wise_input(g, node, channels)
+            ops.append((node, k))
+            name = node.input[k]
+            continue
+        raise _Refuse(f"{node.name}: {node.op_type} is not a row-wise op the tiling knows")
+
+
+def _tiled_nodes(
+    g: _Graph, m: _LongMax, mlp: _PointMlp, tiles: int, new_inits: list[onnx.TensorProto]
+) -> list[onnx.NodeProto]:
+    """Split ``mlp.x`` into ``tiles`` runs of points; per tile the MatMul, the row-wise ops and
+    a ReduceMax over its points; then the elementwise Max of the tiles into ``m.output``."""
+    tag = f"{m.nodes[-1].name or m.output}/tile_max"
+
+    def fresh(name: str, value: list[int] | None = None) -> str:
+        name = _fresh(g, f"{tag}/{name}")
+        if value is not None:
+            new_inits.append(numpy_helper.from_array(np.array(value, np.int64), name))
+        return name
+
+    parts = [fresh(f"x{t}") for t in range(tiles)]
+    sizes = fresh("sizes", [mlp.points // tiles] * tiles)
+    nodes = [helper.make_node("Split", [mlp.x, sizes], parts, axis=1, name=fresh("split"))]
+    axis = fresh("axis", [1])
+    maxes = []
+    for t, part in enumerate(parts):
+        cur = fresh(f"t{t}/matmul")
+        nodes.append(helper.make_node("MatMul", [part, mlp.weight], [cur], name=cur))
+        for op, chain_at in mlp.ops:
+            out = fresh(f"t{t}/{op.op_type.lower()}")
+            inputs = list(op.input)
+            inputs[chain_at] = cur
+            nodes.append(helper.make_node(op.op_type, inputs, [out], name=out))
+            cur = out
+        out = fresh(f"t{t}/max")
+        nodes.append(
+            helper.make_node("ReduceMax", [cur, axis], [out], keepdims=m.keepdims, name=out)
+        )
+        maxes.append(out)
+    nodes.append(helper.make_node("Max", maxes, [m.output], name=fresh("max")))
+    return nodes
+
+
+def tile_point_max(
+    model: onnx.ModelProto, tiles: int = TILE_MAX_TILES
+) -> tuple[onnx.ModelProto, TileReport]:
+    """A copy of ``model`` whose max-pools over points of a point-wise layer (``max_n relu(x_n W
+    + b)``, the T-Nets' 1024-wide layer) run tile by tile: the points split into ``tiles`` runs,
+    each run's layer and max computed while its output is in cache, then the Max of the tiles.
+    The (B, 4096, 1024) activation is never written whole. Each output row is computed as
+    before and max is exact in any order; whether a MatMul kernel gives the same bits for fewer
+    rows is the engine's, so the engine's parity gate checks it. Run after ``fold_batchnorm``:
+    a BatchNormalization in the chain is not row-wise here and is refused."""
+    out = onnx.ModelProto()
+    out.CopyFrom(model)
+    report = TileReport()
+    opset = max((o.version for o in out.opset_import if o.domain in ("", "ai.onnx")), default=0)
+    targets = [n.output[0] for n in out.graph.node if n.op_type == "ReduceMax"]
+    if not targets:
+        return out, report
+    if opset < 18:  # axes and split sizes as inputs, as written below
+        report.skipped = {t: f"opset {opset} < 18" for t in targets}
+        return out, report
+    if tiles < 2:
+        raise ValueError(f"tiles must be >= 2, got {tiles}")
+    g = _Graph(out)
+    done: set[str] = set()
+    for target in reversed(targets):  # the last stage of a chain first: it takes the chain
+        node = g.producer.get(target)
+        if node is None or target in done:
+            continue
+        new_inits: list[onnx.TensorProto] = []
+        try:  # every refusal comes before the first change
+            m = _find_long_max(g, node)
+            mlp = _find_point_mlp(g, m)
+            if mlp.points < TILE_MAX_MIN:
+                raise _Refuse(f"{mlp.points} points: fewer than {TILE_MAX_MIN} are left whole")
+            if mlp.points % tiles:
+                raise _Refuse(f"{mlp.points} points do not split into {tiles} tiles")
+            nodes = _tiled_nodes(g, m, mlp, tiles, new_inits)
+        except _Refuse as why:
+            report.skipped[node.name or target] = str(why)
+            continue
+        removed = [*m.nodes, *mlp.nodes]
+        # where the last removed node was: every input of the new nodes is made before it
+        at = max(list(out.graph.node).index(n) for n in removed) - (len(removed) - 1)
+        for n in removed:
+            out.graph.node.remove(n)
+            done.update(n.output)
+        for k, n in enumerate(nodes):
+            out.graph.node.insert(at + k, n)
+        out.graph.initializer.extend(new_inits)
+        report.rewritten[node.name or target] = tiles
+        g.refresh()
+    if report.rewritten:
+        _prune(out.graph, _subgraph_inputs(out.graph))
+    return out, report

@@ -45,6 +45,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "model.cache_dir": (str(tmp_path / "reach-compiled"), tmp_path / "reach-compiled"),
         "model.fold_bn": ("false", False),
         "model.long_max": ("false", False),
+        "model.tile_max": ("false", False),
         "preprocess.crop_radius_m": ("31.5", 31.5),
         "preprocess.crop_box_m": (json.dumps(BOX), tuple(BOX)),
         "preprocess.ground": ("ransac_tiles", "ransac_tiles"),
@@ -185,6 +186,7 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["model.cache_dir"] = engine.cache_dir
         got["model.fold_bn"] = engine.fold_bn
         got["model.long_max"] = engine.long_max
+        got["model.tile_max"] = engine.tile_max
         # asked of OpenBLAS, and what it runs now (it may cap a raise above its start count;
         # tests/api/test_blas_threads.py checks the effect with counts it can take)
         requested, running = app.state.blas_threads

@@ -351,7 +351,12 @@ def test_engine_serves_the_folded_graph_after_the_gate(folded_engine: Engine) ->
     assert cand.passed and cand.rewrite == FOLD_BN_TAG and cand.cosine_min > 0.99999
     assert e.sha == compiled_cache.file_sha256(DEMO_MODEL)  # the file is the one shipped
     plain = Engine(DEMO_MODEL, threads=1)
-    assert plain.engine_info()["rewrite"] == {"fold_bn": [], "long_max": [], "applied": ""}
+    assert plain.engine_info()["rewrite"] == {
+        "fold_bn": [],
+        "long_max": [],
+        "tile_max": [],
+        "applied": "",
+    }
     clouds = _gate_clouds(e.num_points)[:4]
     np.testing.assert_allclose(
         e.embed(clouds).descriptors, plain.embed(clouds).descriptors, atol=3e-5
