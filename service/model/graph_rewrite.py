@@ -523,6 +523,8 @@ def _row_wise_input(g: _Graph, node: onnx.NodeProto, channels: int) -> int:
             continue
         if value.size != 1 and not (value.ndim and value.shape[-1] == value.size == channels):
             raise _Refuse(f"{node.name}: constant of shape {value.shape} is not per channel")
+        if value.ndim > 3:  # it would broadcast a tile (B, n, C) to a higher rank
+            raise _Refuse(f"{node.name}: constant of rank {value.ndim} > 3")
     if len(computed) != 1:
         raise _Refuse(f"{node.name}: not one computed input and one constant")
     return computed[0]

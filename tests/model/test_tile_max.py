@@ -175,6 +175,7 @@ def _weight_computed() -> onnx.ModelProto:
     [
         (_model(*_layer(), points=256), "fewer than 1024"),  # the attention's 256 centroids
         (_model(*_layer(bias_shape=(N, 1))), "is not per channel"),  # a constant per point
+        (_model(*_layer(bias_shape=(1, 1, 1, C))), "rank 4 > 3"),  # it raises the rank
         (_model(*_bn_layer()), "not a row-wise op"),  # unfolded: a BN over axis 1
         (_graph_output_mid(), "is a graph output"),
         (_read_elsewhere(), "also read by Neg"),
@@ -184,6 +185,7 @@ def _weight_computed() -> onnx.ModelProto:
     ids=[
         "short",
         "per-point-constant",
+        "rank-4-constant",
         "batchnorm",
         "graph-output",
         "read-elsewhere",
