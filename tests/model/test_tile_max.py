@@ -163,6 +163,14 @@ def _shape_used_beyond() -> onnx.ModelProto:
     return _model(nodes, inits, outputs=("y", "ms"))
 
 
+def _rank_raised() -> onnx.ModelProto:
+    # the Add broadcasts (B, N, C) to (1, B, N, C) and a Reshape takes it back to rank 3
+    nodes, inits = _layer(bias_shape=(1, 1, 1, C), scale=False)
+    nodes.insert(2, helper.make_node("Reshape", ["a", "back"], ["a3"], name="back"))
+    nodes[3].input[0] = "a3"
+    return _model(nodes, [*inits, _i64("back", -1, N, C)])
+
+
 def _weight_computed() -> onnx.ModelProto:
     nodes, inits = _layer()
     nodes.insert(0, helper.make_node("Neg", ["W"], ["Wn"], name="neg"))
@@ -175,7 +183,7 @@ def _weight_computed() -> onnx.ModelProto:
     [
         (_model(*_layer(), points=256), "fewer than 1024"),  # the attention's 256 centroids
         (_model(*_layer(bias_shape=(N, 1))), "is not per channel"),  # a constant per point
-        (_model(*_layer(bias_shape=(1, 1, 1, C))), "rank 4 > 3"),  # it raises the rank
+        (_rank_raised(), "rank 4 > 3"),  # a tile would become rank 4
         (_model(*_bn_layer()), "not a row-wise op"),  # unfolded: a BN over axis 1
         (_graph_output_mid(), "is a graph output"),
         (_read_elsewhere(), "also read by Neg"),
