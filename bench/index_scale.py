@@ -256,7 +256,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ef-construction-large", type=int, default=40, help="HNSW efC above 1e5")
     ap.add_argument("--ef-search", type=int, nargs="+", default=list(EF_SEARCH))
-    ap.add_argument("--png", type=Path, default=PNG)
+    ap.add_argument(
+        "--png",
+        type=Path,
+        default=None,
+        help=f"plot file (default {PNG}, written only when more than one map size ran, so a "
+        "one-size run does not overwrite the plot of the full sweep)",
+    )
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--skip-hnsw", action="store_true", help="no HNSW rows (its build is slow)")
     args = ap.parse_args()
@@ -285,7 +291,12 @@ def main() -> None:
             print(fmt_row(row), flush=True)
             rows.append(row)
         n *= 10
-    png = plot(rows, args.png)
+    sizes = len({r["n"] for r in rows})
+    if args.png is None and sizes < 2:
+        print(f"\none map size: {PNG} left as it is (--png FILE writes this run's plot)")
+        png = None
+    else:
+        png = plot(rows, args.png or PNG)
     if png:
         print(f"\nplot: {png}")
     if args.json:
