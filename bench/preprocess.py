@@ -81,18 +81,10 @@ def versus_model(raw: np.ndarray, engine_name: str, rounds: int) -> None:
     """preprocess of raw and the engine's model call (batch 1, 1 thread), in turns."""
     import time
 
-    from service.model.engine import Engine
+    from bench.stages import service_engine
     from service.pointcloud.grouping import group_batch
 
-    engine = Engine(  # with the graph rewrites the service applies by default
-        DEMO_MODEL,
-        threads=1,
-        max_batch=1,
-        engine=engine_name,
-        fold_bn=True,
-        long_max=True,
-        tile_max=True,
-    )
+    engine = service_engine(DEMO_MODEL, engine_name)  # the service's default graph rewrites
     prepared = compiled.preprocess(raw)
     feeds = group_batch(prepared.points[None], engine.grouping)
     calls = {"preprocess": lambda: compiled.preprocess(raw), "model": lambda: engine._run(feeds)}

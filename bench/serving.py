@@ -37,8 +37,7 @@ import httpx
 import numpy as np
 
 from bench.load import run_load, spawn_server, wait_ready_sync
-from bench.stages import cpu_model, random_flat_store
-from service.model.engine import Engine
+from bench.stages import cpu_model, random_flat_store, service_engine
 from service.pointcloud.formats import read_cloud
 from service.pointcloud.preprocess import PreprocessParams, preprocess
 
@@ -70,16 +69,8 @@ def in_process(
     threads: int, repeats: int, n_map: int, engine_name: str = "onnxruntime"
 ) -> dict[str, float]:
     """p50 ms of grouping, model and search for the prepared example, batch 1."""
-    # the graph rewrites the service applies by default (its settings' fold_bn / long_max)
-    engine = Engine(
-        MODEL,
-        threads=threads,
-        max_batch=1,
-        engine=engine_name,
-        fold_bn=True,
-        long_max=True,
-        tile_max=True,
-    )
+    # the graph rewrites the service applies by default (its settings')
+    engine = service_engine(MODEL, engine_name, threads)
     cloud = read_cloud(EXAMPLE.read_bytes(), "pnv-bin")
     pts = preprocess(cloud.xyz, PreprocessParams(), seed=0).points[None]
     store = random_flat_store(n_map, engine.descriptor_dim)
@@ -169,15 +160,7 @@ def interleaved(url: str, repeats: int, n_map: int, engine_name: str) -> tuple[d
 
     One HTTP request, then one in-process run, ``repeats`` times (after 3 warm-ups), so a change
     of machine load falls on both alike -> (HTTP p50/p90/p99, in-process stage p50s)."""
-    engine = Engine(
-        MODEL,
-        threads=1,
-        max_batch=1,
-        engine=engine_name,
-        fold_bn=True,
-        long_max=True,
-        tile_max=True,
-    )
+    engine = service_engine(MODEL, engine_name)
     data = EXAMPLE.read_bytes()
     pts = preprocess(read_cloud(data, "pnv-bin").xyz, PreprocessParams(), seed=0).points[None]
     store = random_flat_store(n_map, engine.descriptor_dim)

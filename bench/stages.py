@@ -35,6 +35,23 @@ KITTI = KITTI_ODOMETRY / "sequences/00/velodyne/000000.bin"
 STAGES = ("decode", "preprocess", "grouping", "model", "search")
 
 
+def service_engine(model: Path, engine: str = "onnxruntime", threads: int = 1) -> Engine:
+    """The model engine as the service builds it, at batch 1: the settings' default graph
+    rewrites (fold_bn, long_max, tile_max), so a benchmark follows the service's defaults."""
+    from service.settings import ModelSettings
+
+    m = ModelSettings()
+    return Engine(
+        model,
+        threads=threads,
+        max_batch=1,
+        engine=engine,
+        fold_bn=m.fold_bn,
+        long_max=m.long_max,
+        tile_max=m.tile_max,
+    )
+
+
 def random_flat_store(n: int, dim: int, seed: int = 0) -> VectorStore:
     """A flat index of n random unit descriptors (search cost stands in for a real map's)."""
     db = np.random.default_rng(seed).standard_normal((n, dim)).astype(np.float32)
@@ -102,15 +119,7 @@ def main() -> None:
 
     faiss.omp_set_num_threads(1)
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical CPUs visible)")
-    engine = Engine(  # the service's default rewrites
-        MODEL,
-        threads=args.threads,
-        max_batch=1,
-        engine=args.engine,
-        fold_bn=True,
-        long_max=True,
-        tile_max=True,
-    )
+    engine = service_engine(MODEL, args.engine, args.threads)
     print(
         f"model: {engine.engine_name} {engine.precision} (--engine {args.engine}, rewrite "
         f"{engine.rewrite or 'none'}), {args.threads} threads, batch 1; "

@@ -15,6 +15,7 @@ ReduceMax of 16 at a time; bit-identical, and 1.2x faster on ONNX Runtime at bat
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -259,6 +260,19 @@ def _fresh(g: _Graph, name: str) -> str:
     return out
 
 
+def _namer(g: _Graph, tag: str, new_inits: list[onnx.TensorProto]) -> Callable[..., str]:
+    """``fresh(name, value=None)``: a new tensor / node name under ``tag``; with ``value``, also
+    an int64 initializer of that name (shapes, axes, split sizes) added to ``new_inits``."""
+
+    def fresh(name: str, value: list[int] | None = None) -> str:
+        name = _fresh(g, f"{tag}/{name}")
+        if value is not None:
+            new_inits.append(numpy_helper.from_array(np.array(value, np.int64), name))
+        return name
+
+    return fresh
+
+
 def _set_attr(node: onnx.NodeProto, name: str, value: float) -> None:
     for a in list(node.attribute):
         if a.name == name:
@@ -325,8 +339,8 @@ _STAGE = 16  # the length of each short ReduceMax
 
 @dataclass
 class MaxReport:
-    """What ``split_long_max`` did: the max-pools rewritten (name -> reduced length) and why
-    each other ReduceMax was left alone."""
+    """What ``split_long_max`` / ``tile_point_max`` did: the max-pools rewritten (name ->
+    reduced length / tiles) and why each other ReduceMax was left alone."""
 
     rewritten: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
@@ -412,13 +426,7 @@ def _long_max_nodes(
         raise _Refuse(f"{m.length} has no factor {_STAGE}")
     if m.rank - m.axis - 1 > 1:  # the axes after it are written as one -1: only one may follow
         raise _Refuse(f"{m.rank - m.axis - 1} axes follow the reduced one")
-    tag = f"{m.nodes[-1].name or m.output}/long_max"
-
-    def fresh(name: str, value: list[int] | None = None) -> str:
-        name = _fresh(g, f"{tag}/{name}")
-        if value is not None:
-            new_inits.append(numpy_helper.from_array(np.array(value, np.int64), name))
-        return name
+    fresh = _namer(g, f"{m.nodes[-1].name or m.output}/long_max", new_inits)
 
     dims = [rest, *inner]
     shape = [0] * m.axis + dims + ([-1] if m.axis < m.rank - 1 else [])
@@ -436,11 +444,16 @@ def _long_max_nodes(
     return nodes
 
 
-def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
-    """A copy of ``model`` whose long max-pools (a ReduceMax over >= 256 elements of one axis,
-    and the exporter's two-stage split of the same) run as short ReduceMax of 16 at a time
-    (``_long_max_nodes``). The values are bit-identical (max is exact in any order); anything
-    else is left as it is, with the reason."""
+def _rewrite_max_pools(
+    model: onnx.ModelProto,
+    plan: Callable[
+        [_Graph, onnx.NodeProto, list[onnx.TensorProto]],
+        tuple[list[onnx.NodeProto], list[onnx.NodeProto], int],
+    ],
+) -> tuple[onnx.ModelProto, MaxReport]:
+    """A copy of ``model`` with each ReduceMax that ``plan`` takes replaced: ``plan(g, node,
+    new_inits)`` gives (the nodes to remove, the nodes computing the same output, the value to
+    report) or raises ``_Refuse`` before any change, with the reason reported."""
     out = onnx.ModelProto()
     out.CopyFrom(model)
     report = MaxReport()
@@ -448,7 +461,7 @@ def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
     targets = [n.output[0] for n in out.graph.node if n.op_type == "ReduceMax"]
     if not targets:
         return out, report
-    if opset < 18:  # axes and split sizes as inputs, as written below
+    if opset < 18:  # axes and split sizes as inputs, as the plans write them
         report.skipped = {t: f"opset {opset} < 18" for t in targets}
         return out, report
     g = _Graph(out)
@@ -459,23 +472,36 @@ def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
             continue  # a first stage already taken into its chain
         new_inits: list[onnx.TensorProto] = []
         try:  # every refusal comes before the first change
-            m = _find_long_max(g, node)
-            nodes = _long_max_nodes(g, m, new_inits)
+            removed, nodes, value = plan(g, node, new_inits)
         except _Refuse as why:
             report.skipped[node.name or target] = str(why)
             continue
-        at = min(list(out.graph.node).index(n) for n in m.nodes)
-        for n in m.nodes:
+        # where the last removed node was: every input of the new nodes is made before it
+        at = max(list(out.graph.node).index(n) for n in removed) - (len(removed) - 1)
+        for n in removed:
             out.graph.node.remove(n)
             done.update(n.output)
         for k, n in enumerate(nodes):
             out.graph.node.insert(at + k, n)
         out.graph.initializer.extend(new_inits)
-        report.rewritten[node.name or target] = m.length
+        report.rewritten[node.name or target] = value
         g.refresh()
     if report.rewritten:
         _prune(out.graph, _subgraph_inputs(out.graph))
     return out, report
+
+
+def split_long_max(model: onnx.ModelProto) -> tuple[onnx.ModelProto, MaxReport]:
+    """A copy of ``model`` whose long max-pools (a ReduceMax over >= 256 elements of one axis,
+    and the exporter's two-stage split of the same) run as short ReduceMax of 16 at a time
+    (``_long_max_nodes``). The values are bit-identical (max is exact in any order); anything
+    else is left as it is, with the reason."""
+
+    def plan(g: _Graph, node: onnx.NodeProto, new_inits: list[onnx.TensorProto]):
+        m = _find_long_max(g, node)
+        return m.nodes, _long_max_nodes(g, m, new_inits), m.length
+
+    return _rewrite_max_pools(model, plan)
 
 
 # --- point-tiled max-pools --------------------------------------------------------------------
@@ -485,15 +511,6 @@ TILE_MAX_TAG = f"tile_max/{TILE_MAX_VERSION}"
 TILE_MAX_TILES = 16  # 4096 points as 16 tiles of 256: a tile's (256, 1024) output is 1 MiB
 TILE_MAX_MIN = 1024  # fewer points (the attention's 256 centroids): too few rows to tile
 _ROW_WISE = ("Add", "Mul")  # with a per-channel constant: they act on each point alone
-
-
-@dataclass
-class TileReport:
-    """What ``tile_point_max`` did: the max-pools tiled (name -> tiles) and why each other
-    ReduceMax was left alone."""
-
-    rewritten: dict[str, int] = field(default_factory=dict)
-    skipped: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -613,13 +630,7 @@ def _tiled_nodes(
 ) -> list[onnx.NodeProto]:
     """Split ``mlp.x`` into ``tiles`` runs of points; per tile the MatMul, the row-wise ops and
     a ReduceMax over its points; then the elementwise Max of the tiles into ``m.output``."""
-    tag = f"{m.nodes[-1].name or m.output}/tile_max"
-
-    def fresh(name: str, value: list[int] | None = None) -> str:
-        name = _fresh(g, f"{tag}/{name}")
-        if value is not None:
-            new_inits.append(numpy_helper.from_array(np.array(value, np.int64), name))
-        return name
+    fresh = _namer(g, f"{m.nodes[-1].name or m.output}/tile_max", new_inits)
 
     parts = [fresh(f"x{t}") for t in range(tiles)]
     sizes = fresh("sizes", [mlp.points // tiles] * tiles)
@@ -646,7 +657,7 @@ def _tiled_nodes(
 
 def tile_point_max(
     model: onnx.ModelProto, tiles: int = TILE_MAX_TILES
-) -> tuple[onnx.ModelProto, TileReport]:
+) -> tuple[onnx.ModelProto, MaxReport]:
     """A copy of ``model`` whose max-pools over points of a point-wise layer (``max_n relu(x_n W
     + b)``, the T-Nets' 1024-wide layer) run tile by tile: the points split into ``tiles`` runs,
     each run's layer and max computed while its output is in cache, then the Max of the tiles.
@@ -654,47 +665,16 @@ def tile_point_max(
     before and max is exact in any order; whether a MatMul kernel gives the same bits for fewer
     rows is the engine's, so the engine's parity gate checks it. Run after ``fold_batchnorm``:
     a BatchNormalization in the chain is not row-wise here and is refused."""
-    out = onnx.ModelProto()
-    out.CopyFrom(model)
-    report = TileReport()
-    opset = max((o.version for o in out.opset_import if o.domain in ("", "ai.onnx")), default=0)
-    targets = [n.output[0] for n in out.graph.node if n.op_type == "ReduceMax"]
-    if not targets:
-        return out, report
-    if opset < 18:  # axes and split sizes as inputs, as written below
-        report.skipped = {t: f"opset {opset} < 18" for t in targets}
-        return out, report
     if tiles < 2:
         raise ValueError(f"tiles must be >= 2, got {tiles}")
-    g = _Graph(out)
-    done: set[str] = set()
-    for target in reversed(targets):  # the last stage of a chain first: it takes the chain
-        node = g.producer.get(target)
-        if node is None or target in done:
-            continue
-        new_inits: list[onnx.TensorProto] = []
-        try:  # every refusal comes before the first change
-            m = _find_long_max(g, node)
-            mlp = _find_point_mlp(g, m)
-            if mlp.points < TILE_MAX_MIN:
-                raise _Refuse(f"{mlp.points} points: fewer than {TILE_MAX_MIN} are left whole")
-            if mlp.points % tiles:
-                raise _Refuse(f"{mlp.points} points do not split into {tiles} tiles")
-            nodes = _tiled_nodes(g, m, mlp, tiles, new_inits)
-        except _Refuse as why:
-            report.skipped[node.name or target] = str(why)
-            continue
-        removed = [*m.nodes, *mlp.nodes]
-        # where the last removed node was: every input of the new nodes is made before it
-        at = max(list(out.graph.node).index(n) for n in removed) - (len(removed) - 1)
-        for n in removed:
-            out.graph.node.remove(n)
-            done.update(n.output)
-        for k, n in enumerate(nodes):
-            out.graph.node.insert(at + k, n)
-        out.graph.initializer.extend(new_inits)
-        report.rewritten[node.name or target] = tiles
-        g.refresh()
-    if report.rewritten:
-        _prune(out.graph, _subgraph_inputs(out.graph))
-    return out, report
+
+    def plan(g: _Graph, node: onnx.NodeProto, new_inits: list[onnx.TensorProto]):
+        m = _find_long_max(g, node)
+        mlp = _find_point_mlp(g, m)
+        if mlp.points < TILE_MAX_MIN:
+            raise _Refuse(f"{mlp.points} points: fewer than {TILE_MAX_MIN} are left whole")
+        if mlp.points % tiles:
+            raise _Refuse(f"{mlp.points} points do not split into {tiles} tiles")
+        return [*m.nodes, *mlp.nodes], _tiled_nodes(g, m, mlp, tiles, new_inits), tiles
+
+    return _rewrite_max_pools(model, plan)

@@ -25,3 +25,34 @@ def tiny_torch():
     from model_export.export import tiny_model
 
     return tiny_model(TINY_N, TINY_S)
+
+
+@pytest.fixture(scope="session")
+def demo_batch() -> dict:
+    """The contract inputs of the shipped example clouds for the demo model (a batch of all)."""
+    import numpy as np
+
+    from service.model.engine import _gate_clouds, grouping_params_from
+    from service.model.manifest import load_manifest
+    from service.pointcloud.grouping import group_batch
+    from service.settings import DEMO_MODEL
+
+    manifest = load_manifest(DEMO_MODEL)
+    clouds = _gate_clouds(manifest.num_points)
+    return group_batch(np.ascontiguousarray(clouds), grouping_params_from(manifest))
+
+
+@pytest.fixture(scope="session")
+def run_graph():
+    """(an in-memory ONNX model, feeds) -> [descriptor, attention] on ONNX Runtime, 1 thread."""
+    import onnxruntime as ort
+
+    def run(model, feeds: dict) -> list:
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = 1
+        sess = ort.InferenceSession(
+            model.SerializeToString(), opts, providers=["CPUExecutionProvider"]
+        )
+        return sess.run(["descriptor", "attention"], feeds)
+
+    return run

@@ -15,10 +15,8 @@ from service.model.engine import (
     LONG_MAX_ENGINES,
     Engine,
     _gate_clouds,
-    grouping_params_from,
 )
 from service.model.graph_rewrite import FOLD_BN_TAG, LONG_MAX_TAG, fold_batchnorm, split_long_max
-from service.model.manifest import load_manifest
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
@@ -157,14 +155,7 @@ def test_a_split_whose_middle_is_read_elsewhere_is_not_taken_whole() -> None:
 # the shipped demo model
 
 
-@pytest.fixture(scope="module")
-def demo_batch() -> dict[str, np.ndarray]:
-    manifest = load_manifest(DEMO_MODEL)
-    clouds = _gate_clouds(manifest.num_points)
-    return group_batch(np.ascontiguousarray(clouds), grouping_params_from(manifest))
-
-
-def test_demo_model_gives_the_same_bits(demo_batch) -> None:
+def test_demo_model_gives_the_same_bits(demo_batch, run_graph) -> None:
     model = onnx.load(str(DEMO_MODEL))
     out, report = split_long_max(model)
     # both T-Nets' max over 4096 points (the exporter's split) and the global max over 256
@@ -174,22 +165,14 @@ def test_demo_model_gives_the_same_bits(demo_batch) -> None:
         "/attention/ReduceMax_3": 256,
     }
     assert sum(o == "ReduceMax" for o in _ops(out)) == 8 - 5 + 3 + 3 + 2
-    names = ["descriptor", "attention"]
-
-    def run(m: onnx.ModelProto, feeds: dict[str, np.ndarray]) -> list[np.ndarray]:
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = 1
-        s = ort.InferenceSession(m.SerializeToString(), opts, providers=["CPUExecutionProvider"])
-        return s.run(names, feeds)
-
     for batch in (demo_batch, {k: v[:1] for k, v in demo_batch.items()}):
-        for want, got in zip(run(model, batch), run(out, batch), strict=True):
+        for want, got in zip(run_graph(model, batch), run_graph(out, batch), strict=True):
             np.testing.assert_array_equal(got, want)
     # after the fold too (OpenVINO's graph, where long_max is asked for it)
     folded, _ = fold_batchnorm(model)
     both, report = split_long_max(folded)
     assert len(report.rewritten) == 3
-    for want, got in zip(run(folded, demo_batch), run(both, demo_batch), strict=True):
+    for want, got in zip(run_graph(folded, demo_batch), run_graph(both, demo_batch), strict=True):
         np.testing.assert_array_equal(got, want)
 
 

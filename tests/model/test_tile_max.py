@@ -10,7 +10,7 @@ import onnxruntime as ort
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from service.model.engine import TILE_MAX_ENGINES, Engine, _gate_clouds, grouping_params_from
+from service.model.engine import TILE_MAX_ENGINES, Engine, _gate_clouds
 from service.model.graph_rewrite import (
     FOLD_BN_TAG,
     LONG_MAX_TAG,
@@ -19,8 +19,6 @@ from service.model.graph_rewrite import (
     split_long_max,
     tile_point_max,
 )
-from service.model.manifest import load_manifest
-from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
 RNG = np.random.default_rng(16)
@@ -218,14 +216,7 @@ def test_tiles_must_divide_the_points() -> None:
 # the shipped demo model
 
 
-@pytest.fixture(scope="module")
-def demo_batch() -> dict[str, np.ndarray]:
-    manifest = load_manifest(DEMO_MODEL)
-    clouds = _gate_clouds(manifest.num_points)
-    return group_batch(np.ascontiguousarray(clouds), grouping_params_from(manifest))
-
-
-def test_demo_model_tiles_both_t_nets_after_the_fold(demo_batch) -> None:
+def test_demo_model_tiles_both_t_nets_after_the_fold(demo_batch, run_graph) -> None:
     model = onnx.load(str(DEMO_MODEL))
     _, unfolded = tile_point_max(model)  # the file as stored: its BNs are in the layers
     assert unfolded.rewritten == {}
@@ -236,16 +227,8 @@ def test_demo_model_tiles_both_t_nets_after_the_fold(demo_batch) -> None:
         "/backbone/feature_tnet/ReduceMax/split/M2": 16,
     }
     assert "fewer than 1024" in report.skipped["/attention/ReduceMax_3"]
-    names = ["descriptor", "attention"]
-
-    def run(m: onnx.ModelProto, feeds: dict[str, np.ndarray]) -> list[np.ndarray]:
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = 1
-        s = ort.InferenceSession(m.SerializeToString(), opts, providers=["CPUExecutionProvider"])
-        return s.run(names, feeds)
-
     for batch in (demo_batch, {k: v[:1] for k, v in demo_batch.items()}):
-        want, got = run(folded, batch), run(out, batch)
+        want, got = run_graph(folded, batch), run_graph(out, batch)
         np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-6)
         np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-6)
 
