@@ -63,7 +63,8 @@ FOLD_BN_ENGINES = ("openvino",)
 # made ONNX Runtime 1.2x faster at batch 1 (ReduceMax 35 -> 4 ms), OpenVINO no faster
 LONG_MAX_ENGINES = ("onnxruntime",)
 # python -m bench.engines (bench/RESULTS.md): the T-Nets' 1024-wide layer and max in 16 tiles of
-# 256 points made folded OpenVINO fp32 1.08x faster on the AVX2 EPYC (bit-identical to the fold)
+# 256 points made folded OpenVINO fp32 1.05-1.11x faster on an AVX2 Zen 2 EPYC (bit-identical
+# to the fold there); ONNX Runtime keeps its BNs (no fold), so nothing of its graph is tiled
 TILE_MAX_ENGINES = ("openvino",)
 REWRITABLE = ("onnxruntime", "openvino")
 EXACT_TAGS = {"long_max/1"}  # rewrites whose values are bit-identical (graph_rewrite)

@@ -10,6 +10,11 @@ the rules cannot prove is left as it is, with the reason in the report.
 
 ``split_long_max``: a max-pool over a long axis (the T-Nets' max over 4096 points) becomes short
 ReduceMax of 16 at a time; bit-identical, and 1.2x faster on ONNX Runtime at batch 1.
+
+``tile_point_max``: a max over the points of a point-wise layer (the T-Nets' 128 -> 1024 layer)
+runs in 16 tiles of 256 points, each tile's layer and max while its output is in cache, so the
+(4096, 1024) activation is never written whole; needs the fold; 1.05-1.11x faster folded
+OpenVINO fp32 on an AVX2 EPYC.
 """
 
 from __future__ import annotations
