@@ -36,7 +36,9 @@ REWRITES = {
     "fold": (True, False, False),
     "long_max": (False, True, False),
     "fold+long_max": (True, True, False),
-    "fold+tile": (True, False, True),  # tile_max needs the fold (a BN in the layer is refused)
+    "tile": (False, False, True),
+    "tile+long_max": (False, True, True),
+    "fold+tile": (True, False, True),
     "fold+tile+long_max": (True, True, True),
 }
 FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_bf16", "amx_int8")

@@ -56,7 +56,7 @@ class ModelSettings(BaseModel):
         True,
         description="Run the T-Nets' 1024-wide layer and its max over the points tile by tile "
         "(16 tiles of 256 points), in memory at load, for the engines it measured faster on "
-        "(OpenVINO, after the fold), behind the parity gate.",
+        "(OpenVINO), behind the parity gate.",
     )
 
 

@@ -14,7 +14,7 @@ into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay 
 the engines whose long max-pools run as short ReduceMax stages (bit-identical; ``True``:
 ``LONG_MAX_ENGINES``). ``tile_max`` names the engines whose T-Net max-pools run tile by tile (the
 1024-wide layer and its max over 256 points at a time, so its (4096, 1024) output is never
-written whole; ``TILE_MAX_ENGINES``); it needs the fold (a BN left in the layer is refused). The
+written whole; ``TILE_MAX_ENGINES``), on the folded graph or on the file's BNs as exported. The
 gate always compares with ORT on the file as stored; a rewritten ORT
 session is gated too (unless its only rewrites are bit-identical ones, ``EXACT_TAGS``), and
 replaced by the unrewritten one if it fails.
@@ -64,7 +64,8 @@ FOLD_BN_ENGINES = ("openvino",)
 LONG_MAX_ENGINES = ("onnxruntime",)
 # python -m bench.engines (bench/RESULTS.md): the T-Nets' 1024-wide layer and max in 16 tiles of
 # 256 points made folded OpenVINO fp32 1.05-1.11x faster on an AVX2 Zen 2 EPYC (bit-identical
-# to the fold there); ONNX Runtime keeps its BNs (no fold), so nothing of its graph is tiled
+# to the fold there). ONNX Runtime: 1.065x over long_max alone, but not bit-identical on its
+# unfolded graph, so gated: +2.4 s at every start of the default engine; not by default
 TILE_MAX_ENGINES = ("openvino",)
 REWRITABLE = ("onnxruntime", "openvino")
 EXACT_TAGS = {"long_max/1"}  # rewrites whose values are bit-identical (graph_rewrite)

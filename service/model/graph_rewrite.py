@@ -13,8 +13,8 @@ ReduceMax of 16 at a time; bit-identical, and 1.2x faster on ONNX Runtime at bat
 
 ``tile_point_max``: a max over the points of a point-wise layer (the T-Nets' 128 -> 1024 layer)
 runs in 16 tiles of 256 points, each tile's layer and max while its output is in cache, so the
-(4096, 1024) activation is never written whole; needs the fold; 1.05-1.11x faster folded
-OpenVINO fp32 on an AVX2 EPYC.
+(4096, 1024) activation is never written whole; 1.05-1.11x faster folded OpenVINO fp32 on an
+AVX2 EPYC.
 """
 
 from __future__ import annotations
@@ -627,6 +627,17 @@ def _find_point_mlp(g: _Graph, m: _LongMax) -> _PointMlp:
             ops.append((node, k))
             name = node.input[k]
             continue
+        if node.op_type == "BatchNormalization":
+            # eval-mode BN normalises axis 1: row-wise only on (rows, C), as the exporter
+            # writes BatchNorm1d between two Reshapes; per tile it is written the same way
+            in_shape = g.shapes.get(node.input[0]) or []
+            if len(in_shape) != 2 or len(node.output) != 1 or _attr(node, "training_mode", 0):
+                raise _Refuse(f"{node.name}: a BatchNormalization not on (rows, {channels})")
+            for param in node.input[1:]:
+                g.constant(param)
+            ops.append((node, 0))
+            name = node.input[0]
+            continue
         raise _Refuse(f"{node.name}: {node.op_type} is not a row-wise op the tiling knows")
 
 
@@ -641,6 +652,10 @@ def _tiled_nodes(
     sizes = fresh("sizes", [mlp.points // tiles] * tiles)
     nodes = [helper.make_node("Split", [mlp.x, sizes], parts, axis=1, name=fresh("split"))]
     axis = fresh("axis", [1])
+    channels = g.shapes[m.source][-1]
+    if any(op.op_type == "BatchNormalization" for op, _ in mlp.ops):
+        rows_shape = fresh("rows_shape", [-1, channels])
+        tile_shape = fresh("tile_shape", [-1, mlp.points // tiles, channels])
     maxes = []
     for t, part in enumerate(parts):
         cur = fresh(f"t{t}/matmul")
@@ -648,8 +663,15 @@ def _tiled_nodes(
         for op, chain_at in mlp.ops:
             out = fresh(f"t{t}/{op.op_type.lower()}")
             inputs = list(op.input)
-            inputs[chain_at] = cur
-            nodes.append(helper.make_node(op.op_type, inputs, [out], name=out))
+            if op.op_type == "BatchNormalization":  # on (B * rows, C), then back to (B, rows, C)
+                flat = fresh(f"t{t}/rows")
+                nodes.append(helper.make_node("Reshape", [cur, rows_shape], [flat], name=flat))
+                inputs[0], bn = flat, fresh(f"t{t}/bn")
+                nodes.append(helper.make_node(op.op_type, inputs, [bn], name=bn))
+                nodes.append(helper.make_node("Reshape", [bn, tile_shape], [out], name=out))
+            else:
+                inputs[chain_at] = cur
+                nodes.append(helper.make_node(op.op_type, inputs, [out], name=out))
             cur = out
         out = fresh(f"t{t}/max")
         nodes.append(
@@ -668,8 +690,9 @@ def tile_point_max(
     each run's layer and max computed while its output is in cache, then the Max of the tiles.
     The (B, 4096, 1024) activation is never written whole. Each output row is computed as
     before and max is exact in any order; whether a MatMul kernel gives the same bits for fewer
-    rows is the engine's, so the engine's parity gate checks it. Run after ``fold_batchnorm``:
-    a BatchNormalization in the chain is not row-wise here and is refused."""
+    rows is the engine's, so the engine's parity gate checks it. The layer's ops may be Add / Mul
+    by per-channel constants, Relu, and eval-mode BatchNormalization on (rows, C) between
+    Reshapes, as the exporter writes BatchNorm1d (a BN on any other layout is refused)."""
     if tiles < 2:
         raise ValueError(f"tiles must be >= 2, got {tiles}")
 

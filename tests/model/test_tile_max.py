@@ -131,6 +131,49 @@ def test_the_exporters_reshapes_and_two_stage_max_are_taken_whole() -> None:
     assert lm.rewritten == {} and _ops(again) == _ops(out)
 
 
+def _bn_params() -> list[onnx.TensorProto]:
+    return [_f32(n, RNG.uniform(0.5, 1.5, size=C)) for n in ("g", "be", "mu", "var")]
+
+
+def test_an_unfolded_batchnorm_between_the_exporters_reshapes_is_tiled_too() -> None:
+    # torch.onnx's BatchNorm1d on (B, N, C): Reshape to (B * N, C), BN, Reshape back by the
+    # MatMul output's own Shape; per tile it is written the same way
+    nodes = [
+        helper.make_node("MatMul", ["x", "W"], ["m"], name="mm"),
+        helper.make_node("Shape", ["m"], ["m_shape"], name="shape"),
+        helper.make_node("Reshape", ["m", "flat"], ["m2"], name="flatten"),
+        helper.make_node("BatchNormalization", ["m2", "g", "be", "mu", "var"], ["n"], name="bn"),
+        helper.make_node("Reshape", ["n", "m_shape"], ["n3"], name="unflatten"),
+        helper.make_node("Relu", ["n3"], ["r"], name="relu"),
+        helper.make_node("ReduceMax", ["r", "ax"], ["y"], keepdims=0, name="max"),
+    ]
+    inits = [_f32("W", RNG.normal(size=(K, C))), _i64("flat", -1, C), _i64("ax", 1)]
+    model = _model(nodes, [*inits, *_bn_params()])
+    out, report = tile_point_max(model, tiles=4)
+    assert report.rewritten == {"max": 4}
+    assert _ops(out).count("BatchNormalization") == 4 and "Shape" not in _ops(out)
+    x = RNG.normal(size=(2, N, K)).astype(np.float32)
+    gamma, beta, mean, var = (_c(model, n) for n in ("g", "be", "mu", "var"))
+    ref = np.maximum((x @ _w(model) - mean) / np.sqrt(var + 1e-5) * gamma + beta, 0).max(axis=1)
+    [want], [got] = _run(model, x), _run(out, x)
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(got, ref, rtol=1e-5, atol=1e-5)
+
+
+def _bn_on_points() -> onnx.ModelProto:
+    # a BN straight on (B, N, C) normalises axis 1, the points: not row-wise
+    nodes = [
+        helper.make_node("MatMul", ["x", "W"], ["m"], name="mm"),
+        helper.make_node("BatchNormalization", ["m", "g", "be", "mu", "var"], ["n"], name="bn"),
+        helper.make_node("Relu", ["n"], ["r"], name="relu"),
+        helper.make_node("ReduceMax", ["r", "ax"], ["y"], keepdims=0, name="max"),
+    ]
+    inits = [_f32("W", RNG.normal(size=(K, C))), _i64("ax", 1)]
+    return _model(
+        nodes, [*inits, *[_f32(n, RNG.uniform(0.5, 1.5, size=N)) for n in ("g", "be", "mu", "var")]]
+    )
+
+
 def _bn_layer() -> tuple[list, list]:
     nodes = [
         helper.make_node("MatMul", ["x", "W"], ["m"], name="mm"),
@@ -140,9 +183,7 @@ def _bn_layer() -> tuple[list, list]:
         helper.make_node("Relu", ["n2"], ["r"], name="relu"),
         helper.make_node("ReduceMax", ["r", "ax"], ["y"], keepdims=0, name="max"),
     ]
-    inits = [_f32("W", RNG.normal(size=(K, C)))]
-    inits += [_f32(n, RNG.uniform(0.5, 1.5, size=C)) for n in ("g", "be", "mu", "var")]
-    return nodes, [*inits, _i64("ax", 1)]
+    return nodes, [_f32("W", RNG.normal(size=(K, C))), *_bn_params(), _i64("ax", 1)]
 
 
 def _graph_output_mid() -> onnx.ModelProto:
@@ -182,7 +223,8 @@ def _weight_computed() -> onnx.ModelProto:
         (_model(*_layer(), points=256), "fewer than 1024"),  # the attention's 256 centroids
         (_model(*_layer(bias_shape=(N, 1))), "is not per channel"),  # a constant per point
         (_rank_raised(), "rank 4 > 3"),  # a tile would become rank 4
-        (_model(*_bn_layer()), "not a row-wise op"),  # unfolded: a BN over axis 1
+        (_model(*_bn_layer()), "Transpose is not a row-wise op"),  # BN between Transposes
+        (_bn_on_points(), "not on (rows, 24)"),
         (_graph_output_mid(), "is a graph output"),
         (_read_elsewhere(), "also read by Neg"),
         (_shape_used_beyond(), "used beyond the layer"),
@@ -192,7 +234,8 @@ def _weight_computed() -> onnx.ModelProto:
         "short",
         "per-point-constant",
         "rank-4-constant",
-        "batchnorm",
+        "batchnorm-transposed",
+        "batchnorm-on-points",
         "graph-output",
         "read-elsewhere",
         "shape-kept",
@@ -216,10 +259,16 @@ def test_tiles_must_divide_the_points() -> None:
 # the shipped demo model
 
 
-def test_demo_model_tiles_both_t_nets_after_the_fold(demo_batch, run_graph) -> None:
+def test_demo_model_tiles_both_t_nets(demo_batch, run_graph) -> None:
     model = onnx.load(str(DEMO_MODEL))
-    _, unfolded = tile_point_max(model)  # the file as stored: its BNs are in the layers
-    assert unfolded.rewritten == {}
+    # the file as stored, its BNs between the exporter's Reshapes: ONNX Runtime fuses the
+    # layers differently when tiled, within what its own optimisations move (9.8e-4 measured
+    # between ORT_DISABLE_ALL and ORT_ENABLE_ALL on these clouds)
+    unfolded, report = tile_point_max(model)
+    assert len(report.rewritten) == 2
+    want, got = run_graph(model, demo_batch), run_graph(unfolded, demo_batch)
+    assert np.abs(got[0] - want[0]).max() < 1e-3 and np.abs(got[1] - want[1]).max() < 1e-3
+    assert (got[0] * want[0]).sum(axis=1).min() > 0.99999
     folded, _ = fold_batchnorm(model)
     out, report = tile_point_max(folded)
     assert report.rewritten == {
@@ -256,9 +305,11 @@ def test_openvino_serves_the_tiled_graph_after_the_gate() -> None:
     a, b = e.embed(clouds), plain.embed(clouds)
     np.testing.assert_allclose(a.descriptors, b.descriptors, rtol=0, atol=1e-5)
     np.testing.assert_allclose(a.attention, b.attention, rtol=0, atol=1e-5)
-    # asked for ONNX Runtime, whose graph keeps its BNs (no fold there): nothing is tiled
-    ort_only = Engine(DEMO_MODEL, threads=1, warmup=False, long_max=True, tile_max=("onnxruntime",))
-    assert ort_only.rewrite == LONG_MAX_TAG
-    assert ort_only.engine_info()["rewrite"]["tiled_max_pools"] == 0
+    # asked for ONNX Runtime too (not the default: gated, as it is not bit-identical there)
+    ort_too = Engine(DEMO_MODEL, threads=1, warmup=False, long_max=True, tile_max=("onnxruntime",))
+    assert ort_too.rewrite == f"{TILE_MAX_TAG}+{LONG_MAX_TAG}"
+    [cand] = ort_too.candidates
+    assert cand.engine == "onnxruntime" and cand.passed and cand.cosine_min > 0.99999
+    assert ort_too.engine_info()["rewrite"]["tiled_max_pools"] == 2
     with pytest.raises(ValueError, match="tile_max"):
         Engine(DEMO_MODEL, threads=1, warmup=False, tile_max=("tensorrt",))
