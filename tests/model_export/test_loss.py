@@ -114,7 +114,7 @@ def test_inbatch_contrastive_matches_a_loop_and_has_a_gradient_when_collapsed() 
     base = torch.nn.functional.normalize(torch.ones(1, 8), dim=1).repeat(n, 1)
     x = (base + 1e-3 * torch.randn(n, 8)).requires_grad_(True)
     loss = inbatch_contrastive_loss(torch.nn.functional.normalize(x, dim=1), places, views, tau)
-    assert abs(float(loss) - math.log(n - 1)) < 0.05
+    assert abs(loss.item() - math.log(n - 1)) < 0.05
     loss.backward()
     assert float(x.grad.abs().max()) > 1e-3
     # separated places, views of a place equal: its floor log(views - 1)
