@@ -302,7 +302,9 @@ class CatalogBase:
         self, cur: Any, id: str, *, with_descriptor: bool, map: str | None = None
     ) -> SubmapRecord:
         cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
-        row = self._x(cur, f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
+        row = None  # no stored id holds a NUL, and PostgreSQL cannot take one (see Filters.sql)
+        if not _has_nul(id):
+            row = self._x(cur, f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
         return self._found(row, id, map)
 
     def list(
@@ -351,13 +353,15 @@ class CatalogBase:
 
     def get_cloud(self, id: str) -> NDArray[np.float32] | None:
         """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
+        row = None  # no stored id holds a NUL (see _get)
         with self._read() as cur:
-            row = self._x(
-                cur,
-                "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
-                " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
-                (id,),
-            ).fetchone()
+            if not _has_nul(id):
+                row = self._x(
+                    cur,
+                    "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
+                    " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
+                    (id,),
+                ).fetchone()
         if row is None:
             raise NotFound(f"submap {id!r} does not exist", field="id")
         if row[2] is None:
@@ -1058,16 +1062,25 @@ class Filters:
 
     def sql(self, dialect: str = "sqlite") -> tuple[str, list[Any]]:
         """(" WHERE ..." or "", parameters) for ``dialect`` "sqlite" (``?`` placeholders) or
-        "postgres" (``%s`` placeholders, tags in a jsonb column)."""
+        "postgres" (``%s`` placeholders, tags in a jsonb column).
+
+        No stored text holds a NUL (writes refuse control characters, ``check_text``), and
+        PostgreSQL cannot take one as a parameter, so a value with a NUL is rewritten, alike on
+        both: an equality with it matches nothing, and a time bound ``p + NUL + ...`` is the
+        bound at ``p`` (``t >= v`` is ``t > p``, ``t <= v`` is ``t <= p`` for NUL-free ``t``)."""
         clauses: list[str] = []
         params: list[Any] = []
-        if self.map is not None:
+        if any(_has_nul(v) for v in (self.map, self.run, *(self.tags or {}).items())):
+            clauses.append("1 = 0")  # an equality with a NUL-holding value: nothing matches
+        if self.map is not None and not _has_nul(self.map):
             clauses.append("map = ?")
             params.append(self.map)
-        if self.run is not None:
+        if self.run is not None and not _has_nul(self.run):
             clauses.append("run = ?")
             params.append(self.run)
         for key, value in sorted((self.tags or {}).items()):
+            if _has_nul((key, value)):
+                continue
             if dialect == "postgres":
                 clauses.append("(tags ->> ?) = ?")
             else:
@@ -1076,11 +1089,13 @@ class Filters:
                 )
             params += [key, value]
         if self.time_from is not None:
-            clauses.append("timestamp >= ?")
-            params.append(self.time_from)
+            head, nul, _ = str(self.time_from).partition("\x00")
+            clauses.append("timestamp > ?" if nul else "timestamp >= ?")
+            params.append(head if nul else self.time_from)
         if self.time_to is not None:
+            head, nul, _ = str(self.time_to).partition("\x00")
             clauses.append("timestamp <= ?")
-            params.append(self.time_to)
+            params.append(head if nul else self.time_to)
         if self.near is not None:
             try:
                 n, e, r = (float(v) for v in self.near)
@@ -1100,6 +1115,13 @@ class Filters:
         if dialect == "postgres":  # no clause above holds a literal "?" or "%"
             sql = sql.replace("?", "%s")
         return sql, params
+
+
+def _has_nul(value: Any) -> bool:
+    """Whether a filter value (a string, or a tag's (key, value)) holds a NUL."""
+    if isinstance(value, tuple):
+        return any(_has_nul(v) for v in value)
+    return isinstance(value, str) and "\x00" in value
 
 
 def _check_model_sha(value: Any) -> str:

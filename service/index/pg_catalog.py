@@ -422,7 +422,8 @@ class PgCatalog(CatalogBase):
     # --- reads ------------------------------------------------------------------------------------
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored (one query for the whole set)."""
-        wanted = sorted({str(i) for i in ids})
+        # no stored id holds a NUL, which PostgreSQL cannot take as a parameter
+        wanted = sorted({str(i) for i in ids if "\x00" not in str(i)})
         if not wanted:
             return set()
         with self._read() as cur:

@@ -224,6 +224,13 @@ def test_delete_by_id_and_by_filter(pair: Pair) -> None:
         idx.delete("s0000")
     with pytest.raises(NotFound):
         idx.get("s0000")
+    # a NUL matches nothing on every backend (no stored text holds one; PostgreSQL cannot take
+    # one as a parameter): the same answers, not a 422 on one and a 404 on another
+    assert idx.delete_where(Filters(run="run1\x00")) == 0
+    for call in (idx.get, idx.delete, idx.catalog.get_cloud):
+        with pytest.raises(NotFound):
+            call("s0001\x00")
+    assert idx.catalog.existing(["s0001", "s0001\x00", "\x00"]) == {"s0001"}
     n = idx.delete_where(Filters(run="run1"))
     assert n == 10
     left = [it for i, it in enumerate(items) if i and i % 3 != 1]
@@ -260,6 +267,15 @@ def test_filters_on_list_search_and_count(pair: Pair) -> None:
             Filters(run="run2", tags={"weather": "rain"}),
             lambda it: it["run"] == "run2" and it["tags"]["weather"] == "rain",
         ),  # fmt: skip
+        # a NUL (no stored text holds one; PostgreSQL cannot take one as a parameter): the same
+        # answers on every backend as a plain string comparison gives
+        (Filters(run="run0\x00"), lambda it: False),
+        (Filters(tags={"weather\x00": "rain"}), lambda it: False),
+        (Filters(tags={"weather": "rain\x00"}), lambda it: False),
+        (
+            Filters(time_from="2024-01-05T00:00:00Z\x00", time_to="2024-01-10\x00zz"),
+            lambda it: "2024-01-05T00:00:00Z\x00" <= it["timestamp"] <= "2024-01-10\x00zz",
+        ),
     ]
     for where, pred in cases:
         want = expect(pred)
