@@ -133,6 +133,13 @@ _PUT_KEYS = frozenset(
 )
 
 
+_INSERT_SUBMAP = (  # "?" placeholders: PostgreSQL's put_many writes them as "%s"
+    "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
+    " model_sha, created_at, updated_at, has_cloud, descriptor, map)"
+    " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
+)
+
+
 @dataclass(frozen=True)
 class SubmapRecord:
     """One catalogued submap; ``descriptor`` (D,) is filled only when asked for."""
@@ -197,6 +204,58 @@ class CatalogBase:
             rec = self._get(cur, id, with_descriptor=False, map=map)
             self._delete_row(cur, rec.int_id)
         return rec
+
+    def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
+        """Insert many submaps in one transaction: all are stored or none is."""
+        rows = self._validated_rows(items)
+        now = time.time()
+        out: list[SubmapRecord] = []
+        with self._write() as cur:
+            for m in sorted({r["map"] for r in rows}):
+                self._require_map(cur, m)
+            for r in rows:
+                created = now
+                old = self._x(
+                    cur, "SELECT int_id, created_at, map FROM submaps WHERE id = ?", (r["id"],)
+                ).fetchone()
+                if old is not None:
+                    self._check_replace(r, old_map=old[2], upsert=upsert)
+                    created = old[1]
+                    self._delete_row(cur, old[0])
+                int_id = self._insert_submap(
+                    cur,
+                    (
+                        r["id"],
+                        r["northing"],
+                        r["easting"],
+                        r["lat"],
+                        r["lon"],
+                        r["run"],
+                        r["timestamp"],
+                        self._tags_param(r["tags"]),
+                        r["model_sha"],
+                        created,
+                        now,
+                        r["cloud"] is not None,
+                        r["descriptor"].tobytes(),
+                        r["map"],
+                    ),
+                )
+                if r["cloud"] is not None:
+                    metric = r["metric_cloud"]
+                    self._x(
+                        cur,
+                        "INSERT INTO clouds (int_id, n_points, cloud, metric) VALUES (?, ?, ?, ?)",
+                        (
+                            int_id,
+                            r["cloud"].shape[0],
+                            r["cloud"].tobytes(),
+                            None if metric is None else metric.tobytes(),
+                        ),
+                    )
+                self._x(cur, "INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
+                out.append(self._new_record(r, int_id, created, now))
+        return out
 
     def _require_map(self, cur: Any, name: str) -> None:
         if self._x(cur, "SELECT 1 FROM maps WHERE name = ?", (name,)).fetchone() is None:
@@ -828,59 +887,14 @@ class Catalog(CatalogBase):
         return True
 
     # --- writes -----------------------------------------------------------------------------------
-    def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
-        """Insert many submaps in one transaction: all are stored or none is."""
-        rows = self._validated_rows(items)
-        now = time.time()
-        out: list[SubmapRecord] = []
-        with self._write() as cur:
-            for m in sorted({r["map"] for r in rows}):
-                self._require_map(cur, m)
-            for r in rows:
-                created = now
-                old = cur.execute(
-                    "SELECT int_id, created_at, map FROM submaps WHERE id = ?", (r["id"],)
-                ).fetchone()
-                if old is not None:
-                    self._check_replace(r, old_map=old[2], upsert=upsert)
-                    created = old[1]
-                    self._delete_row(cur, old[0])
-                cur.execute(
-                    "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
-                    " model_sha, created_at, updated_at, has_cloud, descriptor, map)"
-                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (
-                        r["id"],
-                        r["northing"],
-                        r["easting"],
-                        r["lat"],
-                        r["lon"],
-                        r["run"],
-                        r["timestamp"],
-                        json.dumps(r["tags"], sort_keys=True),
-                        r["model_sha"],
-                        created,
-                        now,
-                        int(r["cloud"] is not None),
-                        r["descriptor"].tobytes(),
-                        r["map"],
-                    ),
-                )
-                int_id = int(cur.lastrowid)  # type: ignore[arg-type]
-                if r["cloud"] is not None:
-                    metric = r["metric_cloud"]
-                    cur.execute(
-                        "INSERT INTO clouds (int_id, n_points, cloud, metric) VALUES (?, ?, ?, ?)",
-                        (
-                            int_id,
-                            r["cloud"].shape[0],
-                            r["cloud"].tobytes(),
-                            None if metric is None else metric.tobytes(),
-                        ),
-                    )
-                cur.execute("INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
-                out.append(self._new_record(r, int_id, created, now))
-        return out
+    def _tags_param(self, tags: dict[str, str]) -> Any:
+        """The tags column's parameter: JSON text here (PostgreSQL: jsonb)."""
+        return json.dumps(tags, sort_keys=True)
+
+    def _insert_submap(self, cur: Any, params: tuple) -> int:
+        """INSERT one submaps row; its int_id."""
+        cur.execute(_INSERT_SUBMAP, params)
+        return int(cur.lastrowid)
 
     def delete_where(self, where: Filters) -> int:
         """Delete every submap matching ``where`` in one transaction; how many."""

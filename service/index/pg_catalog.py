@@ -37,6 +37,7 @@ from psycopg_pool import ConnectionPool, PoolTimeout
 
 from service.errors import InvalidInput, ModelMismatch, StorageUnavailable
 from service.index.catalog import (
+    _INSERT_SUBMAP,
     _RECORD_COLS,
     DEFAULT_MAP,
     CatalogBase,
@@ -308,60 +309,12 @@ class PgCatalog(CatalogBase):
         return True
 
     # --- writes -----------------------------------------------------------------------------------
-    def put_many(self, items: list[dict[str, Any]], *, upsert: bool = False) -> list[SubmapRecord]:
-        """Insert many submaps in one transaction: all are stored or none is."""
-        rows = self._validated_rows(items)
-        now = time.time()
-        out: list[SubmapRecord] = []
-        with self._write() as cur:
-            for m in sorted({r["map"] for r in rows}):
-                self._require_map(cur, m)
-            for r in rows:
-                created = now
-                old = cur.execute(
-                    "SELECT int_id, created_at, map FROM submaps WHERE id = %s", (r["id"],)
-                ).fetchone()
-                if old is not None:
-                    self._check_replace(r, old_map=old[2], upsert=upsert)
-                    created = old[1]
-                    self._delete_row(cur, old[0])
-                int_id = cur.execute(
-                    "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
-                    " model_sha, created_at, updated_at, has_cloud, descriptor, map)"
-                    " VALUES (%s, %s, %s, %s, %s, %s, %s, %s, %s, %s, %s, %s, %s, %s)"
-                    " RETURNING int_id",
-                    (
-                        r["id"],
-                        r["northing"],
-                        r["easting"],
-                        r["lat"],
-                        r["lon"],
-                        r["run"],
-                        r["timestamp"],
-                        Jsonb(r["tags"]),
-                        r["model_sha"],
-                        created,
-                        now,
-                        r["cloud"] is not None,
-                        r["descriptor"].tobytes(),
-                        r["map"],
-                    ),
-                ).fetchone()[0]
-                if r["cloud"] is not None:
-                    metric = r["metric_cloud"]
-                    cur.execute(
-                        "INSERT INTO clouds (int_id, n_points, cloud, metric)"
-                        " VALUES (%s, %s, %s, %s)",
-                        (
-                            int_id,
-                            r["cloud"].shape[0],
-                            r["cloud"].tobytes(),
-                            None if metric is None else metric.tobytes(),
-                        ),
-                    )
-                cur.execute("INSERT INTO changes (op, int_id) VALUES ('add', %s)", (int_id,))
-                out.append(self._new_record(r, int(int_id), created, now))
-        return out
+    def _tags_param(self, tags: dict[str, str]) -> Any:
+        return Jsonb(tags)
+
+    def _insert_submap(self, cur: Any, params: tuple) -> int:
+        sql = _INSERT_SUBMAP.replace("?", "%s") + " RETURNING int_id"
+        return int(cur.execute(sql, params).fetchone()[0])
 
     def delete_where(self, where: Filters) -> int:
         """Delete every submap matching ``where`` in one transaction; how many."""
