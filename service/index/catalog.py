@@ -197,6 +197,14 @@ class CatalogBase:
     def _write(self) -> Any:
         raise NotImplementedError
 
+    def _tags_param(self, tags: dict[str, str]) -> Any:
+        """The tags column's parameter for this backend (put_many)."""
+        raise NotImplementedError
+
+    def _insert_submap(self, cur: Any, params: tuple) -> int:
+        """INSERT one submaps row (``_INSERT_SUBMAP``'s columns); its new int_id (put_many)."""
+        raise NotImplementedError
+
     # --- shared queries (the same SQL on every backend) ----------------------------------------
     def delete(self, id: str, *, map: str | None = None) -> SubmapRecord:
         """Delete one submap by id (in ``map`` when given); NotFound when absent."""
@@ -888,11 +896,9 @@ class Catalog(CatalogBase):
 
     # --- writes -----------------------------------------------------------------------------------
     def _tags_param(self, tags: dict[str, str]) -> Any:
-        """The tags column's parameter: JSON text here (PostgreSQL: jsonb)."""
-        return json.dumps(tags, sort_keys=True)
+        return json.dumps(tags, sort_keys=True)  # JSON text (PostgreSQL: jsonb)
 
     def _insert_submap(self, cur: Any, params: tuple) -> int:
-        """INSERT one submaps row; its int_id."""
         cur.execute(_INSERT_SUBMAP, params)
         return int(cur.lastrowid)
 
