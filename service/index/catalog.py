@@ -1090,17 +1090,16 @@ class Filters:
         bound at ``p`` (``t >= v`` is ``t > p``, ``t <= v`` is ``t <= p`` for NUL-free ``t``)."""
         clauses: list[str] = []
         params: list[Any] = []
-        if any(_has_nul(v) for v in (self.map, self.run, *(self.tags or {}).items())):
+        tags = sorted((self.tags or {}).items())
+        equal = [("map", self.map), ("run", self.run)]
+        if any(_has_nul(v) for v in (self.map, self.run, *tags)):
             clauses.append("1 = 0")  # an equality with a NUL-holding value: nothing matches
-        if self.map is not None and not _has_nul(self.map):
-            clauses.append("map = ?")
-            params.append(self.map)
-        if self.run is not None and not _has_nul(self.run):
-            clauses.append("run = ?")
-            params.append(self.run)
-        for key, value in sorted((self.tags or {}).items()):
-            if _has_nul((key, value)):
-                continue
+            equal, tags = [], []  # nor need the other equalities be asked
+        for column, value in equal:
+            if value is not None:
+                clauses.append(f"{column} = ?")
+                params.append(value)
+        for key, value in tags:
             if dialect == "postgres":
                 clauses.append("(tags ->> ?) = ?")
             else:

@@ -43,6 +43,7 @@ from service.index.catalog import (
     CatalogBase,
     Filters,
     SubmapRecord,
+    _has_nul,
 )
 
 log = logging.getLogger(__name__)
@@ -376,7 +377,7 @@ class PgCatalog(CatalogBase):
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored (one query for the whole set)."""
         # no stored id holds a NUL, which PostgreSQL cannot take as a parameter
-        wanted = sorted({str(i) for i in ids if "\x00" not in str(i)})
+        wanted = sorted({str(i) for i in ids if not _has_nul(str(i))})
         if not wanted:
             return set()
         with self._read() as cur:

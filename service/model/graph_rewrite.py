@@ -130,7 +130,8 @@ def _subgraph_inputs(graph: onnx.GraphProto) -> set[str]:
 
 
 def _only_shape_readers(g: _Graph, name: str, keep: onnx.NodeProto) -> None:
-    """``name`` changes value when its weight is scaled: only ``keep`` and Shape may read it."""
+    """``name`` changes value (a scaled weight) or goes away (a tiled layer): only ``keep`` and
+    Shape may read it."""
     if name in g.outputs or name in g.subgraph_uses:
         raise _Refuse(f"{name} is a graph output or read by a subgraph")
     for c in g.consumers[name]:
@@ -585,13 +586,8 @@ def _find_point_mlp(g: _Graph, m: _LongMax) -> _PointMlp:
         node = g.producer.get(name)
         if node is None:
             raise _Refuse(f"{name} is a graph input, not a layer's output")
-        if name in g.outputs or name in g.subgraph_uses:
-            raise _Refuse(f"{name} is a graph output or read by a subgraph")
-        for c in g.consumers[name]:
-            if c is not reader and c.op_type != "Shape":
-                raise _Refuse(f"{name} is also read by {c.op_type} {c.name}")
-            if c is not reader:
-                shape_readers.append(c)
+        _only_shape_readers(g, name, reader)
+        shape_readers += [c for c in g.consumers[name] if c is not reader]
         nodes.append(node)
         reader = node
         out_shape = g.shapes.get(node.output[0]) or []

@@ -84,15 +84,11 @@ def test_a_point_layer_and_its_max_run_tile_by_tile() -> None:
     assert [ops.count(o) for o in ("MatMul", "Add", "Mul", "Relu", "ReduceMax")] == [4] * 5
     x = RNG.normal(size=(3, N, K)).astype(np.float32)
     [want], [got] = _run(model, x), _run(out, x)
-    ref = np.maximum((x @ _w(model) + _c(model, "b")) * _c(model, "s"), 0).max(axis=1)
+    ref = np.maximum((x @ _c(model, "W") + _c(model, "b")) * _c(model, "s"), 0).max(axis=1)
     assert got.shape == want.shape == (3, C)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(got, ref, rtol=1e-5, atol=1e-5)
     assert _ops(model)[0] == "MatMul"  # the input is a copy, untouched
-
-
-def _w(model: onnx.ModelProto) -> np.ndarray:
-    return _c(model, "W")
 
 
 def _c(model: onnx.ModelProto, name: str) -> np.ndarray:
@@ -154,7 +150,9 @@ def test_an_unfolded_batchnorm_between_the_exporters_reshapes_is_tiled_too() -> 
     assert _ops(out).count("BatchNormalization") == 4 and "Shape" not in _ops(out)
     x = RNG.normal(size=(2, N, K)).astype(np.float32)
     gamma, beta, mean, var = (_c(model, n) for n in ("g", "be", "mu", "var"))
-    ref = np.maximum((x @ _w(model) - mean) / np.sqrt(var + 1e-5) * gamma + beta, 0).max(axis=1)
+    ref = np.maximum((x @ _c(model, "W") - mean) / np.sqrt(var + 1e-5) * gamma + beta, 0).max(
+        axis=1
+    )
     [want], [got] = _run(model, x), _run(out, x)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(got, ref, rtol=1e-5, atol=1e-5)
