@@ -1,7 +1,8 @@
-"""Geometric verification on real data (issue 14): recall with and without it, the precision of
-``verified``, pose error on KITTI, and the time verification adds next to the model's own.
+"""Geometric verification on real data (issues 14, 28): answers by offset band with and without
+verification, the precision of ``verified``, the calibrated confidence, pose error on KITTI, and
+the time verification adds next to the model's own.
 
-    .venv/bin/python -m bench.verify [--top 5] [--threads 1] [--plot bench/plots/verify_pr.png]
+    .venv/bin/python -m bench.verify [--top 5] [--threads 1] [--plot bench/plots/reliability.png]
 
 The evaluation itself is ``model_export/verify_eval.py`` (also ``pcan evaluate --verify``).
 """
@@ -21,10 +22,10 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--top", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--plot", type=Path, default=None)
+    p.add_argument("--plot", type=Path, default=None, help="reliability diagram (PNG)")
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args(argv)
-    from model_export.verify_eval import kitti, oxford, plot_pr, summary
+    from model_export.verify_eval import kitti, verify_report
     from service.factory import get_engine, get_preprocess, get_verify
     from service.pipeline import Pipeline
     from service.settings import Settings
@@ -32,20 +33,17 @@ def main(argv: list[str] | None = None) -> None:
     settings = Settings()
     settings.model.threads = args.threads
     settings.verify.threads = args.threads
+    print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; {os.cpu_count()} logical cores")
+    report, lines = verify_report(settings, args.top, png=args.plot)
+    print("\n".join(lines))
     engine = get_engine(settings)
     pipeline = Pipeline(engine, None, get_preprocess(settings, engine.manifest))  # no map needed
-    params = get_verify(settings)
-    print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; {os.cpu_count()} logical cores")
-    ox = oxford(pipeline, params, args.top)
-    print("\n".join(summary(ox, args.top, params.min_score)))
-    rows = kitti(pipeline, params)
+    rows = kitti(pipeline, get_verify(settings))
     print("KITTI 00 pairs (query -> map):")
     for r in rows:
         print("  ", json.dumps(r))
     if args.json:
-        args.json.write_text(json.dumps({"oxford": ox, "kitti": rows}, indent=1))
-    if args.plot:
-        print("wrote", plot_pr(ox["decisions"], args.plot, args.top, params.min_score))
+        args.json.write_text(json.dumps({"oxford": report, "kitti": rows}, indent=1))
 
 
 if __name__ == "__main__":

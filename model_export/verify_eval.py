@@ -21,35 +21,97 @@ from service.paths import KITTI_ODOMETRY, OXFORD_DH3D
 TRUE_M = 25.0
 
 
+BANDS = ((0.0, 5.0), (5.0, 10.0), (10.0, 15.0), (15.0, 25.0))
+
+
+def band_of(metres: float) -> str:
+    """The offset band (of the nearest true submap) a query falls in; '>25' beyond."""
+    for lo, hi in BANDS:
+        if metres < hi:
+            return f"{lo:g}-{hi:g}"
+    return f">{TRUE_M:g}"
+
+
 def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a Pipeline
-    """Every Oxford submap under root: descriptor, metric cloud (kept points), run, position."""
+    """Every Oxford submap under root: descriptor, metric cloud (kept points), query quality,
+    run, position."""
+    from service.pointcloud.quality import measure
+
     with open(root / "locations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    descs, clouds, t_model = [], [], []
+    descs, clouds, quality, t_model = [], [], [], []
+    min_axis = pipeline.verify_params.min_axis_m
     for r in rows:
         data = (root / r["file"]).read_bytes()
         emb = pipeline.embed_bytes(data, "xyz32-bin", filename=r["file"])
         descs.append(emb.descriptor)
         clouds.append(emb.metric_points())
+        quality.append(measure(emb.prepared, emb.metric_points(), min_axis))
         t_model.append(emb.timings_ms["model"])
     return {
         "desc": np.stack(descs),
         "clouds": clouds,
+        "quality": quality,
         "runs": np.array([r["run"] for r in rows]),
+        "files": [r["file"] for r in rows],
         "xy": np.array([(float(r["northing"]), float(r["easting"])) for r in rows]),
         "t_model_ms": np.array(t_model),
     }
 
 
+def answer(
+    query_metric,  # noqa: ANN001 - (N, 3) metres, or None
+    quality,  # noqa: ANN001 - QueryQuality
+    distances: np.ndarray,
+    positions: list,
+    candidate,  # noqa: ANN001 - index -> PreparedCloud or metric cloud
+    params,  # noqa: ANN001 - VerifyParams
+    top: int,
+) -> dict:
+    """One query answered as ``Pipeline.query`` answers it (the same gate, alignment, decision
+    and confidence features), from its candidates in descriptor order."""
+    from service.confidence import feature_row
+    from service.pipeline import decide
+    from service.pointcloud.quality import gate
+    from service.pointcloud.registration import QueryFrame
+
+    n = min(top, len(distances))
+    reason = gate(
+        quality,
+        float(distances[0]) if len(distances) else None,
+        max_filler_share=params.max_filler_share,
+        max_descriptor_distance=params.max_descriptor_distance,
+        min_axis_m=params.min_axis_m,
+        max_scatter=params.max_scatter,
+    )
+    if query_metric is None:
+        status, order, answered, results = "unavailable", list(range(n)), [None] * n, [None] * n
+    elif reason is not None:
+        status, order, answered, results = "unverifiable", list(range(n)), [None] * n, [None] * n
+    else:
+        frame = QueryFrame(query_metric, params)
+        results = [frame.verify(candidate(k)) for k in range(n)]
+        extent = quality.extent_m[0] if quality.extent_m else 0.0
+        order, status, answered, _ = decide(results, positions[:n], extent)
+    first = answered[0] if answered else None
+    return {
+        "status": status,
+        "order": order,
+        "results": results,
+        "answered": answered,
+        "features": feature_row(list(map(float, distances)), status, first, params.inlier_m),
+    }
+
+
 def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001
-    """Cross-run recall@1 with and without verification of the top ``top``, every decision."""
-    from service.pointcloud.registration import PreparedCloud, QueryFrame
+    """Cross-run answers of every Oxford submap against the other run's map (each run in turn),
+    with and without verification of the top ``top``: one record per query, every decision."""
+    from service.pointcloud.registration import PreparedCloud
 
     d = load_oxford(pipeline, root)
     names = sorted(set(d["runs"]))
-    base_hits = ver_hits = bound = n = 0
-    decisions = []  # (score, is_true) of every verified candidate
-    first = []  # (top score, first is true) per query after re-ranking
+    records = []
+    decisions = []  # (score, overlap score, overlap fraction, verified, is_true) per candidate
     t_verify, t_warm = [], []
     prepared: dict[int, PreparedCloud] = {}
 
@@ -59,46 +121,94 @@ def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noq
         return prepared[k]
 
     for db in names:
+        d_idx = np.flatnonzero(d["runs"] == db)
         for qr in names:
             if db == qr:
                 continue
-            d_idx = np.flatnonzero(d["runs"] == db)
             for i in np.flatnonzero(d["runs"] == qr):
-                true = np.hypot(*(d["xy"][d_idx] - d["xy"][i]).T) < TRUE_M
-                if not true.any():
-                    continue
-                n += 1
+                geo = np.hypot(*(d["xy"][d_idx] - d["xy"][i]).T)
                 dist = np.linalg.norm(d["desc"][d_idx] - d["desc"][i], axis=1)
-                order = np.argsort(dist, kind="stable")[:top]
-                base_hits += bool(true[order[0]])
-                bound += bool(true[order].any())
+                order = np.argsort(dist, kind="stable")
+                cands = d_idx[order]
+                pos = [tuple(d["xy"][k]) for k in cands]
                 t0 = time.perf_counter()
-                qf = QueryFrame(d["clouds"][i], params)
-                res = [qf.verify(d["clouds"][d_idx[j]]) for j in order]
+                res = answer(
+                    d["clouds"][i], d["quality"][i], dist[order], pos,
+                    lambda k, c=cands: d["clouds"][c[k]], params, top,
+                )  # fmt: skip
                 t_verify.append((time.perf_counter() - t0) * 1000)
-                # warm: the candidates already prepared, as the service's cache keeps them
-                cands = [prepared_of(int(d_idx[j])) for j in order]
-                t0 = time.perf_counter()
-                qf = QueryFrame(d["clouds"][i], params)
-                warm = [qf.verify(c) for c in cands]
+                t0 = time.perf_counter()  # warm: candidates prepared, as the service caches them
+                warm = answer(
+                    d["clouds"][i], d["quality"][i], dist[order], pos,
+                    lambda k, c=cands: prepared_of(int(c[k])), params, top,
+                )  # fmt: skip
                 t_warm.append((time.perf_counter() - t0) * 1000)
-                assert [a.score for a in warm] == [a.score for a in res]
-                for j, a in zip(order, res, strict=True):
-                    decisions.append((a.score, bool(true[j])))
-                best = max(range(len(order)), key=lambda k: res[k].score)
-                ver_hits += bool(true[order[best]])
-                first.append((res[best].score, bool(true[order[best]])))
+                assert warm["status"] == res["status"] and warm["order"] == res["order"]
+                true = geo[order] < TRUE_M
+                for k, a in enumerate(res["results"]):
+                    if a is not None:
+                        decisions.append(
+                            (
+                                a.score,
+                                a.overlap_score,
+                                a.overlap_fraction,
+                                a.verified,
+                                bool(true[k]),
+                            )
+                        )
+                first = res["order"][0]
+                records.append(
+                    {
+                        "query": d["files"][i],
+                        "map_run": db,
+                        "nearest_m": float(geo.min()),
+                        "band": band_of(float(geo.min())),
+                        "descriptor_right": bool(true[0]),
+                        "right": bool(true[first]),
+                        f"bound@{top}": bool(true[:top].any()),
+                        "status": res["status"],
+                        "true_candidates": int(true[:top].sum()),
+                        "true_verified": int(
+                            sum(
+                                bool(a is not None and a.verified and true[k])
+                                for k, a in enumerate(res["results"])
+                            )
+                        ),
+                        "features": res["features"],
+                    }
+                )
     return {
-        "queries": n,
-        "recall@1": base_hits / n,
-        f"recall@{top}": bound / n,
-        "recall@1_verified": ver_hits / n,
+        "records": records,
         "decisions": decisions,
-        "first": first,
         "t_verify_ms_p50": float(np.median(t_verify)),
         "t_verify_warm_ms_p50": float(np.median(t_warm)),
         "t_model_ms_p50": float(np.median(d["t_model_ms"])),
     }
+
+
+def band_table(records: list[dict], top: int) -> list[dict]:
+    """Per offset band (and all queries with a true submap within 25 m): descriptor and
+    verified recall@1, verified precision, true candidates accepted."""
+    out = []
+    for name in [band_of(lo) for lo, _ in BANDS] + ["all"]:
+        sel = [r for r in records if r["nearest_m"] < TRUE_M and (name in ("all", r["band"]))]
+        if not sel:
+            continue
+        ver = [r for r in sel if r["status"] == "verified"]
+        out.append(
+            {
+                "band": name,
+                "queries": len(sel),
+                "descriptor_recall@1": sum(r["descriptor_right"] for r in sel) / len(sel),
+                "recall@1": sum(r["right"] for r in sel) / len(sel),
+                "verified_and_right": sum(r["right"] for r in ver) / len(sel),
+                "verified_precision": (sum(r["right"] for r in ver) / len(ver)) if ver else None,
+                f"bound@{top}": sum(r[f"bound@{top}"] for r in sel) / len(sel),
+                "true_candidates": sum(r["true_candidates"] for r in sel),
+                "true_accepted": sum(r["true_verified"] for r in sel),
+            }
+        )
+    return out
 
 
 def kitti_poses() -> tuple[dict, dict]:
@@ -155,63 +265,39 @@ def kitti(pipeline, params) -> list[dict]:  # noqa: ANN001
     return out
 
 
-def pr_curve(decisions: list[tuple[float, bool]]) -> list[tuple[float, float, float]]:
-    """(threshold, precision, recall of true candidates) for every distinct score."""
-    s = np.array([x[0] for x in decisions])
-    t = np.array([x[1] for x in decisions])
-    out = []
-    for th in np.unique(s):
-        acc = s >= th
-        out.append((float(th), float(t[acc].mean()), float(t[acc].sum() / max(t.sum(), 1))))
-    return out
-
-
-def plot_pr(decisions: list[tuple[float, bool]], path: Path, top: int, min_score: float) -> Path:
-    """The precision / recall curve of the verified decision over the score threshold."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    curve = pr_curve(decisions)
-    fig, ax = plt.subplots(figsize=(5, 4))
-    ax.plot([c[2] for c in curve], [c[1] for c in curve], "-", label="score threshold sweep")
-    at = [c for c in curve if c[0] >= min_score]
-    if at:
-        ax.plot([at[0][2]], [at[0][1]], "o", label=f"default min_score {min_score}")
-    ax.set_xlabel("recall of true candidates")
-    ax.set_ylabel("precision of verified")
-    ax.set_title(f"verified decision, Oxford cross-run top {top}")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower left")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def summary(ox: dict, top: int, min_score: float) -> list[str]:
-    """The printed report of ``oxford``."""
-    acc = [t for s, t in ox["decisions"] if s >= min_score]
-    first_acc = [t for s, t in ox["first"] if s >= min_score]
-    n_true = sum(t for _, t in ox["decisions"])
+def summary(ox: dict, top: int) -> list[str]:
+    """The printed report of ``oxford``: the offset-band table and the far-away queries."""
+    rec = ox["records"]
     lines = [
-        f"Oxford cross-run, {ox['queries']} queries, top {top} verified:",
-        f"  recall@1 descriptor only   {100 * ox['recall@1']:.1f} %",
-        f"  recall@1 with verification {100 * ox['recall@1_verified']:.1f} %",
-        f"  recall@{top} (the bound)        {100 * ox[f'recall@{top}']:.1f} %",
+        f"Oxford cross-run ({len(rec)} queries, each run in turn the map), top {top} verified.",
+        "By the offset of the nearest true submap (queries with one within 25 m):",
+        f"  {'band':<7} {'queries':>7} {'descr r@1':>9} {'r@1':>6} {'verified+right':>14} "
+        f"{'precision':>9} {'true accepted':>13}",
     ]
-    if acc:
+    for b in band_table(rec, top):
+        prec = "-" if b["verified_precision"] is None else f"{100 * b['verified_precision']:.1f}"
         lines.append(
-            f"  verified (score >= {min_score}): {len(acc)} candidates, precision "
-            f"{100 * sum(acc) / len(acc):.1f} %, {sum(acc)} of {n_true} true candidates accepted"
+            f"  {b['band']:<7} {b['queries']:>7} {100 * b['descriptor_recall@1']:>8.1f}% "
+            f"{100 * b['recall@1']:>5.1f}% {100 * b['verified_and_right']:>13.1f}% "
+            f"{prec:>8}% {b['true_accepted']:>6} of {b['true_candidates']:<5}"
         )
-    if first_acc:
+    far = [r for r in rec if r["nearest_m"] >= TRUE_M]
+    if far:
+        wrong = sum(r["status"] == "verified" for r in far)
         lines.append(
-            f"  first match verified: {len(first_acc)} of {ox['queries']} queries, right "
-            f"{100 * sum(first_acc) / len(first_acc):.1f} %"
+            f"  no true submap within 25 m: {len(far)} queries, {wrong} came back verified"
         )
+    verified = [r for r in rec if r["status"] == "verified"]
+    if verified:
+        right = sum(r["right"] for r in verified)
+        lines.append(
+            f"  verified answers: {len(verified)}, right {right} "
+            f"({100 * right / len(verified):.1f} % precision)"
+        )
+    statuses = {}
+    for r in rec:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    lines.append("  statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())))
     lines.append(
         f"  time p50: model {ox['t_model_ms_p50']:.1f} ms, verify top {top} "
         f"{ox['t_verify_ms_p50']:.1f} ms ({ox['t_verify_ms_p50'] / ox['t_model_ms_p50']:.2f}x); "
@@ -219,3 +305,99 @@ def summary(ox: dict, top: int, min_score: float) -> list[str]:
         f"({ox['t_verify_warm_ms_p50'] / ox['t_model_ms_p50']:.2f}x)"
     )
     return lines
+
+
+def ece(p: np.ndarray, y: np.ndarray, bins: int = 10) -> float:
+    """Expected calibration error over equal-width bins of the predicted probability."""
+    p, y = np.asarray(p, float), np.asarray(y, float)
+    idx = np.clip(np.digitize(p, np.linspace(0, 1, bins + 1)[1:-1]), 0, bins - 1)
+    return float(sum(abs(p[idx == b].mean() - y[idx == b].mean()) * np.mean(idx == b)
+                     for b in range(bins) if (idx == b).any()))  # fmt: skip
+
+
+def brier(p: np.ndarray, y: np.ndarray) -> float:
+    return float(np.mean((np.asarray(p, float) - np.asarray(y, float)) ** 2))
+
+
+def served_confidence(records: list[dict], model) -> np.ndarray:  # noqa: ANN001
+    """The confidence the service answers for each record (a ConfidenceModel)."""
+    return np.array(
+        [
+            model.probability(r["features"], verification_ran=r["status"] != "unavailable")
+            for r in records
+        ]
+    )
+
+
+def plot_reliability(curves: list[tuple[str, np.ndarray, np.ndarray]], path: Path, title: str,
+                     bins: int = 10) -> Path:  # fmt: skip
+    """Reliability diagram: per equal-width bin of predicted probability, the fraction right,
+    for each (label, predictions, 0/1 outcomes); below, how many answers fall in each bin (of
+    the first curve)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(
+        2, 1, figsize=(5.5, 6.5), gridspec_kw={"height_ratios": [3, 1]}, sharex=True
+    )
+    ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
+    edges = np.linspace(0, 1, bins + 1)
+    for k, (label, p, y) in enumerate(curves):
+        p, y = np.asarray(p, float), np.asarray(y, float)
+        idx = np.clip(np.digitize(p, edges[1:-1]), 0, bins - 1)
+        xs = [p[idx == b].mean() for b in range(bins) if (idx == b).any()]
+        ys = [y[idx == b].mean() for b in range(bins) if (idx == b).any()]
+        ax.plot(xs, ys, ["o-", "s--", "^-."][k % 3], label=f"{label} (ECE {ece(p, y):.3f})")
+        if k == 0:
+            ax2.bar((edges[:-1] + edges[1:]) / 2, np.bincount(idx, minlength=bins), width=0.09)
+    ax.set_ylabel("fraction right (first match within 25 m)")
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax2.set_xlabel("predicted confidence")
+    ax2.set_ylabel("answers")
+    ax2.set_yscale("symlog")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def verify_report(settings, top: int, root: Path = OXFORD_DH3D, png: Path | None = None):  # noqa: ANN001, ANN201
+    """``oxford`` with the service's settings, model and calibration -> (JSON-able report,
+    printed lines); ``png``: where the reliability diagram of the served confidence goes."""
+    from service.factory import get_confidence, get_engine, get_preprocess, get_verify
+    from service.pipeline import Pipeline
+
+    engine = get_engine(settings)
+    confidence = get_confidence(settings, engine.model_path)
+    params = get_verify(settings, confidence)
+    pipeline = Pipeline(
+        engine, None, get_preprocess(settings, engine.manifest), verify_params=params,
+        confidence=confidence,
+    )  # fmt: skip
+    ox = oxford(pipeline, params, top, root)
+    lines = summary(ox, top)
+    report = {
+        "bands": band_table(ox["records"], top),
+        "records": ox["records"],
+        **{k: v for k, v in ox.items() if k.startswith("t_")},
+    }
+    if confidence is None:
+        lines.append("  confidence: the model has no confidence.json (pcan calibrate)")
+        return report, lines
+    p = served_confidence(ox["records"], confidence)
+    y = np.array([r["right"] for r in ox["records"]], float)
+    report["confidence"] = {"ece": ece(p, y), "brier": brier(p, y), "values": p.tolist()}
+    lines.append(
+        f"  confidence on these answers: ECE {ece(p, y):.3f}, Brier {brier(p, y):.3f} "
+        "(in-sample when the calibration was fitted on this set: pcan calibrate prints the "
+        "leave-one-run-out figures)"
+    )
+    if png is not None:
+        plot_reliability([("served confidence, Oxford", p, y)], png, "confidence on Oxford")
+        lines.append(f"  reliability diagram: {png}")
+    return report, lines

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from service.settings import Settings
 
 if TYPE_CHECKING:
+    from service.confidence import ConfidenceModel
     from service.index.map_index import MapIndex
     from service.model.engine import Engine
     from service.model.manifest import Manifest
@@ -199,22 +200,55 @@ def get_pipeline(settings: Settings) -> Pipeline:
         engine = rolled
         index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim)
     params = get_preprocess(settings, engine.manifest)
+    confidence = get_confidence(settings, engine.model_path)
     return Pipeline(
         engine,
         index,
         params,
         max_points=settings.api.max_points,
         seed=settings.preprocess.seed,
-        verify_params=get_verify(settings),
+        verify_params=get_verify(settings, confidence),
+        confidence=confidence,
     )
 
 
-def get_verify(settings: Settings) -> VerifyParams:
-    """The verification parameters of ``settings.verify``."""
+def get_confidence(settings: Settings, model_path=None) -> ConfidenceModel | None:  # noqa: ANN001
+    """The calibrated confidence model: ``settings.verify.confidence``, else confidence.json
+    beside the model (``model_path``, default ``settings.model.path``), else None (answers then
+    carry no confidence)."""
+    from pathlib import Path
+
+    from service.confidence import CONFIDENCE_NAME, ConfidenceModel
+
+    path = settings.verify.confidence
+    if path is None:
+        path = Path(model_path or settings.model.path).parent / CONFIDENCE_NAME
+        if not path.is_file():
+            return None
+    return ConfidenceModel.load(path)
+
+
+def get_verify(settings: Settings, confidence: ConfidenceModel | None = None) -> VerifyParams:
+    """The verification parameters of ``settings.verify`` (the descriptor gate, when unset,
+    from the confidence model that was fitted with it)."""
     from service.pointcloud.registration import VerifyParams
 
     v = settings.verify
-    return VerifyParams(min_score=v.min_score, inlier_m=v.inlier_m, threads=v.threads)
+    gate = v.max_descriptor_distance
+    if gate is None:
+        gate = (confidence.meta.get("max_descriptor_distance") if confidence else None) or 1.0
+    return VerifyParams(
+        min_score=v.min_score,
+        inlier_m=v.inlier_m,
+        min_overlap_score=v.min_overlap_score,
+        min_overlap_fraction=v.min_overlap_fraction,
+        min_overlap_m2=v.min_overlap_m2,
+        min_axis_m=v.min_axis_m,
+        max_filler_share=v.max_filler_share,
+        max_scatter=v.max_scatter,
+        max_descriptor_distance=float(gate),
+        threads=v.threads,
+    )
 
 
 def effective_preprocess(pipeline: Pipeline) -> dict[str, Any]:

@@ -7,22 +7,25 @@ renders answers. Stage timings are measured here so /v1/query and /metrics repor
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from service.confidence import ConfidenceModel, feature_row
 from service.errors import InvalidInput, ModelMismatch, PcanError
 from service.index.catalog import Filters, SubmapRecord
 from service.index.map_index import MapIndex, ModelSwitched
 from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
+from service.pointcloud.quality import QueryQuality, gate, measure
 from service.pointcloud.registration import Alignment, PreparedCloud, QueryFrame, VerifyParams
 
 AttentionMode = Literal["none", "points", "input"]
@@ -110,7 +113,8 @@ class Embedded:
 class Verification:
     """What geometric verification said about a query's top candidates."""
 
-    status: str  # verified | not_in_map | unknown | off | unavailable
+    # verified | not_in_map | unknown | ambiguous | unverifiable | off | unavailable
+    status: str
     checked: int = 0  # candidates aligned
     verified: int = 0
     top: int = 0  # candidates asked for
@@ -120,17 +124,61 @@ class Verification:
     # or unknown (no metric cloud stored for that submap)
     alignments: list[Alignment | None] = field(default_factory=list)
     unknown: list[bool] = field(default_factory=list)
+    quality: QueryQuality | None = None
+    confidence: float | None = None  # P(first match is the right place); None: no model
 
-    @property
-    def confidence(self) -> float | None:
-        """The first match's overlap score when it verified, 0 when nothing verified, None when
-        verification did not run or could not decide."""
-        if self.status == "verified":
-            first = self.alignments[0] if self.alignments else None
-            return round(first.score, 4) if first is not None and first.verified else 0.0
-        if self.status == "not_in_map":
-            return 0.0
-        return None
+
+def decide(
+    results: list[Alignment | None],
+    positions: list[tuple[float, float] | None],
+    extent_m: float,
+) -> tuple[list[int], str, list[Alignment | None], str | None]:
+    """The verdict on aligned candidates (in descriptor order) -> (new order, status,
+    alignments as answered, detail).
+
+    Verified candidates move to the front by score, the rest keep their descriptor order; when
+    nothing verifies the descriptor's order is kept. Two verified candidates whose map positions
+    lie farther apart than the query's extent cannot both be right: ``ambiguous``, nothing is
+    verified and the descriptor's order is kept.
+    """
+    n = len(results)
+    ok = [i for i, r in enumerate(results) if r is not None and r.verified]
+    detail = None
+    if len(ok) > 1:
+        placed = [(i, positions[i]) for i in ok if positions[i] is not None]
+        far = max(
+            (
+                (math.hypot(a[0] - b[0], a[1] - b[1]), i, j)
+                for k, (i, a) in enumerate(placed)
+                for j, b in placed[k + 1 :]
+            ),
+            default=None,
+        )
+        if far is not None and far[0] > extent_m:
+            detail = (
+                f"candidates {far[1] + 1} and {far[2] + 1} both verified but lie {far[0]:.0f} m "
+                f"apart, more than the query's {extent_m:.0f} m extent: they cannot both be right"
+            )
+            results = [None if r is None else replace(r, verified=False) for r in results]
+            return list(range(n)), "ambiguous", results, detail
+    order = sorted(
+        range(n),
+        key=lambda i: (
+            0 if i in ok else 1,
+            -results[i].score if i in ok else 0.0,
+            i,
+        ),
+    )
+    checked = sum(r is not None for r in results)
+    if ok:
+        status = "verified"
+    elif checked == n and n:
+        status = "not_in_map"  # every candidate was aligned and none verified
+    else:
+        status = "unknown"  # some candidates have no metric cloud (or no candidates)
+        if n:
+            detail = f"{n - checked} of {n} candidates have no metric cloud"
+    return order, status, [results[i] for i in order], detail
 
 
 @dataclass
@@ -154,8 +202,10 @@ class Pipeline:
         max_points: int = 2_000_000,
         seed: int = 0,
         verify_params: VerifyParams | None = None,
+        confidence: ConfidenceModel | None = None,
     ) -> None:
         self.engine = engine
+        self.confidence = confidence
         self.index = index
         self.preprocess_params = preprocess_params
         self.max_points = max_points
@@ -287,6 +337,9 @@ class Pipeline:
         timings = dict(emb.timings_ms)
         timings["search"] = t_search
         ranks = list(range(1, len(matches) + 1))
+        params = self.verify_params
+        quality = measure(emb.prepared, query_metric, params.min_axis_m)
+        distances = [d for _, d in matches]
         # 6. verify: align the query onto each candidate's metric cloud, re-rank
         if verify == "off":
             ver = Verification("off")
@@ -294,15 +347,29 @@ class Pipeline:
             ver = Verification(
                 "unavailable",
                 top=verify_top,
-                min_score=self.verify_params.min_score,
+                min_score=params.min_score,
                 detail="the query was a pass-through cloud with no metric frame",
+            )
+        elif reason := gate(
+            quality,
+            distances[0] if distances else None,
+            max_filler_share=params.max_filler_share,
+            max_descriptor_distance=params.max_descriptor_distance,
+            min_axis_m=params.min_axis_m,
+            max_scatter=params.max_scatter,
+        ):
+            ver = Verification(
+                "unverifiable", top=verify_top, min_score=params.min_score, detail=reason
             )
         else:
             t1 = time.perf_counter()
-            order, ver = self._verify(query_metric, matches, verify_top, check)
+            extent = quality.extent_m[0] if quality.extent_m else 0.0
+            order, ver = self._verify(query_metric, matches, verify_top, extent, check)
             matches = [matches[i] for i in order]
             ranks = [ranks[i] for i in order]
             timings["verify"] = (time.perf_counter() - t1) * 1e3
+        ver.quality = quality
+        ver.confidence = self.answer_confidence(distances, ver)
         ver.alignments = ver.alignments[:top_k]
         ver.unknown = ver.unknown[:top_k]
         return QueryResult(
@@ -362,10 +429,11 @@ class Pipeline:
         query_metric: NDArray[np.float32],
         matches: list[tuple[SubmapRecord, float]],
         top: int,
+        extent_m: float,
         check,  # noqa: ANN001 - CancelToken.check or _go_on
     ) -> tuple[list[int], Verification]:
-        """Verify the first ``top`` matches -> (new order of every match, what was found):
-        verified ones move to the front by score, the rest keep their descriptor order."""
+        """Verify the first ``top`` matches -> (new order of every match, what was found), as
+        ``decide`` orders them; ``extent_m``: the query's largest principal extent."""
         params = self.verify_params
         head, tail = matches[:top], matches[top:]
         cached = self._cached_candidates(head)
@@ -381,34 +449,32 @@ class Pipeline:
                 cand = PreparedCloud(clouds[rec.int_id], params)
                 self._remember(key, cand)
             results.append(None if cand is None else frame.verify(cand))
-        order = sorted(
-            range(len(head)),
-            key=lambda i: (
-                0 if results[i] is not None and results[i].verified else 1,
-                -results[i].score if results[i] is not None and results[i].verified else 0.0,
-                i,
-            ),
-        )
-        checked = sum(r is not None for r in results)
-        n_ok = sum(r is not None and r.verified for r in results)
-        if n_ok:
-            status = "verified"
-        elif checked == len(head) and head:
-            status = "not_in_map"  # every candidate was aligned and none verified
-        else:
-            status = "unknown"  # some candidates have no metric cloud (or no candidates)
+        positions = [
+            None if rec.northing is None or rec.easting is None else (rec.northing, rec.easting)
+            for rec, _ in head
+        ]
+        order, status, answered, detail = decide(results, positions, extent_m)
         ver = Verification(
             status,
-            checked=checked,
-            verified=n_ok,
+            checked=sum(r is not None for r in results),
+            verified=sum(r is not None and r.verified for r in answered),
             top=top,
             min_score=params.min_score,
-            alignments=[results[i] for i in order] + [None] * len(tail),
+            detail=detail,
+            alignments=answered + [None] * len(tail),
             unknown=[results[i] is None for i in order] + [False] * len(tail),
         )
-        if status == "unknown" and head:
-            ver.detail = f"{len(head) - checked} of {len(head)} candidates have no metric cloud"
         return order + list(range(len(head), len(head) + len(tail))), ver
+
+    def answer_confidence(self, distances: list[float], ver: Verification) -> float | None:
+        """P(the first match is the right place) by the calibrated model (None without one or
+        without matches). ``distances``: the candidates' descriptor distances, nearest first."""
+        if self.confidence is None or not distances:
+            return None
+        first = ver.alignments[0] if ver.alignments else None
+        row = feature_row(distances, ver.status, first, self.verify_params.inlier_m)
+        ran = ver.status not in ("off", "unavailable")
+        return round(self.confidence.probability(row, verification_ran=ran), 4)
 
 
 def _go_on(stage: str) -> None:

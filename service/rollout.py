@@ -338,7 +338,17 @@ class Rollout:
             )
             index.adopt_generation(engine.sha, store, ids, desc)
             pipeline.engine = engine  # under the lock: a waiting write sees both switched
+            # the new model's calibrated confidence (its own confidence.json), or none: the old
+            # model's calibration does not describe the new model's distances
+            pipeline.confidence = _load_confidence(engine.model_path)
             catalog.set_meta(META_PATH, str(self._status.model_path))
             catalog.set_meta(META_SHA, engine.sha)
         self._set(state="done", finished_at=time.time())
         log.info("model rollout done: model %s serves %d submaps", engine.sha[:12], len(ids))
+
+
+def _load_confidence(model_path):  # noqa: ANN001, ANN202 - a Path
+    from service.confidence import CONFIDENCE_NAME, ConfidenceModel
+
+    path = model_path.parent / CONFIDENCE_NAME
+    return ConfidenceModel.load(path) if path.is_file() else None

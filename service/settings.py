@@ -305,6 +305,46 @@ class VerifySettings(BaseModel):
         "within inlier_m of it after alignment (0.45: 100 % precision on the Oxford queries).",
     )
     inlier_m: float = Field(0.5, gt=0, le=10)
+    min_overlap_score: float = Field(
+        0.55,
+        ge=0,
+        le=1,
+        description="A candidate also verifies when this fraction of the query points on its "
+        "footprint are inliers (a partial overlap) and the overlap is big enough "
+        "(min_overlap_fraction, min_overlap_m2).",
+    )
+    min_overlap_fraction: float = Field(0.5, ge=0, le=1)
+    min_overlap_m2: float = Field(100.0, ge=0)
+    min_axis_m: float = Field(
+        1.0,
+        ge=0,
+        description="A query whose kept cloud spans less along a principal axis (a line, a "
+        "pole, a plane) is unverifiable.",
+    )
+    max_filler_share: float = Field(
+        0.5, ge=0, le=1, description="A query with more filler points is unverifiable."
+    )
+    max_scatter: float = Field(
+        0.15,
+        ge=0,
+        le=1,
+        description="A query whose kept points fill a volume rather than lie on surfaces "
+        "(median surface variation above this; uniform noise: about 0.17, real scans here "
+        "<= 0.13) is unverifiable.",
+    )
+    max_descriptor_distance: float | None = Field(
+        None,
+        gt=0,
+        le=2,
+        description="A query whose nearest map descriptor is farther is unverifiable (outside "
+        "the model's training distribution). Unset: the value in the model's confidence.json, "
+        "else 1.0.",
+    )
+    confidence: Path | None = Field(
+        None,
+        description="The calibrated confidence model (JSON, `pcan calibrate`). Unset: "
+        "confidence.json beside the model, when there is one; without one `confidence` is null.",
+    )
     threads: int = Field(1, ge=1, le=64, description="Threads of one verification (explicit).")
 
 

@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-MODULES = ("synth", "evaluate", "train", "export", "attention")
+MODULES = ("synth", "evaluate", "train", "export", "attention", "calibrate")
 
 
 def register(app: typer.Typer) -> None:

@@ -22,9 +22,7 @@ def _fail(message: str) -> typer.Exit:
 def _verify_eval(root: Path, onnx: Path | None, top: int, threads: int, out: Path) -> None:
     import json
 
-    from model_export.verify_eval import oxford, plot_pr, summary
-    from service.factory import get_engine, get_preprocess, get_verify
-    from service.pipeline import Pipeline
+    from model_export.verify_eval import verify_report
     from service.settings import Settings
 
     if not (root / "locations.csv").is_file():
@@ -37,17 +35,11 @@ def _verify_eval(root: Path, onnx: Path | None, top: int, threads: int, out: Pat
     if onnx is not None:
         settings.model.path = onnx
     settings.model.threads = settings.verify.threads = threads
-    engine = get_engine(settings)
-    pipeline = Pipeline(engine, None, get_preprocess(settings, engine.manifest))
-    params = get_verify(settings)
-    ox = oxford(pipeline, params, top, root)
-    typer.echo("\n".join(summary(ox, top, params.min_score)))
+    report, lines = verify_report(settings, top, root, out / "reliability.png")
+    typer.echo("\n".join(lines))
     out.mkdir(parents=True, exist_ok=True)
-    report = {k: v for k, v in ox.items() if k not in ("decisions", "first")}
-    report["decisions"] = [[s, bool(t)] for s, t in ox["decisions"]]
     (out / "verify.json").write_text(json.dumps(report, indent=1))
-    png = plot_pr(ox["decisions"], out / "verify_pr.png", top, params.min_score)
-    typer.echo(f"report: {out / 'verify.json'}  plot: {png}")
+    typer.echo(f"report: {out / 'verify.json'}")
 
 
 def register(app: typer.Typer) -> None:
@@ -79,9 +71,11 @@ def register(app: typer.Typer) -> None:
         verify: bool = typer.Option(
             False,
             "--verify",
-            help="Cross-run recall@1 with and without geometric verification of the top "
-            "--verify-top, and the precision/recall curve of `verified` (PNG), on metric "
-            "submaps (ROOT with locations.csv; --onnx, default the shipped demo model).",
+            help="Cross-run answers with geometric verification of the top --verify-top, as "
+            "the service answers, by offset band of the nearest true submap (0-5, 5-10, 10-15, "
+            "15-25 m): descriptor and verified recall@1, verified precision, true candidates "
+            "accepted; and the reliability diagram of `confidence` (PNG). On metric submaps "
+            "(ROOT with locations.csv; --onnx, default the shipped demo model).",
         ),
         verify_top: int = typer.Option(5, "--verify-top", min=1, max=50),
         threads: int = typer.Option(1, "--threads", min=1, help="Model and verify threads."),

@@ -68,16 +68,32 @@ class Match(BaseModel):
     score: float | None = Field(
         None, description="Verification overlap: fraction of query points within inlier_m."
     )
+    overlap_score: float | None = Field(
+        None,
+        description="The same fraction over the query points that land on the submap's "
+        "footprint after alignment (a partial overlap verifies on this).",
+    )
+    overlap_fraction: float | None = Field(
+        None, description="Share of the query points on the submap's footprint."
+    )
+    overlap_m2: float | None = Field(
+        None, description="Area of the aligned query's 1 m cells on that footprint, m^2."
+    )
     rmse_m: float | None = Field(None, description="RMSE of the inlier distances, metres.")
     pose: Pose | None = None
 
 
 class VerificationInfo(BaseModel):
-    status: Literal["verified", "not_in_map", "unknown", "off", "unavailable"] = Field(
+    status: Literal[
+        "verified", "not_in_map", "unknown", "ambiguous", "unverifiable", "off", "unavailable"
+    ] = Field(
         description="verified: at least one candidate verified (the first match is the best "
         "verified one); not_in_map: every candidate was aligned and none verified; unknown: "
-        "nothing verified and some candidates had no metric cloud; off: not asked; "
-        "unavailable: the query has no metric frame (a pass-through prepared cloud)."
+        "nothing verified and some candidates had no metric cloud; ambiguous: candidates that "
+        "lie farther apart than the query's extent both verified, so none is taken (descriptor "
+        "order kept); unverifiable: the query was refused before alignment (rank-deficient, "
+        "mostly filler, or its nearest descriptor too far: see detail and query_quality); off: "
+        "not asked; unavailable: the query has no metric frame (a pass-through prepared cloud)."
     )
     checked: int = 0
     verified: int = 0
@@ -109,14 +125,45 @@ class PreprocessInfo(BaseModel):
     stats: dict[str, Any] = Field(default_factory=dict)
 
 
+class QueryQuality(BaseModel):
+    """The query's kept cloud as the model and the verifier saw it."""
+
+    input_points: int = Field(description="Points decoded from the upload.")
+    outside_crop: int = Field(description="Input points outside the preprocessing crop.")
+    kept_points: int = Field(description="Distinct input points among the model's points.")
+    filler_share: float = Field(
+        description="Share of the model's points that repeat another point (random fill)."
+    )
+    voxel_m: float = Field(description="Voxel leaf size used (0: no downsampling).")
+    extent_m: list[float] | None = Field(
+        None,
+        description="Extent of the kept points along their principal axes, largest first "
+        "(2.5-97.5 percentile range, metres); null without a metric frame.",
+    )
+    rank: int | None = Field(
+        None, description="Principal axes spanning at least verify.min_axis_m (3 for a place)."
+    )
+    scatter: float | None = Field(
+        None,
+        description="Median surface variation of the kept points (smallest over summed "
+        "eigenvalue of 12-neighbour covariances): near 0 on surfaces, about 0.17 for "
+        "volumetric noise; a query above verify.max_scatter is unverifiable.",
+    )
+
+
 class QueryAnswer(BaseModel):
     matches: list[Match]
     confidence: float | None = Field(
         None,
-        description="The first match's verification score when it verified, 0 when no "
-        "candidate verified (not in the map), null when verification did not decide.",
+        description="The probability that the first match is the right place (a submap "
+        "within 25 m of the query), from a logistic model over the descriptor distance and "
+        "margin, the first match's overlap scores and RMSE and the verification status, "
+        "calibrated leave-one-run-out on real Oxford RobotCar submaps and generated garbage "
+        "(confidence.json beside the model). null when the model has no calibration or the "
+        "map gave no match.",
     )
     verification: VerificationInfo
+    query_quality: QueryQuality | None = None
     model: str = Field(description="sha256 of the ONNX model that made the descriptor.")
     preprocess: PreprocessInfo
     attention: Attention | None = None

@@ -2,7 +2,10 @@
 
 Both clouds are metric (metres, z up) in their own frames. The answer is the rigid transform
 ``T`` (4x4) with ``p_candidate = T @ p_query`` and a score: the fraction of query points that have
-a candidate point within ``inlier_m`` after alignment (the overlap), plus the RMSE of those.
+a candidate point within ``inlier_m`` after alignment, plus the RMSE of those. A true match
+offset by 5-20 m overlaps only part of the query, so the same fraction is also counted over the
+query points that land on the candidate's footprint (``Footprint``): the candidate verifies on
+the whole-query score, or on that overlap score when the overlap is large enough.
 
 Coarse stage (no registration from many starts): each cloud becomes a bird's-eye occupancy
 image; the query's image is rasterised once per query for every yaw in ``yaw_step_deg`` steps
@@ -16,11 +19,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.fft as sfft
 import small_gicp
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 
@@ -40,6 +45,20 @@ class VerifyParams:
     gicp_points: int = 512  # query points GICP aligns (a fixed stride); all score the overlap
     inlier_m: float = 0.5  # a query point is an inlier when a candidate point is this close
     min_score: float = 0.45  # verified when the inlier fraction reaches this
+    # partial overlap: the query points that land on the candidate's footprint (its occupied
+    # overlap_cell_m cells, grown by overlap_grow cells) are the overlap; a candidate also
+    # verifies when the inliers among them reach min_overlap_score, they are at least
+    # min_overlap_fraction of the query and cover min_overlap_m2
+    overlap_cell_m: float = 1.0
+    overlap_grow: int = 1
+    min_overlap_score: float = 0.55
+    min_overlap_fraction: float = 0.5
+    min_overlap_m2: float = 100.0
+    # query gates (service/pointcloud/quality.py): refused before any alignment
+    min_axis_m: float = 1.0  # every principal axis of the kept cloud spans at least this
+    max_filler_share: float = 0.5
+    max_scatter: float = 0.15  # median surface variation (uniform 3-D noise: about 0.17)
+    max_descriptor_distance: float = 1.0  # of the nearest map submap (unit descriptors: <= 2)
     threads: int = 1
 
     def __post_init__(self) -> None:
@@ -51,6 +70,10 @@ class VerifyParams:
             raise ValueError("max_points >= 16, max_iterations >= 1, threads >= 1")
         if not 0 <= self.min_score <= 1:
             raise ValueError(f"min_score must be in [0, 1], got {self.min_score}")
+        if not (0 <= self.min_overlap_score <= 1 and 0 <= self.min_overlap_fraction <= 1):
+            raise ValueError("min_overlap_score and min_overlap_fraction must be in [0, 1]")
+        if self.overlap_cell_m <= 0 or self.overlap_grow < 0 or self.min_overlap_m2 < 0:
+            raise ValueError("overlap_cell_m > 0, overlap_grow >= 0, min_overlap_m2 >= 0")
 
 
 @dataclass(frozen=True)
@@ -62,6 +85,9 @@ class Alignment:
     rmse_m: float  # RMSE of the inlier distances (inf when none)
     coarse_score: float  # normalised BEV correlation peak of the coarse stage
     verified: bool
+    overlap_score: float = 0.0  # inlier fraction of the query points on the candidate's footprint
+    overlap_fraction: float = 0.0  # share of the query points on that footprint
+    overlap_m2: float = 0.0  # area of the aligned query's cells on that footprint
 
     @property
     def translation(self) -> NDArray[np.float64]:
@@ -105,6 +131,35 @@ def _bev(xy: NDArray[np.float64], params: VerifyParams, size: int) -> NDArray[np
     return img
 
 
+class Footprint:
+    """Where a cloud has points, seen from above: its occupied ``overlap_cell_m`` cells grown by
+    ``overlap_grow`` cells. A query point aligned onto a cell of it is in the overlap."""
+
+    def __init__(self, points: NDArray[np.float64], params: VerifyParams) -> None:
+        self.cell = params.overlap_cell_m
+        grow = params.overlap_grow
+        ij = np.floor(points[:, :2] / self.cell).astype(np.int64)
+        self.origin = ij.min(axis=0) - grow
+        occ = np.zeros(tuple(ij.max(axis=0) - self.origin + grow + 1), bool)
+        occ[tuple((ij - self.origin).T)] = True
+        if grow:
+            occ = ndimage.binary_dilation(occ, np.ones((3, 3), bool), iterations=grow)
+        self.grid = occ
+
+    def overlap(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.bool_], float]:
+        """(M, 2) points in the cloud's frame -> ((M,) whether each falls on the footprint,
+        the area in m^2 of the footprint cells they occupy)."""
+        ij = np.floor(xy / self.cell).astype(np.int64) - self.origin
+        inside = ((ij >= 0) & (ij < self.grid.shape)).all(axis=1)
+        flat = ij[inside, 0] * self.grid.shape[1] + ij[inside, 1]
+        hit = self.grid.ravel()[flat]
+        on = np.zeros(len(xy), bool)
+        on[inside] = hit
+        cells = np.zeros(self.grid.size, bool)
+        cells[flat[hit]] = True
+        return on, float(np.count_nonzero(cells)) * self.cell**2
+
+
 class PreparedCloud:
     """One cloud made ready for GICP: downsampled points, covariances, k-d trees. A map's
     candidates can be prepared once and reused by every query (``Pipeline`` keeps an LRU)."""
@@ -112,6 +167,7 @@ class PreparedCloud:
     def __init__(
         self, points: NDArray[np.floating], params: VerifyParams, source: bool = False
     ) -> None:
+        self.params = params
         self.points = _clean(points, params)
         self.ok = len(self.points) >= 16
         if self.ok:
@@ -125,6 +181,11 @@ class PreparedCloud:
                 keep = np.linspace(0, len(self.points) - 1, params.gicp_points).astype(np.int64)
                 self.cloud = small_gicp.PointCloud(self.points[keep])
                 small_gicp.estimate_covariances(self.cloud, num_neighbors=10)
+
+    @cached_property
+    def footprint(self) -> Footprint:
+        """Where this cloud has points (a candidate's, for the overlap score; built once)."""
+        return Footprint(self.points, self.params)
 
 
 class QueryFrame:
@@ -206,4 +267,14 @@ class QueryFrame:
         inl = np.isfinite(d)
         score = float(inl.mean())
         rmse = float(np.sqrt(np.mean(d[inl] ** 2))) if inl.any() else math.inf
-        return Alignment(T, score, rmse, coarse, score >= p.min_score)
+        on, ov_m2 = cand.footprint.overlap(moved[:, :2])
+        n_on = int(on.sum())
+        ov_score = float(inl[on].mean()) if n_on else 0.0
+        ov_fraction = n_on / len(moved)
+        partial = (
+            ov_score >= p.min_overlap_score
+            and ov_fraction >= p.min_overlap_fraction
+            and ov_m2 >= p.min_overlap_m2
+        )
+        ok = score >= p.min_score or partial
+        return Alignment(T, score, rmse, coarse, ok, ov_score, ov_fraction, ov_m2)

@@ -22,7 +22,14 @@ from service.api.routes.common import (
     run_cpu,
     submap_out,
 )
-from service.api.schemas import Attention, Match, Pose, QueryAnswer, VerificationInfo
+from service.api.schemas import (
+    Attention,
+    Match,
+    Pose,
+    QueryAnswer,
+    QueryQuality,
+    VerificationInfo,
+)
 from service.errors import InvalidInput
 from service.index.catalog import Filters
 from service.pipeline import Embedded, Pipeline, QueryResult, VerifyMode, attention_for
@@ -84,9 +91,10 @@ ATTENTION_FORMAT_HELP = (
 
 
 VERIFY_HELP = (
-    "auto (default): re-rank the top verify_top candidates by geometric alignment when the "
-    "query and the candidates have metric clouds; on: the same, and 422 for a query without a "
-    "metric frame; off: descriptor ranking only."
+    "auto (default): align the top verify_top candidates geometrically when the query and the "
+    "candidates have metric clouds, and move verified ones first (nothing moves when none "
+    "verifies); a degenerate query is unverifiable; on: the same, and 422 for a query without "
+    "a metric frame; off: descriptor ranking only."
 )
 
 
@@ -113,6 +121,9 @@ def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) 
             extra = {
                 "verified": a.verified,
                 "score": round(a.score, 4),
+                "overlap_score": round(a.overlap_score, 4),
+                "overlap_fraction": round(a.overlap_fraction, 4),
+                "overlap_m2": round(a.overlap_m2, 1),
                 "rmse_m": round(a.rmse_m, 4) if math.isfinite(a.rmse_m) else None,
                 "pose": _pose(a) if a.score > 0 else None,
             }
@@ -140,6 +151,7 @@ def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) 
             min_score=ver.min_score if ver.status != "off" else None,
             detail=ver.detail,
         ),
+        query_quality=QueryQuality(**ver.quality.as_dict()) if ver.quality else None,
         model=pipeline.engine.sha,
         preprocess=preprocess_out(
             result.embedded.prepared, int(result.embedded.cloud.xyz.shape[0])

@@ -1,0 +1,203 @@
+"""Fit ``confidence`` (``service/confidence.py``): P(the first match is the right place).
+
+Data: every shared Oxford RobotCar submap (CC BY-NC-SA 4.0) queried against the other run's
+map, answered as the service answers (``verify_eval.oxford``), labelled right when the first
+match lies within 25 m; plus generated garbage (``model_export.hostile``, seed 1: wrong-format
+decodes, shapes, synthetic-town scans) queried against both runs as one map, all labelled wrong.
+
+Leave-one-run-out: the Oxford answers whose query run is R (and half of the garbage) are
+predicted by a model fitted on the rest; ECE, the Brier score and the reliability diagram are
+of those held-out predictions. The shipped model is then fitted on everything.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+from model_export.verify_eval import brier, ece
+from service.confidence import (
+    DESCRIPTOR_FEATURES,
+    VERIFY_FEATURES,
+    ConfidenceModel,
+    Logistic,
+)
+
+L2 = 0.01  # ridge on the standardised weights (mean NLL + L2 * |w|^2)
+
+
+def fit_logistic(x: np.ndarray, y: np.ndarray, features: tuple[str, ...]) -> Logistic:
+    """Ridge logistic regression on standardised features (x (n, f), y (n,) in {0, 1})."""
+    mean = x.mean(axis=0)
+    std = x.std(axis=0)
+    std[std < 1e-9] = 1.0
+    z = (x - mean) / std
+
+    def loss(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        w, b = theta[:-1], theta[-1]
+        s = z @ w + b
+        p = 1.0 / (1.0 + np.exp(-s))
+        nll = np.mean(np.logaddexp(0.0, s) - y * s)
+        g = np.append(z.T @ (p - y) / len(y) + 2 * L2 * w, np.mean(p - y))
+        return float(nll + L2 * w @ w), g
+
+    res = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B")
+    w = res.x
+    return Logistic(
+        features, tuple(map(float, mean)), tuple(map(float, std)), tuple(map(float, w[:-1])),
+        float(w[-1]),
+    )  # fmt: skip
+
+
+def garbage_records(pipeline, params, top: int, seed: int = 1) -> list[dict]:  # noqa: ANN001
+    """The generated garbage queries answered against both Oxford runs as one map."""
+    from model_export.hostile import corpus
+    from model_export.verify_eval import answer, load_oxford
+    from service.errors import PcanError
+    from service.pointcloud.quality import measure
+
+    d = load_oxford(pipeline)
+    out = []
+    for h in corpus(seed, town=8, shapes_each=3):
+        if h.category == "transformed":
+            continue  # a real place, its label not certain: kept out of the fit
+        try:
+            emb = pipeline.embed_bytes(h.data, h.fmt, filename=None)
+        except PcanError:
+            continue  # answered 4xx: no confidence to fit
+        metric = emb.metric_points()
+        dist = np.linalg.norm(d["desc"] - emb.descriptor, axis=1)
+        order = np.argsort(dist, kind="stable")
+        res = answer(
+            metric,
+            measure(emb.prepared, metric, params.min_axis_m),
+            dist[order],
+            [tuple(d["xy"][k]) for k in order],
+            lambda k, o=order: d["clouds"][o[k]],
+            params,
+            top,
+        )
+        out.append(
+            {"query": h.name, "category": h.category, "status": res["status"],
+             "features": res["features"], "right": False}
+        )  # fmt: skip
+    return out
+
+
+def cross_validate(oxford: list[dict], garbage: list[dict]) -> dict:
+    """Leave-one-run-out held-out predictions of both models -> the report."""
+    runs = sorted({r["query"].split("/")[0] for r in oxford})
+    folds = [runs.index(r["query"].split("/")[0]) for r in oxford]
+    folds += [k % len(runs) for k in range(len(garbage))]
+    rows = oxford + garbage
+    y = np.array([float(r["right"]) for r in rows])
+    ran = np.array([r["status"] not in ("off", "unavailable") for r in rows])
+    out: dict = {"runs": runs}
+    for name, feats in (("verify", VERIFY_FEATURES), ("descriptor", DESCRIPTOR_FEATURES)):
+        x = np.array([[r["features"][f] for f in feats] for r in rows])
+        p = np.zeros(len(rows))
+        for k in range(len(runs)):
+            test = np.array(folds) == k
+            model = fit_logistic(x[~test], y[~test], feats)
+            p[test] = [model.predict(dict(zip(feats, row, strict=True))) for row in x[test]]
+        n_ox = len(oxford)
+        out[name] = {
+            "held_out": p.tolist(),
+            "ece_all": ece(p, y),
+            "brier_all": brier(p, y),
+            "ece_oxford": ece(p[:n_ox], y[:n_ox]),
+            "brier_oxford": brier(p[:n_ox], y[:n_ox]),
+            "garbage_max": float(p[n_ox:].max()) if len(garbage) else None,
+        }
+    out["labels"] = y.tolist()
+    out["verification_ran"] = ran.tolist()
+    out["n_oxford"] = len(oxford)
+    out["n_garbage"] = len(garbage)
+    return out
+
+
+def fit_all(oxford: list[dict], garbage: list[dict], meta: dict) -> ConfidenceModel:
+    rows = oxford + garbage
+    y = np.array([float(r["right"]) for r in rows])
+    models = {}
+    for name, feats in (("verify", VERIFY_FEATURES), ("descriptor", DESCRIPTOR_FEATURES)):
+        x = np.array([[r["features"][f] for f in feats] for r in rows])
+        models[name] = fit_logistic(x, y, feats)
+    return ConfidenceModel(models["verify"], models["descriptor"], meta)
+
+
+def plot_reliability(report: dict, path: Path) -> Path:
+    """Reliability diagram of the held-out predictions (both models)."""
+    from model_export.verify_eval import plot_reliability as plot
+
+    y = np.array(report["labels"])
+    n = report["n_oxford"]
+    v = np.array(report["verify"]["held_out"])
+    dsc = np.array(report["descriptor"]["held_out"])
+    curves = [
+        ("verify model, Oxford + garbage", v, y),
+        ("verify model, Oxford", v[:n], y[:n]),
+        ("descriptor model (verify=off), Oxford", dsc[:n], y[:n]),
+    ]
+    return plot(curves, path, "confidence, leave-one-run-out held-out predictions")
+
+
+def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) -> dict:
+    """Fit and write ``out`` (confidence.json) for the model at ``model_path``; the report."""
+    from model_export.verify_eval import oxford
+    from service.factory import get_engine, get_preprocess, get_verify
+    from service.pipeline import Pipeline
+    from service.settings import Settings
+
+    settings = Settings()
+    settings.model.path = model_path
+    settings.model.threads = settings.verify.threads = threads
+    settings.verify.confidence = None
+    engine = get_engine(settings)
+    params = get_verify(settings)  # without a calibration: the default descriptor gate
+    pipeline = Pipeline(
+        engine, None, get_preprocess(settings, engine.manifest), verify_params=params
+    )
+    ox = oxford(pipeline, params, top)
+    garbage = garbage_records(pipeline, params, top)
+    report = cross_validate(ox["records"], garbage)
+    meta = {
+        "model_sha256": engine.sha,
+        "fitted_on": f"{len(ox['records'])} Oxford cross-run answers (shared DH3D set, both runs "
+        f"in turn the map) + {len(garbage)} generated garbage answers (hostile seed 1)",
+        "label": "first match within 25 m of the query",
+        "verify_top": top,
+        "max_descriptor_distance": params.max_descriptor_distance,
+        "l2": L2,
+        "leave_one_run_out": {
+            k: {m: round(v, 4) for m, v in report[k].items() if m != "held_out" and v is not None}
+            for k in ("verify", "descriptor")
+        },
+        "command": f"pcan calibrate --model {model_path} --top {top}",
+    }
+    model = fit_all(ox["records"], garbage, meta)
+    out.write_text(json.dumps(model.as_dict(), indent=1) + "\n")
+    report["confidence_sha256"] = hashlib.sha256(out.read_bytes()).hexdigest()
+    report["oxford"] = ox
+    report["garbage"] = garbage
+    return report
+
+
+def report_lines(report: dict) -> list[str]:
+    lines = [
+        f"held-out (leave-one-run-out over {', '.join(report['runs'])}): "
+        f"{report['n_oxford']} Oxford answers, {report['n_garbage']} garbage answers"
+    ]
+    for name in ("verify", "descriptor"):
+        r = report[name]
+        gmax = r["garbage_max"]
+        lines.append(
+            f"  {name:<10} ECE {r['ece_all']:.3f} (Oxford alone {r['ece_oxford']:.3f}), Brier "
+            f"{r['brier_all']:.3f} (Oxford {r['brier_oxford']:.3f}), highest garbage "
+            f"confidence {'-' if gmax is None else f'{gmax:.3f}'}"
+        )
+    return lines
