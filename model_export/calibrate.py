@@ -20,14 +20,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from model_export.verify_eval import brier, ece
-from service.confidence import (
-    DESCRIPTOR_FEATURES,
-    VERIFY_FEATURES,
-    ConfidenceModel,
-    Logistic,
-)
+from service.confidence import GROUPS, ConfidenceModel, Logistic, group_of
 
 L2 = 0.01  # ridge on the standardised weights (mean NLL + L2 * |w|^2)
+L2_BIAS = 0.001
 
 
 def fit_logistic(x: np.ndarray, y: np.ndarray, features: tuple[str, ...]) -> Logistic:
@@ -42,8 +38,9 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, features: tuple[str, ...]) -> Log
         s = z @ w + b
         p = 1.0 / (1.0 + np.exp(-s))
         nll = np.mean(np.logaddexp(0.0, s) - y * s)
-        g = np.append(z.T @ (p - y) / len(y) + 2 * L2 * w, np.mean(p - y))
-        return float(nll + L2 * w @ w), g
+        # a weak pull of the bias to 0 keeps a group with one outcome only finite
+        g = np.append(z.T @ (p - y) / len(y) + 2 * L2 * w, np.mean(p - y) + 2 * L2_BIAS * b)
+        return float(nll + L2 * w @ w + L2_BIAS * b * b), g
 
     res = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B")
     w = res.x
@@ -88,46 +85,58 @@ def garbage_records(pipeline, params, top: int, seed: int = 1) -> list[dict]:  #
     return out
 
 
+def _fit_groups(rows: list[dict], y: np.ndarray) -> dict[str, Logistic]:
+    """One logistic per group (``service.confidence.GROUPS``); the descriptor group on every
+    row (what verify=off would answer), the others on their own rows."""
+    out = {}
+    for name, feats in GROUPS.items():
+        pick = [
+            i for i, r in enumerate(rows) if name == "descriptor" or group_of(r["status"]) == name
+        ]
+        if not pick:  # a group this data never produced: the overall rate
+            pick = list(range(len(rows)))
+        x = np.array([[rows[i]["features"][f] for f in feats] for i in pick])
+        out[name] = fit_logistic(x, y[pick], feats)
+    return out
+
+
 def cross_validate(oxford: list[dict], garbage: list[dict]) -> dict:
-    """Leave-one-run-out held-out predictions of both models -> the report."""
+    """Leave-one-run-out held-out predictions -> the report: ``served`` (each answer by its
+    group's model, as the service answers) and ``descriptor`` (every answer by the descriptor
+    model, as verify=off answers)."""
     runs = sorted({r["query"].split("/")[0] for r in oxford})
-    folds = [runs.index(r["query"].split("/")[0]) for r in oxford]
-    folds += [k % len(runs) for k in range(len(garbage))]
+    folds = np.array(
+        [runs.index(r["query"].split("/")[0]) for r in oxford]
+        + [k % len(runs) for k in range(len(garbage))]
+    )
     rows = oxford + garbage
     y = np.array([float(r["right"]) for r in rows])
-    ran = np.array([r["status"] not in ("off", "unavailable") for r in rows])
-    out: dict = {"runs": runs}
-    for name, feats in (("verify", VERIFY_FEATURES), ("descriptor", DESCRIPTOR_FEATURES)):
-        x = np.array([[r["features"][f] for f in feats] for r in rows])
-        p = np.zeros(len(rows))
-        for k in range(len(runs)):
-            test = np.array(folds) == k
-            model = fit_logistic(x[~test], y[~test], feats)
-            p[test] = [model.predict(dict(zip(feats, row, strict=True))) for row in x[test]]
-        n_ox = len(oxford)
+    served = np.zeros(len(rows))
+    descriptor = np.zeros(len(rows))
+    for k in range(len(runs)):
+        train = [rows[i] for i in np.flatnonzero(folds != k)]
+        models = _fit_groups(train, y[folds != k])
+        for i in np.flatnonzero(folds == k):
+            served[i] = models[group_of(rows[i]["status"])].predict(rows[i]["features"])
+            descriptor[i] = models["descriptor"].predict(rows[i]["features"])
+    n = len(oxford)
+    out: dict = {"runs": runs, "labels": y.tolist(), "n_oxford": n, "n_garbage": len(garbage)}
+    for name, p in (("served", served), ("descriptor", descriptor)):
         out[name] = {
             "held_out": p.tolist(),
             "ece_all": ece(p, y),
             "brier_all": brier(p, y),
-            "ece_oxford": ece(p[:n_ox], y[:n_ox]),
-            "brier_oxford": brier(p[:n_ox], y[:n_ox]),
-            "garbage_max": float(p[n_ox:].max()) if len(garbage) else None,
+            "ece_oxford": ece(p[:n], y[:n]),
+            "brier_oxford": brier(p[:n], y[:n]),
+            "garbage_max": float(p[n:].max()) if len(garbage) else None,
         }
-    out["labels"] = y.tolist()
-    out["verification_ran"] = ran.tolist()
-    out["n_oxford"] = len(oxford)
-    out["n_garbage"] = len(garbage)
     return out
 
 
 def fit_all(oxford: list[dict], garbage: list[dict], meta: dict) -> ConfidenceModel:
     rows = oxford + garbage
     y = np.array([float(r["right"]) for r in rows])
-    models = {}
-    for name, feats in (("verify", VERIFY_FEATURES), ("descriptor", DESCRIPTOR_FEATURES)):
-        x = np.array([[r["features"][f] for f in feats] for r in rows])
-        models[name] = fit_logistic(x, y, feats)
-    return ConfidenceModel(models["verify"], models["descriptor"], meta)
+    return ConfidenceModel(_fit_groups(rows, y), meta)
 
 
 def plot_reliability(report: dict, path: Path) -> Path:
@@ -136,12 +145,12 @@ def plot_reliability(report: dict, path: Path) -> Path:
 
     y = np.array(report["labels"])
     n = report["n_oxford"]
-    v = np.array(report["verify"]["held_out"])
+    v = np.array(report["served"]["held_out"])
     dsc = np.array(report["descriptor"]["held_out"])
     curves = [
-        ("verify model, Oxford + garbage", v, y),
-        ("verify model, Oxford", v[:n], y[:n]),
-        ("descriptor model (verify=off), Oxford", dsc[:n], y[:n]),
+        ("served, Oxford + garbage", v, y),
+        ("served, Oxford", v[:n], y[:n]),
+        ("verify=off (descriptor model), Oxford", dsc[:n], y[:n]),
     ]
     return plot(curves, path, "confidence, leave-one-run-out held-out predictions")
 
@@ -175,7 +184,7 @@ def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) ->
         "l2": L2,
         "leave_one_run_out": {
             k: {m: round(v, 4) for m, v in report[k].items() if m != "held_out" and v is not None}
-            for k in ("verify", "descriptor")
+            for k in ("served", "descriptor")
         },
         "command": f"pcan calibrate --model {model_path} --top {top}",
     }
@@ -188,16 +197,22 @@ def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) ->
 
 
 def report_lines(report: dict) -> list[str]:
+    n = report["n_oxford"]
     lines = [
         f"held-out (leave-one-run-out over {', '.join(report['runs'])}): "
-        f"{report['n_oxford']} Oxford answers, {report['n_garbage']} garbage answers"
+        f"{n} Oxford answers, {report['n_garbage']} garbage answers"
     ]
-    for name in ("verify", "descriptor"):
+    for name in ("served", "descriptor"):
         r = report[name]
-        gmax = r["garbage_max"]
         lines.append(
             f"  {name:<10} ECE {r['ece_all']:.3f} (Oxford alone {r['ece_oxford']:.3f}), Brier "
-            f"{r['brier_all']:.3f} (Oxford {r['brier_oxford']:.3f}), highest garbage "
-            f"confidence {'-' if gmax is None else f'{gmax:.3f}'}"
+            f"{r['brier_all']:.3f} (Oxford {r['brier_oxford']:.3f})"
         )
+    held = report["served"]["held_out"][n:]
+    worst: dict[str, tuple[float, str]] = {}
+    for g, p in zip(report.get("garbage", []), held, strict=False):
+        if p > worst.get(g["category"], (-1.0, ""))[0]:
+            worst[g["category"]] = (p, g["query"])
+    for cat, (p, q) in sorted(worst.items()):
+        lines.append(f"  highest held-out confidence, {cat}: {p:.3f} ({q})")
     return lines

@@ -1,8 +1,10 @@
 """Hostile-but-plausible queries: clouds that look like uploads and whose place is not in any map.
 
 Used by ``pcan calibrate`` (the garbage half of the confidence fit, ``seed=1``) and by the tests
-(``tests/api/test_hostile_queries.py``, another seed): no query here may come back ``verified``
-against the Oxford map, and the garbage ones must get a confidence <= 0.05.
+(``tests/api/test_hostile_queries.py``, another seed): against the Oxford map no query here may
+come back ``verified`` at a wrong place (one made from an Oxford submap, ``source``, has its place
+in that map: it may verify only there), and one whose place is not in the map gets a confidence
+<= 0.05.
 
 - ``wrong_format``: real scans (KITTI 00, Oxford RobotCar; CC BY-NC-SA) encoded in each format
   and read as each other format;
@@ -35,6 +37,7 @@ class Hostile:
     name: str
     data: bytes
     fmt: str  # the format the query is sent as
+    source: str | None = None  # the Oxford submap it was made from (its place is mapped)
 
 
 def _kitti(frame: str) -> NDArray[np.float32]:
@@ -117,23 +120,23 @@ def corpus(seed: int = 2, *, town: int = 8, shapes_each: int = 4) -> list[Hostil
     kitti_frames = ["000000", "000001", "000002", "000003", "000005", "000015"]
     picks_k = rng.choice(kitti_frames, 2, replace=False)
     picks_o = [nov[i] for i in rng.choice(len(nov), 2, replace=False)]
-    real = [(f"kitti{f}", _kitti(f)) for f in picks_k]
-    real += [(f"oxford-{n.replace('/', '_')}", _oxford(n)) for n in picks_o]
+    real = [(f"kitti{f}", _kitti(f), None) for f in picks_k]
+    real += [(f"oxford-{n.replace('/', '_')}", _oxford(n), n) for n in picks_o]
     out: list[Hostile] = []
-    for name, xyz in real:
+    for name, xyz, src in real:
         for enc in FORMATS:
             data = _encode(xyz, enc)
             for dec in FORMATS:
                 if dec != enc:
-                    out.append(Hostile("wrong_format", f"{name}.{enc}-as-{dec}", data, dec))
+                    out.append(Hostile("wrong_format", f"{name}.{enc}-as-{dec}", data, dec, src))
     for kind in ("line", "pole", "wall", "sphere", "three", "repeated", "box"):
         for k in range(shapes_each):
             out.append(Hostile("shape", f"{kind}{k}", _encode(_shape(kind, rng), "ply"), "ply"))
     scans = real + [
-        (f"oxford-{n.replace('/', '_')}", _oxford(n))
+        (f"oxford-{n.replace('/', '_')}", _oxford(n), n)
         for n in rng.choice(mar, 2, replace=False).tolist()
     ]
-    for name, xyz in scans:
+    for name, xyz, src in scans:
         p = np.asarray(xyz, np.float64)
         for label, m in (
             ("mirror-y", p * [1, -1, 1]),
@@ -141,7 +144,7 @@ def corpus(seed: int = 2, *, town: int = 8, shapes_each: int = 4) -> list[Hostil
             ("scale0.5", p * 0.5),
             ("scale2", p * 2.0),
         ):
-            out.append(Hostile("transformed", f"{name}.{label}", _encode(m, "ply"), "ply"))
+            out.append(Hostile("transformed", f"{name}.{label}", _encode(m, "ply"), "ply", src))
     for k, xyz in enumerate(_town_scans(int(rng.integers(100, 10_000)), town)):
         out.append(Hostile("town", f"town{k}", _encode(xyz, "ply"), "ply"))
     return out

@@ -321,12 +321,7 @@ def brier(p: np.ndarray, y: np.ndarray) -> float:
 
 def served_confidence(records: list[dict], model) -> np.ndarray:  # noqa: ANN001
     """The confidence the service answers for each record (a ConfidenceModel)."""
-    return np.array(
-        [
-            model.probability(r["features"], verification_ran=r["status"] != "unavailable")
-            for r in records
-        ]
-    )
+    return np.array([model.probability(r["features"], r["status"]) for r in records])
 
 
 def plot_reliability(curves: list[tuple[str, np.ndarray, np.ndarray]], path: Path, title: str,

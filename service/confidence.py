@@ -1,11 +1,11 @@
 """``confidence``: the probability that an answer's first match is the right place.
 
-A logistic model over what the answer already knows (descriptor distance and margin, the first
-match's overlap scores and RMSE, the verification status). It is fitted per model by
-``pcan calibrate`` (``model_export/calibrate.py``: leave-one-run-out on the shared Oxford
-submaps plus generated garbage queries) and shipped beside the model as ``confidence.json``;
-serving only evaluates it (numpy). Two models: ``verify`` where verification ran or refused the
-query, ``descriptor`` where it did not (``off``, ``unavailable``).
+Logistic models over what the answer already knows (descriptor distance and margin, the first
+match's overlap scores and RMSE), one per kind of answer (``GROUPS``: verified; aligned and not
+verified; refused before alignment or ambiguous; verification not run). They are fitted per
+model by ``pcan calibrate`` (``model_export/calibrate.py``: leave-one-run-out on the shared
+Oxford submaps plus generated garbage queries) and shipped beside the model as
+``confidence.json``; serving only evaluates them (numpy).
 """
 
 from __future__ import annotations
@@ -19,18 +19,36 @@ import numpy as np
 
 CONFIDENCE_NAME = "confidence.json"
 
-VERIFY_FEATURES = (
-    "d1",  # descriptor distance of the first match
+FEATURES = (
+    "d1",  # descriptor distance of the nearest candidate
     "margin",  # second-nearest minus nearest descriptor distance
-    "verified",  # 1 when the status is verified
     "score",  # the first match's whole-query inlier fraction (0 when not aligned)
+    "tight_score",  # its fraction within tight_m
     "overlap_score",  # its inlier fraction over the overlap
     "overlap_fraction",  # share of the query on the candidate's footprint
     "rmse_m",  # inlier RMSE (inlier_m when none)
-    "ambiguous",  # 1 when verified candidates disagree on the place
-    "unverifiable",  # 1 when the query was refused before alignment
 )
-DESCRIPTOR_FEATURES = ("d1", "margin")
+# One logistic model per kind of answer, on the features that mean something there. Few: on the
+# shared Oxford set 32 answers are aligned-not-verified (4 of them right) and 38 verified (all
+# right); a validation corpus (hostile seed 3, neither the fit's nor the tests') chose
+# (d1, tight_score) for the aligned group over all seven (Brier 0.113 vs 0.129).
+GROUPS = {
+    "verified": ("d1", "score", "tight_score"),
+    "aligned": ("d1", "tight_score"),  # not_in_map, unknown: aligned, nothing verified
+    "refused": ("d1", "margin"),  # unverifiable, ambiguous
+    "descriptor": ("d1", "margin"),  # off, unavailable: verification did not run
+}
+
+
+def group_of(status: str) -> str:
+    """The confidence model that answers for a verification status."""
+    if status == "verified":
+        return "verified"
+    if status in ("not_in_map", "unknown"):
+        return "aligned"
+    if status in ("unverifiable", "ambiguous"):
+        return "refused"
+    return "descriptor"
 
 
 @dataclass(frozen=True)
@@ -73,33 +91,27 @@ class Logistic:
 
 @dataclass(frozen=True)
 class ConfidenceModel:
-    verify: Logistic
-    descriptor: Logistic
+    groups: dict[str, Logistic]
     meta: dict
 
-    def probability(self, row: dict[str, float], *, verification_ran: bool) -> float:
-        model = self.verify if verification_ran else self.descriptor
-        return model.predict(row)
+    def probability(self, row: dict[str, float], status: str) -> float:
+        return self.groups[group_of(status)].predict(row)
 
     @classmethod
     def load(cls, path: str | Path) -> ConfidenceModel:
         d = json.loads(Path(path).read_text())
-        for name, want in (("verify", VERIFY_FEATURES), ("descriptor", DESCRIPTOR_FEATURES)):
-            got = tuple(d[name]["features"])
+        groups = {}
+        for name, want in GROUPS.items():
+            if name not in d.get("groups", {}):
+                raise ValueError(f"{path}: no {name!r} model (pcan calibrate writes all four)")
+            got = tuple(d["groups"][name]["features"])
             if got != want:
                 raise ValueError(f"{path}: the {name} model's features are {got}, not {want}")
-        return cls(
-            Logistic.from_dict(d["verify"]),
-            Logistic.from_dict(d["descriptor"]),
-            d.get("meta", {}),
-        )
+            groups[name] = Logistic.from_dict(d["groups"][name])
+        return cls(groups, d.get("meta", {}))
 
     def as_dict(self) -> dict:
-        return {
-            "verify": self.verify.as_dict(),
-            "descriptor": self.descriptor.as_dict(),
-            "meta": self.meta,
-        }
+        return {"groups": {k: v.as_dict() for k, v in self.groups.items()}, "meta": self.meta}
 
 
 def feature_row(
@@ -116,13 +128,11 @@ def feature_row(
     return {
         "d1": d1,
         "margin": d2 - d1,
-        "verified": float(status == "verified"),
         "score": first.score if aligned else 0.0,
+        "tight_score": first.tight_score if aligned else 0.0,
         "overlap_score": first.overlap_score if aligned else 0.0,
         "overlap_fraction": first.overlap_fraction if aligned else 0.0,
         "rmse_m": (
             min(first.rmse_m, inlier_m) if aligned and math.isfinite(first.rmse_m) else inlier_m
         ),
-        "ambiguous": float(status == "ambiguous"),
-        "unverifiable": float(status == "unverifiable"),
     }

@@ -473,8 +473,7 @@ class Pipeline:
             return None
         first = ver.alignments[0] if ver.alignments else None
         row = feature_row(distances, ver.status, first, self.verify_params.inlier_m)
-        ran = ver.status not in ("off", "unavailable")
-        return round(self.confidence.probability(row, verification_ran=ran), 4)
+        return round(self.confidence.probability(row, ver.status), 4)
 
 
 def _go_on(stage: str) -> None:

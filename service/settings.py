@@ -306,14 +306,23 @@ class VerifySettings(BaseModel):
     )
     inlier_m: float = Field(0.5, gt=0, le=10)
     min_overlap_score: float = Field(
-        0.55,
+        0.65,
         ge=0,
         le=1,
         description="A candidate also verifies when this fraction of the query points on its "
         "footprint are inliers (a partial overlap) and the overlap is big enough "
-        "(min_overlap_fraction, min_overlap_m2).",
+        "(min_overlap_fraction, min_overlap_m2). 0.65 lies above every wrong candidate "
+        "measured (Oxford: 0.52, a synthetic-town scan on Oxford: 0.59).",
     )
     min_overlap_fraction: float = Field(0.5, ge=0, le=1)
+    min_tight_score: float = Field(
+        0.22,
+        ge=0,
+        le=1,
+        description="A verified candidate also has this fraction of the query points within "
+        "0.25 m after alignment (right Oxford alignments: >= 0.24; wrong ones, a half-scale "
+        "street on another street included: <= 0.18).",
+    )
     min_overlap_m2: float = Field(100.0, ge=0)
     min_axis_m: float = Field(
         1.0,

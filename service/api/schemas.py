@@ -68,6 +68,11 @@ class Match(BaseModel):
     score: float | None = Field(
         None, description="Verification overlap: fraction of query points within inlier_m."
     )
+    tight_score: float | None = Field(
+        None,
+        description="Fraction of query points within 0.25 m after alignment (a verified "
+        "candidate also reaches verify.min_tight_score).",
+    )
     overlap_score: float | None = Field(
         None,
         description="The same fraction over the query points that land on the submap's "

@@ -5,7 +5,9 @@ Both clouds are metric (metres, z up) in their own frames. The answer is the rig
 a candidate point within ``inlier_m`` after alignment, plus the RMSE of those. A true match
 offset by 5-20 m overlaps only part of the query, so the same fraction is also counted over the
 query points that land on the candidate's footprint (``Footprint``): the candidate verifies on
-the whole-query score, or on that overlap score when the overlap is large enough.
+the whole-query score, or on that overlap score when the overlap is large enough, and only when
+enough query points also lie within the tighter ``tight_m`` (surfaces on surfaces: a wrong
+alignment in a dense scene brings points near candidate points, not onto them).
 
 Coarse stage (no registration from many starts): each cloud becomes a bird's-eye occupancy
 image; the query's image is rasterised once per query for every yaw in ``yaw_step_deg`` steps
@@ -45,13 +47,18 @@ class VerifyParams:
     gicp_points: int = 512  # query points GICP aligns (a fixed stride); all score the overlap
     inlier_m: float = 0.5  # a query point is an inlier when a candidate point is this close
     min_score: float = 0.45  # verified when the inlier fraction reaches this
+    # and when this share of the query points lies within tight_m: a right alignment puts
+    # surfaces on surfaces (Oxford: >= 0.24), a wrong one in a dense scene only near them
+    # (<= 0.18, a half-scale street included)
+    tight_m: float = 0.25
+    min_tight_score: float = 0.22
     # partial overlap: the query points that land on the candidate's footprint (its occupied
     # overlap_cell_m cells, grown by overlap_grow cells) are the overlap; a candidate also
     # verifies when the inliers among them reach min_overlap_score, they are at least
     # min_overlap_fraction of the query and cover min_overlap_m2
     overlap_cell_m: float = 1.0
     overlap_grow: int = 1
-    min_overlap_score: float = 0.55
+    min_overlap_score: float = 0.65
     min_overlap_fraction: float = 0.5
     min_overlap_m2: float = 100.0
     # query gates (service/pointcloud/quality.py): refused before any alignment
@@ -70,6 +77,8 @@ class VerifyParams:
             raise ValueError("max_points >= 16, max_iterations >= 1, threads >= 1")
         if not 0 <= self.min_score <= 1:
             raise ValueError(f"min_score must be in [0, 1], got {self.min_score}")
+        if not (0 < self.tight_m <= self.inlier_m and 0 <= self.min_tight_score <= 1):
+            raise ValueError("need 0 < tight_m <= inlier_m and min_tight_score in [0, 1]")
         if not (0 <= self.min_overlap_score <= 1 and 0 <= self.min_overlap_fraction <= 1):
             raise ValueError("min_overlap_score and min_overlap_fraction must be in [0, 1]")
         if self.overlap_cell_m <= 0 or self.overlap_grow < 0 or self.min_overlap_m2 < 0:
@@ -88,6 +97,7 @@ class Alignment:
     overlap_score: float = 0.0  # inlier fraction of the query points on the candidate's footprint
     overlap_fraction: float = 0.0  # share of the query points on that footprint
     overlap_m2: float = 0.0  # area of the aligned query's cells on that footprint
+    tight_score: float = 0.0  # fraction of the query points within tight_m
 
     @property
     def translation(self) -> NDArray[np.float64]:
@@ -276,5 +286,6 @@ class QueryFrame:
             and ov_fraction >= p.min_overlap_fraction
             and ov_m2 >= p.min_overlap_m2
         )
-        ok = score >= p.min_score or partial
-        return Alignment(T, score, rmse, coarse, ok, ov_score, ov_fraction, ov_m2)
+        tight = float(np.count_nonzero(d <= p.tight_m)) / len(moved)
+        ok = (score >= p.min_score or partial) and tight >= p.min_tight_score
+        return Alignment(T, score, rmse, coarse, ok, ov_score, ov_fraction, ov_m2, tight)

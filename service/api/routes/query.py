@@ -121,6 +121,7 @@ def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) 
             extra = {
                 "verified": a.verified,
                 "score": round(a.score, 4),
+                "tight_score": round(a.tight_score, 4),
                 "overlap_score": round(a.overlap_score, 4),
                 "overlap_fraction": round(a.overlap_fraction, 4),
                 "overlap_m2": round(a.overlap_m2, 1),
