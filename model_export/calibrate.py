@@ -26,7 +26,9 @@ L2 = 0.01  # ridge on the standardised weights (mean NLL + L2 * |w|^2)
 L2_BIAS = 0.001
 
 
-def fit_logistic(x: np.ndarray, y: np.ndarray, features: tuple[str, ...]) -> Logistic:
+def fit_logistic(
+    x: np.ndarray, y: np.ndarray, features: tuple[str, ...], l2: float = L2
+) -> Logistic:
     """Ridge logistic regression on standardised features (x (n, f), y (n,) in {0, 1})."""
     mean = x.mean(axis=0)
     std = x.std(axis=0)
@@ -39,8 +41,8 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, features: tuple[str, ...]) -> Log
         p = 1.0 / (1.0 + np.exp(-s))
         nll = np.mean(np.logaddexp(0.0, s) - y * s)
         # a weak pull of the bias to 0 keeps a group with one outcome only finite
-        g = np.append(z.T @ (p - y) / len(y) + 2 * L2 * w, np.mean(p - y) + 2 * L2_BIAS * b)
-        return float(nll + L2 * w @ w + L2_BIAS * b * b), g
+        g = np.append(z.T @ (p - y) / len(y) + 2 * l2 * w, np.mean(p - y) + 2 * L2_BIAS * b)
+        return float(nll + l2 * w @ w + L2_BIAS * b * b), g
 
     res = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B")
     w = res.x

@@ -130,6 +130,29 @@ class Attention:
 
 
 @dataclass(frozen=True)
+class Verification:
+    """How geometric verification judged the answer (``status``: verified, not_in_map, unknown,
+    ambiguous, unverifiable, off or unavailable; ``detail`` says why when it refused)."""
+
+    status: str
+    checked: int
+    verified: int
+    top: int
+    detail: str | None
+
+    @classmethod
+    def from_json(cls, body: Mapping[str, Any] | None) -> Verification:
+        body = body or {}
+        return cls(
+            status=body.get("status", "off"),
+            checked=int(body.get("checked") or 0),
+            verified=int(body.get("verified") or 0),
+            top=int(body.get("top") or 0),
+            detail=body.get("detail"),
+        )
+
+
+@dataclass(frozen=True)
 class QueryResult:
     matches: list[Match]
     model: str
@@ -137,6 +160,11 @@ class QueryResult:
     preprocess: dict[str, Any]
     timings_ms: dict[str, float]
     raw: dict[str, Any] = field(repr=False)
+    # P(the first match is the right place), calibrated; None without a calibration
+    confidence: float | None = None
+    verification: Verification = field(default_factory=lambda: Verification.from_json(None))
+    # kept points, filler share, voxel size, principal extents, rank, scatter, outside crop
+    query_quality: dict[str, Any] | None = None
 
     @classmethod
     def from_json(cls, body: Mapping[str, Any]) -> QueryResult:
@@ -155,6 +183,9 @@ class QueryResult:
             preprocess=dict(body.get("preprocess") or {}),
             timings_ms=dict(body.get("timings_ms") or {}),
             raw=dict(body),
+            confidence=body.get("confidence"),
+            verification=Verification.from_json(body.get("verification")),
+            query_quality=body.get("query_quality"),
         )
 
 

@@ -334,12 +334,12 @@ class VerifySettings(BaseModel):
         0.5, ge=0, le=1, description="A query with more filler points is unverifiable."
     )
     max_scatter: float = Field(
-        0.15,
+        0.135,
         ge=0,
         le=1,
         description="A query whose kept points fill a volume rather than lie on surfaces "
-        "(median surface variation above this; uniform noise: about 0.17, real scans here "
-        "<= 0.13) is unverifiable.",
+        "(median surface variation above this; uniform noise: 0.145-0.18, the real Oxford "
+        "and KITTI scans here <= 0.125) is unverifiable.",
     )
     max_descriptor_distance: float | None = Field(
         None,

@@ -13,7 +13,7 @@ from pydantic import SecretStr
 
 from service.paths import OXFORD_DH3D
 from service.pointcloud.formats import to_bytes
-from service.settings import Settings
+from service.settings import DEMO_MODEL, Settings
 
 OXFORD = OXFORD_DH3D
 
@@ -31,6 +31,10 @@ def make_settings(
     s.auth.read_keys = [SecretStr(read_key)] if read_key else []
     # The suites send wrong keys by the thousand on purpose; test_hardening tests the limiter.
     s.auth.max_failures = 1_000_000
+    if Path(model).resolve() != DEMO_MODEL.resolve():
+        # the tiny test model's untrained descriptors lie far apart: no out-of-distribution
+        # gate for it (the shipped model's gate comes from its confidence.json)
+        s.verify.max_descriptor_distance = 2.0
     for k, v in api.items():
         setattr(s.api, k, v)
     return s

@@ -35,8 +35,13 @@ def test_evaluate_verify_on_a_small_metric_set(tmp_path) -> None:
     out = tmp_path / "out"
     res = CliRunner().invoke(app, ["evaluate", str(tmp_path), "--verify", "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert "recall@1 with verification 100.0 %" in res.output
+    assert "0-5" in res.output and "verified answers: 4, right 4 (100.0 % precision)" in res.output
     report = json.loads((out / "verify.json").read_text())
-    assert report["queries"] == 4 and (out / "verify_pr.png").stat().st_size > 1000
+    assert len(report["records"]) == 4
+    band = {b["band"]: b for b in report["bands"]}
+    assert band["all"]["queries"] == 4 and band["all"]["recall@1"] == 1.0
+    assert band["all"]["verified_precision"] == 1.0 and band["0-5"]["queries"] == 4
+    assert 0 <= report["confidence"]["ece"] <= 1 and report["confidence"]["brier"] < 0.1
+    assert (out / "reliability.png").stat().st_size > 1000
     bad = CliRunner().invoke(app, ["evaluate", str(out), "--verify"])
     assert bad.exit_code == 2 and "locations.csv" in bad.output

@@ -22,7 +22,7 @@ def _env_names() -> set[str]:
 
 def test_readme_configuration_table_matches_settings() -> None:
     readme = (REPO / "README.md").read_text()
-    documented = set(re.findall(r"`(PCAN_[A-Z_]+)`", readme))
+    documented = set(re.findall(r"`(PCAN_[A-Z0-9_]+)`", readme))
     known = _env_names()
     assert documented <= known, f"README names unknown settings: {sorted(documented - known)}"
     assert known <= documented, f"settings missing from README: {sorted(known - documented)}"

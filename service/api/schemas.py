@@ -151,7 +151,7 @@ class QueryQuality(BaseModel):
     scatter: float | None = Field(
         None,
         description="Median surface variation of the kept points (smallest over summed "
-        "eigenvalue of 12-neighbour covariances): near 0 on surfaces, about 0.17 for "
+        "eigenvalue of 12-neighbour covariances): near 0 on surfaces, 0.145-0.18 for "
         "volumetric noise; a query above verify.max_scatter is unverifiable.",
     )
 

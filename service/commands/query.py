@@ -136,6 +136,22 @@ def _print_table(result, with_metres: bool) -> None:
         typer.echo("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
     if not rows:
         typer.echo("(no matches: the map is empty or nothing is near the prior)")
+    v = result.verification
+    conf = "-" if result.confidence is None else f"{100 * result.confidence:.0f} %"
+    line = f"verification {v.status}"
+    if v.status not in ("off", "unavailable", "unverifiable"):
+        line += f" ({v.verified} of {v.checked} checked verified)"
+    typer.echo(f"{line}; confidence {conf} (P first match is the right place)")
+    if v.detail:
+        typer.echo(f"  {v.detail}")
+    q = result.query_quality
+    if q:
+        ext = "x".join(f"{x:.1f}" for x in q["extent_m"]) + " m" if q.get("extent_m") else "-"
+        typer.echo(
+            f"query: {q['kept_points']} kept points, filler {100 * q['filler_share']:.0f} %, "
+            f"voxel {q['voxel_m']:.2f} m, extent {ext}, rank {q.get('rank', '-')}, "
+            f"{q['outside_crop']} outside the crop"
+        )
     timings = ", ".join(f"{k} {v:.0f}" for k, v in result.timings_ms.items())
     typer.echo(f"model {result.model[:12]}  ms: {timings}")
 

@@ -736,6 +736,18 @@ def preprocess(
     stats["leaf_size_m"] = leaf
     stats["n_voxels"] = len(vox)
 
+    if len(vox) and float(np.ptp(vox, axis=0).max()) <= 0.0:
+        spread = float(np.ptp(q, axis=0).max())
+        if spread <= 0.0:
+            raise InvalidInput(
+                f"point cloud is degenerate: all {len(q)} kept input points coincide"
+            )
+        raise InvalidInput(
+            f"point cloud is degenerate: its {len(q)} kept input points span {spread:.3g} m, "
+            f"less than one voxel ({leaf:.3g} m), and merge into one point; a scan needs "
+            "structure at the metre scale (are the coordinates in metres?)"
+        )
+
     # 4. exactly num_points: drop random voxels when over, repeat random ones when under
     src = _fill(len(vox), n_target, rng)
     stats["n_filled"] = max(0, n_target - len(vox))

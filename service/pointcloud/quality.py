@@ -32,9 +32,9 @@ class QueryQuality:
     # metres, largest first); None for a pass-through cloud, which has no metric frame
     extent_m: tuple[float, float, float] | None
     rank: int | None  # principal axes whose extent reaches min_axis_m
-    # median surface variation (smallest / summed eigenvalue of 12-neighbour covariances, 0 on
-    # a plane, about 0.17 for uniform 3-D noise, <= 0.13 on the real scans here); None without
-    # a metric frame
+    # median surface variation (smallest / summed eigenvalue of 12-neighbour covariances): 0 on
+    # a plane, 0.145-0.18 for uniform 3-D noise, <= 0.125 on the real Oxford and KITTI scans
+    # here; None without a metric frame
     scatter: float | None = None
 
     def as_dict(self) -> dict:

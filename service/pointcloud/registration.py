@@ -64,7 +64,7 @@ class VerifyParams:
     # query gates (service/pointcloud/quality.py): refused before any alignment
     min_axis_m: float = 1.0  # every principal axis of the kept cloud spans at least this
     max_filler_share: float = 0.5
-    max_scatter: float = 0.15  # median surface variation (uniform 3-D noise: about 0.17)
+    max_scatter: float = 0.135  # median surface variation (real scans <= 0.125, noise >= 0.145)
     max_descriptor_distance: float = 1.0  # of the nearest map submap (unit descriptors: <= 2)
     threads: int = 1
 

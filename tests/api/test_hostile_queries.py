@@ -150,5 +150,5 @@ def test_degenerate_queries_say_why(mapped: TestClient) -> None:
     body = _ask(mapped, "oxford", real, "xyz32-bin", "111.bin").json()
     assert body["verification"]["status"] == "verified", body["verification"]
     q = body["query_quality"]
-    assert q["rank"] == 3 and q["filler_share"] < 0.5 and q["scatter"] < 0.15, q
+    assert q["rank"] == 3 and q["filler_share"] < 0.5 and q["scatter"] < 0.125, q
     assert body["confidence"] >= 0.8

@@ -35,6 +35,13 @@ def leaves(model: type[BaseModel], prefix: str = "") -> list[str]:
 
 def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str, object]]:
     """leaf -> (environment value, the value expected where it lands)."""
+    from service.confidence import ConfidenceModel
+    from service.settings import DEMO_MODEL
+
+    shipped = json.loads((DEMO_MODEL.parent / "confidence.json").read_text())
+    confidence = tmp_path / "reach-confidence.json"
+    confidence.write_text(json.dumps({**shipped, "meta": {"reach": True}}))
+    ConfidenceModel.load(confidence)
     return {
         "model.path": (str(tiny_model), tiny_model),
         "model.threads": ("3", 3),
@@ -119,6 +126,15 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "verify.max_top": ("9", 9),
         "verify.min_score": ("0.55", 0.55),
         "verify.inlier_m": ("0.65", 0.65),
+        "verify.min_overlap_score": ("0.71", 0.71),
+        "verify.min_overlap_fraction": ("0.45", 0.45),
+        "verify.min_overlap_m2": ("123.5", 123.5),
+        "verify.min_tight_score": ("0.21", 0.21),
+        "verify.min_axis_m": ("1.5", 1.5),
+        "verify.max_filler_share": ("0.4", 0.4),
+        "verify.max_scatter": ("0.16", 0.16),
+        "verify.max_descriptor_distance": ("1.25", 1.25),
+        "verify.confidence": (str(confidence), confidence),
         "verify.threads": ("2", 2),
         "log_level": ("WARNING", "WARNING"),
     }
@@ -276,6 +292,14 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         vp = pipeline.verify_params
         got["verify.min_score"], got["verify.inlier_m"] = vp.min_score, vp.inlier_m
         got["verify.threads"] = vp.threads
+        for leaf in ("min_overlap_score", "min_overlap_fraction", "min_overlap_m2",
+                     "min_tight_score", "min_axis_m", "max_filler_share", "max_scatter",
+                     "max_descriptor_distance"):  # fmt: skip
+            got[f"verify.{leaf}"] = getattr(vp, leaf)
+        # the confidence model read from that file: its meta says which one
+        got["verify.confidence"] = (
+            table["verify.confidence"][1] if pipeline.confidence.meta.get("reach") else None
+        )
         got["verify.mode"] = ok.json()["verification"]["status"]  # the default when unset
         h = {"X-API-Key": R}
         v = c.post("/v1/query", data={"format": "pnv-bin", "verify": "auto"}, files=q, headers=h)

@@ -59,7 +59,10 @@ def test_query_verifies_the_right_place_with_a_pose(kitti_map: TestClient) -> No
     assert body["verification"]["checked"] == 5
     first = body["matches"][0]
     assert first["submap"]["id"].startswith("kitti-") and first["verified"] is True
-    assert body["confidence"] == first["score"] >= 0.45
+    assert first["score"] >= 0.45 and first["tight_score"] >= 0.22
+    assert body["confidence"] is None  # the tiny test model ships no calibration
+    q = body["query_quality"]
+    assert q["rank"] == 3 and q["kept_points"] > 3000 and q["outside_crop"] > 0
     # frame 3 is 0.86 / 1.72 / 2.58 m ahead of frames 2 / 1 / 0 along x
     ahead = {"kitti-000002": 0.86, "kitti-000001": 1.72, "kitti-000000": 2.58}
     x = first["pose"]["translation"][0]
@@ -83,7 +86,7 @@ def test_a_place_not_in_the_map_says_so(kitti_map: TestClient) -> None:
     body = r.json()
     assert r.status_code == 200, body
     assert body["verification"]["status"] == "not_in_map"
-    assert body["confidence"] == 0.0
+    assert body["confidence"] is None
     assert all(m["verified"] is False for m in body["matches"])
 
 
@@ -188,3 +191,63 @@ def test_prepared_candidates_are_reused_with_the_same_answer(kitti_map: TestClie
     m = {x["submap"]["id"]: x for x in body["matches"]}["kitti-000002"]
     assert m["pose"]["translation"][0] < 0  # now frame 5, ahead of the query: negative x
     assert len(pipeline._prepared) == 6
+
+
+def test_two_far_apart_verified_candidates_are_ambiguous(client: TestClient) -> None:
+    """The same place stored twice 500 m apart: both align, so neither can be trusted."""
+    for sid, north in (("here", 100.0), ("there", 600.0)):
+        _ingest(client, sid, _kitti("000000"), "kitti-bin", northing=north, easting=0.0)
+    _ingest(client, "near", _kitti("000002"), "kitti-bin", northing=101.0, easting=0.0)
+    body = _query(client, _kitti("000001"), "kitti-bin", top_k=3).json()
+    v = body["verification"]
+    assert v["status"] == "ambiguous", v
+    assert "500 m apart" in v["detail"] and v["verified"] == 0
+    assert all(m["verified"] is False for m in body["matches"])
+    assert [m["descriptor_rank"] for m in body["matches"]] == [1, 2, 3]  # nothing re-ranked
+    # the same places without the far copy: verified
+    client.delete("/v1/submaps/there", headers=W)
+    body = _query(client, _kitti("000001"), "kitti-bin", top_k=2).json()
+    assert body["verification"]["status"] == "verified"
+
+
+def _al(score: float, verified: bool):
+    from service.pointcloud.registration import Alignment
+
+    return Alignment(np.eye(4), score, 0.2, 0.5, verified, tight_score=score / 2)
+
+
+def test_decide_keeps_the_descriptor_order_unless_a_candidate_verifies() -> None:
+    from service.pipeline import decide
+
+    none = [_al(0.4, False), _al(0.44, False), None]
+    order, status, answered, detail = decide(none, [None] * 3, 40.0)
+    assert order == [0, 1, 2] and status == "unknown" and "1 of 3" in detail
+    order, status, _, _ = decide(none[:2], [None] * 2, 40.0)
+    assert order == [0, 1] and status == "not_in_map"  # a higher score does not move it
+    some = [_al(0.3, False), _al(0.5, True), _al(0.9, True), _al(0.2, False)]
+    near = [(0.0, 0.0), (0.0, 5.0), (0.0, 9.0), (0.0, 900.0)]
+    order, status, answered, _ = decide(some, near, 40.0)
+    assert order == [2, 1, 0, 3] and status == "verified"
+    assert [a.score for a in answered] == [0.9, 0.5, 0.3, 0.2]
+    far = [(0.0, 0.0), (0.0, 5.0), (0.0, 60.0), (0.0, 1.0)]
+    order, status, answered, detail = decide(some, far, 40.0)
+    assert status == "ambiguous" and order == [0, 1, 2, 3]
+    assert not any(a.verified for a in answered) and "55 m apart" in detail
+    # without positions the candidates cannot be compared: verified
+    assert decide(some, [None] * 4, 40.0)[1] == "verified"
+
+
+def test_a_rank_deficient_query_is_unverifiable_through_the_api(kitti_map: TestClient) -> None:
+    line = np.zeros((5000, 3), np.float32)
+    line[:, 0] = np.linspace(-20, 20, 5000)
+    line[:, 2] = 1.0
+    four = np.zeros((5000, 4), np.float32)
+    four[:, :3] = line
+    r = _query(kitti_map, ("line.bin", four.tobytes(), "application/octet-stream"), "kitti-bin")
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["verification"]["status"] == "unverifiable"
+    assert "rank-deficient" in body["verification"]["detail"]
+    assert body["query_quality"]["rank"] == 1
+    assert all(m["verified"] is None for m in body["matches"])
+    assert "verify" not in body["timings_ms"]  # refused before any alignment

@@ -202,7 +202,11 @@ def test_oxford_query_verifies_and_overlays_by_pose(demo_server, watched, screen
     assert float(cells[3]) < 5.0  # metres from the prior (the recorded positions)
     assert float(cells[5]) >= 0.45  # score
     assert page.inner_text("#verification-status") == "verified"
-    assert re.search(r"confidence 0\.\d\d", page.inner_text("#answer-summary"))
+    # the calibrated probability, in per cent; the query's quality under it
+    conf = re.search(r"confidence (\d+) %", page.inner_text("#answer-summary"))
+    assert conf and int(conf.group(1)) >= 80, page.inner_text("#answer-summary")
+    quality = page.inner_text("#query-quality")
+    assert "kept points" in quality and "rank 3" in quality and "filler" in quality, quality
     expect(page.locator("#overlay-view .view-label")).to_contain_text("yaw")
     assert "oxford_2015-03-10-14-18-10_104" in page.inner_text("#overlay-title")
     assert page.inner_text("#overlay-note").startswith("Verified")

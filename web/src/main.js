@@ -289,13 +289,33 @@ async function runQuery(event) {
   }
 }
 
+function qualityLine(q) {
+  if (!q) return [];
+  const parts = [
+    `${q.kept_points} kept points`,
+    `filler ${Math.round(100 * q.filler_share)} %`,
+    `voxel ${fmt(q.voxel_m, 2)} m`,
+  ];
+  if (q.extent_m) parts.push(`extent ${q.extent_m.map((x) => x.toFixed(1)).join(" × ")} m`);
+  if (q.rank !== null && q.rank !== undefined) parts.push(`rank ${q.rank}`);
+  if (q.scatter !== null && q.scatter !== undefined) parts.push(`scatter ${fmt(q.scatter, 3)}`);
+  parts.push(`${q.outside_crop} outside the crop`);
+  return [el("span", { class: "muted" }, "query quality: " + parts.join(" · "))];
+}
+
 function showAnswer(answer) {
   $("#answer").hidden = false;
   const v = answer.verification;
   const badge = el("span", { class: `badge ${v.status}`, id: "verification-status" }, v.status);
+  const conf =
+    answer.confidence === null ? "–" : `${Math.round(100 * answer.confidence)} %`;
   const summary = [
     el("span", {}, "verification ", badge),
-    el("span", {}, `confidence ${answer.confidence === null ? "–" : fmt(answer.confidence, 2)}`),
+    el(
+      "span",
+      { id: "confidence", title: "probability that the first match is the right place (calibrated)" },
+      `confidence ${conf}`,
+    ),
   ];
   if (v.status !== "off" && v.status !== "unavailable") {
     summary.push(el("span", { class: "muted" }, `${v.verified} of ${v.checked} checked verified`));
@@ -306,6 +326,7 @@ function showAnswer(answer) {
     el("span", { class: "muted" }, `${answer.preprocess.input_points} input points · ${Math.round(total)} ms server`),
   );
   $("#answer-summary").replaceChildren(...summary);
+  $("#query-quality").replaceChildren(...qualityLine(answer.query_quality));
 
   const rows = answer.matches.map((m, i) => {
     const s = m.submap;
@@ -322,6 +343,7 @@ function showAnswer(answer) {
       el("td", { class: "num" }, fmt(m.distance_m, 1)),
       el("td", {}, verified),
       el("td", { class: "num" }, fmt(m.score, 2)),
+      el("td", { class: "num" }, fmt(m.tight_score, 2)),
       el("td", { class: "num" }, m.pose ? m.pose.yaw_deg.toFixed(1) : "–"),
       el("td", { class: "num" }, t),
     );
@@ -329,7 +351,7 @@ function showAnswer(answer) {
     return tr;
   });
   $("#matches tbody").replaceChildren(...rows);
-  if (!rows.length) $("#matches tbody").append(el("tr", {}, el("td", { colspan: "8" }, "no matches")));
+  if (!rows.length) $("#matches tbody").append(el("tr", {}, el("td", { colspan: "9" }, "no matches")));
 
   // the query cloud coloured by attention
   const att = answer.attention;
