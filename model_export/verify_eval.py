@@ -79,10 +79,7 @@ def answer(
     reason = gate(
         quality,
         float(distances[0]) if len(distances) else None,
-        max_filler_share=params.max_filler_share,
-        max_descriptor_distance=params.max_descriptor_distance,
-        min_axis_m=params.min_axis_m,
-        max_scatter=params.max_scatter,
+        params,
     )
     if query_metric is None:
         status, order, answered, results = "unavailable", list(range(n)), [None] * n, [None] * n

@@ -245,6 +245,7 @@ def get_verify(settings: Settings, confidence: ConfidenceModel | None = None) ->
         min_overlap_m2=v.min_overlap_m2,
         min_tight_score=v.min_tight_score,
         min_axis_m=v.min_axis_m,
+        min_extent_m=v.min_extent_m,
         max_filler_share=v.max_filler_share,
         max_scatter=v.max_scatter,
         max_descriptor_distance=float(gate),

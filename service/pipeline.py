@@ -353,10 +353,7 @@ class Pipeline:
         elif reason := gate(
             quality,
             distances[0] if distances else None,
-            max_filler_share=params.max_filler_share,
-            max_descriptor_distance=params.max_descriptor_distance,
-            min_axis_m=params.min_axis_m,
-            max_scatter=params.max_scatter,
+            params,
         ):
             ver = Verification(
                 "unverifiable", top=verify_top, min_score=params.min_score, detail=reason

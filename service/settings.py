@@ -330,6 +330,13 @@ class VerifySettings(BaseModel):
         description="A query whose kept cloud spans less along a principal axis (a line, a "
         "pole, a plane) is unverifiable.",
     )
+    min_extent_m: float = Field(
+        10.0,
+        ge=0,
+        description="A query whose kept cloud spans less along its longest principal axis is "
+        "unverifiable (the Oxford submaps span >= 23 m, a cropped scan 20-50 m; a float64 file "
+        "read as float32 about 6 m).",
+    )
     max_filler_share: float = Field(
         0.5, ge=0, le=1, description="A query with more filler points is unverifiable."
     )

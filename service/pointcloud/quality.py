@@ -1,7 +1,8 @@
 """What a query cloud is, measured before anyone trusts an answer about it.
 
 Verification aligns two clouds and counts overlapping points. On a cloud that has no shape in
-some direction (a line, a pole, a wall), that fills a volume instead of lying on surfaces
+some direction (a line, a pole, a wall), that is a few metres across (a float64 file read as
+float32 lands in a 6 m box), that fills a volume instead of lying on surfaces
 (noise), or that is mostly filler (a wrong-format decode, a near-empty scan repeated to 4096
 points) any alignment overlaps, so such a query is refused before alignment (``gate``), as is
 one whose descriptor is far from everything in the map: its verification status is then
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from service.pointcloud.preprocess import Prepared
+from service.pointcloud.registration import VerifyParams
 
 
 @dataclass(frozen=True)
@@ -101,23 +103,25 @@ def measure(
     )
 
 
-def gate(
-    quality: QueryQuality,
-    nearest_distance: float | None,
-    *,
-    max_filler_share: float,
-    max_descriptor_distance: float,
-    min_axis_m: float,
-    max_scatter: float,
-) -> str | None:
-    """Why a query cannot be verified (None: it can). ``nearest_distance``: the descriptor
-    distance of its nearest map submap (None: the map answered nothing)."""
+def gate(quality: QueryQuality, nearest_distance: float | None, params: VerifyParams) -> str | None:
+    """Why a query cannot be verified (None: it can), by the limits in ``params``.
+    ``nearest_distance``: the descriptor distance of its nearest map submap (None: the map
+    answered nothing)."""
+    min_axis_m, min_extent_m = params.min_axis_m, params.min_extent_m
+    max_filler_share, max_scatter = params.max_filler_share, params.max_scatter
+    max_descriptor_distance = params.max_descriptor_distance
     if quality.rank is not None and quality.rank < 3:
         ext = ", ".join(f"{x:.2f}" for x in quality.extent_m or ())
         what = {0: "a point", 1: "a line or a pole", 2: "a plane"}[quality.rank]
         return (
             f"the kept cloud is rank-deficient ({what}): its extents along the principal axes "
             f"are {ext} m and a place needs all three >= {min_axis_m:g} m"
+        )
+    if quality.extent_m is not None and quality.extent_m[0] < min_extent_m:
+        return (
+            f"the kept cloud spans only {quality.extent_m[0]:.1f} m along its longest axis; a "
+            f"place needs {min_extent_m:g} m (a scan cropped to the map's submaps spans 20-50 m): "
+            "is it in metres, and in the right format?"
         )
     if quality.filler_share > max_filler_share:
         return (

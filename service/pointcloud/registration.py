@@ -43,7 +43,7 @@ class VerifyParams:
     max_points: int = 8192  # cap after downsampling (bounded time per candidate)
     coarse_corr_m: float = 2.0  # GICP correspondence distance, first pass
     fine_corr_m: float = 0.6  # second pass
-    max_iterations: int = 15
+    max_iterations: int = 10  # per GICP pass (15: the same answers and KITTI poses, 1.3x slower)
     gicp_points: int = 512  # query points GICP aligns (a fixed stride); all score the overlap
     inlier_m: float = 0.5  # a query point is an inlier when a candidate point is this close
     min_score: float = 0.45  # verified when the inlier fraction reaches this
@@ -63,6 +63,7 @@ class VerifyParams:
     min_overlap_m2: float = 100.0
     # query gates (service/pointcloud/quality.py): refused before any alignment
     min_axis_m: float = 1.0  # every principal axis of the kept cloud spans at least this
+    min_extent_m: float = 10.0  # and the longest this (Oxford submaps: >= 23 m)
     max_filler_share: float = 0.5
     max_scatter: float = 0.135  # median surface variation (real scans <= 0.125, noise >= 0.145)
     max_descriptor_distance: float = 1.0  # of the nearest map submap (unit descriptors: <= 2)

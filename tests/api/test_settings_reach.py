@@ -131,6 +131,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "verify.min_overlap_m2": ("123.5", 123.5),
         "verify.min_tight_score": ("0.21", 0.21),
         "verify.min_axis_m": ("1.5", 1.5),
+        "verify.min_extent_m": ("12.5", 12.5),
         "verify.max_filler_share": ("0.4", 0.4),
         "verify.max_scatter": ("0.16", 0.16),
         "verify.max_descriptor_distance": ("1.25", 1.25),
@@ -293,8 +294,8 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         got["verify.min_score"], got["verify.inlier_m"] = vp.min_score, vp.inlier_m
         got["verify.threads"] = vp.threads
         for leaf in ("min_overlap_score", "min_overlap_fraction", "min_overlap_m2",
-                     "min_tight_score", "min_axis_m", "max_filler_share", "max_scatter",
-                     "max_descriptor_distance"):  # fmt: skip
+                     "min_tight_score", "min_axis_m", "min_extent_m", "max_filler_share",
+                     "max_scatter", "max_descriptor_distance"):  # fmt: skip
             got[f"verify.{leaf}"] = getattr(vp, leaf)
         # the confidence model read from that file: its meta says which one
         got["verify.confidence"] = (

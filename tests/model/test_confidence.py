@@ -37,7 +37,9 @@ def test_probabilities_follow_the_evidence() -> None:
     weak = Alignment(np.eye(4), 0.2, 0.33, 0.5, False, 0.25, 0.9, 300.0, 0.08)
     p_verified = model.probability(feature_row([0.2, 0.5], "verified", good, 0.5), "verified")
     p_aligned = model.probability(feature_row([0.6, 0.62], "not_in_map", weak, 0.5), "not_in_map")
-    p_refused = model.probability(feature_row([1.1, 1.2], "unverifiable", None, 0.5), "unverifiable")
+    p_refused = model.probability(
+        feature_row([1.1, 1.2], "unverifiable", None, 0.5), "unverifiable"
+    )
     assert p_verified > 0.9 > 0.2 > p_aligned and p_refused < 0.05
     assert group_of("ambiguous") == "refused" and group_of("off") == "descriptor"
     assert group_of("unavailable") == "descriptor" and group_of("unknown") == "aligned"
