@@ -251,6 +251,12 @@ class Info(BaseModel):
         description="The current or last online model rollout (POST /v1/admin/reindex): "
         "state, from/to sha, done/total; null before any.",
     )
+    verification: dict[str, Any] = Field(
+        default_factory=dict,
+        description="The verification limits in force (the descriptor gate resolved from the "
+        "calibration) and the calibrated confidence model: what it was fitted on, its "
+        "held-out ECE and Brier score; `confidence` is null without one.",
+    )
 
 
 class Health(BaseModel):

@@ -46,6 +46,7 @@ def server(tiny_model: Path, tmp_path_factory: pytest.TempPathFactory):
         "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
         "PCAN_AUTH__MAX_FAILURES": "3",
         "PCAN_AUTH__FAILURE_WINDOW_S": str(FAILURE_WINDOW_S),
+        "PCAN_VERIFY__MAX_DESCRIPTOR_DISTANCE": "2",  # the tiny model's descriptors lie far apart
         "HOME": str(tmp),  # pcan ingest's state file lives under ~/.cache
     }
     port = _free_port()
@@ -231,6 +232,16 @@ def test_pcan_ingest_kitti_sequence_then_pcan_query(server, tmp_path: Path) -> N
     within_5m = {f"kitti-00_00000{i}" for i in (1, 2, 3, 5)}  # of (4, 0): frames 1-5
     assert {ln.split()[1] for ln in lines[1:4]} <= within_5m
     assert all(float(ln.split()[3]) <= 5 for ln in lines[1:4])
+    # the verdict and the query's quality under the table (the tiny model has no calibration)
+    verdict = next(ln for ln in lines if ln.startswith("verification "))
+    assert verdict.startswith("verification verified (") and "confidence - " in verdict, verdict
+    quality = next(ln for ln in lines if ln.startswith("query: "))
+    assert "kept points" in quality and "rank 3" in quality and "outside the crop" in quality
+    assert "tight_score" in lines[0] and "overlap_score" in lines[0]
+    with _client(base) as c:
+        res = c.query(scan, format="kitti-bin", top_k=2)
+    assert res.verification.status == "verified" and res.verification.checked == 5
+    assert res.confidence is None and res.query_quality["rank"] == 3
     out = tmp_path / "attention.ply"
     js = _pcan(env, "query", str(scan), "--url", base, "--json", "--attention-ply", str(out))
     assert js.returncode == 0, js.stderr

@@ -152,3 +152,11 @@ def test_degenerate_queries_say_why(mapped: TestClient) -> None:
     q = body["query_quality"]
     assert q["rank"] == 3 and q["filler_share"] < 0.5 and q["scatter"] < 0.125, q
     assert body["confidence"] >= 0.8
+
+
+def test_info_shows_the_limits_and_the_calibration_in_force(mapped: TestClient) -> None:
+    v = mapped.get("/v1/info").json()["verification"]
+    assert v["params"]["max_descriptor_distance"] == 1.0  # from the shipped confidence.json
+    assert v["params"]["min_tight_score"] == 0.22 and v["params"]["min_extent_m"] == 10.0
+    assert v["confidence"]["label"] == "first match within 25 m of the query"
+    assert v["confidence"]["leave_one_run_out"]["served"]["ece_all"] <= 0.05

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
@@ -90,4 +92,8 @@ def info(request: Request) -> Info:
         index=pipeline.index.stats(),
         settings=effective_settings(settings, pipeline),
         rollout=rollout_status(request.app),
+        verification={
+            "params": dataclasses.asdict(pipeline.verify_params),
+            "confidence": None if pipeline.confidence is None else pipeline.confidence.meta,
+        },
     )
