@@ -52,6 +52,55 @@ def fit_logistic(
     )  # fmt: skip
 
 
+def town_records(
+    pipeline, params, top: int, seed: int = 11, n_map: int = 200, n_query: int = 40
+) -> list[dict]:  # noqa: ANN001
+    """Spinning-LiDAR answers of a synthetic town (``pcan synth``'s compact town, a seed no test
+    uses): ``n_query`` scans of run 1 against a map of ``n_map`` scans of run 0, labelled right
+    when the first match lies within 25 m."""
+    from model_export.hostile import _encode
+    from model_export.synth.generate import _run_context, _scan, sensor_setup
+    from model_export.verify_eval import TRUE_M, answer
+    from service.pointcloud.quality import measure
+
+    _, step = sensor_setup("compact", "spinning")
+
+    def scans(run: int, count: int, offset: float) -> list[tuple]:
+        trav = _run_context(seed, "compact", run)[0]
+        out = []
+        span = trav.length / step - 10
+        for k in (5 + (np.arange(count) + offset) * span / count).astype(int):
+            world, _ = _scan(seed, "compact", run, int(k))
+            xy, yaw = trav.at(np.array([k * step]))
+            c, s = np.cos(-yaw[0]), np.sin(-yaw[0])
+            local = world[:, :2].astype(np.float64) - xy[0]
+            xyz = np.c_[c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1],
+                        world[:, 2] - np.median(world[:, 2])]  # fmt: skip
+            emb = pipeline.embed_bytes(_encode(xyz, "ply"), "ply")
+            out.append((int(k), xy[0], emb))
+        return out
+
+    db = scans(0, n_map, 0.0)
+    desc = np.stack([e.descriptor for _, _, e in db])
+    pos = np.array([p for _, p, _ in db])
+    clouds = [e.metric_points() for _, _, e in db]
+    records = []
+    for k, xy, emb in scans(1, n_query, 0.37):
+        dist = np.linalg.norm(desc - emb.descriptor, axis=1)
+        o = np.argsort(dist, kind="stable")
+        m = emb.metric_points()
+        res = answer(
+            m, measure(emb.prepared, m, params.min_axis_m), dist[o], [tuple(pos[j]) for j in o],
+            lambda j, o=o: clouds[o[j]], params, top,
+        )  # fmt: skip
+        geo = np.hypot(*(pos - xy).T)
+        records.append(
+            {"query": f"town{seed}-run1/{k}", "status": res["status"], "features": res["features"],
+             "right": bool(geo[o[res["order"][0]]] < TRUE_M), "nearest_m": float(geo.min())}
+        )  # fmt: skip
+    return records
+
+
 def garbage_records(pipeline, params, top: int, seed: int = 1) -> list[dict]:  # noqa: ANN001
     """The generated garbage queries answered against both Oxford runs as one map."""
     from model_export.hostile import corpus
@@ -102,16 +151,17 @@ def _fit_groups(rows: list[dict], y: np.ndarray) -> dict[str, Logistic]:
     return out
 
 
-def cross_validate(oxford: list[dict], garbage: list[dict]) -> dict:
+def cross_validate(real: list[dict], town: list[dict], garbage: list[dict]) -> dict:
     """Leave-one-run-out held-out predictions -> the report: ``served`` (each answer by its
     group's model, as the service answers) and ``descriptor`` (every answer by the descriptor
-    model, as verify=off answers)."""
-    runs = sorted({r["query"].split("/")[0] for r in oxford})
+    model, as verify=off answers). The folds are the query runs of ``real`` (Oxford) and
+    ``town``; the garbage is spread over them."""
+    rows = real + town + garbage
+    runs = sorted({r["query"].split("/")[0] for r in real + town})
     folds = np.array(
-        [runs.index(r["query"].split("/")[0]) for r in oxford]
+        [runs.index(r["query"].split("/")[0]) for r in real + town]
         + [k % len(runs) for k in range(len(garbage))]
     )
-    rows = oxford + garbage
     y = np.array([float(r["right"]) for r in rows])
     served = np.zeros(len(rows))
     descriptor = np.zeros(len(rows))
@@ -121,8 +171,9 @@ def cross_validate(oxford: list[dict], garbage: list[dict]) -> dict:
         for i in np.flatnonzero(folds == k):
             served[i] = models[group_of(rows[i]["status"])].predict(rows[i]["features"])
             descriptor[i] = models["descriptor"].predict(rows[i]["features"])
-    n = len(oxford)
-    out: dict = {"runs": runs, "labels": y.tolist(), "n_oxford": n, "n_garbage": len(garbage)}
+    n, t = len(real), len(real) + len(town)
+    out: dict = {"runs": runs, "labels": y.tolist(), "n_oxford": n, "n_town": len(town),
+                 "n_garbage": len(garbage)}  # fmt: skip
     for name, p in (("served", served), ("descriptor", descriptor)):
         out[name] = {
             "held_out": p.tolist(),
@@ -130,7 +181,9 @@ def cross_validate(oxford: list[dict], garbage: list[dict]) -> dict:
             "brier_all": brier(p, y),
             "ece_oxford": ece(p[:n], y[:n]),
             "brier_oxford": brier(p[:n], y[:n]),
-            "garbage_max": float(p[n:].max()) if len(garbage) else None,
+            "ece_town": ece(p[n:t], y[n:t]) if town else None,
+            "brier_town": brier(p[n:t], y[n:t]) if town else None,
+            "garbage_max": float(p[t:].max()) if len(garbage) else None,
         }
     return out
 
@@ -146,12 +199,13 @@ def plot_reliability(report: dict, path: Path) -> Path:
     from model_export.verify_eval import plot_reliability as plot
 
     y = np.array(report["labels"])
-    n = report["n_oxford"]
+    n, t = report["n_oxford"], report["n_oxford"] + report["n_town"]
     v = np.array(report["served"]["held_out"])
     dsc = np.array(report["descriptor"]["held_out"])
     curves = [
-        ("served, Oxford + garbage", v, y),
+        ("served, all (Oxford, town, garbage)", v, y),
         ("served, Oxford", v[:n], y[:n]),
+        ("served, synthetic town (spinning)", v[n:t], y[n:t]),
         ("verify=off (descriptor model), Oxford", dsc[:n], y[:n]),
     ]
     return plot(curves, path, "confidence, leave-one-run-out held-out predictions")
@@ -174,12 +228,14 @@ def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) ->
         engine, None, get_preprocess(settings, engine.manifest), verify_params=params
     )
     ox = oxford(pipeline, params, top)
+    town = town_records(pipeline, params, top)
     garbage = garbage_records(pipeline, params, top)
-    report = cross_validate(ox["records"], garbage)
+    report = cross_validate(ox["records"], town, garbage)
     meta = {
         "model_sha256": engine.sha,
         "fitted_on": f"{len(ox['records'])} Oxford cross-run answers (shared DH3D set, both runs "
-        f"in turn the map) + {len(garbage)} generated garbage answers (hostile seed 1)",
+        f"in turn the map) + {len(town)} spinning-LiDAR answers of a synthetic town (seed 11, "
+        f"run 1 against run 0) + {len(garbage)} generated garbage answers (hostile seed 1)",
         "label": "first match within 25 m of the query",
         "verify_top": top,
         "max_descriptor_distance": params.max_descriptor_distance,
@@ -190,27 +246,29 @@ def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) ->
         },
         "command": f"pcan calibrate --model {model_path} --top {top}",
     }
-    model = fit_all(ox["records"], garbage, meta)
+    model = fit_all(ox["records"] + town, garbage, meta)
     out.write_text(json.dumps(model.as_dict(), indent=1) + "\n")
     report["confidence_sha256"] = hashlib.sha256(out.read_bytes()).hexdigest()
     report["oxford"] = ox
+    report["town"] = town
     report["garbage"] = garbage
     return report
 
 
 def report_lines(report: dict) -> list[str]:
-    n = report["n_oxford"]
+    n, t = report["n_oxford"], report["n_oxford"] + report["n_town"]
     lines = [
-        f"held-out (leave-one-run-out over {', '.join(report['runs'])}): "
-        f"{n} Oxford answers, {report['n_garbage']} garbage answers"
+        f"held-out (leave-one-run-out over {', '.join(report['runs'])}): {n} Oxford answers, "
+        f"{report['n_town']} synthetic-town answers, {report['n_garbage']} garbage answers"
     ]
     for name in ("served", "descriptor"):
         r = report[name]
+        town = "" if r["ece_town"] is None else f", town {r['ece_town']:.3f}"
         lines.append(
-            f"  {name:<10} ECE {r['ece_all']:.3f} (Oxford alone {r['ece_oxford']:.3f}), Brier "
+            f"  {name:<10} ECE {r['ece_all']:.3f} (Oxford {r['ece_oxford']:.3f}{town}), Brier "
             f"{r['brier_all']:.3f} (Oxford {r['brier_oxford']:.3f})"
         )
-    held = report["served"]["held_out"][n:]
+    held = report["served"]["held_out"][t:]
     worst: dict[str, tuple[float, str]] = {}
     for g, p in zip(report.get("garbage", []), held, strict=False):
         if p > worst.get(g["category"], (-1.0, ""))[0]:

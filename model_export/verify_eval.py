@@ -67,9 +67,11 @@ def answer(
     candidate,  # noqa: ANN001 - index -> PreparedCloud or metric cloud
     params,  # noqa: ANN001 - VerifyParams
     top: int,
+    consistency: bool = True,
 ) -> dict:
     """One query answered as ``Pipeline.query`` answers it (the same gate, alignment, decision
-    and confidence features), from its candidates in descriptor order."""
+    and confidence features), from its candidates in descriptor order. ``consistency=False``
+    leaves out the check between verified candidates (the verifier before issue 28)."""
     from service.confidence import feature_row
     from service.pipeline import decide
     from service.pointcloud.quality import gate
@@ -89,6 +91,7 @@ def answer(
         frame = QueryFrame(query_metric, params)
         results = [frame.verify(candidate(k)) for k in range(n)]
         extent = quality.extent_m[0] if quality.extent_m else 0.0
+        extent = extent if consistency else math.inf  # False: no ambiguous status (as before)
         order, status, answered, _ = decide(results, positions[:n], extent)
     first = answered[0] if answered else None
     return {
@@ -96,11 +99,15 @@ def answer(
         "order": order,
         "results": results,
         "answered": answered,
-        "features": feature_row(list(map(float, distances)), status, first, params.inlier_m),
+        "features": feature_row(
+            list(map(float, distances)), status, first, params.inlier_m, quality.ground_fraction
+        ),
     }
 
 
-def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001
+def oxford(  # noqa: ANN001
+    pipeline, params, top: int, root: Path = OXFORD_DH3D, consistency: bool = True
+) -> dict:
     """Cross-run answers of every Oxford submap against the other run's map (each run in turn),
     with and without verification of the top ``top``: one record per query, every decision."""
     from service.pointcloud.registration import PreparedCloud
@@ -131,13 +138,13 @@ def oxford(pipeline, params, top: int, root: Path = OXFORD_DH3D) -> dict:  # noq
                 t0 = time.perf_counter()
                 res = answer(
                     d["clouds"][i], d["quality"][i], dist[order], pos,
-                    lambda k, c=cands: d["clouds"][c[k]], params, top,
+                    lambda k, c=cands: d["clouds"][c[k]], params, top, consistency,
                 )  # fmt: skip
                 t_verify.append((time.perf_counter() - t0) * 1000)
                 t0 = time.perf_counter()  # warm: candidates prepared, as the service caches them
                 warm = answer(
                     d["clouds"][i], d["quality"][i], dist[order], pos,
-                    lambda k, c=cands: prepared_of(int(c[k])), params, top,
+                    lambda k, c=cands: prepared_of(int(c[k])), params, top, consistency,
                 )  # fmt: skip
                 t_warm.append((time.perf_counter() - t0) * 1000)
                 assert warm["status"] == res["status"] and warm["order"] == res["order"]
@@ -341,7 +348,7 @@ def plot_reliability(curves: list[tuple[str, np.ndarray, np.ndarray]], path: Pat
         idx = np.clip(np.digitize(p, edges[1:-1]), 0, bins - 1)
         xs = [p[idx == b].mean() for b in range(bins) if (idx == b).any()]
         ys = [y[idx == b].mean() for b in range(bins) if (idx == b).any()]
-        ax.plot(xs, ys, ["o-", "s--", "^-."][k % 3], label=f"{label} (ECE {ece(p, y):.3f})")
+        ax.plot(xs, ys, ["o-", "s--", "d:", "^-."][k % 4], label=f"{label} (ECE {ece(p, y):.3f})")
         if k == 0:
             ax2.bar((edges[:-1] + edges[1:]) / 2, np.bincount(idx, minlength=bins), width=0.09)
     ax.set_ylabel("fraction right (first match within 25 m)")

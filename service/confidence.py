@@ -27,11 +27,14 @@ FEATURES = (
     "overlap_score",  # its inlier fraction over the overlap
     "overlap_fraction",  # share of the query on the candidate's footprint
     "rmse_m",  # inlier RMSE (inlier_m when none)
+    "ground_fraction",  # the query's ground share (0: no ground plane: not a street scan)
 )
 # One logistic model per kind of answer, on the features that mean something there. Few: on the
 # shared Oxford set 32 answers are aligned-not-verified (4 of them right) and 38 verified (all
 # right); a validation corpus (hostile seed 3, neither the fit's nor the tests') chose
-# (d1, tight_score) for the aligned group over all seven (Brier 0.113 vs 0.129).
+# (d1, tight_score) for the aligned group over all seven (Brier 0.113 vs 0.129). The query's
+# ground share, tried there too, learned the town from Oxford (the town's scans have more ground
+# and are rarely right unverified), not garbage from scans: left out.
 GROUPS = {
     "verified": ("d1", "score", "tight_score"),
     "aligned": ("d1", "tight_score"),  # not_in_map, unknown: aligned, nothing verified
@@ -119,9 +122,11 @@ def feature_row(
     status: str,
     first,  # noqa: ANN001 - the first match's Alignment, or None
     inlier_m: float,
+    ground_fraction: float = 0.0,
 ) -> dict[str, float]:
     """The confidence features of one answer. ``distances``: the descriptor distances of the
-    candidates in descriptor order; ``first``: the first returned match's alignment."""
+    candidates in descriptor order; ``first``: the first returned match's alignment;
+    ``ground_fraction``: the query's (``QueryQuality``)."""
     d1 = distances[0] if distances else 2.0
     d2 = distances[1] if len(distances) > 1 else 2.0
     aligned = first is not None and status in ("verified", "not_in_map", "unknown")
@@ -135,4 +140,5 @@ def feature_row(
         "rmse_m": (
             min(first.rmse_m, inlier_m) if aligned and math.isfinite(first.rmse_m) else inlier_m
         ),
+        "ground_fraction": ground_fraction,
     }

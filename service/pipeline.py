@@ -469,7 +469,8 @@ class Pipeline:
         if self.confidence is None or not distances:
             return None
         first = ver.alignments[0] if ver.alignments else None
-        row = feature_row(distances, ver.status, first, self.verify_params.inlier_m)
+        ground = ver.quality.ground_fraction if ver.quality is not None else 0.0
+        row = feature_row(distances, ver.status, first, self.verify_params.inlier_m, ground)
         return round(self.confidence.probability(row, ver.status), 4)
 
 

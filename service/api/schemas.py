@@ -140,6 +140,10 @@ class QueryQuality(BaseModel):
         description="Share of the model's points that repeat another point (random fill)."
     )
     voxel_m: float = Field(description="Voxel leaf size used (0: no downsampling).")
+    ground_fraction: float = Field(
+        description="Share of the cropped points removed as the ground plane (0: no "
+        "near-horizontal plane found: is z up?)."
+    )
     extent_m: list[float] | None = Field(
         None,
         description="Extent of the kept points along their principal axes, largest first "

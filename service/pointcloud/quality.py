@@ -30,6 +30,9 @@ class QueryQuality:
     kept_points: int  # distinct input points among the model's num_points
     filler_share: float  # share of the model's points that repeat another (random fill)
     voxel_m: float  # leaf size of the voxel downsampling (0: no downsampling)
+    # share of the cropped points the ground plane took (0: none found; a street scan with z up
+    # has one: Oxford 10-30 %, KITTI and the synthetic town about 40 %)
+    ground_fraction: float
     # extent of the kept points along their principal axes (2.5-97.5 percentile range,
     # metres, largest first); None for a pass-through cloud, which has no metric frame
     extent_m: tuple[float, float, float] | None
@@ -44,6 +47,7 @@ class QueryQuality:
         if self.extent_m is not None:
             out["extent_m"] = [round(x, 3) for x in self.extent_m]
         out["filler_share"] = round(self.filler_share, 4)
+        out["ground_fraction"] = round(self.ground_fraction, 4)
         if self.scatter is not None:
             out["scatter"] = round(self.scatter, 4)
         return out
@@ -97,6 +101,7 @@ def measure(
         kept_points=int(len(uniq)),
         filler_share=1.0 - len(uniq) / n if n else 1.0,
         voxel_m=float(st.get("leaf_size_m", 0.0)),
+        ground_fraction=float(st.get("ground_fraction", 0.0)),
         extent_m=extent,
         rank=rank,
         scatter=scatter,

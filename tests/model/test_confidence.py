@@ -99,4 +99,4 @@ def test_pcan_calibrate_rebuilds_the_shipped_calibration(tmp_path) -> None:
             assert np.allclose(g[key], w[key], rtol=1e-4, atol=1e-6), (name, key)
         assert math.isclose(g["bias"], w["bias"], rel_tol=1e-4, abs_tol=1e-6)
     report = json.loads((tmp_path / "report" / "report.json").read_text())
-    assert report["n_oxford"] == 69 and report["n_garbage"] >= 20
+    assert report["n_oxford"] == 69 and report["n_town"] == 40 and report["n_garbage"] >= 20
