@@ -211,8 +211,16 @@ def plot_reliability(report: dict, path: Path) -> Path:
     return plot(curves, path, "confidence, leave-one-run-out held-out predictions")
 
 
-def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) -> dict:
-    """Fit and write ``out`` (confidence.json) for the model at ``model_path``; the report."""
+def calibrate(
+    model_path: Path,
+    out: Path,
+    *,
+    top: int = 5,
+    threads: int = 1,
+    say=print,  # noqa: ANN001
+) -> dict:
+    """Fit and write ``out`` (confidence.json) for the model at ``model_path``; the report.
+    ``say``: where the progress lines go."""
     from model_export.verify_eval import oxford
     from service.factory import get_engine, get_preprocess, get_verify
     from service.pipeline import Pipeline
@@ -227,9 +235,13 @@ def calibrate(model_path: Path, out: Path, *, top: int = 5, threads: int = 1) ->
     pipeline = Pipeline(
         engine, None, get_preprocess(settings, engine.manifest), verify_params=params
     )
+    say("1/4 answering the Oxford submaps, each run against the other (69 queries)")
     ox = oxford(pipeline, params, top)
+    say("2/4 answering 40 synthetic-town scans against 200 of another traversal")
     town = town_records(pipeline, params, top)
+    say("3/4 answering the generated garbage (hostile seed 1)")
     garbage = garbage_records(pipeline, params, top)
+    say("4/4 fitting, leave one run out")
     report = cross_validate(ox["records"], town, garbage)
     meta = {
         "model_sha256": engine.sha,

@@ -23,8 +23,8 @@ def register(app: typer.Typer) -> None:
         threads: int = typer.Option(1, "--threads", min=1, help="Model and verify threads."),
     ) -> None:
         """Fit P(first match is the right place) leave-one-run-out on the shared Oxford
-        submaps plus generated garbage; write confidence.json, the reliability diagram, ECE and
-        the Brier score."""
+        submaps, a synthetic spinning-LiDAR town and generated garbage; write confidence.json,
+        the reliability diagram, ECE and the Brier score (about a minute on one core)."""
         import json
 
         from model_export.calibrate import calibrate, plot_reliability, report_lines
@@ -40,7 +40,7 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"pcan calibrate: the Oxford submaps are missing ({OXFORD_DH3D})", err=True)
             raise typer.Exit(code=2)
         out = out or model.parent / CONFIDENCE_NAME
-        rep = calibrate(model, out, top=top, threads=threads)
+        rep = calibrate(model, out, top=top, threads=threads, say=lambda m: typer.echo(m, err=True))
         report.mkdir(parents=True, exist_ok=True)
         png = plot_reliability(rep, report / "reliability.png")
         slim = {k: v for k, v in rep.items() if k not in ("oxford",)}
