@@ -58,26 +58,15 @@ def town_records(
     """Spinning-LiDAR answers of a synthetic town (``pcan synth``'s compact town, a seed no test
     uses): ``n_query`` scans of run 1 against a map of ``n_map`` scans of run 0, labelled right
     when the first match lies within 25 m."""
-    from model_export.hostile import _encode
-    from model_export.synth.generate import _run_context, _scan, sensor_setup
+    from model_export.hostile import _encode, town_scan, town_steps
     from model_export.verify_eval import TRUE_M, answer
     from service.pointcloud.quality import measure
 
-    _, step = sensor_setup("compact", "spinning")
-
     def scans(run: int, count: int, offset: float) -> list[tuple]:
-        trav = _run_context(seed, "compact", run)[0]
         out = []
-        span = trav.length / step - 10
-        for k in (5 + (np.arange(count) + offset) * span / count).astype(int):
-            world, _ = _scan(seed, "compact", run, int(k))
-            xy, yaw = trav.at(np.array([k * step]))
-            c, s = np.cos(-yaw[0]), np.sin(-yaw[0])
-            local = world[:, :2].astype(np.float64) - xy[0]
-            xyz = np.c_[c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1],
-                        world[:, 2] - np.median(world[:, 2])]  # fmt: skip
-            emb = pipeline.embed_bytes(_encode(xyz, "ply"), "ply")
-            out.append((int(k), xy[0], emb))
+        for k in town_steps(seed, run, count, offset):
+            xyz, xy = town_scan(seed, run, int(k))
+            out.append((int(k), xy, pipeline.embed_bytes(_encode(xyz, "ply"), "ply")))
         return out
 
     db = scans(0, n_map, 0.0)

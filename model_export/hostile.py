@@ -93,22 +93,37 @@ def _shape(kind: str, rng: np.random.Generator) -> NDArray[np.float64]:
     return p + rng.normal(scale=0.01, size=p.shape)
 
 
-def _town_scans(seed: int, count: int) -> Iterator[NDArray[np.float64]]:
-    """Spinning 16-beam scans of the compact town, in the sensor's frame (metres)."""
+def town_scan(seed: int, run: int, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Spinning 16-beam scan ``k`` of a run of the compact town -> (points (M, 3) in the
+    sensor's frame, metres; the sensor's (x, y) in the town's frame)."""
     from model_export.synth.generate import _run_context, _scan, sensor_setup
 
     _, step = sensor_setup("compact", "spinning")
-    trav = _run_context(seed, "compact", 0)[0]
-    for k in np.linspace(5, trav.length / step - 5, count).astype(int):
-        world, _ = _scan(seed, "compact", 0, int(k))
-        xy, yaw = trav.at(np.array([k * step]))
-        c, s = math.cos(-yaw[0]), math.sin(-yaw[0])
-        local = world[:, :2].astype(np.float64) - xy[0]
-        out = np.empty((len(world), 3))
-        out[:, 0] = c * local[:, 0] - s * local[:, 1]
-        out[:, 1] = s * local[:, 0] + c * local[:, 1]
-        out[:, 2] = world[:, 2] - np.median(world[:, 2])
-        yield out
+    trav = _run_context(seed, "compact", run)[0]
+    world, _ = _scan(seed, "compact", run, int(k))
+    xy, yaw = trav.at(np.array([k * step]))
+    c, s = math.cos(-yaw[0]), math.sin(-yaw[0])
+    local = world[:, :2].astype(np.float64) - xy[0]
+    out = np.empty((len(world), 3))
+    out[:, 0] = c * local[:, 0] - s * local[:, 1]
+    out[:, 1] = s * local[:, 0] + c * local[:, 1]
+    out[:, 2] = world[:, 2] - np.median(world[:, 2])
+    return out, xy[0]
+
+
+def town_steps(seed: int, run: int, count: int, offset: float = 0.0) -> NDArray[np.int64]:
+    """``count`` scan numbers spread along a run of the compact town (``offset`` in spacings)."""
+    from model_export.synth.generate import _run_context, sensor_setup
+
+    _, step = sensor_setup("compact", "spinning")
+    span = _run_context(seed, "compact", run)[0].length / step - 10
+    return (5 + (np.arange(count) + offset) * span / count).astype(np.int64)
+
+
+def _town_scans(seed: int, count: int) -> Iterator[NDArray[np.float64]]:
+    """Spinning 16-beam scans of run 0 of the compact town, in the sensor's frame (metres)."""
+    for k in town_steps(seed, 0, count):
+        yield town_scan(seed, 0, int(k))[0]
 
 
 def corpus(seed: int = 2, *, town: int = 8, shapes_each: int = 4) -> list[Hostile]:

@@ -39,7 +39,7 @@ def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a
 
     with open(root / "locations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    descs, clouds, quality, t_model = [], [], [], []
+    descs, clouds, quality, prepared, t_model = [], [], [], [], []
     min_axis = pipeline.verify_params.min_axis_m
     for r in rows:
         data = (root / r["file"]).read_bytes()
@@ -47,11 +47,13 @@ def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a
         descs.append(emb.descriptor)
         clouds.append(emb.metric_points())
         quality.append(measure(emb.prepared, emb.metric_points(), min_axis))
+        prepared.append(emb.prepared)
         t_model.append(emb.timings_ms["model"])
     return {
         "desc": np.stack(descs),
         "clouds": clouds,
         "quality": quality,
+        "prepared": prepared,
         "runs": np.array([r["run"] for r in rows]),
         "files": [r["file"] for r in rows],
         "xy": np.array([(float(r["northing"]), float(r["easting"])) for r in rows]),
@@ -99,9 +101,7 @@ def answer(
         "order": order,
         "results": results,
         "answered": answered,
-        "features": feature_row(
-            list(map(float, distances)), status, first, params.inlier_m, quality.ground_fraction
-        ),
+        "features": feature_row(list(map(float, distances)), status, first, params.inlier_m),
     }
 
 
@@ -110,6 +110,7 @@ def oxford(  # noqa: ANN001
 ) -> dict:
     """Cross-run answers of every Oxford submap against the other run's map (each run in turn),
     with and without verification of the top ``top``: one record per query, every decision."""
+    from service.pointcloud.quality import measure
     from service.pointcloud.registration import PreparedCloud
 
     d = load_oxford(pipeline, root)
@@ -135,15 +136,17 @@ def oxford(  # noqa: ANN001
                 order = np.argsort(dist, kind="stable")
                 cands = d_idx[order]
                 pos = [tuple(d["xy"][k]) for k in cands]
-                t0 = time.perf_counter()
+                t0 = time.perf_counter()  # the query's quality is verification time too
+                quality = measure(d["prepared"][i], d["clouds"][i], params.min_axis_m)
                 res = answer(
-                    d["clouds"][i], d["quality"][i], dist[order], pos,
+                    d["clouds"][i], quality, dist[order], pos,
                     lambda k, c=cands: d["clouds"][c[k]], params, top, consistency,
                 )  # fmt: skip
                 t_verify.append((time.perf_counter() - t0) * 1000)
                 t0 = time.perf_counter()  # warm: candidates prepared, as the service caches them
+                quality = measure(d["prepared"][i], d["clouds"][i], params.min_axis_m)
                 warm = answer(
-                    d["clouds"][i], d["quality"][i], dist[order], pos,
+                    d["clouds"][i], quality, dist[order], pos,
                     lambda k, c=cands: prepared_of(int(c[k])), params, top, consistency,
                 )  # fmt: skip
                 t_warm.append((time.perf_counter() - t0) * 1000)

@@ -27,7 +27,6 @@ FEATURES = (
     "overlap_score",  # its inlier fraction over the overlap
     "overlap_fraction",  # share of the query on the candidate's footprint
     "rmse_m",  # inlier RMSE (inlier_m when none)
-    "ground_fraction",  # the query's ground share (0: no ground plane: not a street scan)
 )
 # One logistic model per kind of answer, on the features that mean something there. Few: on the
 # shared Oxford set 32 answers are aligned-not-verified (4 of them right) and 38 verified (all
@@ -122,11 +121,9 @@ def feature_row(
     status: str,
     first,  # noqa: ANN001 - the first match's Alignment, or None
     inlier_m: float,
-    ground_fraction: float = 0.0,
 ) -> dict[str, float]:
     """The confidence features of one answer. ``distances``: the descriptor distances of the
-    candidates in descriptor order; ``first``: the first returned match's alignment;
-    ``ground_fraction``: the query's (``QueryQuality``)."""
+    candidates in descriptor order; ``first``: the first returned match's alignment."""
     d1 = distances[0] if distances else 2.0
     d2 = distances[1] if len(distances) > 1 else 2.0
     aligned = first is not None and status in ("verified", "not_in_map", "unknown")
@@ -140,5 +137,4 @@ def feature_row(
         "rmse_m": (
             min(first.rmse_m, inlier_m) if aligned and math.isfinite(first.rmse_m) else inlier_m
         ),
-        "ground_fraction": ground_fraction,
     }

@@ -338,6 +338,7 @@ class Pipeline:
         timings["search"] = t_search
         ranks = list(range(1, len(matches) + 1))
         params = self.verify_params
+        t_verify = time.perf_counter()  # the query's quality counts as verification time
         quality = measure(emb.prepared, query_metric, params.min_axis_m)
         distances = [d for _, d in matches]
         # 6. verify: align the query onto each candidate's metric cloud, re-rank
@@ -359,12 +360,11 @@ class Pipeline:
                 "unverifiable", top=verify_top, min_score=params.min_score, detail=reason
             )
         else:
-            t1 = time.perf_counter()
             extent = quality.extent_m[0] if quality.extent_m else 0.0
             order, ver = self._verify(query_metric, matches, verify_top, extent, check)
             matches = [matches[i] for i in order]
             ranks = [ranks[i] for i in order]
-            timings["verify"] = (time.perf_counter() - t1) * 1e3
+            timings["verify"] = (time.perf_counter() - t_verify) * 1e3
         ver.quality = quality
         ver.confidence = self.answer_confidence(distances, ver)
         ver.alignments = ver.alignments[:top_k]
@@ -469,8 +469,7 @@ class Pipeline:
         if self.confidence is None or not distances:
             return None
         first = ver.alignments[0] if ver.alignments else None
-        ground = ver.quality.ground_fraction if ver.quality is not None else 0.0
-        row = feature_row(distances, ver.status, first, self.verify_params.inlier_m, ground)
+        row = feature_row(distances, ver.status, first, self.verify_params.inlier_m)
         return round(self.confidence.probability(row, ver.status), 4)
 
 

@@ -183,6 +183,34 @@ def test_upload_a_file_and_see_a_refusal_explained(demo_server, watched) -> None
     watched.assert_clean()
 
 
+def test_a_scan_in_the_wrong_format_is_unverifiable_and_says_why(demo_server, watched) -> None:
+    """Issue 28's case: a KITTI scan sent as pnv-bin decodes as garbage; the page shows the
+    refusal, the reason, the query's quality and a confidence near 0 (KITTI odometry 00,
+    CC BY-NC-SA 3.0)."""
+    from service.paths import KITTI_ODOMETRY
+
+    scan = KITTI_ODOMETRY / "sequences" / "00" / "velodyne" / "000000.bin"
+    if not scan.is_file():
+        pytest.skip("the KITTI scans are not in ../shared/data")
+    page = _open(watched, demo_server.base, "/#query")
+    page.wait_for_selector("#example optgroup", state="attached")
+    page.select_option("#example", "")
+    page.select_option("#map-pick", "oxford")
+    page.set_input_files("#file", str(scan))
+    page.select_option("#format", "pnv-bin")
+    page.click("#run-query")
+    page.wait_for_selector("#matches tbody tr .sid")
+    assert page.inner_text("#verification-status") == "unverifiable"
+    summary = page.inner_text("#answer-summary")
+    assert "rank-deficient" in summary or "filler" in summary, summary
+    conf = re.search(r"confidence (\d+) %", summary)
+    assert conf and int(conf.group(1)) <= 5, summary
+    assert "filler 51 %" in page.inner_text("#query-quality")
+    page.locator("#matches tbody tr").first.click()
+    expect(page.locator("#overlay-note")).to_contain_text("refused before alignment")
+    watched.assert_clean()
+
+
 def test_oxford_query_verifies_and_overlays_by_pose(demo_server, watched, screenshot) -> None:
     if not OXFORD_QUERY.is_file():
         pytest.skip("the Oxford RobotCar submaps are not in ../shared/data")

@@ -402,7 +402,9 @@ async function showOverlay(i) {
       );
       note.textContent = m.verified
         ? "Verified: the query's kept points lie on the submap after the returned pose."
-        : "Aligned but not verified: too few query points land on the submap.";
+        : answer.verification.status === "ambiguous"
+          ? "Aligned, but not verified: another far-away candidate aligned too, so neither is taken."
+          : "Aligned but not verified: too few query points land on the submap.";
       return;
     }
     if (!m.submap.has_cloud) {
@@ -420,11 +422,13 @@ async function showOverlay(i) {
     const why =
       answer.verification.status === "unavailable"
         ? "the query is a prepared (normalised) cloud with no metric frame"
-        : answer.verification.status === "off"
-          ? "verification was off"
-          : m.pose
-            ? `the page cannot read ${filename} to place its points (bin and npy only)`
-            : "this match was not aligned (no metric cloud, or beyond verify_top)";
+        : answer.verification.status === "unverifiable"
+          ? `the query was refused before alignment (${answer.verification.detail})`
+          : answer.verification.status === "off"
+            ? "verification was off"
+            : m.pose
+              ? `the page cannot read ${filename} to place its points (bin and npy only)`
+              : "this match was not aligned (no metric cloud, or beyond verify_top)";
     note.textContent = `No overlay by pose: ${why}. Both clouds as stored, not aligned.`;
   } catch (err) {
     overlayView.message("");
