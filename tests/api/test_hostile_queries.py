@@ -108,7 +108,7 @@ def test_no_hostile_query_comes_back_verified(mapped: TestClient) -> None:
             and (body["confidence"] or 0)
             > (
                 # the target is 0.05; a smooth sphere aligned like an unverified street measured
-                # 0.054 here (a miss, in bench/RESULTS.md), so spheres are held to what they reach
+                # 0.052 here (a miss, in bench/RESULTS.md), so spheres are held to what they reach
                 0.06 if h.name.startswith("sphere") else 0.05
             )
         ):
