@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from apihelpers import OXFORD, W, make_settings, pnv_bytes
 from fastapi.testclient import TestClient
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from service.api.app import create_app
 from service.paths import KITTI_ODOMETRY
@@ -251,3 +253,37 @@ def test_a_rank_deficient_query_is_unverifiable_through_the_api(kitti_map: TestC
     assert body["query_quality"]["rank"] == 1
     assert all(m["verified"] is None for m in body["matches"])
     assert "verify" not in body["timings_ms"]  # refused before any alignment
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.none(),
+            st.tuples(
+                st.floats(0, 1),
+                st.booleans(),
+                st.one_of(st.none(), st.tuples(st.floats(-500, 500), st.floats(-500, 500))),
+            ),
+        ),
+        max_size=8,
+    ),
+    st.floats(1, 100),
+)
+def test_decide_never_reorders_what_did_not_verify(cands, extent) -> None:
+    from service.pipeline import decide
+
+    results = [None if c is None else _al(c[0], c[1]) for c in cands]
+    positions = [None if c is None else c[2] for c in cands]
+    order, status, answered, _ = decide(results, positions, extent)
+    assert sorted(order) == list(range(len(cands)))
+    verified = [i for i, r in enumerate(results) if r is not None and r.verified]
+    if status in ("verified",):
+        assert answered[0].verified and order[: len(verified)] != []
+        assert set(order[: len(verified)]) == set(verified)
+    else:
+        assert order == list(range(len(cands)))  # the descriptor's order
+        assert not any(a is not None and a.verified for a in answered)
+    # what did not verify keeps its relative (descriptor) order
+    rest = [i for i in order if i not in verified]
+    assert rest == sorted(rest)

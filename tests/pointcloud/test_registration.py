@@ -6,6 +6,7 @@ Oxford RobotCar (DH3D) and KITTI odometry data from ../shared/data, CC BY-NC-SA.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -125,3 +126,34 @@ def test_params_are_checked() -> None:
         VerifyParams(yaw_step_deg=0)
     with pytest.raises(ValueError):
         VerifyParams(min_score=1.5)
+
+
+def test_a_verified_alignment_also_puts_points_within_the_tight_radius(place) -> None:
+    """A November scan of another place shrunk to half size verified (0.47) on March's submap 89
+    before the tight requirement: dense vegetation brings points near candidate points, not
+    onto them."""
+    nov59 = _oxford("2015-11-13-10-28-08/59.bin")
+    half = (nov59 * 0.5).astype(np.float32)
+    params = VerifyParams()
+    a = QueryFrame(half, params).verify(_oxford("2015-03-10-14-18-10/89.bin"))
+    assert a.tight_score < params.min_tight_score and not a.verified, a
+    loose = QueryFrame(half, replace(params, min_tight_score=0.0)).verify(
+        _oxford("2015-03-10-14-18-10/89.bin")
+    )
+    assert loose.score == a.score  # the same alignment: only the tight rule refuses it
+    same = QueryFrame(_oxford("2015-11-13-10-28-08/111.bin"), params).verify(place)
+    assert same.verified and same.tight_score > 0.3 and same.tight_score <= same.score
+
+
+def test_overlap_is_measured_on_the_candidates_footprint(place) -> None:
+    """A query cut to its half with x > 0 still lies entirely on the full submap's footprint;
+    the full query aligned onto that half has only about half of itself there."""
+    params = VerifyParams()
+    half = place[place[:, 0] > np.median(place[:, 0])]
+    a = QueryFrame(half, params).verify(place)
+    assert a.verified and a.overlap_fraction > 0.95 and a.overlap_score > 0.9
+    b = QueryFrame(place, params).verify(half)
+    assert 0.3 < b.overlap_fraction < 0.75, b.overlap_fraction
+    assert b.overlap_score > b.score + 0.2  # the inliers counted where the clouds overlap
+    # either way the overlap is the half: about the same area
+    assert abs(b.overlap_m2 - a.overlap_m2) < 0.25 * a.overlap_m2, (a.overlap_m2, b.overlap_m2)
