@@ -209,6 +209,7 @@ def get_pipeline(settings: Settings) -> Pipeline:
         seed=settings.preprocess.seed,
         verify_params=get_verify(settings, confidence),
         confidence=confidence,
+        gate_follows_model=settings.verify.max_descriptor_distance is None,
     )
 
 
@@ -228,6 +229,12 @@ def get_confidence(settings: Settings, model_path=None) -> ConfidenceModel | Non
     return ConfidenceModel.load(path)
 
 
+def descriptor_gate_of(confidence: ConfidenceModel | None) -> float:
+    """The descriptor-distance gate a model's calibration was fitted with (1.0 without one)."""
+    gate = confidence.meta.get("max_descriptor_distance") if confidence is not None else None
+    return float(gate or 1.0)
+
+
 def get_verify(settings: Settings, confidence: ConfidenceModel | None = None) -> VerifyParams:
     """The verification parameters of ``settings.verify`` (the descriptor gate, when unset,
     from the confidence model that was fitted with it)."""
@@ -236,7 +243,7 @@ def get_verify(settings: Settings, confidence: ConfidenceModel | None = None) ->
     v = settings.verify
     gate = v.max_descriptor_distance
     if gate is None:
-        gate = (confidence.meta.get("max_descriptor_distance") if confidence else None) or 1.0
+        gate = descriptor_gate_of(confidence)
     return VerifyParams(
         min_score=v.min_score,
         inlier_m=v.inlier_m,

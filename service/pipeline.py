@@ -203,9 +203,13 @@ class Pipeline:
         seed: int = 0,
         verify_params: VerifyParams | None = None,
         confidence: ConfidenceModel | None = None,
+        gate_follows_model: bool = False,
     ) -> None:
         self.engine = engine
         self.confidence = confidence
+        # the descriptor gate came from the model's calibration (not from settings): a rollout
+        # to another model takes that model's
+        self.gate_follows_model = gate_follows_model
         self.index = index
         self.preprocess_params = preprocess_params
         self.max_points = max_points

@@ -25,7 +25,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -341,6 +341,13 @@ class Rollout:
             # the new model's calibrated confidence (its own confidence.json), or none: the old
             # model's calibration does not describe the new model's distances
             pipeline.confidence = _load_confidence(engine.model_path)
+            if pipeline.gate_follows_model:
+                from service.factory import descriptor_gate_of
+
+                pipeline.verify_params = replace(
+                    pipeline.verify_params,
+                    max_descriptor_distance=descriptor_gate_of(pipeline.confidence),
+                )
             catalog.set_meta(META_PATH, str(self._status.model_path))
             catalog.set_meta(META_SHA, engine.sha)
         self._set(state="done", finished_at=time.time())

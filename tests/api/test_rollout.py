@@ -89,6 +89,13 @@ def test_online_rollout_serves_throughout_and_keeps_writes(tiny_model, new_model
             _put(c, f"s{i:02d}", i)
         gated = GatedEngine(get_engine_at(settings, new_model))
         assert gated.sha != old_sha
+        # the old model calibrated (the shipped calibration stands in for its own)
+        from service.confidence import CONFIDENCE_NAME, ConfidenceModel
+        from service.settings import DEMO_MODEL
+
+        pipeline.confidence = ConfidenceModel.load(DEMO_MODEL.parent / CONFIDENCE_NAME)
+        pipeline.gate_follows_model = True  # as when settings leave the gate to the model
+        assert _query(c, 3).json()["confidence"] is not None
         c.app.state.rollout = Rollout(
             pipeline, lambda _path: gated, batch_size=4, store_clouds=True
         )
@@ -132,8 +139,12 @@ def test_online_rollout_serves_throughout_and_keeps_writes(tiny_model, new_model
         assert codes and all(code == 200 for code in codes), sorted(set(codes))
         assert models[-1] == gated.sha  # the old model answered until the switch, then the new
         assert set(models) <= {old_sha, gated.sha}
-        # after the switch: the new sha everywhere
+        # after the switch: the new sha everywhere, and the old model's calibration is gone
+        # (the new model has no confidence.json beside it: it does not describe its distances)
+        assert pipeline.confidence is None and _query(c, 3).json()["confidence"] is None
+        assert pipeline.verify_params.max_descriptor_distance == 1.0  # the default, not 2.0
         info = c.get("/v1/info").json()
+        assert info["verification"]["confidence"] is None
         assert info["model"]["sha256"] == gated.sha
         assert info["index"]["model_sha"] == gated.sha
         assert info["index"]["model_shas"] == {gated.sha: 24}
