@@ -4,7 +4,8 @@ Logistic models over what the answer already knows (descriptor distance and marg
 match's overlap scores and RMSE), one per kind of answer (``GROUPS``: verified; aligned and not
 verified; refused before alignment or ambiguous; verification not run). They are fitted per
 model by ``pcan calibrate`` (``model_export/calibrate.py``: leave-one-run-out on the shared
-Oxford submaps plus generated garbage queries) and shipped beside the model as
+Oxford submaps, a synthetic spinning-LiDAR town and generated garbage queries) and shipped
+beside the model as
 ``confidence.json``; serving only evaluates them (numpy).
 """
 
@@ -30,8 +31,9 @@ FEATURES = (
 )
 # One logistic model per kind of answer, on the features that mean something there. Few: on the
 # shared Oxford set 32 answers are aligned-not-verified (4 of them right) and 38 verified (all
-# right); a validation corpus (hostile seed 3, neither the fit's nor the tests') chose
-# (d1, tight_score) for the aligned group over all seven (Brier 0.113 vs 0.129). The query's
+# right). For the aligned group (d1, tight_score) beat all seven features: Brier 0.113 against
+# 0.129 on the held-out Oxford answers, and garbage of a validation corpus (hostile seed 3,
+# neither the fit's nor the tests') at 0.027 against 0.064. The query's
 # ground share, tried there too, learned the town from Oxford (the town's scans have more ground
 # and are rarely right unverified), not garbage from scans: left out.
 GROUPS = {
