@@ -16,8 +16,6 @@ import math
 import os
 from collections import Counter
 
-import numpy as np
-
 from bench.engines import cpu_flags
 from bench.grouping import cpu_model
 
@@ -38,9 +36,8 @@ def hostile(pipeline, params, d: dict, seed: int, top: int, consistency: bool): 
     """The corpus against every Oxford submap as one map -> (status counts by category, the
     names of the queries verified at a wrong place)."""
     from model_export.hostile import corpus
-    from model_export.verify_eval import answer
+    from model_export.verify_eval import answer_embedded
     from service.errors import PcanError
-    from service.pointcloud.quality import measure
 
     where = dict(zip(d["files"], map(tuple, d["xy"]), strict=True))
     counts: Counter = Counter()
@@ -51,13 +48,7 @@ def hostile(pipeline, params, d: dict, seed: int, top: int, consistency: bool): 
         except PcanError as exc:
             counts[(h.category, str(exc.status))] += 1
             continue
-        m = emb.metric_points()
-        dist = np.linalg.norm(d["desc"] - emb.descriptor, axis=1)
-        o = np.argsort(dist, kind="stable")
-        res = answer(
-            m, measure(emb.prepared, m, params.min_axis_m), dist[o], [tuple(d["xy"][k]) for k in o],
-            lambda k, o=o: d["clouds"][o[k]], params, top, consistency,
-        )  # fmt: skip
+        res, o = answer_embedded(emb, d["desc"], d["xy"], d["clouds"], params, top, consistency)
         counts[(h.category, res["status"])] += 1
         if res["status"] == "verified":
             first = o[res["order"][0]]
@@ -73,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--top", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
-    from model_export.verify_eval import band_table, load_oxford, oxford
+    from model_export.verify_eval import band_table, oxford
     from service.factory import get_confidence, get_engine, get_preprocess, get_verify
     from service.pipeline import Pipeline
     from service.settings import Settings
@@ -91,8 +82,7 @@ def main(argv: list[str] | None = None) -> None:
         )
         consistency = name == "now"  # before: no ambiguous status either
         ox = oxford(pipeline, params, args.top, consistency=consistency)
-        d = load_oxford(pipeline)
-        counts, wrong = hostile(pipeline, params, d, args.seed, args.top, consistency)
+        counts, wrong = hostile(pipeline, params, ox["data"], args.seed, args.top, consistency)
         rows[name] = (ox, band_table(ox["records"], args.top), counts, wrong)
 
     print("Oxford cross-run, by offset of the nearest true submap: first match verified and right")

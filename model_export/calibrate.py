@@ -59,8 +59,7 @@ def town_records(
     uses): ``n_query`` scans of run 1 against a map of ``n_map`` scans of run 0, labelled right
     when the first match lies within 25 m."""
     from model_export.hostile import _encode, town_scan, town_steps
-    from model_export.verify_eval import TRUE_M, answer
-    from service.pointcloud.quality import measure
+    from model_export.verify_eval import TRUE_M, answer_embedded
 
     def scans(run: int, count: int, offset: float) -> list[tuple]:
         out = []
@@ -75,13 +74,7 @@ def town_records(
     clouds = [e.metric_points() for _, _, e in db]
     records = []
     for k, xy, emb in scans(1, n_query, 0.37):
-        dist = np.linalg.norm(desc - emb.descriptor, axis=1)
-        o = np.argsort(dist, kind="stable")
-        m = emb.metric_points()
-        res = answer(
-            m, measure(emb.prepared, m, params.min_axis_m), dist[o], [tuple(pos[j]) for j in o],
-            lambda j, o=o: clouds[o[j]], params, top,
-        )  # fmt: skip
+        res, o = answer_embedded(emb, desc, pos, clouds, params, top)
         geo = np.hypot(*(pos - xy).T)
         records.append(
             {"query": f"town{seed}-run1/{k}", "status": res["status"], "features": res["features"],
@@ -90,14 +83,13 @@ def town_records(
     return records
 
 
-def garbage_records(pipeline, params, top: int, seed: int = 1) -> list[dict]:  # noqa: ANN001
-    """The generated garbage queries answered against both Oxford runs as one map."""
+def garbage_records(pipeline, params, top: int, d: dict, seed: int = 1) -> list[dict]:  # noqa: ANN001
+    """The generated garbage queries answered against both Oxford runs as one map (``d``:
+    ``load_oxford``'s data)."""
     from model_export.hostile import corpus
-    from model_export.verify_eval import answer, load_oxford
+    from model_export.verify_eval import answer_embedded
     from service.errors import PcanError
-    from service.pointcloud.quality import measure
 
-    d = load_oxford(pipeline)
     out = []
     for h in corpus(seed, town=8, shapes_each=3):
         if h.category == "transformed":
@@ -106,18 +98,7 @@ def garbage_records(pipeline, params, top: int, seed: int = 1) -> list[dict]:  #
             emb = pipeline.embed_bytes(h.data, h.fmt, filename=None)
         except PcanError:
             continue  # answered 4xx: no confidence to fit
-        metric = emb.metric_points()
-        dist = np.linalg.norm(d["desc"] - emb.descriptor, axis=1)
-        order = np.argsort(dist, kind="stable")
-        res = answer(
-            metric,
-            measure(emb.prepared, metric, params.min_axis_m),
-            dist[order],
-            [tuple(d["xy"][k]) for k in order],
-            lambda k, o=order: d["clouds"][o[k]],
-            params,
-            top,
-        )
+        res, _ = answer_embedded(emb, d["desc"], d["xy"], d["clouds"], params, top)
         out.append(
             {"query": h.name, "category": h.category, "status": res["status"],
              "features": res["features"], "right": False}
@@ -229,7 +210,7 @@ def calibrate(
     say("2/4 answering 40 synthetic-town scans against 200 of another traversal")
     town = town_records(pipeline, params, top)
     say("3/4 answering the generated garbage (hostile seed 1)")
-    garbage = garbage_records(pipeline, params, top)
+    garbage = garbage_records(pipeline, params, top, ox["data"])
     say("4/4 fitting, leave one run out")
     report = cross_validate(ox["records"], town, garbage)
     meta = {

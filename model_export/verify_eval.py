@@ -33,26 +33,21 @@ def band_of(metres: float) -> str:
 
 
 def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a Pipeline
-    """Every Oxford submap under root: descriptor, metric cloud (kept points), query quality,
-    run, position."""
-    from service.pointcloud.quality import measure
-
+    """Every Oxford submap under root: descriptor, metric cloud (kept points), the preparation
+    (what the query quality is measured on), run, position."""
     with open(root / "locations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    descs, clouds, quality, prepared, t_model = [], [], [], [], []
-    min_axis = pipeline.verify_params.min_axis_m
+    descs, clouds, prepared, t_model = [], [], [], []
     for r in rows:
         data = (root / r["file"]).read_bytes()
         emb = pipeline.embed_bytes(data, "xyz32-bin", filename=r["file"])
         descs.append(emb.descriptor)
         clouds.append(emb.metric_points())
-        quality.append(measure(emb.prepared, emb.metric_points(), min_axis))
         prepared.append(emb.prepared)
         t_model.append(emb.timings_ms["model"])
     return {
         "desc": np.stack(descs),
         "clouds": clouds,
-        "quality": quality,
         "prepared": prepared,
         "runs": np.array([r["run"] for r in rows]),
         "files": [r["file"] for r in rows],
@@ -105,18 +100,42 @@ def answer(
     }
 
 
+def answer_embedded(
+    emb,  # noqa: ANN001 - an Embedded query
+    desc: np.ndarray,
+    xy: np.ndarray,
+    clouds: list,
+    params,  # noqa: ANN001 - VerifyParams
+    top: int,
+    consistency: bool = True,
+) -> tuple[dict, np.ndarray]:
+    """An embedded query answered against a map of descriptors ``desc`` (n, D), positions ``xy``
+    (n, 2) and metric ``clouds`` -> (``answer``'s dict, the map's indices in descriptor order)."""
+    from service.pointcloud.quality import measure
+
+    metric = emb.metric_points()
+    dist = np.linalg.norm(desc - emb.descriptor, axis=1)
+    order = np.argsort(dist, kind="stable")
+    res = answer(
+        metric, measure(emb.prepared, metric, params.min_axis_m), dist[order],
+        [tuple(xy[k]) for k in order], lambda k: clouds[order[k]], params, top, consistency,
+    )  # fmt: skip
+    return res, order
+
+
 def oxford(  # noqa: ANN001
-    pipeline, params, top: int, root: Path = OXFORD_DH3D, consistency: bool = True
-) -> dict:
+    pipeline, params, top: int, root: Path = OXFORD_DH3D, consistency: bool = True,
+    data: dict | None = None,
+) -> dict:  # fmt: skip
     """Cross-run answers of every Oxford submap against the other run's map (each run in turn),
-    with and without verification of the top ``top``: one record per query, every decision."""
+    with and without verification of the top ``top``: one record per query. ``data``: what
+    ``load_oxford`` gave, when the caller has it; it comes back as ``data``."""
     from service.pointcloud.quality import measure
     from service.pointcloud.registration import PreparedCloud
 
-    d = load_oxford(pipeline, root)
+    d = data if data is not None else load_oxford(pipeline, root)
     names = sorted(set(d["runs"]))
     records = []
-    decisions = []  # (score, overlap score, overlap fraction, verified, is_true) per candidate
     t_verify, t_warm = [], []
     prepared: dict[int, PreparedCloud] = {}
 
@@ -152,17 +171,6 @@ def oxford(  # noqa: ANN001
                 t_warm.append((time.perf_counter() - t0) * 1000)
                 assert warm["status"] == res["status"] and warm["order"] == res["order"]
                 true = geo[order] < TRUE_M
-                for k, a in enumerate(res["results"]):
-                    if a is not None:
-                        decisions.append(
-                            (
-                                a.score,
-                                a.overlap_score,
-                                a.overlap_fraction,
-                                a.verified,
-                                bool(true[k]),
-                            )
-                        )
                 first = res["order"][0]
                 records.append(
                     {
@@ -186,7 +194,7 @@ def oxford(  # noqa: ANN001
                 )
     return {
         "records": records,
-        "decisions": decisions,
+        "data": d,
         "t_verify_ms_p50": float(np.median(t_verify)),
         "t_verify_warm_ms_p50": float(np.median(t_warm)),
         "t_model_ms_p50": float(np.median(d["t_model_ms"])),
@@ -314,10 +322,15 @@ def summary(ox: dict, top: int) -> list[str]:
     return lines
 
 
+def _bin_of(p: np.ndarray, bins: int) -> np.ndarray:
+    """(n,) probabilities -> (n,) index of their equal-width bin in [0, 1]."""
+    return np.clip(np.digitize(p, np.linspace(0, 1, bins + 1)[1:-1]), 0, bins - 1)
+
+
 def ece(p: np.ndarray, y: np.ndarray, bins: int = 10) -> float:
     """Expected calibration error over equal-width bins of the predicted probability."""
     p, y = np.asarray(p, float), np.asarray(y, float)
-    idx = np.clip(np.digitize(p, np.linspace(0, 1, bins + 1)[1:-1]), 0, bins - 1)
+    idx = _bin_of(p, bins)
     return float(sum(abs(p[idx == b].mean() - y[idx == b].mean()) * np.mean(idx == b)
                      for b in range(bins) if (idx == b).any()))  # fmt: skip
 
@@ -348,7 +361,7 @@ def plot_reliability(curves: list[tuple[str, np.ndarray, np.ndarray]], path: Pat
     edges = np.linspace(0, 1, bins + 1)
     for k, (label, p, y) in enumerate(curves):
         p, y = np.asarray(p, float), np.asarray(y, float)
-        idx = np.clip(np.digitize(p, edges[1:-1]), 0, bins - 1)
+        idx = _bin_of(p, bins)
         xs = [p[idx == b].mean() for b in range(bins) if (idx == b).any()]
         ys = [y[idx == b].mean() for b in range(bins) if (idx == b).any()]
         ax.plot(xs, ys, ["o-", "s--", "d:", "^-."][k % 4], label=f"{label} (ECE {ece(p, y):.3f})")

@@ -102,6 +102,18 @@ class ConfidenceModel:
         return self.groups[group_of(status)].predict(row)
 
     @classmethod
+    def beside(cls, model_path: str | Path) -> ConfidenceModel | None:
+        """The calibration shipped beside a model (``confidence.json`` in its folder), or None."""
+        path = Path(model_path).parent / CONFIDENCE_NAME
+        return cls.load(path) if path.is_file() else None
+
+    @property
+    def descriptor_gate(self) -> float | None:
+        """The descriptor-distance gate the calibration was fitted with (None: not recorded)."""
+        gate = self.meta.get("max_descriptor_distance")
+        return None if gate is None else float(gate)
+
+    @classmethod
     def load(cls, path: str | Path) -> ConfidenceModel:
         d = json.loads(Path(path).read_text())
         groups = {}
@@ -116,6 +128,12 @@ class ConfidenceModel:
 
     def as_dict(self) -> dict:
         return {"groups": {k: v.as_dict() for k, v in self.groups.items()}, "meta": self.meta}
+
+
+def descriptor_gate(confidence: ConfidenceModel | None) -> float:
+    """The descriptor gate that goes with a calibration: the one it was fitted with, else 1.0."""
+    gate = confidence.descriptor_gate if confidence is not None else None
+    return 1.0 if gate is None else gate
 
 
 def feature_row(

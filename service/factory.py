@@ -217,33 +217,24 @@ def get_confidence(settings: Settings, model_path=None) -> ConfidenceModel | Non
     """The calibrated confidence model: ``settings.verify.confidence``, else confidence.json
     beside the model (``model_path``, default ``settings.model.path``), else None (answers then
     carry no confidence)."""
-    from pathlib import Path
-
-    from service.confidence import CONFIDENCE_NAME, ConfidenceModel
+    from service.confidence import ConfidenceModel
 
     path = settings.verify.confidence
     if path is None:
-        path = Path(model_path or settings.model.path).parent / CONFIDENCE_NAME
-        if not path.is_file():
-            return None
+        return ConfidenceModel.beside(model_path or settings.model.path)
     return ConfidenceModel.load(path)
-
-
-def descriptor_gate_of(confidence: ConfidenceModel | None) -> float:
-    """The descriptor-distance gate a model's calibration was fitted with (1.0 without one)."""
-    gate = confidence.meta.get("max_descriptor_distance") if confidence is not None else None
-    return float(gate or 1.0)
 
 
 def get_verify(settings: Settings, confidence: ConfidenceModel | None = None) -> VerifyParams:
     """The verification parameters of ``settings.verify`` (the descriptor gate, when unset,
     from the confidence model that was fitted with it)."""
+    from service.confidence import descriptor_gate
     from service.pointcloud.registration import VerifyParams
 
     v = settings.verify
     gate = v.max_descriptor_distance
     if gate is None:
-        gate = descriptor_gate_of(confidence)
+        gate = descriptor_gate(confidence)
     return VerifyParams(
         min_score=v.min_score,
         inlier_m=v.inlier_m,

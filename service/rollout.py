@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from service.confidence import ConfidenceModel, descriptor_gate
 from service.errors import AlreadyExists, InvalidInput, ManifestError, PcanError
 
 log = logging.getLogger(__name__)
@@ -340,22 +341,13 @@ class Rollout:
             pipeline.engine = engine  # under the lock: a waiting write sees both switched
             # the new model's calibrated confidence (its own confidence.json), or none: the old
             # model's calibration does not describe the new model's distances
-            pipeline.confidence = _load_confidence(engine.model_path)
+            pipeline.confidence = ConfidenceModel.beside(engine.model_path)
             if pipeline.gate_follows_model:
-                from service.factory import descriptor_gate_of
-
                 pipeline.verify_params = replace(
                     pipeline.verify_params,
-                    max_descriptor_distance=descriptor_gate_of(pipeline.confidence),
+                    max_descriptor_distance=descriptor_gate(pipeline.confidence),
                 )
             catalog.set_meta(META_PATH, str(self._status.model_path))
             catalog.set_meta(META_SHA, engine.sha)
         self._set(state="done", finished_at=time.time())
         log.info("model rollout done: model %s serves %d submaps", engine.sha[:12], len(ids))
-
-
-def _load_confidence(model_path):  # noqa: ANN001, ANN202 - a Path
-    from service.confidence import CONFIDENCE_NAME, ConfidenceModel
-
-    path = model_path.parent / CONFIDENCE_NAME
-    return ConfidenceModel.load(path) if path.is_file() else None

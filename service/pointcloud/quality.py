@@ -87,10 +87,9 @@ def measure(
     """The quality of a prepared query; ``metric`` (num_points, 3) its kept points in metres."""
     st = prep.stats
     n = int(prep.points.shape[0])
-    uniq = np.unique(prep.kept_index)
+    uniq, first = np.unique(prep.kept_index, return_index=True)
     extent = rank = scatter = None
     if metric is not None:
-        _, first = np.unique(prep.kept_index, return_index=True)
         kept = np.asarray(metric)[first]
         extent = principal_extent(kept)
         rank = int(sum(x >= min_axis_m for x in extent))
