@@ -9,7 +9,7 @@ PYTEST_ARGS ?=
 
 RUNTIME_VENV := .venv-runtime
 
-.PHONY: serve test lint format install install-runtime clean bench web
+.PHONY: serve test lint format install install-runtime clean bench web demo-model
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -49,6 +49,13 @@ format: $(STAMP)
 # esbuild). Only needed after changing web/; the service itself never runs npm.
 web:
 	cd web && npm ci --no-audit --no-fund && npm run build
+
+# Rebuild the shipped demo model from its committed recipe (CPU, one torch thread, ~2 h on 2
+# cores): towns, PointNetVLAD pretrain, graft, attention head, export, then the check against
+# service/model/demo/model.onnx (byte-identical, or descriptor cosine >= 0.9999). Resumable.
+DEMO_WORK ?= runs/demo-model
+demo-model: $(STAMP)
+	$(BIN)/pcan train model_export/recipes/demo_model.json --work $(DEMO_WORK)
 
 serve: $(STAMP)
 	$(BIN)/pcan serve --demo

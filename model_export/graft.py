@@ -41,10 +41,12 @@ def graft(pnv: PlaceRecognitionNet, seed: int = 0) -> PlaceRecognitionNet:
     return pcan.eval()
 
 
-def graft_checkpoint(src: Path, dest: Path, training: dict[str, Any] | None = None) -> dict:
+def graft_checkpoint(
+    src: Path, dest: Path, training: dict[str, Any] | None = None, seed: int = 0
+) -> dict:
     """Read a PointNetVLAD checkpoint, write the grafted PCAN (model + provenance only)."""
     model, _, extra = load_checkpoint(src)
-    pcan = graft(model)
+    pcan = graft(model, seed=seed)
     state = extra.get("state") or {}
     info = {
         "graft": f"PointNetVLAD {src.name} (step {state.get('global_step')}); {ATTENTION_OFF}",

@@ -9,8 +9,14 @@ from pathlib import Path
 import typer
 
 HELP = (
-    "Train PCAN (or a baseline) with the released-code recipe: lazy quadruplet loss, Adam, "
-    "lr 5e-5 x0.9 every 5 epochs, BN momentum schedule, rotation augmentation, hard negatives."
+    "With RECIPE (a staged recipe such as model_export/recipes/demo_model.json): build a whole "
+    "model, stage by stage (data, pretrain, graft, head, export) in --work; finished stages are "
+    "skipped on a rerun, --stage NAME runs one, --force reruns. `make demo-model` rebuilds the "
+    "shipped model this way."
+    "\n\n"
+    "Without RECIPE: train PCAN (or a baseline) with the released-code recipe: lazy "
+    "quadruplet loss, Adam, lr 5e-5 x0.9 every 5 epochs, BN momentum schedule, "
+    "rotation augmentation, hard negatives."
     "\n\n"
     "Settings come from the TrainConfig defaults, then --config FILE.json (a TrainConfig object "
     "or a run's config.json), then --set KEY=VALUE, then the named flags. With --resume and no "
@@ -37,11 +43,97 @@ def _parse_set(items: list[str] | None) -> dict:
     return out
 
 
+GRAFT_HELP = (
+    "Carry a trained PointNetVLAD into PCAN's graph (the ONNX contract): backbone and NetVLAD "
+    "copied, the attention branch's output layer zeroed, so the attention is 0.5 at every point "
+    "and the descriptor is exactly PointNetVLAD's. Then `pcan train RECIPE --stage head` or "
+    "`pcan export`."
+)
+
+
+def _run_recipe(
+    path: Path, work: Path, stage: str | None, force: bool, device: str | None, threads: int | None
+) -> None:
+    """``pcan train RECIPE``: the staged runner (model_export.recipe)."""
+    from model_export.recipe import STAGES, Recipe, RecipeRunner, ReferenceMismatch, is_recipe
+
+    if not path.is_file():
+        typer.echo(f"pcan train: {path}: no such file", err=True)
+        raise typer.Exit(code=2)
+    if not is_recipe(path):
+        typer.echo(
+            f"pcan train: {path} is not a staged recipe (no 'data' stage); a TrainConfig file "
+            "goes with --config",
+            err=True,
+        )
+        raise typer.Exit(code=2)
+    if stage is not None and stage not in STAGES:
+        typer.echo(f"pcan train: --stage must be one of {list(STAGES)}, got {stage!r}", err=True)
+        raise typer.Exit(code=2)
+    try:
+        rec = Recipe.load(path)
+    except ValueError as exc:
+        typer.echo(f"pcan train: {exc}", err=True)
+        raise typer.Exit(code=2) from exc
+    change = {k: v for k, v in (("device", device), ("threads", threads)) if v is not None}
+    if change:
+        rec = rec.model_copy(update=change)
+    from model_export.recipe import configure_logging
+
+    configure_logging()
+    command = f"pcan train {path} --work {work}"
+    for flag, value in (("--stage", stage), ("--device", device), ("--threads", threads)):
+        command += f" {flag} {value}" if value is not None else ""
+    command += " --force" if force else ""
+    runner = RecipeRunner(rec, work, recipe_path=path, echo=typer.echo, command=command)
+    try:
+        records = runner.run(only=stage, force=force)
+    except ReferenceMismatch as exc:
+        typer.echo(f"pcan train: {exc}", err=True)
+        raise typer.Exit(code=1) from exc
+    except (RuntimeError, ValueError, OSError) as exc:
+        typer.echo(f"pcan train: {exc}", err=True)
+        raise typer.Exit(code=2) from exc
+    for name, r in records.items():
+        typer.echo(f"{name}: {work / name / 'stage.json'} ({r['elapsed_s']:.0f} s)")
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``train`` command to the CLI."""
 
+    @app.command("graft", help=GRAFT_HELP)
+    def graft_cmd(
+        checkpoint: Path = typer.Argument(..., help="A pointnetvlad checkpoint (pcan train)."),
+        out: Path = typer.Argument(..., help="The PCAN checkpoint to write (for pcan export)."),
+        seed: int = typer.Option(0, "--seed", help="Seed of the attention branch's other weights."),
+    ) -> None:
+        from model_export.graft import graft_checkpoint
+
+        if not checkpoint.is_file():
+            typer.echo(f"pcan graft: {checkpoint}: no such file", err=True)
+            raise typer.Exit(code=2)
+        command = " ".join(["pcan", *sys.argv[1:]])
+        try:
+            info = graft_checkpoint(checkpoint, out, {"command": command}, seed=seed)
+        except ValueError as exc:
+            typer.echo(f"pcan graft: {exc}", err=True)
+            raise typer.Exit(code=2) from exc
+        typer.echo(f"{out}: {info['graft']}")
+
     @app.command("train", help=HELP)
     def train_cmd(
+        recipe: Path | None = typer.Argument(
+            None, help="A staged recipe JSON (data/pretrain/graft/head/export); see above."
+        ),
+        work: Path = typer.Option(
+            Path("runs/recipe"), "--work", "-w", help="With RECIPE: the folder of every stage."
+        ),
+        stage: str | None = typer.Option(
+            None, "--stage", help="With RECIPE: run this stage only (its inputs must be done)."
+        ),
+        force: bool = typer.Option(
+            False, "--force", help="With RECIPE: rerun the stages even when they are done."
+        ),
         data: str | None = typer.Option(
             None, "--data", help="Benchmark root holding <dataset>/<run>/... folders."
         ),
@@ -102,6 +194,12 @@ def register(app: typer.Typer) -> None:
         ),
         progress: bool | None = typer.Option(None, "--progress/--no-progress", help="Bars."),
     ) -> None:
+        if recipe is not None:
+            _run_recipe(recipe, work, stage, force, device, threads)
+            return
+        if stage is not None or force:
+            typer.echo("pcan train: --stage and --force need a RECIPE", err=True)
+            raise typer.Exit(code=2)
         from model_export.train import TrainConfig, train
 
         flags = {

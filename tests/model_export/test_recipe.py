@@ -1,0 +1,170 @@
+"""``pcan train RECIPE``: the staged runner on the toy benchmark, end to end (pretrain, graft,
+head, export with a reference check), resumable and refusing what cannot run."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from model_export.recipe import Recipe, RecipeRunner
+from model_export.toybench import make_toy_benchmark
+from service.cli import app
+
+SMALL_NET = {"feature_dim": 64, "clusters": 8, "output_dim": 32}
+COMMON = {
+    "dataset": "toy",
+    "num_points": 256,
+    "num_centroids": 32,
+    "network": SMALL_NET,
+    "positives": 2,
+    "negatives": 2,
+    "hard_mining": False,
+    "sampling": "inbatch",
+    "loss": "contrastive",
+    "places_per_step": 3,
+    "views_per_place": 2,
+    "place_spacing_m": 45.0,
+    "pos_m": 10.0,
+    "epochs": 50,
+    "max_steps_per_epoch": 2,
+    "checkpoint_every": 0,
+    "eval_every": 0,
+    "curve_real": False,
+    "cache_workers": 1,
+    "progress": False,
+    "log_every": 0,
+}
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory) -> Path:
+    return make_toy_benchmark(tmp_path_factory.mktemp("bench"), runs=3, n=12, seed=0)
+
+
+def _recipe(toy: Path, **extra) -> dict:
+    rec = {
+        "description": "toy",
+        "threads": 1,
+        "data": {"root": str(toy), "fresh_root": str(toy), "fresh_dataset": "toy"},
+        "pretrain": {
+            "steps": 3,
+            "chunk": 2,
+            "score": True,
+            "config": {**COMMON, "variant": "pointnetvlad", "vlad_init": "kmeans",
+                       "vlad_init_clouds": 8},
+        },
+        "graft": {},
+        "head": {
+            "trainable": "attention",
+            "steps": 2,
+            "curve_every": 1,
+            "attention_lr": 0.01,
+            "attention_labels": 1.0,
+            "attention_bn": "batch",
+            "config": {**COMMON, "variant": "pcan", "curve_train_submaps": 10},
+        },
+        "export": {"weights": "fp32", "evaluate": True, "clouds": 20},
+    }  # fmt: skip
+    rec.update(extra)
+    return rec
+
+
+def test_recipe_runs_every_stage_resumes_and_checks_against_a_reference(
+    toy: Path, tmp_path: Path
+) -> None:
+    path = tmp_path / "recipe.json"
+    path.write_text(json.dumps(_recipe(toy)))
+    work = tmp_path / "work"
+    res = CliRunner().invoke(app, ["train", str(path), "--work", str(work)])
+    assert res.exit_code == 0, res.output
+    for stage in ("data", "pretrain", "graft", "head", "export"):
+        assert (work / stage / "stage.json").is_file(), stage
+    pre = json.loads((work / "pretrain" / "stage.json").read_text())["outputs"]
+    assert pre["steps"] == 3 and pre["variant"] == "pointnetvlad"
+    for when in ("untrained", "trained"):  # scored before and after in the same run
+        assert 0.0 <= pre["scores"][when]["fresh_town"]["ar1"] <= 100.0
+    manifest = json.loads((work / "export" / "manifest.json").read_text())
+    training = manifest["training"]
+    assert training["recipe_file"] == str(path) and len(training["recipe_sha256"]) == 64
+    assert training["command"].startswith("pcan train")
+    assert set(training["stages"]) == {"data", "pretrain", "graft", "head"}
+    assert manifest["evaluation"]["n_pairs"] > 0
+
+    # a rerun skips every finished stage
+    again = CliRunner().invoke(app, ["train", str(path), "--work", str(work)])
+    assert again.exit_code == 0 and again.output.count("skipped") == 5, again.output
+
+    # the same recipe in a second folder rebuilds the same model, and the reference check says so
+    ref = tmp_path / "ref"
+    shutil.copytree(work / "export", ref)
+    rec = _recipe(toy, export={"weights": "fp32", "evaluate": False, "clouds": 20,
+                               "reference": str(ref)})  # fmt: skip
+    path2 = tmp_path / "recipe2.json"
+    path2.write_text(json.dumps(rec))
+    work2 = tmp_path / "work2"
+    res = CliRunner().invoke(app, ["train", str(path2), "--work", str(work2)])
+    assert res.exit_code == 0, res.output
+    check = json.loads((work2 / "export" / "stage.json").read_text())["outputs"]["reference"]
+    assert check["passed"] and check["min_cosine"] > 0.9999
+
+    # --stage head alone reruns it; a changed head invalidates the export after it
+    rec["head"]["steps"] = 3
+    rec["head"]["config"]["lr"] = 0.05  # NetVLAD moves far from the reference
+    path2.write_text(json.dumps(rec))
+    r = RecipeRunner(Recipe.load(path2), work2, recipe_path=path2, echo=lambda _: None)
+    assert r.marker("pretrain") is not None and r.marker("head") is None
+    assert r.marker("export") is None
+    res = CliRunner().invoke(app, ["train", str(path2), "--work", str(work2), "--stage", "head"])
+    assert res.exit_code == 0, res.output
+    assert r.marker("head") is not None and r.marker("export") is None
+    # a model trained differently fails the reference gate with exit code 1
+    res = CliRunner().invoke(app, ["train", str(path2), "--work", str(work2), "--stage", "export"])
+    assert res.exit_code == 1 and "differs" in res.output, res.output
+
+
+def test_recipe_errors_are_clear(toy: Path, tmp_path: Path) -> None:
+    path = tmp_path / "r.json"
+    bad = _recipe(toy)
+    bad["pretrain"]["stepz"] = 3
+    path.write_text(json.dumps(bad))
+    res = CliRunner().invoke(app, ["train", str(path), "--work", str(tmp_path / "w")])
+    assert res.exit_code == 2 and "stepz" in res.output
+    path.write_text(json.dumps(_recipe(toy)))
+    res = CliRunner().invoke(
+        app, ["train", str(path), "--work", str(tmp_path / "w"), "--stage", "head"]
+    )
+    assert res.exit_code == 2 and "has not finished" in res.output
+    res = CliRunner().invoke(app, ["train", str(path), "--stage", "nope"])
+    assert res.exit_code == 2 and "--stage must be one of" in res.output
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps(COMMON))
+    res = CliRunner().invoke(app, ["train", str(cfg)])
+    assert res.exit_code == 2 and "--config" in res.output
+    no_pre = _recipe(toy)
+    del no_pre["pretrain"]
+    path.write_text(json.dumps(no_pre))
+    res = CliRunner().invoke(app, ["train", str(path)])
+    assert res.exit_code == 2 and "needs a pretrain stage" in res.output
+
+
+def test_the_demo_recipe_is_the_shipped_models_configuration() -> None:
+    """The committed recipe trains with exactly the settings the shipped manifest records."""
+    root = Path(__file__).resolve().parents[2]
+    recipe_path = root / "model_export" / "recipes" / "demo_model.json"
+    recipe = Recipe.load(recipe_path)
+    m = json.loads((root / "service" / "model" / "demo" / "manifest.json").read_text())
+    runner = RecipeRunner(recipe, Path("/nonexistent"), recipe_path=recipe_path)
+    data = {"train": "D", "dataset": "town"}
+    pairs = [(recipe.pretrain, m["training"]["base"]["train_config"])]
+    pairs.append((recipe.head, m["training"]["head_train_config"]))
+    paths = ("data", "out", "cache_dir", "device")  # where it runs, not what it computes
+    for stage, shipped in pairs:
+        cfg = runner._train_config(stage, data, Path("O")).to_dict()
+        assert {k: v for k, v in cfg.items() if k not in paths} == {
+            k: v for k, v in shipped.items() if k not in paths
+        }
+    assert recipe.pretrain.steps == m["training"]["base"]["source_step"]
