@@ -512,7 +512,7 @@ def run_overload(args) -> dict:
             data_dir = Path(tmp) / "data"
             model = args.model
             if args.tiny_model:
-                from model_export.export import export_tiny_model
+                from tests.support.tiny import export_tiny_model
 
                 model = export_tiny_model(Path(tmp) / "model", seed=0)
             proc, url, log = spawn_server(
@@ -808,7 +808,7 @@ def main(argv=None) -> None:
         with tempfile.TemporaryDirectory(prefix="pcan-load-") as tmp:
             model = args.model
             if args.tiny_model:
-                from model_export.export import export_tiny_model
+                from tests.support.tiny import export_tiny_model
 
                 model = export_tiny_model(Path(tmp) / "model", seed=0)
             data_dir = Path(tmp) / "data"

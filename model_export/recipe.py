@@ -338,7 +338,7 @@ class RecipeRunner:
         scores: dict[str, Any] = {}
         if st.score and not resume:
             self.echo("  scoring the untrained network")
-            scores["untrained"] = score(trainer.model.eval(), data)
+            scores["untrained"] = score(trainer.model.eval(), data["fresh"], data["fresh_dataset"])
         elif resume:
             self.echo(f"  resuming {out / 'last.pt'} at step {trainer.state.global_step}")
             old = out / "scores.json"
@@ -358,7 +358,7 @@ class RecipeRunner:
         trainer.save()
         if st.score:
             self.echo("  scoring the trained network")
-            scores["trained"] = score(trainer.model.eval(), data)
+            scores["trained"] = score(trainer.model.eval(), data["fresh"], data["fresh_dataset"])
             (out / "scores.json").write_text(json.dumps(scores, indent=1) + "\n")
         return {
             "checkpoint": str(out / "last.pt"),
@@ -509,14 +509,18 @@ def compare_models(
     }
 
 
-def score(model: Any, data: dict[str, Any]) -> dict[str, Any]:
-    """Fresh-town AR@1 / AR@5 and real Oxford recall@1 of a torch network (eval mode)."""
+def score(
+    model: Any, fresh: str | Path | None, fresh_dataset: str = "town", oxford: Path | None = None
+) -> dict[str, Any]:
+    """Fresh-town AR@1 / AR@5 and real Oxford recall@1 of a torch network (eval mode).
+    ``oxford``: the DH3D folder (default: ../shared's, when it is there)."""
     import numpy as np
 
     from model_export.network_embed import embed_clouds, read_cloud
+    from model_export.real_eval import OXFORD_DIR, evaluate_real, load_oxford, torch_embed
 
     out: dict[str, Any] = {}
-    if data.get("fresh"):
+    if fresh:
         from model_export.benchmark import build_eval_sets
         from model_export.evaluate import evaluate
 
@@ -524,13 +528,12 @@ def score(model: Any, data: dict[str, Any]) -> dict[str, Any]:
             clouds = np.stack([read_cloud(s) for s in submaps])
             return embed_clouds(model, clouds.astype(np.float32))[0]
 
-        sets = build_eval_sets(data["fresh"], data.get("fresh_dataset", "town"))
+        sets = build_eval_sets(fresh, fresh_dataset)
         r = evaluate(sets, embed, name="fresh", batch_size=32, progress=False)
         out["fresh_town"] = {"ar1": r.ar1, "ar5": r.ar5, "ar1p": r.ar1p, "pairs": r.n_pairs}
-    from model_export.real_eval import OXFORD_DIR, evaluate_real, load_oxford, torch_embed
-
-    if Path(OXFORD_DIR).is_dir():
-        real = load_oxford(str(OXFORD_DIR), num_points=model.config.num_points)
+    oxford = Path(OXFORD_DIR) if oxford is None else Path(oxford)
+    if oxford.is_dir():
+        real = load_oxford(str(oxford), num_points=model.config.num_points)
         out["oxford"] = evaluate_real(torch_embed(model), real, batch=16)
     return out
 

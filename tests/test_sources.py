@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import prepared_cloud
 
+from helpers import prepared_cloud
 from service.errors import AmbiguousFormat, InvalidInput, NotFound
 from service.layout import EVAL_CSV, EVAL_FOLDER
 from service.paths import KITTI_ODOMETRY

@@ -1,8 +1,8 @@
 """PyTorch network -> ``model.onnx`` + ``manifest.json``, written only once torch/ORT parity holds.
 
 A package: ``common`` (names), ``clouds`` (parity / BN clouds), ``trace`` (torch -> ONNX),
-``rewrites`` (exact rewrites, weight storage), ``parity``, ``manifest``, ``tiny`` (the labelled tiny
-model for tests); this module runs the steps and re-exports every name, so
+``rewrites`` (exact rewrites, weight storage), ``parity``, ``manifest`` (the tiny test model lives
+in ``tests/support/tiny.py``); this module runs the steps and re-exports every name, so
 ``from model_export.export import ...`` is unchanged.
 
 Steps of :func:`export_onnx`:
@@ -55,22 +55,15 @@ from model_export.export.parity import (
     time_session,
 )
 from model_export.export.rewrites import _split_long_reducemax, apply_weight_variant
-from model_export.export.tiny import (
-    TINY_CONFIG_OVERRIDES,
-    export_tiny_model,
-    tiny_config,
-    tiny_model,
-)
 from model_export.export.trace import _check_io, _set_output_shapes, trace_to_onnx
 from service.pointcloud.grouping import contract_names
 
 __all__ = [
     "DEFAULT_OPSET", "EXPORTERS", "MODEL_NAME", "OUTPUT_NAMES", "OXFORD_DIR", "THRESHOLDS",
-    "TINY_CONFIG_OVERRIDES", "WEIGHT_VARIANTS", "ParityError", "ParityThresholds",
+    "WEIGHT_VARIANTS", "ParityError", "ParityThresholds",
     "apply_weight_variant", "build_manifest", "check_parity", "contract_names",
-    "default_parity_clouds", "export_onnx", "export_tiny_model", "give_bn_statistics",
-    "ort_session", "oxford_clouds", "synthetic_clouds", "time_session", "tiny_config",
-    "tiny_model", "trace_to_onnx",
+    "default_parity_clouds", "export_onnx", "give_bn_statistics",
+    "ort_session", "oxford_clouds", "synthetic_clouds", "time_session", "trace_to_onnx",
 ]  # fmt: skip
 
 

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import helpers
 from helpers import OXFORD, pnv_bytes, prepared_cloud
-
 from service.settings import Settings
 
 __all__ = ["OXFORD", "READ_KEY", "W", "WRITE_KEY", "make_settings", "pnv_bytes", "prepared_cloud"]

@@ -16,7 +16,7 @@ from service.settings import Settings
 @pytest.fixture(scope="session")
 def tiny_model(tmp_path_factory) -> Path:
     """A small randomly initialised PCAN (BN given real statistics), exported with parity."""
-    from model_export.export import export_tiny_model
+    from support.tiny import export_tiny_model
 
     return export_tiny_model(tmp_path_factory.mktemp("tiny_model"))
 

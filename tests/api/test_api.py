@@ -331,7 +331,7 @@ def test_body_limit_declared_and_chunked(tiny_model, tmp_path) -> None:
 
 
 def test_model_index_mismatch_is_refused(tiny_model, tmp_path) -> None:
-    from model_export.export import export_tiny_model
+    from support.tiny import export_tiny_model
 
     s = make_settings(tiny_model, tmp_path / "d")
     with TestClient(create_app(s)) as c:
@@ -378,7 +378,7 @@ def test_reindex_switches_the_map_to_a_new_model(tiny_model, tmp_path) -> None:
     import subprocess
     import sys
 
-    from model_export.export import export_tiny_model
+    from support.tiny import export_tiny_model
 
     s = make_settings(tiny_model, tmp_path / "d")
     with TestClient(create_app(s)) as c:

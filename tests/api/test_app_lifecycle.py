@@ -7,8 +7,8 @@ import gc
 import weakref
 
 from fastapi.testclient import TestClient
-from helpers import make_settings
 
+from helpers import make_settings
 from service.api.app import create_app
 from service.settings import DEMO_MODEL
 

@@ -143,7 +143,7 @@ def test_client_covers_every_route(server) -> None:
 
 
 def test_client_bulk_and_info(server, tmp_path: Path) -> None:
-    from model_export.toybench import make_toy_benchmark
+    from support.toybench import make_toy_benchmark
 
     base, _env, _early = server
     root = make_toy_benchmark(tmp_path / "b", runs=2, n=4, with_train=False, with_labels=False)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from apihelpers import W, make_settings, pnv_bytes
 from fastapi.testclient import TestClient
-from pghelpers import outage
 
+from pghelpers import outage
 from service.api.app import create_app
 
 

@@ -26,7 +26,7 @@ ADMIN = {"X-API-Key": "test-admin-key"}
 
 @pytest.fixture(scope="module")
 def new_model(tmp_path_factory) -> Path:
-    from model_export.export import export_tiny_model
+    from support.tiny import export_tiny_model
 
     return export_tiny_model(tmp_path_factory.mktemp("tiny_model_b"), seed=1)
 

@@ -85,7 +85,7 @@ def test_uvicorn_server_answers_over_http(tiny_model: Path, tmp_path: Path) -> N
 
 
 def test_pcan_ingest_loads_a_run_over_http_and_resumes(tiny_model: Path, tmp_path: Path) -> None:
-    from model_export.toybench import make_toy_benchmark
+    from support.toybench import make_toy_benchmark
 
     root = make_toy_benchmark(tmp_path / "bench", runs=2, n=6, with_train=False, with_labels=False)
     run_dir = Path(root) / "toy" / "run_00"
@@ -115,7 +115,7 @@ def test_pcan_ingest_loads_a_run_over_http_and_resumes(tiny_model: Path, tmp_pat
 def test_pcan_reindex_online_rolls_a_model_out_on_a_live_server(
     tiny_model: Path, tmp_path: Path
 ) -> None:
-    from model_export.export import export_tiny_model
+    from support.tiny import export_tiny_model
 
     new_model = export_tiny_model(tmp_path / "model_b", seed=1)
     env = {**_server_env(tiny_model, tmp_path), "PCAN_AUTH__ADMIN_KEYS": '["adm"]'}

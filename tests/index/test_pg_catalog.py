@@ -9,8 +9,8 @@ import threading
 import numpy as np
 import psycopg
 import pytest
-from pghelpers import outage
 
+from pghelpers import outage
 from service.errors import ModelMismatch, StorageUnavailable
 from service.index.pg_catalog import SCHEMA_VERSION, PgCatalog, redact_url
 from service.settings import Settings

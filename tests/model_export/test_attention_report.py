@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 from model_export.attention_report import attention_report, onnx_attention
-from model_export.export import export_tiny_model
-from model_export.toybench import make_toy_benchmark
+from support.tiny import export_tiny_model
+from support.toybench import make_toy_benchmark
 
 
 def test_attention_report_tables_and_pictures(tmp_path: Path) -> None:

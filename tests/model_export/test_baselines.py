@@ -11,8 +11,8 @@ from model_export.baselines import (
     scan_context,
 )
 from model_export.benchmark import load_run, read_submap
-from model_export.toybench import make_toy_benchmark
 from service.errors import InvalidInput
+from support.toybench import make_toy_benchmark
 
 
 @pytest.fixture(scope="module")

@@ -28,8 +28,8 @@ from model_export.layout import (
     TRAIN_FOLDER,
     DatasetInfo,
 )
-from model_export.toybench import make_toy_benchmark
 from service.errors import CorruptFile, InvalidInput, NotFound
+from support.toybench import make_toy_benchmark
 
 
 def write_bench(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from model_export.curves import main, read_scores
+from bench.learning.curves import main, read_scores
 
 S8 = Path(__file__).parents[2] / "bench" / "learning" / "s8_cpu_gpu_recipe_oxseason_120steps.json"
 
@@ -53,7 +53,7 @@ def test_the_cli_draws_a_png_and_refuses_mixed_inputs(tmp_path: Path, capsys) ->
 
 
 def test_targets_follow_the_issue() -> None:
-    from model_export.curves import target
+    from bench.learning.curves import target
 
     assert target("fresh_town", "ar1", 32.6) == pytest.approx(47.6)
     assert target("oxford", "recall@1", 72.5) == 82.5

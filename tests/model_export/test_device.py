@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from model_export.device_pack import SCALE, pack, unpack
-from model_export.device_train import PART_BYTES, _split, join, main, synth_args
+from bench.learning.device_pack import SCALE, pack, unpack
+from bench.learning.device_train import PART_BYTES, _split, join, main, synth_args
 from model_export.network_embed import load_checkpoint
-from model_export.toybench import make_toy_benchmark
 from service.paths import OXFORD_DH3D
+from support.toybench import make_toy_benchmark
 
 SMALL_NET = {"feature_dim": 64, "clusters": 8, "output_dim": 32}  # as test_train's
 
@@ -163,7 +163,7 @@ def test_two_runs_in_one_work_folder_generate_the_town_once(tmp_path: Path, monk
     import importlib
     import threading
 
-    from model_export import device_train
+    from bench.learning import device_train
     from model_export.benchmark import load_run
 
     gen_mod = importlib.import_module("model_export.synth.generate")

@@ -1,10 +1,10 @@
-"""model_export.domain_stats: the surface shares and spreads it reports mean what they say."""
+"""bench.learning.domain_stats: the surface shares and spreads it reports mean what they say."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from model_export.domain_stats import cloud_stats, main, set_stats
+from bench.learning.domain_stats import cloud_stats, main, set_stats
 
 
 def _plane(vertical: bool, n: int = 2000, seed: int = 0) -> np.ndarray:

@@ -20,8 +20,8 @@ from model_export.evaluate import (
     one_percent_k,
     write_report,
 )
-from model_export.toybench import make_toy_benchmark
 from service.errors import InvalidInput
+from support.toybench import make_toy_benchmark
 
 
 def hand_sets(
@@ -316,7 +316,7 @@ def test_cli_argument_errors(toy_root: Path, monkeypatch: pytest.MonkeyPatch) ->
 def test_protocol_modules_do_not_import_torch() -> None:
     code = (
         "import sys, model_export.benchmark, model_export.evaluate, model_export.baselines, "
-        "model_export.toybench, model_export.commands.evaluate; "
+        "support.toybench, model_export.commands.evaluate; "
         "assert 'torch' not in sys.modules and 'matplotlib' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -17,14 +17,13 @@ from model_export.export import (
     ParityError,
     apply_weight_variant,
     export_onnx,
-    export_tiny_model,
     ort_session,
     synthetic_clouds,
-    tiny_model,
 )
 from service.model.engine import Engine
 from service.model.manifest import load_manifest, sha256_file
 from service.pointcloud.grouping import CONTRACT_INPUTS, group_batch
+from support.tiny import export_tiny_model, tiny_model
 
 torch.set_num_threads(2)
 N, S = 1024, 64  # the same tiny model as tests/model/conftest.py (the export is cached)

@@ -10,8 +10,8 @@ import torch
 
 from model_export.head_train import HeadTrainer, main
 from model_export.network_embed import load_checkpoint
-from model_export.toybench import make_toy_benchmark
 from model_export.train import TrainConfig, embed_inputs
+from support.toybench import make_toy_benchmark
 
 torch.set_num_threads(2)
 

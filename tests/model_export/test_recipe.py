@@ -11,8 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from model_export.recipe import Recipe, RecipeRunner
-from model_export.toybench import make_toy_benchmark
 from service.cli import app
+from support.toybench import make_toy_benchmark
 
 SMALL_NET = {"feature_dim": 64, "clusters": 8, "output_dim": 32}
 COMMON = {

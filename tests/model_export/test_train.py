@@ -14,7 +14,6 @@ from typer.testing import CliRunner
 from model_export.benchmark import build_training_set, read_submap
 from model_export.grouping_cache import GroupingCache, compute_inputs
 from model_export.real_eval import OXFORD_DIR
-from model_export.toybench import make_toy_benchmark
 from model_export.train import (
     TrainConfig,
     Trainer,
@@ -26,6 +25,7 @@ from model_export.train import (
     train,
 )
 from service.pointcloud.grouping import GroupingParams, contract_names, group
+from support.toybench import make_toy_benchmark
 
 torch.set_num_threads(2)
 

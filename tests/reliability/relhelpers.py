@@ -8,10 +8,10 @@ from collections import Counter
 from functools import cache
 from pathlib import Path
 
-import helpers
-from helpers import ANY_CHAR, HOSTILE_TAGS, TAGS, TAGS_FIELD, TEXT, pnv_bytes, prepared_cloud
 from pydantic import SecretStr
 
+import helpers
+from helpers import ANY_CHAR, HOSTILE_TAGS, TAGS, TAGS_FIELD, TEXT, pnv_bytes, prepared_cloud
 from service.settings import Settings
 
 __all__ = [

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import httpx
 import pytest
-from pghelpers import PrivateServer
 from relhelpers import COUNTS
 from replicahelpers import Replica, wait_until
+
+from pghelpers import PrivateServer
 
 
 def free_port() -> int:

@@ -1,10 +1,10 @@
 """Learning curves of training runs (``curve.jsonl``, written when ``curve_every_steps`` > 0).
 
-``python -m model_export.curves runs/a runs/b --out curves.png`` draws, against global steps, the
+``python -m bench.learning.curves runs/a runs/b --out curves.png`` draws, against global steps, the
 loss, recall@1 on training places, held-out AR@1 and real Oxford recall@1 of every run; each
 run's step-0 point (the untrained network, same preprocessing) is a dashed line of its colour.
 
-``python -m model_export.curves out/pcan/results.json out/pnv/results.json --out s.png`` draws the
+``python -m bench.learning.curves out/pcan/results.json out/pnv/results.json --out s.png`` draws the
 issue's targets themselves from ``device_train run`` results (``--score-every``): AR@1 and AR@5 on
 the fresh-seed town and real Oxford recall@1 against steps, from the untrained network (step 0,
 also a dashed line) through every mid-run score to the trained network, with issue 12's target

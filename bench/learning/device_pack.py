@@ -7,8 +7,8 @@ generated here and packed: every PointNetVLAD ``.bin`` (float64 x, y, z in [-1, 
 value outside [-1, 1] is kept as float32), every other file (CSVs, labels, JSON) is kept as its
 bytes, all in one compressed ``.npz``. Unpacking writes the same layout back, ``.bin`` as float64.
 
-    python -m model_export.device_pack pack data/synth_compact_pb_oxseason .device/town.npz
-    python -m model_export.device_pack unpack .device/town.npz /tmp/data/synth_compact_pb_oxseason
+    python -m bench.learning.device_pack pack data/synth_compact_pb_oxseason .device/town.npz
+    python -m bench.learning.device_pack unpack .device/town.npz /tmp/data/synth_compact_pb_oxseason
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ nearest-neighbour spacing, and the share of points on vertical surfaces (walls: 
 normal within 17 degrees of horizontal) and on horizontal ones. The real submaps go through the
 service's own preprocessing (``real_eval.load_oxford``); a town's are read as written.
 
-    python -m model_export.domain_stats data/synth_compact_pb data/synth_compact_pb_leafy \\
+    python -m bench.learning.domain_stats data/synth_compact_pb data/synth_compact_pb_leafy \\
         --png bench/plots/domain_oxford_vs_town.png
 """
 
