@@ -13,7 +13,6 @@ learned where PCAN's own attention has not yet (``model_export/LEARNING.md`` sec
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +29,7 @@ def graft(pnv: PlaceRecognitionNet, seed: int = 0) -> PlaceRecognitionNet:
     if pnv.config.variant != "pointnetvlad":
         raise ValueError(f"needs a pointnetvlad network, got {pnv.config.variant!r}")
     torch.manual_seed(seed)  # the unused branch's other weights: deterministic, never read
-    cfg = dataclasses.replace(pnv.config, variant="pcan")
+    cfg = pnv.config.replace(variant="pcan")
     pcan = build_network(cfg)
     missing, unexpected = pcan.load_state_dict(pnv.state_dict(), strict=False)
     if unexpected or any(not k.startswith("attention.") for k in missing):

@@ -33,7 +33,7 @@ Loss and sampling are the trainer's in-batch ones (``loss=contrastive|quadruplet
 each other with ``place_near_m``); BN is frozen (eval mode) throughout. The result is an ordinary
 checkpoint (``OUT/head.pt``) for ``pcan export`` and ``model_export.real_eval --checkpoint``.
 
-    python -m model_export.head_train --config model_export/recipes/head_pcan_pb.json \\
+    python -m model_export.head_train --config model_export/recipes/head_pcan_pb_oxseason.json \\
         --steps 600 --curve-every 50
 """
 

@@ -25,11 +25,11 @@ keep the function but not the TF variable list:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import torch
 import torch.nn.functional as F
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, model_validator
 from torch import Tensor, nn
 from torch.nn.utils import skip_init
 
@@ -52,39 +52,40 @@ BN_MOMENTUM_STEP = 200_000  # samples
 BN_MOMENTUM_FLOOR = 0.01  # TF decay clipped at 0.99
 
 
-@dataclass(frozen=True)
-class NetworkConfig:
-    """Hyper-parameters of the network; defaults are the released PCAN code."""
+class NetworkConfig(BaseModel):
+    """Hyper-parameters of the network; defaults are the released PCAN code. Frozen; unknown
+    keys are refused and every bound is declared."""
 
-    variant: str = "pcan"
-    num_points: int = 4096  # contract N; the network itself runs for any N >= num_centroids
-    num_centroids: int = 256  # S
-    feature_dim: int = 1024  # D of the per-point features / NetVLAD
-    clusters: int = 64
-    output_dim: int = 256
-    radii: tuple[float, ...] = (0.1, 0.2, 0.4)  # used by the grouping, recorded here
-    samples: tuple[int, ...] = (16, 32, 64)  # K per radius
-    msg_mlps: tuple[tuple[int, ...], ...] = ((16, 16, 32), (32, 32, 64), (32, 64, 64))
-    global_mlp: tuple[int, ...] = (256, 512)
-    fp1_mlp: tuple[int, ...] = (256, 128)
-    fp2_mlp: tuple[int, ...] = (128, 128)
-    dropout: float = 0.5
-    bn_eps: float = 1e-3  # TF default
-    bn_momentum: float = BN_MOMENTUM_INIT  # PyTorch convention: 1 - TF decay
-    vlad_bn_momentum: float = 0.001  # NetVLAD BNs: TF decay 0.999, not scheduled
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    variant: Literal["pcan", "pointnetvlad", "pn_max", "pan"] = "pcan"
+    # contract N; the network itself runs for any N >= num_centroids
+    num_points: int = Field(4096, ge=1)
+    num_centroids: int = Field(256, ge=1)  # S
+    feature_dim: int = Field(1024, ge=1)  # D of the per-point features / NetVLAD
+    clusters: int = Field(64, ge=1)
+    output_dim: int = Field(256, ge=1)
+    radii: tuple[PositiveFloat, ...] = (0.1, 0.2, 0.4)  # used by the grouping, recorded here
+    samples: tuple[PositiveInt, ...] = (16, 32, 64)  # K per radius
+    msg_mlps: tuple[tuple[PositiveInt, ...], ...] = ((16, 16, 32), (32, 32, 64), (32, 64, 64))
+    global_mlp: tuple[PositiveInt, ...] = (256, 512)
+    fp1_mlp: tuple[PositiveInt, ...] = (256, 128)
+    fp2_mlp: tuple[PositiveInt, ...] = (128, 128)
+    dropout: float = Field(0.5, ge=0.0, lt=1.0)
+    bn_eps: float = Field(1e-3, gt=0.0)  # TF default
+    bn_momentum: float = Field(BN_MOMENTUM_INIT, gt=0.0, le=1.0)  # PyTorch convention: 1 - TF decay
+    vlad_bn_momentum: float = Field(0.001, gt=0.0, le=1.0)  # NetVLAD BNs: TF decay 0.999
     gating: bool = True
     # Apply each first linear layer before its gather / interpolation (exact, much less copying).
     pregather: bool = True
 
-    def __post_init__(self) -> None:
-        if self.variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+    @model_validator(mode="after")
+    def _contract(self) -> NetworkConfig:
         if len(self.radii) != 3 or len(self.samples) != 3 or len(self.msg_mlps) != 3:
             raise ValueError("the ONNX contract has exactly three MSG scales")
         if self.num_points < self.num_centroids:
             raise ValueError("num_points must be >= num_centroids")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
+        return self
 
     @property
     def has_attention(self) -> bool:
@@ -93,16 +94,21 @@ class NetworkConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (tuples become lists)."""
-        return json_ready(asdict(self))
+        return json_ready(self.model_dump())
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> NetworkConfig:
-        """Inverse of to_dict; unknown keys are an error."""
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
+        """Inverse of to_dict; unknown keys are an error that names the known ones."""
+        unknown = sorted(set(d) - set(cls.model_fields))
         if unknown:
-            raise ValueError(f"unknown NetworkConfig keys {unknown}; known: {sorted(names)}")
-        return cls(**{k: _as_tuples(v) for k, v in d.items()})
+            raise ValueError(
+                f"unknown NetworkConfig keys {unknown}; known: {sorted(cls.model_fields)}"
+            )
+        return cls.model_validate(d)
+
+    def replace(self, **changes: Any) -> NetworkConfig:
+        """A validated copy with ``changes``."""
+        return self.from_dict({**self.model_dump(), **changes})
 
     def grouping_params(self) -> GroupingParams:
         """The grouping parameters that produce this network's inputs."""
@@ -120,11 +126,6 @@ def json_ready(v: Any) -> Any:
     if isinstance(v, (list, tuple)):
         return [json_ready(x) for x in v]
     return v
-
-
-def _as_tuples(v: Any) -> Any:
-    """Lists -> tuples, recursively."""
-    return tuple(_as_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
 
 
 # --- building blocks ------------------------------------------------------------------------------

@@ -23,13 +23,14 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 from torch import Tensor
 from tqdm import tqdm
 
@@ -59,100 +60,95 @@ LOSSES = ("quadruplet", "triplet", "contrastive")
 CHECKPOINT_FORMAT = 1
 
 
-@dataclass
-class TrainConfig:
-    """Every setting of a training run; defaults are the released PCAN code."""
+class TrainConfig(BaseModel):
+    """Every setting of a training run; defaults are the released PCAN code. Frozen; unknown keys
+    are refused, bounds declared, and the rules that tie fields together checked at creation."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
     # data
     data: str = "data/synth_medium"  # benchmark root
     dataset: str = "town"
     train_runs: list[str] | None = None  # None: every run
     eval_runs: list[str] | None = None  # None: the dataset's eval runs
-    pos_m: float = TRAIN_POSITIVE_M
-    neg_m: float = TRAIN_NEGATIVE_M
+    pos_m: float = Field(TRAIN_POSITIVE_M, gt=0)
+    neg_m: float = Field(TRAIN_NEGATIVE_M, gt=0)
     cache_dir: str = ""  # "" = <data>/.grouping_cache
-    cache_workers: int = 0  # processes for building the grouping cache (0/1: in process)
+    cache_workers: int = Field(0, ge=0)  # processes for the grouping cache (0/1: in process)
     # network
     variant: str = "pcan"
-    num_points: int = 4096
-    num_centroids: int = 256
-    network: dict[str, Any] = field(default_factory=dict)  # further NetworkConfig fields
+    num_points: int = Field(4096, ge=1)
+    num_centroids: int = Field(256, ge=1)
+    network: dict[str, Any] = Field(default_factory=dict)  # further NetworkConfig fields
     # tuples and loss
-    batch: int = 1  # queries per step (PCAN: 1, PointNetVLAD: 2)
-    positives: int = 2
-    negatives: int = 8  # PointNetVLAD: 18
-    loss: str = "quadruplet"  # quadruplet (+ other negative) | triplet | contrastive (inbatch)
-    margin1: float = 0.5
-    margin2: float = 0.2
-    temperature: float = 0.1  # contrastive loss (inbatch sampling only)
-    rotation: float = math.pi / 2  # max |angle| about the up axis; 0 = no augmentation
+    batch: int = Field(1, ge=1)  # queries per step (PCAN: 1, PointNetVLAD: 2)
+    positives: int = Field(2, ge=1)
+    negatives: int = Field(8, ge=1)  # PointNetVLAD: 18
+    # quadruplet (+ other negative) | triplet | contrastive (inbatch)
+    loss: Literal["quadruplet", "triplet", "contrastive"] = "quadruplet"
+    margin1: float = Field(0.5, ge=0)
+    margin2: float = Field(0.2, ge=0)
+    temperature: float = Field(0.1, gt=0)  # contrastive loss (inbatch sampling only)
+    # max |angle| about the up axis; 0 = no augmentation
+    rotation: float = Field(math.pi / 2, ge=0, le=math.pi)
     # "tuple": released PCAN tuples (1 query, P pos, Nn neg, other) per batch entry;
     # "inbatch": places_per_step places x views_per_place views, every cloud a query, the other
     # places its negatives (far more loss terms per forward pass: the CPU recipe uses it)
-    sampling: str = "tuple"
-    places_per_step: int = 4
-    views_per_place: int = 2
-    place_spacing_m: float = (
-        75.0  # places of one in-batch step are this far apart (> neg_m + 2 pos_m)
-    )
+    sampling: Literal["tuple", "inbatch"] = "tuple"
+    places_per_step: int = Field(4, ge=1)
+    views_per_place: int = Field(2, ge=1)
+    # places of one in-batch step are this far apart (> neg_m + 2 pos_m)
+    place_spacing_m: float = Field(75.0, gt=0)
     # 0: the step's places come from anywhere on the map (mostly far apart: easy negatives).
     # > 0: the first place is drawn as before and the others within this many metres of it
     # (still place_spacing_m apart), so the negatives are the near places retrieval confuses.
-    place_near_m: float = 0.0
+    place_near_m: float = Field(0.0, ge=0)
     # hard negatives
     hard_mining: bool = True
-    hard_from_epoch: int = 6  # 0-based; released code: random while epoch <= 5
-    hard_pool: int = 4000
-    hard_k: int = 5  # PointNetVLAD: 10
-    cache_refresh_steps: int = 700  # steps between descriptor cache refreshes
+    hard_from_epoch: int = Field(6, ge=0)  # 0-based; released code: random while epoch <= 5
+    hard_pool: int = Field(4000, ge=1)
+    hard_k: int = Field(5, ge=0)  # PointNetVLAD: 10; capped at negatives
+    cache_refresh_steps: int = Field(700, ge=1)  # steps between descriptor cache refreshes
     # optimisation and schedules
-    epochs: int = 20
-    max_steps_per_epoch: int = 0  # 0 = one step per usable query
-    lr: float = 5e-5
-    lr_decay: float = 0.9
-    lr_decay_epochs: int = 5
-    lr_floor: float = 1e-5
-    bn_decay_step: int = BN_MOMENTUM_STEP  # queries per BN momentum step (released: 200k)
+    epochs: int = Field(20, ge=1)
+    max_steps_per_epoch: int = Field(0, ge=0)  # 0 = one step per usable query
+    lr: float = Field(5e-5, gt=0)
+    lr_decay: float = Field(0.9, gt=0, le=1)
+    lr_decay_epochs: int = Field(5, ge=1)
+    lr_floor: float = Field(1e-5, ge=0)
+    # queries per BN momentum step (released: 200k)
+    bn_decay_step: int = Field(BN_MOMENTUM_STEP, ge=1)
     # run
     out: str = "runs/pcan"
     seed: int = 0
-    threads: int = 2  # torch intra-op threads; 0 = leave torch's default
+    threads: int = Field(2, ge=0)  # torch intra-op threads; 0 = leave torch's default
     device: str = "auto"  # auto | cpu | cuda[:i]
-    checkpoint_every: int = 500  # steps; 0 = only at epoch end
-    eval_every: int = 1  # epochs; 0 = only at the end
+    checkpoint_every: int = Field(500, ge=0)  # steps; 0 = only at epoch end
+    eval_every: int = Field(1, ge=0)  # epochs; 0 = only at the end
     # Learning curves (issue 12): every N global steps (and once before the first step), log
     # the loss, recall@1 on training places, on the held-out eval runs and on the real Oxford
     # submaps. 0 = off. Each point costs a few hundred embeddings.
-    curve_every_steps: int = 0
-    curve_train_submaps: int = 300  # training submaps scored for "recall on training places"
+    curve_every_steps: int = Field(0, ge=0)
+    curve_train_submaps: int = Field(300, ge=0)  # training submaps for "recall on training places"
     curve_real: bool = True  # include the real Oxford cross-run recall when the data is there
     # NetVLAD centres: "random" (PointNetVLAD's and PCAN's released code) or "kmeans" (the
     # NetVLAD paper: k-means of the untrained backbone's features on vlad_init_clouds clouds)
-    vlad_init: str = "random"
+    vlad_init: Literal["random", "kmeans"] = "random"
     # BN during training: "train" (batch statistics, running averages updated: the released
     # code) or "frozen" (every BN uses its running statistics and keeps them: an affine layer,
     # so training and embedding compute the same function)
-    bn_mode: str = "train"
-    vlad_init_clouds: int = 48
-    eval_batch: int = 8  # clouds per forward when embedding
-    log_every: int = 50  # steps between loss log lines; 0 = none
+    bn_mode: Literal["train", "frozen"] = "train"
+    vlad_init_clouds: int = Field(48, ge=1)
+    eval_batch: int = Field(8, ge=1)  # clouds per forward when embedding
+    log_every: int = Field(50, ge=0)  # steps between loss log lines; 0 = none
     progress: bool = True
 
-    def __post_init__(self) -> None:
-        if self.sampling not in ("tuple", "inbatch"):
-            raise ValueError(f"sampling must be tuple or inbatch, got {self.sampling!r}")
+    @model_validator(mode="after")
+    def _rules(self) -> TrainConfig:
         if self.sampling == "inbatch" and (self.places_per_step < 3 or self.views_per_place < 2):
             raise ValueError("inbatch sampling needs places_per_step >= 3, views_per_place >= 2")
-        if self.bn_mode not in ("train", "frozen"):
-            raise ValueError(f"bn_mode must be train or frozen, got {self.bn_mode!r}")
-        if self.vlad_init not in ("random", "kmeans"):
-            raise ValueError(f"vlad_init must be random or kmeans, got {self.vlad_init!r}")
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         if self.loss == "contrastive" and self.sampling != "inbatch":
             raise ValueError("loss contrastive needs sampling inbatch")
-        if not self.temperature > 0:
-            raise ValueError(f"temperature must be > 0, got {self.temperature}")
         if self.sampling == "inbatch" and not self.place_spacing_m > 2 * self.pos_m:
             raise ValueError(
                 f"place_spacing_m must be > 2 * pos_m = {2 * self.pos_m} (views of two places "
@@ -163,27 +159,8 @@ class TrainConfig:
                 f"place_near_m must be 0 or > place_spacing_m = {self.place_spacing_m}, "
                 f"got {self.place_near_m}"
             )
-        for name in ("batch", "positives", "negatives", "epochs", "eval_batch", "num_points"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in (
-            "max_steps_per_epoch",
-            "checkpoint_every",
-            "eval_every",
-            "curve_every_steps",
-            "curve_train_submaps",
-            "threads",
-            "log_every",
-        ):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.hard_k < 0:
-            raise ValueError(f"hard_k must be >= 0, got {self.hard_k}")  # capped at negatives
-        if self.cache_refresh_steps < 1 or self.bn_decay_step < 1 or self.hard_pool < 1:
-            raise ValueError("cache_refresh_steps, bn_decay_step and hard_pool must be >= 1")
-        if not 0.0 <= self.rotation <= math.pi:
-            raise ValueError(f"rotation must be in [0, pi], got {self.rotation}")
         self.network_config()  # validates variant and network fields
+        return self
 
     @property
     def other_negative(self) -> bool:
@@ -207,16 +184,17 @@ class TrainConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict."""
-        return asdict(self)
+        return self.model_dump(mode="json")
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         """From a dict; unknown keys are an error that names the known ones."""
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
+        unknown = sorted(set(d) - set(cls.model_fields))
         if unknown:
-            raise ValueError(f"unknown TrainConfig keys {unknown}; known: {sorted(names)}")
-        return cls(**d)
+            raise ValueError(
+                f"unknown TrainConfig keys {unknown}; known: {sorted(cls.model_fields)}"
+            )
+        return cls.model_validate(d)
 
     @classmethod
     def load(cls, path: Path | str) -> TrainConfig:
@@ -230,13 +208,12 @@ class TrainConfig:
         return cls.from_dict(raw)
 
     def override(self, **changes: Any) -> TrainConfig:
-        """A copy with the given fields changed (None values are ignored)."""
+        """A validated copy with the given fields changed (None values are ignored)."""
         changes = {k: v for k, v in changes.items() if v is not None}
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - names)
+        unknown = sorted(set(changes) - set(type(self).model_fields))
         if unknown:
             raise ValueError(f"unknown TrainConfig keys {unknown}")
-        return replace(self, **changes)
+        return type(self).model_validate({**self.model_dump(), **changes})
 
 
 # --- schedules ------------------------------------------------------------------------------------

@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import json
 import time
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -73,7 +72,7 @@ def small_models(small_inputs) -> dict[str, torch.nn.Module]:
     out = {}
     for variant in VARIANTS:
         torch.manual_seed(0)
-        out[variant] = build_network(replace(SMALL, variant=variant))
+        out[variant] = build_network(SMALL.replace(variant=variant))
         with_bn_stats(out[variant], small_inputs)
     return out
 

@@ -384,7 +384,33 @@ RECIPES = Path(__file__).parents[2] / "model_export" / "recipes"
 
 @pytest.mark.parametrize("recipe", sorted(p.name for p in RECIPES.glob("*.json")))
 def test_every_shipped_recipe_is_a_valid_train_config(recipe):
-    """A recipe with a typo or a value the checks refuse fails here, not an hour into a run."""
+    """A recipe with a typo or a value the checks refuse fails here, not an hour into a run:
+    a TrainConfig file, or a staged recipe whose training stages are valid TrainConfigs."""
+    from model_export.recipe import Recipe, is_recipe
+
     path = RECIPES / recipe
-    cfg = TrainConfig.load(path)
-    assert cfg.epochs >= 1 and cfg.lr > 0 and cfg.data.startswith("data/")
+    if is_recipe(path):
+        staged = Recipe.load(path)
+        configs = [TrainConfig.from_dict(s.config) for s in (staged.pretrain, staged.head) if s]
+        assert configs and staged.export is not None
+    else:
+        configs = [TrainConfig.load(path)]
+        assert configs[0].data.startswith("data/")
+    assert all(cfg.epochs >= 1 and cfg.lr > 0 for cfg in configs)
+
+
+def test_train_config_refuses_unknown_keys_and_out_of_bounds_values() -> None:
+    with pytest.raises(ValueError, match="unknown TrainConfig keys"):
+        TrainConfig.from_dict({"lrr": 1e-4})
+    with pytest.raises(ValueError, match="lr"):
+        TrainConfig(lr=-1.0)
+    with pytest.raises(ValueError, match="rotation"):
+        TrainConfig(rotation=4.0)
+    with pytest.raises(ValueError, match="threads"):
+        TrainConfig().override(threads=-1)
+    with pytest.raises(ValueError, match="Extra inputs"):
+        TrainConfig(lrr=1e-4)
+    cfg = TrainConfig.from_dict(TrainConfig(lr=3e-4).to_dict())  # a round trip is exact
+    assert cfg == TrainConfig(lr=3e-4)
+    with pytest.raises(ValueError, match="frozen"):
+        cfg.lr = 1.0

@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import shutil
 import tempfile
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,8 +33,8 @@ def tiny_config(num_points: int = 4096, num_centroids: int = 256) -> NetworkConf
     """A small PCAN (narrow layers, contract N, S, K and 256-d descriptor) for tests."""
     from model_export.network import NetworkConfig
 
-    return replace(
-        NetworkConfig(), num_points=num_points, num_centroids=num_centroids, **TINY_CONFIG_OVERRIDES
+    return NetworkConfig().replace(
+        num_points=num_points, num_centroids=num_centroids, **TINY_CONFIG_OVERRIDES
     )
 
 
