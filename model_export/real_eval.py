@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from service.paths import OXFORD_DH3D
+from service.paths import KITTI_ODOMETRY, OXFORD_DH3D
 
 logger = logging.getLogger(__name__)
 
@@ -78,6 +78,7 @@ def cross_run_recall(
     per_pair = {}
     band_q = np.zeros(len(OFFSET_BANDS_M), np.int64)  # queries by their nearest true match
     band_hit = np.zeros(len(OFFSET_BANDS_M), np.int64)
+    first_hits: list[int] = []  # per query (db run, query run, file order): 1 if right at rank 1
     for db in names:
         for q in names:
             if db == q:
@@ -99,6 +100,7 @@ def cross_run_recall(
                 b = next(j for j, (_, hi) in enumerate(OFFSET_BANDS_M) if nearest < hi)
                 band_q[b] += 1
                 band_hit[b] += int(len(first) > 0 and first[0] == 0)
+                first_hits.append(int(len(first) > 0 and first[0] == 0))
             per_pair[f"{db}<-{q}"] = {"queries": pn, "recall@1": ph[0] / max(pn, 1)}
             hits += ph
             n += pn
@@ -109,12 +111,71 @@ def cross_run_recall(
         "recall@5": float(curve[min(4, top - 1)]),
         "recall@N": [float(x) for x in curve],
         "pairs": per_pair,
+        "hits@1": first_hits,  # for paired comparisons of two descriptors on the same queries
         # recall@1 by how far the query's nearest same-place submap is (shift, less overlap)
         "by_offset": {
             f"{lo:g}-{hi:g} m": {"queries": int(q), "recall@1": float(h / q) if q else None}
             for (lo, hi), q, h in zip(OFFSET_BANDS_M, band_q, band_hit, strict=True)
         },
     }
+
+
+def paired_difference(
+    a: list[int] | NDArray, b: list[int] | NDArray, n_boot: int = 10_000, seed: int = 0
+) -> dict:
+    """Recall@1 of ``a`` minus ``b`` on the same queries (0/1 hits each), with a 95 % paired
+    bootstrap interval (queries resampled with replacement) and the discordant counts."""
+    x, y = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if x.shape != y.shape or x.ndim != 1 or not len(x):
+        raise ValueError(f"paired hits need equal 1-d shapes, got {x.shape} and {y.shape}")
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(x), size=(n_boot, len(x)))
+    boot = (x[idx] - y[idx]).mean(axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return {
+        "queries": int(len(x)),
+        "a": float(x.mean()),
+        "b": float(y.mean()),
+        "difference": float(x.mean() - y.mean()),
+        "ci95": [float(lo), float(hi)],
+        "only_a": int(((x == 1) & (y == 0)).sum()),
+        "only_b": int(((x == 0) & (y == 1)).sum()),
+    }
+
+
+def kitti_drive(
+    embed: EmbedFn, root: Path | str = KITTI_ODOMETRY, model_dir: Path | str | None = None
+) -> list[dict]:
+    """Descriptor distance of each shared KITTI 00 scan to frame 0 against the distance driven
+    (``velodyne_positions.csv``). The scans go through the service's preprocessing, with the
+    ``preprocess`` block of ``model_dir``'s manifest (default: the demo model's), as a query."""
+    from service.demo import DEMO_DIR
+    from service.factory import manifest_preprocess
+    from service.model.manifest import load_manifest
+    from service.pointcloud.preprocess import PreprocessParams, preprocess
+
+    seq = Path(root) / "sequences" / "00"
+    with open(seq / "velodyne_positions.csv", newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("frame")]
+    pos = {r[0]: np.array([float(v) for v in r[1:4]]) for r in rows}
+    frames = sorted(p.stem for p in (seq / "velodyne").glob("*.bin") if p.stem in pos)
+    if not frames or frames[0] != "000000":
+        raise FileNotFoundError(f"no KITTI frame 000000 with a position under {seq}")
+    manifest = load_manifest(Path(model_dir or DEMO_DIR) / "model.onnx", check_sha=False)
+    params = PreprocessParams(**manifest_preprocess(manifest))
+    clouds = []
+    for f in frames:
+        xyz = np.fromfile(seq / "velodyne" / f"{f}.bin", dtype=np.float32).reshape(-1, 4)[:, :3]
+        clouds.append(preprocess(xyz, params, seed=0).points)
+    desc = np.asarray(embed(np.stack(clouds).astype(np.float32)), np.float64)
+    return [
+        {
+            "frame": f,
+            "driven_m": float(np.linalg.norm(pos[f] - pos[frames[0]])),
+            "descriptor_distance": float(np.linalg.norm(desc[i] - desc[0])),
+        }
+        for i, f in enumerate(frames)
+    ]
 
 
 def evaluate_real(embed: EmbedFn, data: RealSet | None = None, batch: int = 8) -> dict:
@@ -155,8 +216,36 @@ def handcrafted_embed(name: str) -> EmbedFn:
     return lambda clouds: np.stack([fn(c) for c in clouds]).astype(np.float32)
 
 
+def rank_correlation(x: list[float], y: list[float]) -> float:
+    """Spearman's rho (ties by average rank): does descriptor distance grow with distance?"""
+    from scipy.stats import spearmanr
+
+    return float(spearmanr(x, y).statistic)
+
+
+def _embed_for(kind: str, value: str, seed: int, threads: int) -> EmbedFn:
+    """onnx PATH | checkpoint PATH | untrained VARIANT | descriptor NAME -> an embed function."""
+    if kind == "onnx":
+        return onnx_embed(value, threads=threads)
+    if kind == "descriptor":
+        return handcrafted_embed(value)
+    import torch
+
+    torch.set_num_threads(threads)
+    if kind == "checkpoint":
+        from model_export.network_embed import load_checkpoint
+
+        return torch_embed(load_checkpoint(value)[0])
+    from model_export.network import NetworkConfig, build_network
+
+    torch.manual_seed(seed)
+    return torch_embed(build_network(NetworkConfig(variant=value)).eval())
+
+
 def main(argv: list[str] | None = None) -> None:
-    """``python -m model_export.real_eval``: real Oxford cross-run recall of one descriptor."""
+    """``python -m model_export.real_eval``: real Oxford cross-run recall of one descriptor;
+    with ``--against``, the paired difference to a second one on the same queries (bootstrap
+    95 % interval); with ``--kitti``, descriptor distance to KITTI 00 frame 0 by distance driven."""
     import argparse
     import json
 
@@ -166,29 +255,37 @@ def main(argv: list[str] | None = None) -> None:
     g.add_argument("--checkpoint", type=Path, help="a torch training checkpoint")
     g.add_argument("--untrained", metavar="VARIANT", help="a fresh network: pcan, pointnetvlad")
     g.add_argument("--descriptor", help="height-hist or a handcrafted benchmark descriptor")
+    p.add_argument(
+        "--against",
+        nargs=2,
+        metavar=("KIND", "VALUE"),
+        help="the second descriptor, paired on the same queries: onnx PATH, checkpoint PATH, "
+        "untrained VARIANT or descriptor NAME",
+    )
+    p.add_argument("--kitti", action="store_true", help="also the KITTI 00 drive table")
     p.add_argument("--seed", type=int, default=0, help="torch seed of --untrained")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
-    if args.onnx:
-        embed = onnx_embed(args.onnx, threads=args.threads)
-    elif args.descriptor:
-        embed = handcrafted_embed(args.descriptor)
-    else:
-        import torch
-
-        torch.set_num_threads(args.threads)
-        if args.checkpoint:
-            from model_export.network_embed import load_checkpoint
-
-            model = load_checkpoint(args.checkpoint)[0]
-        else:
-            from model_export.network import NetworkConfig, build_network
-
-            torch.manual_seed(args.seed)
-            model = build_network(NetworkConfig(variant=args.untrained)).eval()
-        embed = torch_embed(model)
+    kinds = ("onnx", "checkpoint", "untrained", "descriptor")
+    kind = next(k for k in kinds if getattr(args, k) is not None)
+    embed = _embed_for(kind, str(getattr(args, kind)), args.seed, args.threads)
     r = evaluate_real(embed)
-    print(json.dumps({k: r[k] for k in ("queries", "recall@1", "recall@5", "by_offset")}))
+    out: dict = {k: r[k] for k in ("queries", "recall@1", "recall@5", "by_offset")}
+    other = None
+    if args.against:
+        if args.against[0] not in kinds:
+            p.error(f"--against KIND must be one of {kinds}")
+        other = _embed_for(args.against[0], args.against[1], args.seed, args.threads)
+        out["against"] = {"descriptor": args.against, **paired_difference(
+            r["hits@1"], evaluate_real(other)["hits@1"])}  # fmt: skip
+    if args.kitti:
+        for key, fn in (("kitti", embed), ("kitti_against", other)):
+            if fn is not None:
+                rows = kitti_drive(fn)
+                rho = rank_correlation([r["driven_m"] for r in rows],
+                                       [r["descriptor_distance"] for r in rows])  # fmt: skip
+                out[key] = {"spearman": rho, "frames": rows}
+    print(json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":

@@ -351,11 +351,11 @@ class RecipeRunner:
             if st.steps is not None:
                 target = min(target, st.steps)
             final = trainer.run(stop_after_steps=target)
+            trainer.save()  # an interrupted stage resumes from here (the RNGs travel too)
             step = trainer.state.global_step
             self.echo(f"  step {step}/{st.steps or '-'}  {time.perf_counter() - t0:.0f} s")
             if final is not None or (st.steps is not None and step >= st.steps):
                 break
-        trainer.save()
         if st.score:
             self.echo("  scoring the trained network")
             scores["trained"] = score(trainer.model.eval(), data["fresh"], data["fresh_dataset"])

@@ -168,3 +168,30 @@ def test_the_demo_recipe_is_the_shipped_models_configuration() -> None:
             k: v for k, v in shipped.items() if k not in paths
         }
     assert recipe.pretrain.steps == m["training"]["base"]["source_step"]
+
+
+def test_an_interrupted_pretrain_resumes_to_the_same_weights(toy: Path, tmp_path: Path) -> None:
+    """A pretrain stopped after 2 steps (here: a recipe asking for 2, then for 4) continues
+    from its last.pt and ends where an uninterrupted 4-step run ends."""
+    import torch
+
+    from model_export.network_embed import load_checkpoint
+
+    def recipe(steps: int) -> Recipe:
+        rec = _recipe(toy)
+        rec["pretrain"].update(steps=steps, score=False)
+        for k in ("graft", "head", "export"):
+            del rec[k]
+        return Recipe.model_validate(rec)
+
+    quiet = {"echo": lambda _: None}
+    RecipeRunner(recipe(4), tmp_path / "straight", **quiet).run()
+    RecipeRunner(recipe(2), tmp_path / "cut", **quiet).run()
+    lines: list[str] = []
+    RecipeRunner(recipe(4), tmp_path / "cut", echo=lines.append).run()
+    assert any("resuming" in line and "step 2" in line for line in lines), lines
+    a = load_checkpoint(tmp_path / "straight" / "pretrain" / "last.pt")[0].state_dict()
+    b = load_checkpoint(tmp_path / "cut" / "pretrain" / "last.pt")[0].state_dict()
+    assert a.keys() == b.keys()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, msg=k)
