@@ -53,10 +53,11 @@ class TownSpec(_Strict):
     runs: int = Field(6, ge=2, le=20)
     seed: int = Field(0, ge=0)
     size: str = "compact"
-    sensor: Literal["spinning", "pushbroom"] = "spinning"
+    sensor: Literal["spinning", "spinning32", "spinning64", "spinning128", "pushbroom"] = "spinning"
     greenery: float = Field(1.0, ge=0.1, le=10.0)
     max_floors: int = Field(7, ge=2, le=20)
     seasons: float = Field(0.0, ge=0.0, le=1.0)
+    single_scan: bool = False
     dataset: str = "town"
 
 

@@ -34,30 +34,43 @@ SEASONS = (0.0, 0.8)
 
 def cells(spec: str | None) -> list[tuple[str, str, float]]:
     """Every (sensor, style, seasons) cell, or those named ``s/st/x,...``."""
+    from model_export.synth.generate import SENSORS as ANY_SENSOR
+
     every = [(s, st, x) for s in SENSORS for st in STYLES for x in SEASONS]
     if not spec:
         return every
     out = []
     for item in spec.split(","):
         sensor, style, seasons = item.strip().split("/")
-        cell = (sensor, style, float(seasons))
-        if cell not in every:
-            raise SystemExit(f"unknown cell {item!r}; cells are sensor/style/seasons of {every}")
-        out.append(cell)
+        if sensor not in ANY_SENSOR or style not in STYLES or not 0 <= float(seasons) <= 1:
+            raise SystemExit(
+                f"unknown cell {item!r}: sensor/style/seasons with a sensor of {ANY_SENSOR}, a "
+                f"style of {list(STYLES)} and seasons within 0..1"
+            )
+        out.append((sensor, style, float(seasons)))
     return out
 
 
 def town(
-    data: Path, sensor: str, style: str, seasons: float, seed: int, runs: int, size: str
+    data: Path,
+    sensor: str,
+    style: str,
+    seasons: float,
+    seed: int,
+    runs: int,
+    size: str,
+    single_scan: bool = False,
 ) -> Path:
     """The fresh town of a cell, generated once (``pcan synth`` with those options)."""
     from model_export.synth.generate import generate
 
-    name = f"{sensor}_{style}_s{seasons:g}_seed{seed}_r{runs}_{size}"
+    scan = "_scan" if single_scan else ""
+    name = f"{sensor}{scan}_{style}_s{seasons:g}_seed{seed}_r{runs}_{size}"
     root = data / name
     if not (root / ".grid_done").is_file():
         generate(
             root, runs=runs, seed=seed, size=size, sensor=sensor, seasons=seasons,
+            single_scan=single_scan,
             workers=1, plot=False, **STYLES[style],
         )  # fmt: skip
         (root / ".grid_done").write_text("ok\n")
@@ -111,9 +124,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     embeds = {name: embedder(spec, args.threads) for name, spec in models.items()}
     for sensor, style, seasons in cells(args.cells):
         t0 = time.perf_counter()
-        root = town(Path(args.data), sensor, style, seasons, args.seed, args.runs, args.size)
+        single = args.single_scan and sensor != "pushbroom"
+        root = town(
+            Path(args.data), sensor, style, seasons, args.seed, args.runs, args.size, single
+        )
         sets = build_eval_sets(root, "town")
-        row: dict[str, Any] = {"sensor": sensor, "style": style, "seasons": seasons}
+        row: dict[str, Any] = {"sensor": sensor + (" single scan" if single else "")}
+        row.update(style=style, seasons=seasons)
         for name, embed in embeds.items():
             r = evaluate(sets, embed, name=name, batch_size=8, progress=False)
             row[name] = {"ar1": round(r.ar1, 2), "ar5": round(r.ar5, 2), "pairs": r.n_pairs}
@@ -144,6 +161,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=23, help="the towns' seed (no recipe used it)")
     ap.add_argument("--runs", type=int, default=3, help="traversals per town (pairs: r(r-1))")
     ap.add_argument("--size", default="compact", help="pcan synth --size of every town")
+    ap.add_argument(
+        "--single-scan",
+        action="store_true",
+        help="spinning towns of one sweep per submap (what a vehicle uploads)",
+    )
     ap.add_argument("--cells", default=None, help="sensor/style/seasons,... (default: all 8)")
     ap.add_argument("--data", default="data/grid", help="where the towns are cached")
     ap.add_argument("--threads", type=int, default=1)

@@ -28,8 +28,15 @@ def register(app: typer.Typer) -> None:
         sensor: str = typer.Option(
             "spinning",
             "--sensor",
-            help="spinning (16-beam, 360 deg every 3 m) | pushbroom (a vertical 2D fan every "
-            "0.25 m, like Oxford RobotCar's SICK LMS-151).",
+            help="spinning (16-beam, 360 deg every 3 m) | spinning32 | spinning64 | spinning128 "
+            "(fleet units: more beams, 80-100 m range, the motion skew of a 10 Hz sweep) | "
+            "pushbroom (a vertical 2D fan every 0.25 m, like Oxford RobotCar's SICK LMS-151).",
+        ),
+        single_scan: bool = typer.Option(
+            False,
+            "--single-scan",
+            help="Spinning sensors: each submap is one sweep (what a vehicle uploads), not the "
+            "scans of a 20 m window.",
         ),
         greenery: float = typer.Option(
             1.0,
@@ -65,6 +72,8 @@ def register(app: typer.Typer) -> None:
             raise typer.BadParameter(f"choose one of {', '.join(SIZES)}", param_hint="--size")
         if sensor not in SENSORS:
             raise typer.BadParameter(f"choose one of {', '.join(SENSORS)}", param_hint="--sensor")
+        if single_scan and sensor == "pushbroom":
+            raise typer.BadParameter("needs a spinning sensor", param_hint="--single-scan")
         command = " ".join(["pcan", *sys.argv[1:]]) if sys.argv else "pcan synth"
         with tqdm(desc=f"synth {size}", unit="submap") as bar:
 
@@ -86,6 +95,7 @@ def register(app: typer.Typer) -> None:
                 greenery=greenery,
                 max_floors=max_floors,
                 seasons=seasons,
+                single_scan=single_scan,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

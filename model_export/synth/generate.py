@@ -59,7 +59,16 @@ class SizeSpec:
     pushbroom_step_m: float = 0.25  # pushbroom: one fan line every 0.25 m (LMS-151 at 50 Hz)
 
 
-SENSORS = ("spinning", "pushbroom")
+SENSORS = ("spinning", "spinning32", "spinning64", "spinning128", "pushbroom")
+# Spinning units by beam count: vertical field of view (degrees), range (m), and the motion skew
+# of a 10 Hz sweep at the town's 8 m/s. "spinning" stays the 16-beam still sweep of every town
+# generated so far (same bytes); the others are VLP-16-like to OS1-128-like fleet sensors.
+SPINNING = {
+    "spinning32": {"beams": 32, "vfov_deg": (-30.67, 10.67), "max_range_m": 80.0},
+    "spinning64": {"beams": 64, "vfov_deg": (-24.9, 2.0), "max_range_m": 100.0},
+    "spinning128": {"beams": 128, "vfov_deg": (-22.5, 22.5), "max_range_m": 100.0},
+}
+SWEEP_MOTION_M = 0.8
 
 
 def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
@@ -67,6 +76,10 @@ def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
     spec = SIZES[size]
     if sensor == "spinning":
         return spec.lidar, spec.scan_step_m
+    if sensor in SPINNING:
+        return replace(spec.lidar, sweep_motion_m=SWEEP_MOTION_M, **SPINNING[sensor]), (
+            spec.scan_step_m
+        )
     if sensor == "pushbroom":
         return pushbroom_params(), spec.pushbroom_step_m
     raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
@@ -140,7 +153,7 @@ def _scan(
     if k not in cache:
         params, step = sensor_setup(size, sensor)
         # the spinning streams keep their old seeds, so existing towns keep their bytes
-        stream = [seed, 2, run, k] if sensor == "spinning" else [seed, 8, run, k]
+        stream = [seed, 8, run, k] if sensor == "pushbroom" else [seed, 2, run, k]
         rng = np.random.default_rng(stream)
         xy, yaw = trav.at(np.array([k * step]))
         z = (
@@ -166,6 +179,7 @@ class Task:
     items: tuple[tuple[int, int, float], ...]  # (folder index, submap index, centre arc length)
     sensor: str = "spinning"
     town: Overrides = ()
+    single_scan: bool = False  # each submap is the one sweep nearest its centre
 
 
 def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
@@ -204,6 +218,8 @@ def _submap(
     # 1. accumulate the scans of the trajectory window in the world frame
     k0 = int(np.ceil((s_c - spec.window_m / 2) / step - 1e-9))
     k1 = int(np.floor((s_c + spec.window_m / 2) / step + 1e-9))
+    if task.single_scan:  # what a fleet vehicle uploads: one sweep, not an accumulated submap
+        k0 = k1 = round(s_c / step)
     for k in [k for k in cache if k < k0 - 1]:  # forget scans behind the window
         del cache[k]
     scans = [
@@ -312,8 +328,13 @@ def generate(
     greenery: float = 1.0,
     max_floors: int = 7,
     seasons: float = 0.0,
+    single_scan: bool = False,
 ) -> DatasetInfo:
-    """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps."""
+    """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps.
+    ``single_scan`` (spinning sensors): each submap is the one sweep nearest its centre instead
+    of the scans of a 20 m window."""
+    if single_scan and sensor == "pushbroom":
+        raise ValueError("single_scan needs a spinning sensor (a push-broom line is no scan)")
     if size not in SIZES:
         raise ValueError(f"size must be one of {sorted(SIZES)}, got {size!r}")
     if runs < 2:
@@ -359,7 +380,9 @@ def generate(
         for c in range(int(trav.length // spec.chunk_m) + 1):
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
-                tasks.append(Task(seed, size, r, names[r], str(out), part, sensor, changes))
+                tasks.append(
+                    Task(seed, size, r, names[r], str(out), part, sensor, changes, single_scan)
+                )
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
             d.mkdir(parents=True, exist_ok=True)
@@ -415,7 +438,13 @@ def generate(
             "crop_radius_m": spec.crop_radius_m,
             "sensor": sensor,
             "scan_step_m": scan_step,
-            "lidar": {k: v for k, v in vars(lidar_params).items()},
+            **({"single_scan": True} if single_scan else {}),
+            # a still sweep is left out, so the towns generated before keep their dataset.json
+            "lidar": {
+                k: v
+                for k, v in vars(lidar_params).items()
+                if not (k == "sweep_motion_m" and v == 0.0)
+            },
             "true_positions": TRUE_CSV,
         },
     )

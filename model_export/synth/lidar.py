@@ -35,6 +35,10 @@ class LidarParams:
     fan_deg: tuple[float, float] = (-45.0, 225.0)  # pushbroom: from the right, over the top
     fan_step_deg: float = 0.5
     pitch_deg: float = 0.0  # pushbroom: fan tilted backwards by this much
+    # spinning: metres the vehicle moves during one sweep (8 m/s at 10 Hz: 0.8). Each ray leaves
+    # from where the sensor is at its azimuth's time, and its point is reported from the sweep's
+    # start pose, as a sensor without motion compensation does (motion skew). 0: a still sweep.
+    sweep_motion_m: float = 0.0
 
 
 def pushbroom_params(**changes: float) -> LidarParams:
@@ -96,12 +100,20 @@ class Lidar:
         p = self.params
         d = self._directions(yaw, rng)
         o = np.broadcast_to(np.asarray(origin, np.float64), d.shape)
+        shift = None
+        if p.kind == "spinning" and p.sweep_motion_m:
+            # the sweep starts behind the vehicle and turns counter-clockwise: the fraction of
+            # the sweep done when each ray fires, times the distance driven meanwhile
+            frac = np.mod(np.arctan2(d[:, 1], d[:, 0]) - yaw - np.pi, 2 * np.pi) / (2 * np.pi)
+            fwd = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+            shift = frac[:, None] * p.sweep_motion_m * fwd
+            o = o + shift
         loc, ray, tri = self._rays.intersects_location(o, d, multiple_hits=False)
         if len(loc) == 0:
             return np.zeros((0, 3), np.float32), np.zeros(0, np.uint8)
         order = np.argsort(ray, kind="stable")  # the engine returns hits in no fixed order
         loc, ray, tri = loc[order], ray[order], tri[order]
-        rng_m = np.linalg.norm(loc - origin, axis=1)
+        rng_m = np.linalg.norm(loc - o[ray], axis=1)
         cls = self.face_class[tri]
         keep = (rng_m >= p.min_range_m) & (rng_m <= p.max_range_m)
         keep &= rng.random(len(loc)) >= p.dropout
@@ -110,4 +122,6 @@ class Lidar:
         # range noise along the ray, and leaves flutter
         pts = loc + d[ray] * rng.normal(0.0, p.range_noise_m, len(loc))[:, None]
         pts[veg] += rng.normal(0.0, p.leaf_jitter_m, (int(veg.sum()), 3))
+        if shift is not None:
+            pts -= shift[ray]  # measured from the moving sensor, reported from the start pose
         return pts[keep].astype(np.float32), cls[keep].astype(np.uint8)

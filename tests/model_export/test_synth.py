@@ -238,3 +238,54 @@ def test_seasons_change_vegetation_between_runs_only(tmp_path: Path) -> None:
     assert info.generator["seasons"] == 0.5
     with pytest.raises(ValueError, match="seasons"):
         generate(tmp_path / "bad", size="small", seasons=1.5)
+
+
+def _room(half: float = 20.0):  # noqa: ANN202 - a Scene
+    """A closed 40 m x 40 m x 20 m box around the origin, every face a building."""
+    import trimesh
+
+    from model_export.synth.world import Scene
+
+    mesh = trimesh.creation.box(extents=[2 * half, 2 * half, 20.0])
+    return Scene(mesh, np.ones(len(mesh.faces), np.uint8), np.zeros(0, np.int64), np.zeros((0, 3)))
+
+
+def test_fleet_spinning_sensors_have_their_beams_and_a_skewed_sweep() -> None:
+    """A moving spinning sensor reports each point from the sweep's start pose: the wall ahead,
+    hit half way through the sweep, comes 0.4 m closer at 0.8 m per sweep; a still sweep puts it
+    where it is."""
+    from dataclasses import replace
+
+    from model_export.synth.generate import SENSORS, sensor_setup
+    from model_export.synth.lidar import Lidar
+
+    p64, step = sensor_setup("small", "spinning64")
+    assert p64.beams == 64 and p64.sweep_motion_m == pytest.approx(0.8) and step > 0
+    assert sensor_setup("small", "spinning")[0].sweep_motion_m == 0.0  # old towns keep bytes
+    assert {"spinning32", "spinning128"} <= set(SENSORS)
+    exact = {"range_noise_m": 0.0, "dropout": 0.0, "max_range_m": 100.0, "vfov_deg": (-5, 5)}
+    scene = _room()
+    origin = np.array([0.0, 0.0, 0.0])
+    for motion, front_x in ((0.0, 20.0), (0.8, 19.6)):
+        lidar = Lidar(scene, replace(p64, sweep_motion_m=motion, **exact))
+        pts, _ = lidar.scan(origin, 0.0, np.random.default_rng(0))
+        front = pts[(pts[:, 0] > 15) & (np.abs(pts[:, 1]) < 1.0)]
+        assert len(front) > 10
+        np.testing.assert_allclose(front[:, 0], front_x, atol=0.02)
+    still16 = Lidar(scene, replace(sensor_setup("small", "spinning")[0], **exact))
+    n16 = len(still16.scan(origin, 0.0, np.random.default_rng(0))[0])
+    n64 = len(Lidar(scene, replace(p64, **exact)).scan(origin, 0.0, np.random.default_rng(0))[0])
+    assert n64 == pytest.approx(4 * n16, rel=0.05)  # 4x the beams, the same azimuth steps
+
+
+def test_single_scan_submaps_are_one_sweep(tmp_path: Path) -> None:
+    from model_export.synth.generate import generate
+
+    info = generate(tmp_path / "s", size="small", seed=3, runs=2, workers=1, plot=False,
+                    sensor="spinning64", single_scan=True)  # fmt: skip
+    assert info.generator["single_scan"] is True and info.generator["sensor"] == "spinning64"
+    assert info.generator["lidar"]["beams"] == 64
+    bins = sorted((tmp_path / "s" / "town").rglob("*.bin"))
+    assert len(bins) > 10
+    with pytest.raises(ValueError, match="spinning"):
+        generate(tmp_path / "p", size="small", sensor="pushbroom", single_scan=True)
