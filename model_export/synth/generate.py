@@ -69,6 +69,7 @@ SPINNING = {
     "spinning128": {"beams": 128, "vfov_deg": (-22.5, 22.5), "max_range_m": 100.0},
 }
 SWEEP_MOTION_M = 0.8
+SINGLE_SCAN_MIN_POINTS = 1024  # the demo manifest's preprocess.min_points
 
 
 def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
@@ -192,7 +193,7 @@ def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
 
 
 def _prepare(
-    xyz: NDArray[np.float32], seed: int, crop_radius_m: float
+    xyz: NDArray[np.float32], seed: int, crop_radius_m: float, min_points: int = 4096
 ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
     """Adapter to the project's preprocessing: (M, 3) metres around the centre -> (points
     (4096, 3) normalised, index (4096,) into ``xyz`` of each kept point)."""
@@ -201,7 +202,9 @@ def _prepare(
     # Dense returns near the sensor are thinned first (speed only: the voxel leaf searched by
     # preprocess is several times larger than the 0.1 m cell).
     sub = _thin(xyz, 0.1)
-    params = PreprocessParams(crop_radius_m=crop_radius_m, min_points=4096, ransac_iterations=150)
+    params = PreprocessParams(
+        crop_radius_m=crop_radius_m, min_points=min_points, ransac_iterations=150
+    )
     prep = preprocess(xyz[sub], params, seed=seed, prepared=False)
     return prep.points, sub[prep.kept_index]
 
@@ -236,7 +239,9 @@ def _submap(
     # 3. the project's preprocessing; labels follow the kept points
     pseed = int(np.random.SeedSequence([task.seed, 5, task.run, folder, idx]).generate_state(1)[0])
     try:
-        points, kept = _prepare(local, pseed, spec.crop_radius_m)
+        # a single sweep is sparse: keep it when the service would (its manifest's 1024 points)
+        min_points = SINGLE_SCAN_MIN_POINTS if task.single_scan else 4096
+        points, kept = _prepare(local, pseed, spec.crop_radius_m, min_points)
     except TooFewPoints as exc:
         logger.debug("run %d submap %d/%d rejected: %s", task.run, folder, idx, exc)
         return None
