@@ -386,7 +386,7 @@ class Settings(BaseSettings):
         """Settings without secrets (for /v1/info and start-up logs)."""
         data = self.model_dump(mode="json")
         if self.catalog.url:
-            from service.index.pg_catalog import redact_url
+            from service.redaction import redact_url
 
             data["catalog"]["url"] = redact_url(self.catalog.url)
         data["auth"] = {

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from service.errors import InvalidInput, VectorStoreUnavailable
 from service.index.catalog import Filters, SubmapRecord
 from service.index.store import l2_from_ip
+from service.redaction import redact_url
 
 log = logging.getLogger(__name__)
 
@@ -488,11 +489,8 @@ def _merge(
 
 
 def redact(uri: str) -> str:
-    """A URI without user:password (for logs and answers)."""
-    if "@" in uri and "://" in uri:
-        scheme, rest = uri.split("://", 1)
-        return f"{scheme}://***@{rest.split('@', 1)[1]}"
-    return uri
+    """A URI without its password or token (for logs and answers)."""
+    return redact_url(uri)
 
 
 def _reason(exc: BaseException) -> str:

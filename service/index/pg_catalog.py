@@ -27,7 +27,6 @@ import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
-from urllib.parse import urlsplit, urlunsplit
 
 import numpy as np
 import psycopg
@@ -45,6 +44,7 @@ from service.index.catalog import (
     SubmapRecord,
     _has_nul,
 )
+from service.redaction import redact_url
 
 log = logging.getLogger(__name__)
 
@@ -104,19 +104,6 @@ _MIGRATIONS: list[tuple[int, str]] = [
     ),
 ]
 SCHEMA_VERSION = _MIGRATIONS[-1][0]
-
-
-def redact_url(url: str) -> str:
-    """``url`` without its password (for logs, messages and /v1/info)."""
-    try:
-        parts = urlsplit(url)
-    except ValueError:
-        return "<unparsable url>"
-    if parts.password is None:
-        return url
-    netloc = parts.netloc.rsplit("@", 1)[-1]
-    user = parts.username or ""
-    return urlunsplit(parts._replace(netloc=f"{user}:***@{netloc}"))
 
 
 def _storage_reason(exc: Exception) -> str | None:

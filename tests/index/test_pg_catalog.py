@@ -4,6 +4,8 @@ recovery. The behaviour shared with SQLite is in test_backend_contract.py."""
 
 from __future__ import annotations
 
+import json
+import logging
 import threading
 
 import numpy as np
@@ -12,7 +14,8 @@ import pytest
 
 from pghelpers import outage
 from service.errors import ModelMismatch, StorageUnavailable
-from service.index.pg_catalog import SCHEMA_VERSION, PgCatalog, redact_url
+from service.index.pg_catalog import SCHEMA_VERSION, PgCatalog
+from service.redaction import redact_url
 from service.settings import Settings
 
 D = 16
@@ -131,3 +134,40 @@ def test_the_password_never_reaches_info(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setenv("PCAN_CATALOG__URL", url)
     public = Settings().public_dict()
     assert public["catalog"]["url"] == redact_url(url) and "s3cret" not in str(public)
+
+
+@pytest.mark.parametrize(
+    ("url", "shown"),
+    [
+        # issue 30 finding 1: a password in the query string reached /v1/info and the logs
+        ("postgresql://u@h/db?password=s3cret", "postgresql://u@h/db?password=***"),
+        ("postgresql://u@h/db?sslmode=require&sslpassword=s3cret",
+         "postgresql://u@h/db?sslmode=require&sslpassword=***"),
+        ("postgresql://u:pw1@h:5432/db?PASSWORD=s3cret", "postgresql://u:***@h:5432/db?PASSWORD=***"),
+        ("postgresql://u@h/db?password=s%33cret", "postgresql://u@h/db?password=***"),
+        ("host=h user=u password=s3cret dbname=d", "host=h user=u password=*** dbname=d"),
+        ("host=h password='s3 cret\\'x' dbname=d", "host=h password=*** dbname=d"),
+        ("http://root:s3cret@127.0.0.1:19530?token=s3cret", "http://root:***@127.0.0.1:19530?token=***"),
+        ("postgresql://u@h/db?application_name=pcan", "postgresql://u@h/db?application_name=pcan"),
+    ],
+)  # fmt: skip
+def test_every_secret_libpq_accepts_is_masked(url: str, shown: str, monkeypatch) -> None:
+    assert redact_url(url) == shown
+    assert "s3cret" not in redact_url(url) and "s3 cret" not in redact_url(url)
+    if url.startswith("postgresql://"):  # the setting takes URLs only
+        monkeypatch.setenv("PCAN_CATALOG__URL", url)
+        assert "s3cret" not in json.dumps(Settings().public_dict())
+
+
+def test_a_query_string_password_never_reaches_the_logs(
+    pg_url: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Trust auth ignores the password, so the catalog opens; nothing it logs or names has it."""
+    url = pg_url + ("&" if "?" in pg_url else "?") + "password=s3cret"
+    with caplog.at_level(logging.DEBUG):
+        cat = PgCatalog(url, descriptor_dim=D)
+        try:
+            assert "s3cret" not in cat.path
+        finally:
+            cat.close()
+    assert caplog.records and all("s3cret" not in r.getMessage() for r in caplog.records)
