@@ -46,7 +46,7 @@ MAX_BULK_ITEMS = 5000  # CSV rows of one bulk ingest
 
 def check_id(submap_id: str | None) -> str | None:
     """An id in the API's grammar (None: the catalog generates one)."""
-    if submap_id is not None and not _ID_RE.match(submap_id):
+    if submap_id is not None and not _ID_RE.fullmatch(submap_id):
         raise InvalidInput(f"id must match {ID_PATTERN}", field="id")
     return submap_id
 
@@ -243,11 +243,11 @@ def ingest_run(
     sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
     catalog = pipeline.index.catalog
     # ids already stored answer 409 before their clouds are decoded and embedded
-    stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.match(s)])
+    stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.fullmatch(s)])
     row_of: dict[str, dict] = {}
     ready: list[tuple[SubmapMeta, NDArray[np.float32]]] = []
     for sid, row in zip(sids, rows, strict=True):
-        if not _ID_RE.match(sid):
+        if not _ID_RE.fullmatch(sid):
             report.fail(sid, 422, f"id must match {ID_PATTERN}", row)
             continue
         if sid in row_of:

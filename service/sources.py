@@ -551,7 +551,7 @@ def pointcloud2_arrays(msg: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     fields = {
         n: np.ascontiguousarray(points[n][keep]).astype(points[n].dtype.newbyteorder("="))
         for n in names
-        if n not in ("x", "y", "z") and _NAME.match(n)
+        if n not in ("x", "y", "z") and _NAME.fullmatch(n)
     }
     return xyz[keep].astype(np.float32), fields
 

@@ -163,7 +163,7 @@ class RequestContextMiddleware:
         for name, value in scope.get("headers", []):
             if name == b"x-request-id":
                 candidate = value.decode("latin-1")
-                rid = candidate if _RID_OK.match(candidate) else None
+                rid = candidate if _RID_OK.fullmatch(candidate) else None
         rid = rid or uuid.uuid4().hex[:16]
         scope.setdefault("state", {})["request_id"] = rid
         status = 500

@@ -7,6 +7,7 @@ generation it reflects, and start-up replays the log after it.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -1050,12 +1051,44 @@ class Catalog(CatalogBase):
 
 def check_map_name(value: Any) -> str:
     """A map name: 1-64 of a-z 0-9 _ -, starting with a letter or digit."""
-    if not isinstance(value, str) or not _MAP_NAME.match(value):
+    if not isinstance(value, str) or not _MAP_NAME.fullmatch(value):
         raise InvalidInput(
             f"map name must match {MAP_NAME_PATTERN} (1-64 lower-case letters, digits, _ -)",
             field="map",
         )
     return value
+
+
+RENAMED_SUFFIX = "-renamed"
+
+
+def valid_map_name(name: str) -> str:
+    """A name ``check_map_name`` takes, made from one it refuses, with ``RENAMED_SUFFIX``."""
+    base = re.sub(r"[^a-z0-9_-]+", "-", name.strip().lower()).strip("-_") or "map"
+    return base[: 64 - len(RENAMED_SUFFIX)] + RENAMED_SUFFIX
+
+
+def repair_map_names(catalog: Any) -> dict[str, str]:
+    """Give every stored map whose name today's check refuses a valid one; old -> new.
+
+    Before issue 30 the check used ``re.match`` with ``$``, which matches before a final newline,
+    so ``"x\n"`` was stored, and then could be neither read nor deleted. Each such map moves, by
+    the logged writes every index replays (create, move, delete), into ``valid_map_name(old)``.
+    An interrupted repair resumes into the same map at the next start."""
+    renamed: dict[str, str] = {}
+    for m in catalog.maps():
+        old = m["name"]
+        if _MAP_NAME.fullmatch(old):
+            continue
+        new = valid_map_name(old)
+        with contextlib.suppress(AlreadyExists):  # an interrupted repair, or another replica
+            catalog.create_map(new, m.get("description") or "")
+        moved = catalog.move_to_map(Filters(map=old), new)
+        catalog.delete_map(old)
+        renamed[old] = new
+        log.warning("map %r had a name the service refuses: renamed %r (%d submaps)", old, new,
+                    moved)  # fmt: skip
+    return renamed
 
 
 @dataclass(frozen=True)

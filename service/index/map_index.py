@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from service.errors import InvalidInput, ModelMismatch, NotReady, StorageUnavailable
-from service.index.catalog import Catalog, CatalogBase, Filters, SubmapRecord
+from service.index.catalog import Catalog, CatalogBase, Filters, SubmapRecord, repair_map_names
 from service.index.store import CheckpointError, VectorStore, fsync_dir
 
 log = logging.getLogger(__name__)
@@ -161,6 +161,8 @@ class MapIndex:
                         self.checkpoint()
                     except StorageUnavailable as exc:  # serve anyway: the checkpoint is derived
                         log.warning("no checkpoint after the rebuild: %s", exc.detail)
+            if repair_map_names(catalog):  # logged writes: the store replays them
+                self._sync_locked()
             log.info(
                 "map index open: %d submaps, %s store, generation %d, model %s",
                 self._require_store().ntotal,

@@ -430,7 +430,7 @@ def _parse_ply_property(words: list[str], where: str) -> tuple[str, str, str | N
         if len(words) != 3 or words[1] not in _PLY_TYPES:
             raise CorruptFile(f"{where}: expected 'property TYPE NAME' with a PLY scalar type")
         name, vtype, ltype = words[2], _PLY_TYPES[words[1]], None
-    if not _NAME_RE.match(name):
+    if not _NAME_RE.fullmatch(name):
         raise CorruptFile(f"{where}: bad property name {name!r}")
     return name, vtype, ltype
 
@@ -593,7 +593,7 @@ def _parse_pcd_header(data: memoryview) -> tuple[_PcdHeader, int]:
     named = [f for f in fields if f != "_"]
     if len(set(named)) != len(named):
         raise CorruptFile("pcd: duplicate field names")
-    bad = [f for f in named if not _NAME_RE.match(f)]
+    bad = [f for f in named if not _NAME_RE.fullmatch(f)]
     if bad:
         raise CorruptFile(f"pcd: bad field name {bad[0][:40]!r}")
     for axis in "xyz":
@@ -854,7 +854,7 @@ def _las_fields(points: Any) -> dict[str, NDArray[Any]]:
         std = name[len(LAS_PREFIX) :]
         if name.startswith(LAS_PREFIX) and std in standard and name in fields:
             fields[std] = fields.pop(name)  # a field its standard dimension could not hold
-    return {k: v for k, v in fields.items() if _NAME_RE.match(k) and k not in ("x", "y", "z")}
+    return {k: v for k, v in fields.items() if _NAME_RE.fullmatch(k) and k not in ("x", "y", "z")}
 
 
 def las_grid(values: NDArray[np.float32]) -> tuple[float, float]:
@@ -986,7 +986,7 @@ def _check_points(
     out: dict[str, NDArray[Any]] = {}
     for name, values in (fields or {}).items():
         v = np.asarray(values)
-        if name in ("x", "y", "z") or not _NAME_RE.match(name):
+        if name in ("x", "y", "z") or not _NAME_RE.fullmatch(name):
             raise InvalidInput(f"bad field name {name!r}", field=name)
         if v.shape != (cloud.n_points,):
             raise InvalidInput(

@@ -145,3 +145,47 @@ def test_a_schema_2_catalog_is_migrated_into_the_default_map(tiny_model, tmp_pat
         q = {"file": ("q.bin", pnv_bytes(1), "application/octet-stream")}
         body = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=q).json()
         assert body["matches"][0]["submap"]["id"] == "a"
+
+
+def test_a_map_name_with_a_final_newline_is_refused_and_nothing_is_stored(client) -> None:
+    """Issue 30 finding 2: ``re.match`` with ``$`` took "x\\n"; the map was committed, then the
+    response died on the newline in Location, and the map could be neither read nor deleted."""
+    for name in ("x\n", "x\r\n", "x\t", " x", "x "):
+        r = client.post("/v1/maps", json={"name": name}, headers=W)
+        assert r.status_code == 422, (name, r.text)
+    assert "x\n" not in [m["name"] for m in client.get("/v1/maps").json()["items"]]
+    r = _put(client, "default", "s\n", ("a.bin", pnv_bytes(1), "application/octet-stream"),
+             "pnv-bin")  # fmt: skip
+    assert r.status_code == 422  # a submap id, the same rule
+    r = client.get("/v1/submaps", headers={"X-Request-ID": "abc"})
+    assert r.status_code == 200
+
+
+def test_a_stored_map_name_the_service_refuses_is_renamed_at_start(tiny_model, tmp_path) -> None:
+    """A catalog written before the fix holds "x\\n": the next start moves it, with its submaps,
+    to "x-renamed", where it can be read and deleted."""
+    import sqlite3
+
+    from apihelpers import make_settings
+
+    from service.api.app import create_app
+
+    settings = make_settings(tiny_model, tmp_path / "data")
+    with TestClient(create_app(settings)) as c:
+        assert c.post("/v1/maps", json={"name": "x", "description": "d"}, headers=W).status_code
+        file = ("a.bin", pnv_bytes(1), "application/octet-stream")
+        assert _put(c, "x", "a", file, "pnv-bin").status_code == 201
+    db = sqlite3.connect(tmp_path / "data" / "catalog.sqlite3")  # as the old check let it be
+    db.execute("INSERT INTO maps (name, description, created_at) VALUES ('x' || char(10), 'd', 0)")
+    db.execute("UPDATE submaps SET map = 'x' || char(10)")
+    db.execute("DELETE FROM maps WHERE name = 'x'")
+    db.commit()
+    db.close()
+    with TestClient(create_app(settings)) as c:
+        names = [m["name"] for m in c.get("/v1/maps").json()["items"]]
+        assert "x-renamed" in names and not any("\n" in n for n in names)
+        assert c.get("/v1/maps/x-renamed/submaps/a").json()["map"] == "x-renamed"
+        q = {"file": ("q.bin", pnv_bytes(1), "application/octet-stream")}
+        body = c.post("/v1/maps/x-renamed/query", data={"format": "pnv-bin", "top_k": 1}, files=q)
+        assert body.json()["matches"][0]["submap"]["id"] == "a"  # the vector index followed
+        assert c.delete("/v1/maps/x-renamed", headers=W).status_code in (200, 204)
