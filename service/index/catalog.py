@@ -1060,6 +1060,9 @@ def check_map_name(value: Any) -> str:
 
 
 RENAMED_SUFFIX = "-renamed"
+MAX_TAG_FILTERS = 32  # tag equalities in one filter (list, delete, query), on every backend
+MAX_RADIUS_M = 1e7  # a position filter or prior covers at most this (a quarter of the Earth)
+MAX_COORDINATE_M = 1e8  # |northing|, |easting| of a filter or prior (UTM northings are < 1e7)
 
 
 def valid_map_name(name: str) -> str:
@@ -1091,6 +1094,20 @@ def repair_map_names(catalog: Any) -> dict[str, str]:
     return renamed
 
 
+def check_near(northing: float, easting: float, radius_m: float) -> tuple[float, float, float]:
+    """A position filter or prior, bounded: an unbounded one narrows nothing, and Milvus took
+    +-1e308 for an outage (issue 30, finding 4)."""
+    if not all(math.isfinite(v) for v in (northing, easting, radius_m)):
+        raise InvalidInput("northing, easting and radius_m must be finite", field="radius_m")
+    if not 0 < radius_m <= MAX_RADIUS_M:
+        raise InvalidInput(f"radius_m must be > 0 and <= {MAX_RADIUS_M:g}", field="radius_m")
+    if max(abs(northing), abs(easting)) > MAX_COORDINATE_M:
+        raise InvalidInput(
+            f"|northing| and |easting| must be <= {MAX_COORDINATE_M:g}", field="northing"
+        )
+    return (float(northing), float(easting), float(radius_m))
+
+
 @dataclass(frozen=True)
 class Filters:
     """Which submaps a list, search or delete covers; every given field must match.
@@ -1105,6 +1122,16 @@ class Filters:
     tags: dict[str, str] | None = None
     time_from: str | None = None
     time_to: str | None = None
+
+    def __post_init__(self) -> None:
+        # every backend alike: SQLite's expression tree overflows near 1000 tag clauses, and
+        # Milvus's filter near 50, where PostgreSQL took any number (issue 30, finding 3)
+        if self.tags is not None and len(self.tags) > MAX_TAG_FILTERS:
+            raise InvalidInput(
+                f"at most {MAX_TAG_FILTERS} tag filters, got {len(self.tags)}", field="tag"
+            )
+        if self.near is not None:
+            check_near(*self.near)
 
     def beyond_map(self) -> bool:
         """Whether anything narrows the set below one whole map."""

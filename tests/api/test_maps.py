@@ -189,3 +189,46 @@ def test_a_stored_map_name_the_service_refuses_is_renamed_at_start(tiny_model, t
         body = c.post("/v1/maps/x-renamed/query", data={"format": "pnv-bin", "top_k": 1}, files=q)
         assert body.json()["matches"][0]["submap"]["id"] == "a"  # the vector index followed
         assert c.delete("/v1/maps/x-renamed", headers=W).status_code in (200, 204)
+
+
+def test_empty_or_unbounded_filters_never_pass_the_delete_all_guard(two_maps) -> None:
+    """Issue 30 finding 9: ``time_from=`` (empty) deleted 4 of 5 submaps without all=true, and
+    ``radius_m=1e308`` did the same."""
+    c = two_maps
+    for q in ("time_from=", "time_to=", "run=", "time_from=&time_to="):
+        r = c.delete(f"/v1/maps/oxford/submaps?{q}", headers=W)
+        assert r.status_code == 422 and "all" in r.text, (q, r.text)
+    for q in ("northing=0&easting=0&radius_m=1e308", "northing=1e308&easting=0&radius_m=5"):
+        r = c.delete(f"/v1/maps/oxford/submaps?{q}", headers=W)
+        assert r.status_code == 422, (q, r.text)
+        assert c.get(f"/v1/maps/oxford/submaps?{q}").status_code == 422
+    assert c.get("/v1/maps/oxford").json()["count"] == 3  # nothing went
+    # an empty value lists as if not given
+    assert len(c.get("/v1/maps/oxford/submaps?time_from=").json()["items"]) == 3
+    # a query's position prior is bounded alike
+    q = {"file": ("t.bin", pnv_bytes(0), "application/octet-stream")}
+    data = {"format": "pnv-bin", "northing": "1e308", "easting": "0", "radius_m": "10"}
+    assert c.post("/v1/maps/town/query", data=data, files=q).status_code == 422
+
+
+def test_tag_filters_are_capped_alike_on_every_route(two_maps) -> None:
+    """Issue 30 finding 3: 1000 tag filters answered 500 on SQLite ("Expression tree is too
+    large") where PostgreSQL answered 200; now a documented cap, 422 everywhere."""
+    from service.index.catalog import MAX_TAG_FILTERS
+
+    c = two_maps
+    many = "&".join(f"tag=k{i}:v" for i in range(1000))
+    at_cap = "&".join(f"tag=k{i}:v" for i in range(MAX_TAG_FILTERS))
+    r = c.get(f"/v1/maps/oxford/submaps?{many}")
+    assert r.status_code == 422 and str(MAX_TAG_FILTERS) in r.text
+    assert c.delete(f"/v1/maps/oxford/submaps?{many}", headers=W).status_code == 422
+    q = {"file": ("t.bin", pnv_bytes(0), "application/octet-stream")}
+    tags = [f"k{i}:v" for i in range(100)]
+    r = c.post("/v1/maps/town/query", data={"format": "pnv-bin", "tag": tags}, files=q)
+    assert r.status_code == 422 and str(MAX_TAG_FILTERS) in r.text
+    tags = [f"k{i}:v" for i in range(1000)]  # the form parser's own limit: 1000 fields
+    r = c.post("/v1/maps/town/query", data={"format": "pnv-bin", "tag": tags}, files=q)
+    assert r.status_code in (400, 422)
+    r = c.get(f"/v1/maps/oxford/submaps?{at_cap}")
+    assert r.status_code == 200 and r.json()["items"] == []  # no submap has all 32 tags
+    assert c.get("/v1/maps/oxford").json()["count"] == 3

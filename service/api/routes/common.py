@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import math
 import time
 from collections.abc import Callable
 from typing import Annotated, TypeVar
@@ -17,7 +16,14 @@ from service.api.deps import PipelineDep
 from service.api.errors import Problem
 from service.api.schemas import Position, PreprocessInfo, Submap
 from service.errors import InvalidInput, NotFound
-from service.index.catalog import DEFAULT_MAP, MAP_NAME_PATTERN, Filters, SubmapRecord
+from service.index.catalog import (
+    DEFAULT_MAP,
+    MAP_NAME_PATTERN,
+    MAX_TAG_FILTERS,
+    Filters,
+    SubmapRecord,
+    check_near,
+)
 from service.pipeline import Cancelled, CancelToken
 from service.pointcloud.preprocess import Prepared
 
@@ -160,9 +166,7 @@ def parse_near(
         raise InvalidInput(
             "a position prior needs northing, easting and radius_m together", field="radius_m"
         )
-    if not all(math.isfinite(v) for v in (northing, easting, radius_m)) or radius_m <= 0:
-        raise InvalidInput("northing/easting must be finite and radius_m > 0", field="radius_m")
-    return (northing, easting, radius_m)
+    return check_near(northing, easting, radius_m)
 
 
 # --- named maps: which map a route works on, and the filters of lists / deletes ------------------
@@ -201,6 +205,8 @@ def parse_tag_filters(tags: list[str] | None) -> dict[str, str] | None:
     """``key:value`` pairs (the first colon splits) -> {key: value}."""
     if not tags:
         return None
+    if len(tags) > MAX_TAG_FILTERS:  # before any parsing: the list can be long
+        raise InvalidInput(f"at most {MAX_TAG_FILTERS} tag filters, got {len(tags)}", field="tag")
     out: dict[str, str] = {}
     for t in tags:
         key, sep, value = t.partition(":")
@@ -220,14 +226,15 @@ def filters(
     easting: float | None,
     radius_m: float | None,
 ) -> Filters:
-    """The filters of one request (validated)."""
+    """The filters of one request (validated). An empty value is a filter not given: an empty
+    ``time_from=`` must not narrow nothing and so pass the delete-everything guard."""
     return Filters(
         map=map_name,
-        run=run,
+        run=run or None,
         near=parse_near(northing, easting, radius_m),
         tags=parse_tag_filters(tag),
-        time_from=time_from,
-        time_to=time_to,
+        time_from=time_from or None,
+        time_to=time_to or None,
     )
 
 
