@@ -10,9 +10,11 @@ given as a path gets its format inferred here (magic bytes, extension, a ``velod
 
 Retries: a 503 or 429 answer is retried after its ``Retry-After`` seconds (capped by
 ``max_retry_after_s``), a connection error after an exponential backoff, ``retries`` times.
-Reads, queries and PUT / DELETE retry on any transport error; creates (POST /v1/submaps, bulk)
-only when the request cannot have reached the service (connect errors), so a timeout never
-ingests twice.
+Reads, queries and PUT / DELETE retry on both. Creates (POST /v1/submaps, bulk, a rollout) are
+sent again only when the request cannot have been processed: a connect error, or a 503 / 429
+that says so (``X-Pcan-Unprocessed: true``, sent by admission before the body is read). A 503
+after the body was read (a lost COMMIT answers ``storage-unavailable``) or a timeout is raised,
+so a create is never stored twice. A 3xx is raised as a ``PcanClientError`` (never followed).
 
     with PcanClient("http://127.0.0.1:8000", key=KEY) as client:
         result = client.query("scan.pcd", top_k=3, near=(5735675, 620090, 100))
@@ -37,6 +39,7 @@ log = logging.getLogger(__name__)
 
 CloudInput = str | os.PathLike[str] | bytes | tuple[str, bytes]
 RETRY_STATUSES = (429, 503)
+UNPROCESSED_HEADER = "x-pcan-unprocessed"  # the service never read the body (admission)
 
 
 class PcanClientError(Exception):
@@ -470,11 +473,24 @@ class PcanClient:
                     ) from exc
                 wait = min(self.backoff_s * 2**attempt, self.max_backoff_s)
             else:
-                if r.status_code < 400:
+                if 300 <= r.status_code < 400:  # never followed: a redirect is not an answer
+                    raise PcanClientError(
+                        r.status_code,
+                        "redirect",
+                        r.reason_phrase or "Redirect",
+                        f"{method} {self.url}{path} answered {r.status_code} to "
+                        f"{r.headers.get('location', '(no location)')}; redirects are not "
+                        "followed (point the client at the service itself)",
+                    )
+                if r.status_code < 300:
                     body = r.json() if r.content else None
                     return (body, r.status_code) if with_status else body
                 error = _problem(r)
+                # a create is sent again only when the service says it never read the body
+                unread = r.headers.get(UNPROCESSED_HEADER, "").lower() == "true"
                 if r.status_code not in RETRY_STATUSES or attempt >= self.retries:
+                    raise error
+                if not (safe or unread):
                     raise error
                 wait = error.retry_after_s
                 if wait is None:

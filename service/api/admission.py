@@ -50,6 +50,7 @@ SHED_REASONS = ("queue_full", "queue_timeout")
 CANCEL_REASONS = ("timeout", "disconnect")
 SLOW_CLIENT_REASONS = ("body_timeout", "header_timeout", "drain_timeout", "max_connections")
 _PROBLEM = b"application/problem+json"
+UNPROCESSED_HEADER = "x-pcan-unprocessed"  # on answers sent before the request body was read
 _EWMA = 0.2  # weight of the newest slot hold time in the Retry-After estimate
 
 
@@ -324,7 +325,10 @@ class AdmissionMiddleware:
         except Overloaded as exc:
             body = _problem(exc.status, exc.type, exc.title, exc.detail, scope)
             retry = str(max(1, math.ceil(exc.retry_after_s))).encode()
-            await _answer(send, exc.status, body, [(b"retry-after", retry)])
+            # the body was never read and nothing ran: a create may be sent again (the client
+            # retries non-idempotent requests on this header only, issue 30 finding 7)
+            extra = [(b"retry-after", retry), (UNPROCESSED_HEADER.encode(), b"true")]
+            await _answer(send, exc.status, body, extra)
             return
         scope.setdefault("state", {})["admission"] = ticket
         try:

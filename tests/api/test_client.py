@@ -290,3 +290,92 @@ def test_pcan_ingest_a_ros2_mcap_bag(server, tmp_path: Path) -> None:
         rec = c.get(f"bagrun_{BAG_T0 + 1_250_000_000}")
         assert rec.run == "bagrun" and rec.easting == pytest.approx(2.5)
         assert rec.northing == pytest.approx(1.25)
+
+
+class _Scripted:
+    """A real HTTP server on 127.0.0.1 that answers every request with one scripted reply and
+    counts requests per method (the client's protocol, not the service's behaviour)."""
+
+    def __init__(self, status: int, headers: dict[str, str], body: bytes) -> None:
+        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+        self.count: dict[str, int] = {}
+        outer = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def _reply(self) -> None:
+                n = int(self.headers.get("content-length") or 0)
+                self.rfile.read(n)
+                outer.count[self.command] = outer.count.get(self.command, 0) + 1
+                self.send_response(status)
+                for k, v in {**headers, "content-length": str(len(body))}.items():
+                    self.send_header(k, v)
+                self.end_headers()
+                self.wfile.write(body)
+
+            do_GET = do_POST = do_PUT = do_DELETE = _reply  # noqa: N815
+
+            def log_message(self, *args: object) -> None:
+                pass
+
+        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
+        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+
+    def close(self) -> None:
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+def _problem_body(status: int, type_: str) -> bytes:
+    return json.dumps({"type": type_, "title": "t", "status": status, "detail": "d"}).encode()
+
+
+@pytest.mark.parametrize("status", [301, 302, 307, 308])
+def test_a_redirect_is_a_client_error_never_followed(status: int) -> None:
+    """Issue 30 finding 11: a 3xx became a raw AttributeError, TypeError or JSONDecodeError."""
+    srv = _Scripted(status, {"location": "http://127.0.0.1:9/elsewhere"}, b"<html>moved</html>")
+    try:
+        with PcanClient(srv.url, retries=2, backoff_s=0.01) as c:
+            for call in (c.info, c.list, lambda: c.ingest(pnv_bytes(1), format="pnv-bin")):
+                with pytest.raises(PcanClientError) as exc:
+                    call()
+                assert exc.value.status == status and exc.value.type == "redirect"
+                assert "elsewhere" in exc.value.detail
+        assert srv.count == {"GET": 2, "POST": 1}  # not followed, not retried
+    finally:
+        srv.close()
+
+
+def test_a_create_is_sent_once_after_a_503_that_read_the_body() -> None:
+    """Issue 30 finding 7: one ingest() against a 503 made 4 POSTs. A lost COMMIT answers 503
+    storage-unavailable, so the retry stored the submap twice. Now: once."""
+    srv = _Scripted(503, {"content-type": "application/problem+json", "retry-after": "1"},
+                    _problem_body(503, "storage-unavailable"))  # fmt: skip
+    try:
+        with PcanClient(srv.url, retries=3, backoff_s=0.01, max_retry_after_s=0.01) as c:
+            with pytest.raises(PcanClientError) as exc:
+                c.ingest(pnv_bytes(1), format="pnv-bin")
+            assert exc.value.status == 503
+            assert srv.count == {"POST": 1}
+            with pytest.raises(PcanClientError):
+                c.list()  # a read is retried as before
+            assert srv.count == {"POST": 1, "GET": 4}
+    finally:
+        srv.close()
+
+
+def test_a_create_the_service_never_read_is_retried() -> None:
+    srv = _Scripted(
+        503,
+        {"content-type": "application/problem+json", "retry-after": "1",
+         "x-pcan-unprocessed": "true"},
+        _problem_body(503, "overloaded"),
+    )  # fmt: skip
+    try:
+        with PcanClient(srv.url, retries=2, backoff_s=0.01, max_retry_after_s=0.01) as c:
+            with pytest.raises(PcanClientError):
+                c.ingest(pnv_bytes(1), format="pnv-bin")
+        assert srv.count == {"POST": 3}  # the first try and 2 retries
+    finally:
+        srv.close()

@@ -165,6 +165,7 @@ def test_full_query_queue_sheds_at_once_before_the_body(tiny_model: Path, tmp_pa
             assert r.status_code == 503, r.text
             assert r.json()["type"] == "overloaded"
             assert int(r.headers["retry-after"]) >= 1
+            assert r.headers["x-pcan-unprocessed"] == "true"  # so a client may send it again
             # a 30 MiB body that is never sent: answered from the headers alone
             head = (
                 b"POST /v1/query/raw?format=pnv-bin HTTP/1.1\r\nHost: t\r\n"
