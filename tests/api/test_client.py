@@ -373,9 +373,9 @@ def test_a_create_the_service_never_read_is_retried() -> None:
         _problem_body(503, "overloaded"),
     )  # fmt: skip
     try:
-        with PcanClient(srv.url, retries=2, backoff_s=0.01, max_retry_after_s=0.01) as c:
-            with pytest.raises(PcanClientError):
-                c.ingest(pnv_bytes(1), format="pnv-bin")
+        client = PcanClient(srv.url, retries=2, backoff_s=0.01, max_retry_after_s=0.01)
+        with client, pytest.raises(PcanClientError):
+            client.ingest(pnv_bytes(1), format="pnv-bin")
         assert srv.count == {"POST": 3}  # the first try and 2 retries
     finally:
         srv.close()
