@@ -80,6 +80,10 @@ def register(app: typer.Typer) -> None:
         lock.release()
 
 
+POLL_S = 0.5  # between status reads while following a rollout
+IDLE_GRACE_S = 3.0  # "idle" this long after a start: the rollout was lost
+
+
 def _online(url: str, key: str | None, model: str, sha256: str | None, wait: bool) -> int:
     """Start a rollout on the service and follow it; the exit code (0 done, 1 failed)."""
     import time
@@ -98,11 +102,32 @@ def _online(url: str, key: str | None, model: str, sha256: str | None, wait: boo
         if not wait:
             return 0
         bar = tqdm(desc="re-embed", unit="submap")
-        while st["state"] not in ("done", "failed"):
-            time.sleep(0.5)
-            st = client.reindex_status()
-            bar.total, bar.n = st["total"], st["done"]
-            bar.set_postfix(state=st["state"], replayed=st["replayed"])
+        idle_since = None
+        try:
+            while st["state"] not in ("done", "failed"):
+                time.sleep(POLL_S)
+                st = client.reindex_status()
+                bar.total, bar.n = st["total"], st["done"]
+                bar.set_postfix(state=st["state"], replayed=st["replayed"])
+                # "idle" after a start: the service restarted and the rollout is gone (a short
+                # grace, should the status be read before the rollout's thread reports)
+                if st["state"] != "idle":
+                    idle_since = None
+                elif idle_since is None:
+                    idle_since = time.monotonic()
+                elif time.monotonic() - idle_since > IDLE_GRACE_S:
+                    bar.close()
+                    typer.echo(
+                        "pcan reindex --online: the service reports no rollout (idle): it was "
+                        "lost, most likely in a restart, and the old model serves. Start it "
+                        "again.",
+                        err=True,
+                    )
+                    return 1
+        except PcanClientError as exc:
+            bar.close()
+            typer.echo(f"pcan reindex --online: lost the service while following: {exc}", err=True)
+            return 1
         bar.close()
     if st["state"] == "failed":
         typer.echo(f"rollout failed ({st['error']}); the old model keeps serving", err=True)

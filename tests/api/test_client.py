@@ -22,6 +22,7 @@ from apihelpers import WRITE_KEY, pnv_bytes
 from service.client import PcanClient, PcanClientError, QueryResult
 from service.paths import KITTI_ODOMETRY
 from service.pointcloud.formats import read_path, to_bytes
+from support.scripted import Scripted as _Scripted
 
 REPO = Path(__file__).resolve().parents[2]
 KITTI_SEQ = KITTI_ODOMETRY / "sequences" / "00"
@@ -292,41 +293,6 @@ def test_pcan_ingest_a_ros2_mcap_bag(server, tmp_path: Path) -> None:
         assert rec.northing == pytest.approx(1.25)
 
 
-class _Scripted:
-    """A real HTTP server on 127.0.0.1 that answers every request with one scripted reply and
-    counts requests per method (the client's protocol, not the service's behaviour)."""
-
-    def __init__(self, status: int, headers: dict[str, str], body: bytes) -> None:
-        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-
-        self.count: dict[str, int] = {}
-        outer = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def _reply(self) -> None:
-                n = int(self.headers.get("content-length") or 0)
-                self.rfile.read(n)
-                outer.count[self.command] = outer.count.get(self.command, 0) + 1
-                self.send_response(status)
-                for k, v in {**headers, "content-length": str(len(body))}.items():
-                    self.send_header(k, v)
-                self.end_headers()
-                self.wfile.write(body)
-
-            do_GET = do_POST = do_PUT = do_DELETE = _reply  # noqa: N815
-
-            def log_message(self, *args: object) -> None:
-                pass
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
-        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
-
-    def close(self) -> None:
-        self.httpd.shutdown()
-        self.httpd.server_close()
-
-
 def _problem_body(status: int, type_: str) -> bytes:
     return json.dumps({"type": type_, "title": "t", "status": status, "detail": "d"}).encode()
 
@@ -377,5 +343,31 @@ def test_a_create_the_service_never_read_is_retried() -> None:
         with client, pytest.raises(PcanClientError):
             client.ingest(pnv_bytes(1), format="pnv-bin")
         assert srv.count == {"POST": 3}  # the first try and 2 retries
+    finally:
+        srv.close()
+
+
+def test_reindex_online_exits_1_when_the_service_forgets_the_rollout(monkeypatch) -> None:
+    """Issue 30 finding 10: after a restart mid-rollout the service answers ``idle``, and
+    ``pcan reindex --online`` polled for ever. Now exit 1 after a short grace."""
+    from typer.testing import CliRunner
+
+    import service.commands.reindex as reindex
+    from service.cli import app
+    from support.scripted import json_reply
+
+    status = {"state": "idle", "total": 0, "done": 0, "replayed": 0, "error": None,
+              "from_sha": None, "to_sha": None}  # fmt: skip
+    started = {**status, "state": "embedding", "from_sha": "a" * 64, "to_sha": "b" * 64}
+    srv = _Scripted(by_method={"POST": json_reply(202, started), "GET": json_reply(200, status)})
+    monkeypatch.setattr(reindex, "POLL_S", 0.05)
+    monkeypatch.setattr(reindex, "IDLE_GRACE_S", 0.3)
+    try:
+        res = CliRunner().invoke(
+            app, ["reindex", "--online", "--model", "m.onnx", "--url", srv.url, "--key", "k"]
+        )
+        assert res.exit_code == 1, res.output
+        assert "idle" in res.output and "lost" in res.output
+        assert 2 <= srv.count["GET"] < 100  # bounded
     finally:
         srv.close()
