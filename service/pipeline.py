@@ -262,6 +262,8 @@ class Pipeline:
         t1 = time.perf_counter()
         check("preprocess")
         prep = preprocess(cloud.xyz, self.preprocess_params, seed=self.seed, prepared=prepared)
+        if cloud.dropped_nan:  # the answer says how many missing returns were left out
+            prep.stats["dropped_nan_points"] = cloud.dropped_nan
         t2 = time.perf_counter()
         return cloud, prep, {"decode": (t1 - t0) * 1e3, "preprocess": (t2 - t1) * 1e3}
 

@@ -1287,6 +1287,11 @@ def check_tags(value: Any) -> dict[str, str]:
             raise InvalidInput("tags must map strings to strings", field="tags")
         check_text(k, "tags", MAX_TAG_KEY_LEN, min_len=1)
         check_text(v, "tags", MAX_TAG_LEN)
+        if ":" in k:  # a filter is key:value split at the first colon: such a key is unreachable
+            raise InvalidInput(
+                f"tag key {k[:80]!r} contains ':', which tag filters (key:value) cannot express",
+                field="tags",
+            )
     return dict(value)
 
 

@@ -13,8 +13,9 @@ Formats (explicit names, see ``FORMAT_NAMES``):
   ``intensity``. Never unpickled: object and structured dtypes are refused.
 - ``pcd``: PCL's PCD v0.7 (``pypcd4``), ``DATA ascii``, ``binary`` or ``binary_compressed``.
   Needs scalar x, y, z; every other field with COUNT 1 becomes a per-point field (PCL's ``_``
-  padding and COUNT > 1 fields such as descriptors are skipped). NaN points (PCL's organised
-  clouds mark missing returns so) are refused like NaN anywhere: drop them before uploading.
+  padding and COUNT > 1 fields such as descriptors are skipped). Points with a NaN coordinate
+  (PCL's organised clouds mark missing returns so) are dropped and counted (``dropped_nan``),
+  in PCD and PLY alike; an infinity, or NaN in the raw binary formats, is refused.
   Written binary by default, ascii or binary_compressed optional (binary when LZF cannot shrink
   the data), every field with its dtype.
 - ``las`` / ``laz``: ASPRS LAS 1.0-1.4, LAZ through ``laspy`` with the ``lazrs`` backend (either
@@ -115,6 +116,7 @@ class Cloud:
     xyz: NDArray[np.float32]
     fields: dict[str, NDArray[Any]] = field(default_factory=dict)
     format: str = ""
+    dropped_nan: int = 0  # PCD / PLY points with a NaN coordinate (missing returns), dropped
 
     def __post_init__(self) -> None:
         """Check shapes and dtype (a programming error otherwise, not bad input)."""
@@ -369,7 +371,7 @@ def _read_ply(data: memoryview, max_points: int) -> Cloud:
         rows = _read_ply_with_plyfile(data)
     xyz = np.stack([rows["x"], rows["y"], rows["z"]], axis=1)
     fields = {name: rows[name] for name, _, _ in vertex.props if name not in ("x", "y", "z")}
-    return _make_cloud(xyz, fields, "ply")
+    return _make_cloud(xyz, fields, "ply", drop_nan=True)
 
 
 def _parse_ply_header(data: memoryview) -> tuple[str, list[_PlyElement], int]:
@@ -530,7 +532,7 @@ def _read_pcd(data: memoryview, max_points: int) -> Cloud:
         if name != "_" and count == 1:
             columns[name] = rows[taken[0]]
     xyz = np.stack([columns.pop("x"), columns.pop("y"), columns.pop("z")], axis=1)
-    return _make_cloud(xyz, columns, "pcd")
+    return _make_cloud(xyz, columns, "pcd", drop_nan=True)
 
 
 def _parse_pcd_header(data: memoryview) -> tuple[_PcdHeader, int]:
@@ -648,7 +650,13 @@ def _pcd_binary_rows(body: memoryview, header: _PcdHeader) -> NDArray[Any]:
     try:
         return PointCloud.from_fileobj(stream).pc_data  # type: ignore[arg-type]
     except (ValueError, RuntimeError, TypeError, KeyError, struct.error) as exc:
-        raise CorruptFile(f"pcd: cannot decode the data ({str(exc)[:200]})") from exc
+        # the library's own message names its internals ("object of type 'NoneType' ..."):
+        # logged, and the client gets what is wrong with the file
+        logger.debug("pypcd4 could not decode a %s body: %r", header.encoding, exc)
+        raise CorruptFile(
+            f"pcd: the {header.encoding} body cannot be decoded as the header describes it "
+            "(truncated or corrupt data)"
+        ) from exc
 
 
 def _pcd_ascii_rows(body: memoryview, header: _PcdHeader) -> NDArray[Any]:
@@ -881,13 +889,27 @@ def _check_count(n: int, max_points: int, name: str) -> None:
         raise TooManyPoints(f"{name}: {n} points, more than the limit of {max_points}")
 
 
-def _make_cloud(xyz: NDArray[Any], fields: dict[str, NDArray[Any]], name: str) -> Cloud:
-    """Own copies in native float32, finiteness checked on xyz and float fields."""
+def _make_cloud(
+    xyz: NDArray[Any], fields: dict[str, NDArray[Any]], name: str, *, drop_nan: bool = False
+) -> Cloud:
+    """Own copies in native float32, finiteness checked on xyz and float fields. ``drop_nan``
+    (PCD, PLY: organised clouds mark missing returns with NaN): points with a NaN coordinate are
+    dropped and counted; an infinity is still refused (an overflow, not a missing return)."""
     with np.errstate(over="ignore", invalid="ignore"):
         xyz32 = np.array(xyz, dtype=np.float32, order="C")  # float64 overflow -> inf, caught below
         out = {
             k: np.array(v, dtype=v.dtype.newbyteorder("="), order="C") for k, v in fields.items()
         }
+    dropped = 0
+    if drop_nan:
+        missing = np.isnan(xyz32).any(axis=1)
+        dropped = int(missing.sum())
+        if dropped == len(xyz32) and dropped:
+            raise EmptyCloud(f"{name}: all {dropped} points have a NaN coordinate")
+        if dropped:
+            keep = ~missing
+            xyz32 = np.ascontiguousarray(xyz32[keep])
+            out = {k: np.ascontiguousarray(v[keep]) for k, v in out.items()}
     for key, values in {"xyz": xyz32, **out}.items():
         if values.dtype.kind == "f":
             bad = ~np.isfinite(values)
@@ -896,7 +918,7 @@ def _make_cloud(xyz: NDArray[Any], fields: dict[str, NDArray[Any]], name: str) -
                 raise NonFiniteValues(
                     f"{name}: {int(bad.sum())} non-finite values in {key} (first at point {first})"
                 )
-    return Cloud(xyz=xyz32, fields=out, format=name)
+    return Cloud(xyz=xyz32, fields=out, format=name, dropped_nan=dropped)
 
 
 # --- writing -------------------------------------------------------------------------------------

@@ -444,3 +444,22 @@ def test_unparseable_multipart_is_a_documented_400(client: TestClient) -> None:
         op = client.app.openapi()["paths"][doc_path][method.lower()]
         assert "400" in op["responses"], (method, path)
     assert client.get("/v1/info").json()["index"]["size"] == size
+
+
+@pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")
+def test_a_pcd_with_nan_holes_is_answered_and_says_how_many_were_dropped(client) -> None:
+    """Issue 30 finding 14: an organised cloud's NaN points were refused outright (422)."""
+    xyz = np.fromfile(OXFORD / "2015-03-10-14-18-10" / "22.bin", "<f4").reshape(-1, 3)
+    holes = np.full((500, 3), np.nan, "<f4")
+    pts = np.concatenate([xyz, holes]).astype("<f4")
+    n = len(pts)
+    head = (
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
+    )
+    files = {"file": ("holes.pcd", head.encode() + pts.tobytes(), "application/octet-stream")}
+    r = client.post("/v1/query", data={"format": "pcd", "top_k": 1}, files=files)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["preprocess"]["stats"]["dropped_nan_points"] == 500
+    assert body["preprocess"]["input_points"] == len(xyz)

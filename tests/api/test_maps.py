@@ -232,3 +232,16 @@ def test_tag_filters_are_capped_alike_on_every_route(two_maps) -> None:
     r = c.get(f"/v1/maps/oxford/submaps?{at_cap}")
     assert r.status_code == 200 and r.json()["items"] == []  # no submap has all 32 tags
     assert c.get("/v1/maps/oxford").json()["count"] == 3
+
+
+def test_a_tag_key_with_a_colon_is_refused(client) -> None:
+    """Issue 30 finding 14: a key with ':' could never be filtered (filters split key:value at
+    the first colon), so it is refused at the write; a colon in a value still filters."""
+    file = ("a.bin", pnv_bytes(1), "application/octet-stream")
+    r = _put(client, "default", "a", file, "pnv-bin", tags='{"ns:key": "v"}')
+    assert r.status_code == 422 and "':'" in r.text
+    assert client.get("/v1/submaps/a").status_code == 404
+    r = _put(client, "default", "b", file, "pnv-bin", tags='{"key": "v:w"}')
+    assert r.status_code == 201
+    items = client.get("/v1/submaps?tag=key:v:w").json()["items"]
+    assert [s["id"] for s in items] == ["b"]

@@ -684,3 +684,42 @@ def test_cli_pcd_and_las_info_convert_and_dropped_field_warning(tmp_path: Path) 
     assert code == 2 and "unsupported format '.e57'" in out and "pcd (.pcd)" in out
     code, out = _cli("info", str(HOSTILE / "compressed_lying_size.pcd"))
     assert code == 2 and "Corrupt or truncated" in out and "Traceback" not in out
+
+
+def _raw_cloud(xyz: np.ndarray, fmt: str) -> bytes:
+    """xyz as binary PCD or PLY, written by hand: the writer refuses NaN."""
+    n, body = len(xyz), np.asarray(xyz, "<f4").tobytes()
+    if fmt == "ply":
+        return _ply_bytes("binary_little_endian", n, body)
+    head = (
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
+    )
+    return head.encode() + body
+
+
+@pytest.mark.parametrize("fmt", ["pcd", "ply"])
+def test_nan_points_of_an_organised_cloud_are_dropped_and_counted(fmt: str) -> None:
+    """Issue 30 finding 14: NaN points (missing returns) were refused outright."""
+    xyz = _points(50)
+    xyz[[3, 7, 11]] = np.nan
+    xyz[20, 2] = np.nan  # one coordinate is enough
+    cloud = read_cloud(_raw_cloud(xyz, fmt), fmt)
+    assert cloud.dropped_nan == 4 and cloud.n_points == 46
+    np.testing.assert_array_equal(cloud.xyz, np.delete(xyz, [3, 7, 11, 20], axis=0))
+    with pytest.raises(errors.EmptyCloud, match="NaN"):
+        read_cloud(_raw_cloud(np.full((5, 3), np.nan, np.float32), fmt), fmt)
+    inf = _points(5)
+    inf[0, 0] = np.inf
+    with pytest.raises(errors.NonFiniteValues):  # an infinity is no missing return
+        read_cloud(_raw_cloud(inf, fmt), fmt)
+
+
+def test_a_corrupt_pcd_body_names_no_library_internals() -> None:
+    buf = io.BytesIO()
+    write_cloud(buf, np.repeat(_points(5), 40, axis=0), "pcd", compressed=True)
+    head, body = buf.getvalue().split(b"DATA binary_compressed\n", 1)
+    bad = head + b"DATA binary_compressed\n" + body[:8] + bytes(len(body) - 8)
+    with pytest.raises(errors.CorruptFile) as exc:
+        read_cloud(bad, "pcd")
+    assert "NoneType" not in str(exc.value) and "cannot be decoded" in str(exc.value)

@@ -100,8 +100,8 @@ def main() -> None:
             None, "CorruptFile", "ascii PLY with non-numeric values",
         ),
         "nan.ply": (
-            _ply(_xyz_header("binary_little_endian", 4), nan_pts.tobytes()),
-            None, "NonFiniteValues", "binary PLY with a NaN coordinate",
+            _ply(_xyz_header("binary_little_endian", 2), np.full((2, 3), np.nan, "<f4").tobytes()),
+            None, "EmptyCloud", "binary PLY whose every point is NaN (NaN points are dropped)",
         ),
         "zero_vertices.ply": (
             _ply(_xyz_header("binary_little_endian", 0), b""),
@@ -184,8 +184,8 @@ def main() -> None:
             None, "CorruptFile", "303 fields (at most 256)",
         ),
         "nan.pcd": (
-            _pcd_xyz(2, "ascii", b"1 2 3\nnan nan nan\n"),
-            None, "NonFiniteValues", "ascii PCD with a NaN point (PCL's organised-cloud hole)",
+            _pcd_xyz(2, "ascii", b"nan nan nan\nnan 1 nan\n"),
+            None, "EmptyCloud", "ascii PCD of holes only (PCL's organised-cloud NaN: dropped)",
         ),
         "garbage_values.pcd": (
             _pcd_xyz(2, "ascii", b"1 2 3\nfoo bar baz\n"),
