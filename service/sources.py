@@ -516,7 +516,14 @@ class _BagCursor:
         for connection, _stamp, raw in self._messages:
             self._next += 1
             if self._next - 1 == index:
-                xyz, fields = pointcloud2_arrays(self._reader.deserialize(raw, connection.msgtype))
+                try:
+                    msg = self._reader.deserialize(raw, connection.msgtype)
+                except Exception as exc:  # rosbags' errors have no common base class
+                    raise InvalidInput(
+                        f"{self.path}: message {index} of {self.topic} cannot be read: "
+                        f"{type(exc).__name__}"
+                    ) from None
+                xyz, fields = pointcloud2_arrays(msg)
                 return to_bytes(xyz, "pcd", fields=fields)
         raise InvalidInput(f"{self.path}: message {index} of {self.topic} is missing")
 
@@ -537,14 +544,24 @@ def pointcloud2_arrays(msg: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
             offsets.append(f.offset)
     if not {"x", "y", "z"} <= set(names):
         raise InvalidInput(f"PointCloud2 without scalar x, y, z fields ({names})")
-    dtype = np.dtype(
-        {"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step}
-    )
+    # a malformed message is one failed row, never an uncaught numpy error (issue 30, finding 6)
+    step = int(msg.point_step)
+    if not 1 <= step <= MAX_POINT_STEP:
+        raise InvalidInput(f"PointCloud2 point_step {step} is outside 1..{MAX_POINT_STEP}")
+    for name, fmt, off in zip(names, formats, offsets, strict=True):
+        if not 0 <= int(off) <= step - np.dtype(fmt).itemsize:
+            raise InvalidInput(
+                f"PointCloud2 field {name!r} at offset {off} does not fit in point_step {step}"
+            )
+    try:
+        dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": step})
+    except (ValueError, TypeError) as exc:
+        raise InvalidInput(f"PointCloud2 fields cannot form a point: {exc}") from None
     data = np.asarray(msg.data, dtype=np.uint8)
     width, height, row = int(msg.width), int(msg.height), int(msg.row_step)
-    if row < width * msg.point_step or data.size < height * row:
+    if min(width, height, row) < 0 or row < width * step or data.size < height * row:
         raise InvalidInput(f"PointCloud2 of {width} x {height} points holds {data.size} bytes")
-    rows = data[: height * row].reshape(height, row)[:, : width * msg.point_step]
+    rows = data[: height * row].reshape(height, row)[:, : width * step]
     points = np.ascontiguousarray(rows).view(dtype).reshape(-1)
     xyz = np.stack([points["x"], points["y"], points["z"]], axis=1).astype(np.float64)
     keep = np.isfinite(xyz).all(axis=1)
@@ -557,3 +574,4 @@ def pointcloud2_arrays(msg: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
+MAX_POINT_STEP = 4096  # bytes per point of a PointCloud2 (real sensors use 16-64)

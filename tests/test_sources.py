@@ -280,3 +280,39 @@ def test_ros_bag_topics_csv_positions_and_thinning(tmp_path: Path) -> None:
     (tmp_path / "junk.bag").write_bytes(b"not a bag")
     with pytest.raises(InvalidInput, match="not a readable ROS bag"):
         open_source(tmp_path / "junk.bag")
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"point_step": 0}, "point_step 0"),
+        ({"point_step": 2**32 - 1}, "point_step"),
+        ({"fields_offset": 19}, "does not fit"),  # intensity (4 bytes) at 19 of a 20-byte step
+        ({"row_step": 3}, "holds"),
+        ({"width": 10**9}, "holds"),
+    ],
+)
+def test_a_malformed_pointcloud2_is_invalid_input_not_a_crash(change: dict, match: str) -> None:
+    """Issue 30 finding 6: point_step 0, an offset past point_step or a point_step near 2^32
+    raised an uncaught ValueError, and a resumed ingest hit the same message again. As an
+    InvalidInput the ingest loop counts the row as failed and goes on."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from service.errors import InvalidInput
+    from service.sources import pointcloud2_arrays
+
+    types = get_typestore(Stores.ROS2_HUMBLE).types
+    msg = _cloud_msg(types, prepared_cloud(0)[:50] * 20, np.zeros(50, np.float32), 0, False)
+    kw = {k: getattr(msg, k) for k in ("header", "height", "width", "fields", "is_bigendian",
+                                       "point_step", "row_step", "data", "is_dense")}  # fmt: skip
+    if "fields_offset" in change:
+        field = types["sensor_msgs/msg/PointField"]
+        kw["fields"] = [*msg.fields[:3], field(name="intensity", offset=change["fields_offset"],
+                                               datatype=7, count=1)]  # fmt: skip
+    else:
+        kw.update(change)
+    bad = types["sensor_msgs/msg/PointCloud2"](**kw)
+    with pytest.raises(InvalidInput, match=match):
+        pointcloud2_arrays(bad)
+    xyz, _ = pointcloud2_arrays(msg)  # the well-formed message still decodes
+    assert xyz.shape == (50, 3)
