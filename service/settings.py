@@ -202,6 +202,17 @@ class ApiSettings(BaseModel):
     max_points: int = Field(2_000_000, ge=4096)
     max_top_k: int = Field(100, ge=1)
     request_timeout_s: float = Field(30.0, gt=0)
+    # X-Forwarded-For / X-Forwarded-Proto: uvicorn trusts them from 127.0.0.1 by default, so any
+    # local client could pick its address for the wrong-key limiter (issue 30, finding 8). Off
+    # here: set it on behind a reverse proxy, with that proxy's address in forwarded_allow_ips.
+    trust_forwarded: bool = Field(
+        False, description="Take the client address from X-Forwarded-For (behind a proxy)."
+    )
+    forwarded_allow_ips: str = Field(
+        "127.0.0.1",
+        max_length=4096,
+        description="With trust_forwarded: the proxies (comma-separated IPs or CIDRs) trusted.",
+    )
     # bench.serving on 2 cores: 1 ORT thread x 2 workers gives the most queries/s (17.1 at 8
     # clients vs 13.7 for 2 x 8); a lone client is faster with 2 ORT threads (77 vs 114 ms).
     worker_threads: int = Field(

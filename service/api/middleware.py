@@ -248,14 +248,9 @@ class AuthGateMiddleware:
             return
         kind = self._needs(scope.get("method", ""), scope.get("path", ""))
         if kind is not None:
+            # the peer's address (uvicorn rewrites it from X-Forwarded-For only when the
+            # api.trust_forwarded setting says so)
             client = (scope.get("client") or ("unknown", 0))[0]
-            wait = self.failures.blocked_for(client)
-            if wait > 0:
-                rid = scope.get("state", {}).get("request_id")
-                detail = "too many wrong API keys from this address; retry later"
-                body = _problem_bytes(429, "too-many-requests", "Too many requests", detail, rid)
-                await _send_problem(send, 429, body, rid, retry_after_s=wait)
-                return
             key = None
             for name, value in scope.get("headers", []):
                 if name == b"x-api-key" and value:
@@ -265,6 +260,15 @@ class AuthGateMiddleware:
                     if scheme.lower() == "bearer" and cred.strip():
                         key = cred.strip()
             denied = check_key(self.auth, key, write=kind != "read", admin=kind == "admin")
+            # a blocked address still passes with a right key: a lock-out must not let one
+            # client shut another out of its own service
+            wait = self.failures.blocked_for(client) if denied else 0.0
+            if wait > 0:
+                rid = scope.get("state", {}).get("request_id")
+                detail = "too many wrong API keys from this address; retry later"
+                body = _problem_bytes(429, "too-many-requests", "Too many requests", detail, rid)
+                await _send_problem(send, 429, body, rid, retry_after_s=wait)
+                return
             if denied and denied[0] == 401 and key is not None:
                 self.failures.record(client)
             if denied:

@@ -135,6 +135,10 @@ def uvicorn_options(api, metrics=None) -> dict:
         "limit_concurrency": api.max_connections,
         "timeout_keep_alive": api.keep_alive_timeout_s,
         "h11_max_incomplete_event_size": api.max_header_bytes,
+        # the wrong-key limiter keys on the address uvicorn gives: the peer's, unless a proxy
+        # is trusted explicitly
+        "proxy_headers": api.trust_forwarded,
+        "forwarded_allow_ips": api.forwarded_allow_ips,
     }
 
 

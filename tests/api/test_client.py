@@ -185,15 +185,36 @@ def test_429_with_retry_after_is_waited_out(server) -> None:
     # wrong keys beyond PCAN_AUTH__MAX_FAILURES: this address answers 429 + Retry-After a while
     for _ in range(4):
         httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": "wrong"})
-    r = httpx.get(f"{base}/v1/submaps", headers={"X-API-Key": WRITE_KEY})
+    r = httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": "wrong"})
     assert r.status_code == 429 and int(r.headers["retry-after"]) >= 1
-    with _client(base, retries=0) as c, pytest.raises(PcanClientError) as exc:
-        c.list()
+    # issue 30 finding 8: the right key is never locked out by someone else's wrong ones
+    right = httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": WRITE_KEY})
+    assert right.status_code == 404
+    wrong = PcanClient(base, key="wrong", retries=0)
+    with wrong, pytest.raises(PcanClientError) as exc:
+        wrong.delete("nope")
     assert exc.value.status == 429 and exc.value.retry_after_s >= 1
     start = time.monotonic()
-    with _client(base, retries=5) as c:
-        assert c.list().total >= 0  # waited for Retry-After, then answered
+    wrong = PcanClient(base, key="wrong", retries=5)
+    with wrong, pytest.raises(PcanClientError) as exc:
+        wrong.delete("nope")  # waits out Retry-After, then the key itself is refused
+    assert exc.value.status == 401
     assert time.monotonic() - start >= 0.9
+    time.sleep(FAILURE_WINDOW_S + 0.2)  # leave the address unblocked for the other tests
+
+
+def test_forwarded_addresses_are_not_trusted_unless_configured(server) -> None:
+    """Issue 30 finding 8: 40 wrong keys with rotating X-Forwarded-For never got a 429, because
+    uvicorn trusted the header from any loopback peer."""
+    base, _env, _early = server
+    codes = []
+    for i in range(8):
+        headers = {"X-API-Key": "wrong", "X-Forwarded-For": f"10.0.0.{i}"}
+        codes.append(httpx.delete(f"{base}/v1/submaps/nope", headers=headers).status_code)
+    assert codes[:3] == [401, 401, 401] and set(codes[3:]) == {429}, codes
+    right = httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": WRITE_KEY})
+    assert right.status_code == 404
+    time.sleep(FAILURE_WINDOW_S + 0.2)
 
 
 def test_no_answer_is_one_error_type() -> None:

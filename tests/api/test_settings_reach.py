@@ -71,6 +71,8 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "preprocess.flip_sign": ("false", False),
         "preprocess.kdtree_workers": ("2", 2),
         "preprocess.seed": ("7", 7),
+        "api.trust_forwarded": ("true", True),
+        "api.forwarded_allow_ips": ("10.1.2.3", "10.1.2.3"),
         "index.data_dir": (str(tmp_path / "reach-data"), tmp_path / "reach-data"),
         "index.kind": ("hnsw", "hnsw"),
         "index.hnsw_m": ("12", 12),
@@ -184,6 +186,8 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
     got["api.host"], got["api.port"] = captured["host"], captured["port"]
     got["api.keep_alive_timeout_s"] = captured["timeout_keep_alive"]
     got["api.max_header_bytes"] = captured["h11_max_incomplete_event_size"]
+    got["api.trust_forwarded"] = captured["proxy_headers"]
+    got["api.forwarded_allow_ips"] = captured["forwarded_allow_ips"]
     proto = captured["http"]
     got["api.header_timeout_s"], got["api.max_connections"] = (
         proto.header_timeout_s,
