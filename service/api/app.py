@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import threading
 from contextlib import asynccontextmanager
 
 import anyio
@@ -22,6 +23,7 @@ from service.api.middleware import (
     RequestContextMiddleware,
 )
 from service.api.routes import admin, maps, ops, query, submaps, ui
+from service.errors import StorageUnavailable
 from service.factory import effective_preprocess, get_pipeline, set_blas_threads
 from service.index.lock import DataDirLock
 from service.settings import Settings
@@ -48,6 +50,36 @@ def not_ready_reason(exc: BaseException) -> str:
     if isinstance(exc, OSError | MemoryError):
         return "storage-unavailable: the data directory cannot be opened (see the server log)"
     return "load-failed: the model or the map index cannot be loaded (see the server log)"
+
+
+OPEN_RETRY_S = (1.0, 2.0, 4.0, 8.0, 15.0, 30.0)  # waits between tries; then 30 s each
+
+
+def _open_later(app: FastAPI, settings: Settings, stop: threading.Event, owned: list) -> None:
+    """Open the pipeline until the catalog answers (backoff ``OPEN_RETRY_S``), then serve it."""
+    attempt = 0
+    while not stop.wait(OPEN_RETRY_S[min(attempt, len(OPEN_RETRY_S) - 1)]):
+        attempt += 1
+        try:
+            pipeline = get_pipeline(settings)
+        except StorageUnavailable as exc:
+            app.state.not_ready_reason = (
+                f"storage-unavailable: {exc.detail}; retrying (attempt {attempt})"
+            )
+            continue
+        except Exception as exc:
+            log.exception("could not load model/index")
+            app.state.not_ready_reason = not_ready_reason(exc)
+            return
+        if stop.is_set():  # shutting down meanwhile
+            pipeline.index.close()
+            return
+        owned.append(pipeline)
+        app.state.pipeline = pipeline
+        set_blas_threads(settings.api.blas_threads)
+        log.info("ready after %d retries: settings %s", attempt,
+                 effective_settings(settings, pipeline))  # fmt: skip
+        return
 
 
 def effective_settings(settings: Settings, pipeline) -> dict:
@@ -82,14 +114,25 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     async def lifespan(app: FastAPI):
         app.state.cpu_limiter = anyio.CapacityLimiter(settings.api.worker_threads)
         app.state.admission = AdmissionController(settings.api, metrics)
-        owned = None
+        owned: list = []  # the pipeline this lifespan opened (now, or by the retry thread)
         lock = None
+        stop = threading.Event()
+        retry: threading.Thread | None = None
         if app.state.pipeline is None:
             try:
                 # one process per data directory (pcan reindex takes the same lock)
                 lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
-                owned = await anyio.to_thread.run_sync(get_pipeline, settings)
-                app.state.pipeline = owned
+                owned.append(await anyio.to_thread.run_sync(get_pipeline, settings))
+                app.state.pipeline = owned[0]
+            except StorageUnavailable as exc:
+                # the catalog's server is down at start (issue 30, finding 5): keep trying
+                # in the background, not-ready meanwhile, instead of staying not-ready for good
+                log.warning("catalog unavailable at start, retrying: %s", exc.detail)
+                app.state.not_ready_reason = f"storage-unavailable: {exc.detail}; retrying"
+                retry = threading.Thread(
+                    target=_open_later, args=(app, settings, stop, owned), daemon=True
+                )
+                retry.start()
             except Exception as exc:  # keep serving /healthz and a 503 /readyz with the reason
                 log.exception("could not load model/index")
                 app.state.not_ready_reason = not_ready_reason(exc)
@@ -106,11 +149,14 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
             # a running bulk ingest commits before the index closes; a rollout stops (the old
             # model keeps the data dir)
             await anyio.to_thread.run_sync(app.state.admission.close)
+            stop.set()
+            if retry is not None:
+                await anyio.to_thread.run_sync(retry.join)
             rollout = getattr(app.state, "rollout", None)
             if rollout is not None:
                 await anyio.to_thread.run_sync(rollout.stop)
-            if owned is not None:
-                owned.index.close()
+            for pipeline in owned:
+                pipeline.index.close()
             if lock is not None:
                 lock.release()
 

@@ -452,6 +452,15 @@ class MapIndex:
             return False, f"checkpoint-failing: index checkpoints fail ({self._checkpoint_error})"
         return True, None
 
+    def read_problem(self) -> str | None:
+        """None while the catalog answers a read, else the reason. A shared catalog (PostgreSQL)
+        that fails writes usually fails reads too, and then no data route can work."""
+        try:
+            self.catalog.count()
+        except StorageUnavailable as exc:
+            return f"storage-unavailable: the catalog cannot be read ({exc.detail})"
+        return None
+
     # --- mutations --------------------------------------------------------------------------------
     def add(
         self,

@@ -1,5 +1,6 @@
 """The HTTP API on a PostgreSQL catalog: same answers as on SQLite; a database outage answers
-503 storage-unavailable (never 500), readiness says degraded, and all recovers after it."""
+503 storage-unavailable (never 500), readiness fails meanwhile, and all recovers after it; a
+replica started while the database is down becomes ready once it is back."""
 
 from __future__ import annotations
 
@@ -32,8 +33,10 @@ def test_api_on_postgres_outage_and_recovery(tiny_model: Path, tmp_path: Path, p
             assert r.status_code == 503 and r.json()["type"] == "storage-unavailable", r.text
             r = c.get("/v1/submaps/a")
             assert r.status_code == 503 and r.json()["type"] == "storage-unavailable", r.text
-            ready = c.get("/readyz").json()
-            assert ready["status"] == "degraded", ready
+            # issue 30 finding 5: no data route can work, so readiness fails (it said degraded)
+            ready = c.get("/readyz")
+            assert ready.status_code == 503 and ready.json()["status"] == "not-ready", ready.text
+            assert "catalog cannot be read" in ready.json()["detail"]
         assert post(c, "b", 2).status_code == 201
         assert c.get("/v1/submaps/a").status_code == 200
         body = c.get("/v1/submaps").json()
@@ -46,3 +49,36 @@ def test_api_on_postgres_outage_and_recovery(tiny_model: Path, tmp_path: Path, p
         while (ready := c.get("/readyz").json())["status"] != "ready":
             assert time.monotonic() < deadline, ready
             time.sleep(0.1)
+
+
+def test_a_replica_started_while_postgres_is_down_becomes_ready_when_it_is_back(
+    tiny_model: Path, tmp_path: Path, pg_url: str
+) -> None:
+    """Issue 30 finding 5: started during an outage, the replica stayed not-ready for good."""
+    import service.api.app as app_module
+
+    s = make_settings(tiny_model, tmp_path / "data")
+    s.catalog.url, s.catalog.timeout_s, s.catalog.poll_s = pg_url, 1.0, 0.2
+    saved = app_module.OPEN_RETRY_S
+    app_module.OPEN_RETRY_S = (0.2, 0.5)
+    try:
+        with outage(pg_url):
+            client = TestClient(create_app(s))
+            client.__enter__()
+            try:
+                r = client.get("/readyz")
+                assert r.status_code == 503 and "storage-unavailable" in r.json()["detail"]
+                assert client.get("/healthz").status_code == 200
+            except BaseException:
+                client.__exit__(None, None, None)
+                raise
+        try:
+            deadline = time.monotonic() + 30
+            while client.get("/readyz").status_code != 200:
+                assert time.monotonic() < deadline, client.get("/readyz").json()
+                time.sleep(0.2)
+            assert post(client, "a", 1).status_code == 201
+        finally:
+            client.__exit__(None, None, None)
+    finally:
+        app_module.OPEN_RETRY_S = saved

@@ -31,7 +31,11 @@ def healthz() -> Health:
             "description": 'Ready (`"ready"`), or serving reads while the data directory fails '
             'writes (`"degraded"`, detail `storage-unavailable: ...` or `checkpoint-failing: ...`).'
         },
-        503: {"model": Health, "description": "Model or index not loaded (with the reason)."},
+        503: {
+            "model": Health,
+            "description": "Model or index not loaded, or the catalog cannot be read (with the "
+            "reason).",
+        },
     },
     summary="Model and index are loaded",
 )
@@ -40,7 +44,8 @@ def readyz(request: Request) -> Response:
 
     While the data directory fails writes (read-only, full, I/O errors), the answer stays 200 so
     a load balancer keeps routing reads, with status "degraded" and the reason; writes answer
-    503 storage-unavailable meanwhile, and it turns "ready" again once writes work.
+    503 storage-unavailable meanwhile, and it turns "ready" again once writes work. When the
+    catalog cannot be read either (its PostgreSQL server is down), it answers 503.
     """
     pipeline = getattr(request.app.state, "pipeline", None)
     if pipeline is None:
@@ -48,6 +53,12 @@ def readyz(request: Request) -> Response:
         return JSONResponse(Health(status="not-ready", detail=reason).model_dump(), status_code=503)
     writable, reason = pipeline.index.write_health()
     if not writable:
+        # degraded serves reads; when the catalog cannot even be read (PostgreSQL down), no
+        # data route works, and a load balancer must stop routing here (issue 30, finding 5)
+        unreadable = pipeline.index.read_problem()
+        if unreadable is not None:
+            body = Health(status="not-ready", detail=unreadable).model_dump()
+            return JSONResponse(body, status_code=503)
         return JSONResponse(Health(status="degraded", detail=reason).model_dump())
     return JSONResponse(Health(status="ready").model_dump())
 
