@@ -28,7 +28,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -374,6 +374,16 @@ class PcanClient:
             offset += len(got.items)
             if not got.items or offset >= got.total:
                 return
+
+    def existing(self, ids: Sequence[str]) -> set[str]:
+        """POST /v1/submaps/existing: which of ``ids`` are stored (batches of 1000)."""
+        ids = list(ids)
+        out: set[str] = set()
+        for i in range(0, len(ids), 1000):
+            body = {"ids": ids[i : i + 1000]}
+            answer = self._send("POST", "/v1/submaps/existing", json_body=body, idempotent=True)
+            out.update(answer["existing"])
+        return out
 
     def delete(self, submap_id: str) -> None:
         """DELETE /v1/submaps/{id} (404 raises)."""

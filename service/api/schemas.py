@@ -27,6 +27,16 @@ class Submap(BaseModel):
     updated_at: float
 
 
+class ExistingQuery(BaseModel):
+    """Which of these ids are stored (``pcan ingest`` checks its resume state so)."""
+
+    ids: list[str] = Field(max_length=1000, description="At most 1000 submap ids.")
+
+
+class ExistingAnswer(BaseModel):
+    existing: list[str] = Field(description="The ids stored (ids are unique across maps).")
+
+
 class SubmapPage(BaseModel):
     items: list[Submap]
     total: int

@@ -107,6 +107,19 @@ def register(app: typer.Typer) -> None:
         if state_file.is_file() and not upsert:
             done = set(json.loads(state_file.read_text()))
         counts = {"stored": 0, "skipped": 0, "failed": 0}
+        if done:
+            # the state is a hint: what the service no longer holds (deleted meanwhile) is sent
+            # again, so "already there" is always the service's word (issue 30, finding 13)
+            try:
+                with PcanClient(url, key=key, timeout=timeout, retries=retries) as probe:
+                    there = probe.existing(sorted(done))
+            except PcanClientError as exc:
+                typer.echo(f"error: cannot check the resume state at {url}: {exc}", err=True)
+                raise typer.Exit(3 if exc.status in (None, 429, 503) else 2) from None
+            if len(there) < len(done):
+                typer.echo(f"resume: {len(done) - len(there)} of {len(done)} submaps recorded "
+                           f"as stored are not on the service; sending them again")  # fmt: skip
+            done = there
         failures: list[str] = []
         client = PcanClient(url, key=key, timeout=timeout, retries=retries)
         with client, _closing(source):

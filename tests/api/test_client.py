@@ -239,6 +239,17 @@ def test_pcan_ingest_kitti_sequence_then_pcan_query(server, tmp_path: Path) -> N
     assert "stored 6, already there 0, failed 0" in first.stdout
     again = _pcan(env, "ingest", str(KITTI_SEQ), "--url", base, "--key", WRITE_KEY)
     assert "stored 0, already there 6, failed 0" in again.stdout
+    # issue 30 finding 13: the resume state is checked against the service; a submap deleted
+    # there is sent again (it said "already there 6" and exited 0), and a wrong key shows
+    with _client(base) as c:
+        c.delete("kitti-00_000003")
+        assert c.existing(["kitti-00_000003", "kitti-00_000005", "nope"]) == {"kitti-00_000005"}
+    wrong = _pcan(env, "ingest", str(KITTI_SEQ), "--url", base, "--key", "wrong")
+    assert wrong.returncode == 2 and "401" in wrong.stderr, wrong.stdout + wrong.stderr
+    resumed = _pcan(env, "ingest", str(KITTI_SEQ), "--url", base, "--key", WRITE_KEY)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "stored 1, already there 5, failed 0" in resumed.stdout
+    assert "1 of 6 submaps recorded as stored are not on the service" in resumed.stdout
     with _client(base) as c:
         rec = c.get("kitti-00_000015")
         assert rec.run == "kitti-00" and rec.timestamp == "1.555212"

@@ -23,6 +23,8 @@ from service.api.schemas import (
     BulkAnswer,
     BulkItemResult,
     DeletedAnswer,
+    ExistingAnswer,
+    ExistingQuery,
     IngestAnswer,
     Submap,
     SubmapCloud,
@@ -226,6 +228,21 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
     ) -> Submap:
         """The stored record (no descriptor)."""
         return submap_out(pipeline.index.catalog.get(submap_id, map=map_name))
+
+    @router.post(
+        "/existing",
+        operation_id="existing_submaps" + suffix,
+        response_model=ExistingAnswer,
+        responses={401: _ERR[401], 422: _ERR[422]},
+        dependencies=[ReadAuth],
+        summary="Which of these ids are stored",
+    )
+    def existing_submaps(
+        pipeline: PipelineDep, map_name: MapName, body: ExistingQuery
+    ) -> ExistingAnswer:
+        """One query for up to 1000 ids: those stored (a resumed ingest checks its state so)."""
+        del map_name  # the map must exist (404 otherwise); ids are unique across maps
+        return ExistingAnswer(existing=sorted(pipeline.index.catalog.existing(body.ids)))
 
     NPY_MEDIA_TYPE = "application/x-npy"
 
