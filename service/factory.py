@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from service.settings import Settings
@@ -181,6 +182,7 @@ def get_rollout(settings: Settings, pipeline: Pipeline):
         batch_size=settings.model.max_batch,
         store_clouds=settings.index.store_clouds,
         nice=settings.api.bulk_nice,
+        models_dir=settings.model.rollout_dir or Path(settings.model.path).resolve().parent.parent,
     )
 
 

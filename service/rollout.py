@@ -81,9 +81,11 @@ class Rollout:
         batch_size: int = 16,
         store_clouds: bool = True,
         nice: int = 0,
+        models_dir: Path | None = None,
     ) -> None:
         self.pipeline = pipeline
         self.load_engine = load_engine
+        self.models_dir = None if models_dir is None else Path(models_dir).resolve()
         self.batch_size = int(batch_size)
         self.store_clouds = store_clouds
         self.nice = int(nice)
@@ -161,6 +163,13 @@ class Rollout:
                 "an online rollout switches one process; on a catalog shared by replicas "
                 "(PostgreSQL) the others would read the new model's descriptors with the old "
                 "model: stop the replicas and run `pcan reindex` instead",
+                field="model_path",
+            )
+        if self.models_dir is not None and not path.resolve().is_relative_to(self.models_dir):
+            # checked before the file's existence: the answer must not tell what exists elsewhere
+            raise InvalidInput(
+                f"model_path must lie under the models folder {self.models_dir} "
+                "(PCAN_MODEL__ROLLOUT_DIR)",
                 field="model_path",
             )
         if not path.is_file():

@@ -17,6 +17,12 @@ DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
 
 class ModelSettings(BaseModel):
     path: Path = Field(DEMO_MODEL, description="ONNX model; manifest.json must sit beside it.")
+    # POST /v1/admin/reindex loads only models under this folder, so an admin request cannot
+    # probe which files exist elsewhere on the server (issue 30, finding 14). None: the folder
+    # that holds the serving model's folder (service/model for the demo).
+    rollout_dir: Path | None = Field(
+        None, description="Online rollouts load models from under this folder only."
+    )
     threads: int = Field(
         1,
         ge=1,

@@ -188,6 +188,15 @@ def test_rollout_refusals_are_4xx_and_change_nothing(tiny_model, new_model, tmp_
         assert post({"model_path": str(new_model)}, headers={}).status_code == 401
         r = post({"model_path": str(tmp_path / "nope.onnx")})
         assert r.status_code == 422 and "no model file" in r.json()["detail"]
+        # issue 30 finding 14: outside the models folder the answer is the same whether a file
+        # exists there or not, so an admin key cannot probe the server's files
+        outside = [post({"model_path": p}) for p in ("/etc/hostname", "/nonexistent/m.onnx")]
+        assert all(r.status_code == 422 for r in outside)
+        assert outside[0].json()["detail"] == outside[1].json()["detail"]
+        assert "must lie under the models folder" in outside[0].json()["detail"]
+        link = tmp_path / "escape.onnx"  # a symlink out of the folder is outside too
+        link.symlink_to("/etc/hostname")
+        assert "must lie under" in post({"model_path": str(link)}).json()["detail"]
         bad = tmp_path / "bad" / "model.onnx"
         bad.parent.mkdir()
         bad.write_bytes(b"not onnx")

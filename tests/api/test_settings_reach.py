@@ -45,6 +45,10 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
     return {
         "model.path": (str(tiny_model), tiny_model),
         "model.threads": ("3", 3),
+        "model.rollout_dir": (
+            str(tmp_path / "reach-models"),
+            (tmp_path / "reach-models").resolve(),
+        ),
         "model.max_batch": ("5", 5),
         "model.engine": ("auto", "auto"),
         "model.precision": ("fp32", "fp32"),
@@ -200,6 +204,9 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         assert pipeline is not None, app.state.not_ready_reason
         engine, index = pipeline.engine, pipeline.index
         got["model.path"], got["model.threads"] = engine.model_path, engine.threads
+        from service.factory import get_rollout
+
+        got["model.rollout_dir"] = get_rollout(app.state.settings, pipeline).models_dir
         got["model.max_batch"] = engine.max_batch
         got["model.engine"] = engine.requested_engine
         got["model.precision"] = engine.requested_precision

@@ -157,3 +157,42 @@ def test_overlap_is_measured_on_the_candidates_footprint(place) -> None:
     assert b.overlap_score > b.score + 0.2  # the inliers counted where the clouds overlap
     # either way the overlap is the half: about the same area
     assert abs(b.overlap_m2 - a.overlap_m2) < 0.25 * a.overlap_m2, (a.overlap_m2, b.overlap_m2)
+
+
+def test_the_score_is_the_share_of_points_within_the_inlier_radius(place: np.ndarray) -> None:
+    """A blind spot of issue 30: with the inlier radius doubled the tests still passed (they
+    checked verified / not verified). A quarter of the query moved 0.7 m: the score must be the
+    share of query points with a map point within inlier_m (0.5 m), counted here by a k-d tree
+    of its own, and the RMSE of the inliers <= inlier_m. Mutation killed: inlier_m * 2."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    tree = cKDTree(place)
+    query = place.copy()
+    # move points by about 0.7 m where that leaves them 0.55-0.95 m from every map point: out
+    # of the 0.5 m radius, inside a doubled one; until a quarter of the query has moved
+    todo = rng.permutation(len(query))[: int(0.6 * len(query))]
+    moved = np.zeros(len(query), bool)
+    for _ in range(30):
+        step = rng.normal(size=(len(todo), 3))
+        step *= 0.7 / np.linalg.norm(step, axis=1, keepdims=True)
+        d, _ = tree.query(place[todo] + step, k=1)
+        ok = (d > 0.55) & (d < 0.95) & (moved.sum() + np.cumsum((d > 0.55) & (d < 0.95))
+                                         <= len(query) // 4)  # fmt: skip
+        query[todo[ok]] = place[todo[ok]] + step[ok]
+        moved[todo[ok]] = True
+        todo = todo[~ok]
+    assert moved.sum() == len(query) // 4
+    params = VerifyParams()
+    frame = QueryFrame(query, params)
+    a = frame.verify(place)
+    t_err, yaw_err = _errors(a.transform, np.eye(4))
+    assert t_err < 0.3 and yaw_err < 1.0, (t_err, yaw_err)  # the unmoved 75 % hold the pose
+    # the points the frame scores (its thinned copy of the query), moved by its pose
+    aligned = frame.points @ a.transform[:3, :3].T + a.transform[:3, 3]
+    d, _ = tree.query(aligned, k=1)
+    expected = float(np.mean(d <= params.inlier_m))
+    assert a.score == pytest.approx(expected, abs=0.01)
+    doubled = float(np.mean(d <= 2 * params.inlier_m))
+    assert doubled - expected > 0.1  # so a doubled radius would show
+    assert 0.65 < a.score < 0.85 and a.rmse_m <= params.inlier_m
