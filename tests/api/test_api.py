@@ -192,6 +192,48 @@ def test_bulk_ingest_a_run_archive(client: TestClient) -> None:
     _problem(client.post("/v1/submaps/bulk", files=files, headers=W), 422)
 
 
+def test_bulk_upsert_replaces_the_rows_of_a_run_uploaded_again(client: TestClient) -> None:
+    """A blind spot of issue 30: a bulk upsert=true that never replaced survived every test.
+    Mutation killed: ingest_run treating upsert as false (409 per row, data unchanged)."""
+    files = {"file": ("run7.tar.gz", _run_archive(3), "application/gzip")}
+    assert (
+        client.post("/v1/submaps/bulk", data={"run": "run7"}, files=files, headers=W).json()[
+            "created"
+        ]
+        == 3
+    )
+    before = client.get("/v1/submaps/run7_1001").json()
+    # the same ids, other clouds and positions
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w") as tf:
+        lines = ["timestamp,northing,easting"]
+        for i in range(3):
+            ts = str(1000 + i)
+            lines.append(f"{ts},{500.0 + i},{7.0}")
+            data = pnv_bytes(900 + i)
+            info = tarfile.TarInfo(f"run7/pointcloud_20m/{ts}.bin")
+            info.size = len(data)
+            tf.addfile(info, io.BytesIO(data))
+        csv = ("\n".join(lines) + "\n").encode()
+        info = tarfile.TarInfo("run7/pointcloud_locations_20m.csv")
+        info.size = len(csv)
+        tf.addfile(info, io.BytesIO(csv))
+    files = {"file": ("run7.tar", buf.getvalue(), "application/x-tar")}
+    r = client.post("/v1/submaps/bulk", data={"run": "run7", "upsert": "true"}, files=files,
+                    headers=W)  # fmt: skip
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["failed"] == 0 and 409 not in {x["status"] for x in body["results"]}, body
+    after = client.get("/v1/submaps/run7_1001").json()
+    assert after["position"]["northing"] == 501.0 and before["position"]["northing"] == 10.0
+    assert after["updated_at"] > before["updated_at"]
+    assert client.get("/v1/submaps").json()["total"] == 3  # replaced, not added
+    q = {"file": ("q.bin", pnv_bytes(901), "application/octet-stream")}
+    top = client.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=q).json()
+    assert top["matches"][0]["submap"]["id"] == "run7_1001"  # the new cloud is what matches
+    assert top["matches"][0]["distance"] < 1e-3
+
+
 BAD_UPLOADS = [
     ("unknown format name", "x.bin", b"\0" * 48, {"format": "las9"}, 415, "unsupported-format"),
     ("truncated", "x.bin", b"\0" * 50, {"format": "kitti-bin"}, 422, "corrupt-file"),
