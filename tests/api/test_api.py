@@ -144,6 +144,33 @@ def test_raw_scan_attention_per_input_point(client: TestClient) -> None:
     _problem(r, 422, "ambiguous-format")
 
 
+@pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")
+def test_raw_scan_attention_points_index_the_kept_input_points(client: TestClient) -> None:
+    """A blind spot of issue 30: the page and API tests used prepared clouds, where the kept
+    index is arange(4096), so an index from the wrong array passed. On a raw metric upload each
+    attention point must be its input point, normalised: one affine map of x, y fits
+    all 4096 (to a voxel). Mutation killed: input_index built from another index array."""
+    xyz = np.fromfile(OXFORD / "2015-03-10-14-18-10" / "22.bin", "<f4").reshape(-1, 3)
+    files = {"file": ("22.bin", xyz.tobytes(), "application/octet-stream")}
+    r = client.post("/v1/query", data={"format": "xyz32-bin", "attention": "points"}, files=files)
+    assert r.status_code == 200, r.text
+    att = r.json()["attention"]
+    idx = np.asarray(att["input_index"])
+    pts = np.asarray(att["points"])
+    assert len(idx) == len(pts) == 4096 and idx.max() < len(xyz)
+    assert not np.array_equal(idx, np.arange(4096))  # a raw cloud: the kept points are a subset
+    # x and y: one affine map of the input (levelling, centring, scaling), up to the voxel
+    # a kept point stands for (z is also shifted by each tile's ground height: left out)
+    a = np.column_stack([xyz[idx].astype(np.float64), np.ones(len(idx))])
+    coef, *_ = np.linalg.lstsq(a, pts[:, :2], rcond=None)
+    err = np.abs(a @ coef - pts[:, :2]).max(axis=1)
+    assert np.median(err) < 1e-3 and err.max() < 0.03, (np.median(err), err.max())
+    shuffled = np.random.default_rng(0).permutation(idx)  # what another index array gives
+    a2 = np.column_stack([xyz[shuffled].astype(np.float64), np.ones(len(idx))])
+    coef2, *_ = np.linalg.lstsq(a2, pts[:, :2], rcond=None)
+    assert np.median(np.abs(a2 @ coef2 - pts[:, :2]).max(axis=1)) > 0.1
+
+
 def test_raw_body_query(client: TestClient) -> None:
     _ingest(client, "raw", 3)
     r = client.post(
