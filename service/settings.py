@@ -123,6 +123,8 @@ MILVUS_URI_SCHEMES = ("http://", "https://", "tcp://")
 
 class IndexSettings(BaseModel):
     data_dir: Path = Field(Path("data/service"), description="SQLite catalog + faiss checkpoint.")
+    # 1000 maps made a 378 kB GET /v1/maps (issue 30, finding 12): a cap, and the list pages
+    max_maps: int = Field(1000, ge=1, le=1_000_000, description="Named maps at most (409 beyond).")
     backend: Literal["faiss", "milvus"] = Field(
         "faiss",
         description="Vector index: faiss in process (kind, hnsw_m, ...) or Milvus (milvus_*); "

@@ -207,6 +207,9 @@ class MapInfo(BaseModel):
 
 class MapList(BaseModel):
     items: list[MapInfo]
+    total: int = Field(0, description="Maps in all; items is the page at offset.")
+    limit: int = 100
+    offset: int = 0
 
 
 class MapCreate(BaseModel):

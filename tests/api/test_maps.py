@@ -245,3 +245,17 @@ def test_a_tag_key_with_a_colon_is_refused(client) -> None:
     assert r.status_code == 201
     items = client.get("/v1/submaps?tag=key:v:w").json()["items"]
     assert [s["id"] for s in items] == ["b"]
+
+
+def test_the_map_list_pages(two_maps) -> None:
+    """Issue 30 finding 12: 1000 maps made one 378 kB answer; the list now pages."""
+    c = two_maps
+    for i in range(5):
+        assert c.post("/v1/maps", json={"name": f"m{i}"}, headers=W).status_code == 201
+    full = c.get("/v1/maps").json()
+    assert full["total"] == 8 and len(full["items"]) == 8  # default, oxford, town, m0-m4
+    names = [m["name"] for m in full["items"]]
+    page = c.get("/v1/maps?limit=3&offset=2").json()
+    assert [m["name"] for m in page["items"]] == names[2:5] and page["total"] == 8
+    assert c.get("/v1/maps?limit=1001").status_code == 422
+    assert c.get("/v1/maps?offset=-1").status_code == 422

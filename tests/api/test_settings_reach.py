@@ -78,6 +78,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "api.trust_forwarded": ("true", True),
         "api.forwarded_allow_ips": ("10.1.2.3", "10.1.2.3"),
         "index.data_dir": (str(tmp_path / "reach-data"), tmp_path / "reach-data"),
+        "index.max_maps": ("3", 3),
         "index.kind": ("hnsw", "hnsw"),
         "index.hnsw_m": ("12", 12),
         "index.ef_search": ("77", 77),
@@ -301,6 +302,11 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         )
         assert ok.status_code == 200 and over.status_code == 422, (ok.text, over.text)
         got["api.max_top_k"] = 7
+        before = c.get("/v1/maps", headers={"X-API-Key": R}).json()["total"]
+        made = [c.post("/v1/maps", json={"name": f"cap{i}"}, headers={"X-API-Key": W}).status_code
+                for i in range(3)]  # fmt: skip
+        assert made == [201] * (3 - before) + [409] * before, (before, made)
+        got["index.max_maps"] = c.get("/v1/maps", headers={"X-API-Key": R}).json()["total"]
         vp = pipeline.verify_params
         got["verify.min_score"], got["verify.inlier_m"] = vp.min_score, vp.inlier_m
         got["verify.threads"] = vp.threads

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Response
+from fastapi import APIRouter, Path, Query, Response
 
 from service.api.deps import PipelineDep, ReadAuth, SettingsDep, WriteAuth
 from service.api.errors import Problem
@@ -34,13 +34,21 @@ _WRITE = {**_AUTH, 403: {"model": Problem, "description": "The key may not chang
     responses={
         **_WRITE,
         400: {"model": Problem, "description": "The JSON body cannot be parsed."},
-        409: {"model": Problem, "description": "The name is taken."},
+        409: {"model": Problem, "description": "The name is taken, or the map limit is reached."},
         422: {"model": Problem, "description": "Bad name."},
     },
     dependencies=[WriteAuth],
     summary="Create an empty named map",
 )
-def create_map(pipeline: PipelineDep, body: MapCreate, response: Response) -> MapInfo:
+def create_map(
+    pipeline: PipelineDep, settings: SettingsDep, body: MapCreate, response: Response
+) -> MapInfo:
+    cap = settings.index.max_maps
+    if len(pipeline.index.catalog.maps()) >= cap:
+        raise AlreadyExists(
+            f"this service holds {cap} maps, its limit (PCAN_INDEX__MAX_MAPS); delete one first",
+            field="name",
+        )
     info = pipeline.index.catalog.create_map(body.name, body.description)
     response.headers["Location"] = f"/v1/maps/{info['name']}"
     return MapInfo(**info)
@@ -54,8 +62,14 @@ def create_map(pipeline: PipelineDep, body: MapCreate, response: Response) -> Ma
     dependencies=[ReadAuth],
     summary="Every map with its submap count",
 )
-def list_maps(pipeline: PipelineDep) -> MapList:
-    return MapList(items=[MapInfo(**m) for m in pipeline.index.catalog.maps()])
+def list_maps(
+    pipeline: PipelineDep,
+    limit: Annotated[int, Query(ge=1, le=1000, description="Maps per page.")] = 100,
+    offset: Annotated[int, Query(ge=0, description="Maps to skip (by name).")] = 0,
+) -> MapList:
+    maps = pipeline.index.catalog.maps()
+    page = [MapInfo(**m) for m in maps[offset : offset + limit]]
+    return MapList(items=page, total=len(maps), limit=limit, offset=offset)
 
 
 @router.get(
