@@ -47,8 +47,9 @@ format: $(STAMP)
 
 # The web page's bundle, committed: service/api/static/ui/app.js from web/src (npm: three.js,
 # esbuild). Only needed after changing web/; the service itself never runs npm.
-web:
+web: $(STAMP)
 	cd web && npm ci --no-audit --no-fund && npm run build
+	$(BIN)/python web/record_bundle.py
 
 # Rebuild the shipped demo model from its committed recipe (CPU, one torch thread, ~2 h on 2
 # cores): towns, PointNetVLAD pretrain, graft, attention head, export, then the check against

@@ -33,9 +33,13 @@ def chromium_path() -> Path:
 
 
 @pytest.fixture(scope="session")
-def browser(chromium_path: Path):
+def browser(chromium_path: Path, tmp_path_factory):
+    # a home of its own: the real one's profile, caches and crash reports stay out of the tests
+    home = tmp_path_factory.mktemp("chromium-home")
+    env = {**os.environ, "HOME": str(home), "XDG_CONFIG_HOME": str(home / ".config"),
+           "XDG_CACHE_HOME": str(home / ".cache")}  # fmt: skip
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(chromium_path), args=CHROMIUM_ARGS)
+        b = p.chromium.launch(executable_path=str(chromium_path), args=CHROMIUM_ARGS, env=env)
         yield b
         b.close()
 

@@ -25,6 +25,21 @@ def test_bundle_is_small_and_names_no_other_host() -> None:
     assert lock["packages"][""]["dependencies"] == {"three": "0.187.0"}
 
 
+def test_the_bundle_and_its_sources_are_the_ones_recorded() -> None:
+    """Runs everywhere (no node): web/src, package.json and the lock hash to what
+    service/api/static/ui/bundle.json recorded at the last ``make web``, and the bundle too, so
+    an edit of the sources without a rebuild, or of the bundle by hand, fails here."""
+    import runpy
+
+    record = runpy.run_path(str(WEB / "record_bundle.py"))
+    recorded = json.loads(record["RECORD"].read_text())
+    now = record["current"]()
+    assert now["bundle_sha256"] == recorded["bundle_sha256"], "app.js changed without make web"
+    assert now["web_sources_sha256"] == recorded["web_sources_sha256"], (
+        "web/ sources changed since the bundle was built: run `make web` and commit"
+    )
+
+
 def test_committed_bundle_is_the_build_of_web_src(tmp_path) -> None:
     esbuild = WEB / "node_modules" / ".bin" / "esbuild"
     if not esbuild.exists() or shutil.which("node") is None:
