@@ -220,3 +220,70 @@ def test_huge_offset_is_a_client_error(fuzz: Fuzz) -> None:
         except OverflowError as exc:  # in-process, the unhandled error surfaces as the 500
             pytest.fail(f"500: {exc!r}")
     assert r.status_code == 422, r.text
+
+
+# Issue 30's shapes the document's schema cannot generate: tag filter counts 0-2000, names with
+# control characters, empty and unbounded filter values. Each on the routes that take them,
+# with the right key: never a 5xx, and a refused request changes nothing.
+FILTER_ROUTES = [
+    (method, path)
+    for path in ("/v1/submaps", "/v1/maps/default/submaps")
+    for method in ("GET", "DELETE")
+]
+CONTROL = st.text(alphabet=st.characters(max_codepoint=0x9F), min_size=1, max_size=8)
+UNBOUNDED = st.sampled_from(["", "1e308", "-1e308", "inf", "nan", "1e7", "0", "-0"])
+
+
+@settings(max_examples=CI_EXAMPLES * 2, **SETTINGS)
+@given(
+    route=st.sampled_from(FILTER_ROUTES),
+    tags=st.integers(0, 2000),
+    time_from=st.none() | st.sampled_from(["", " "]) | CONTROL,
+    near=st.none() | st.tuples(UNBOUNDED, UNBOUNDED, UNBOUNDED),
+    run=st.none() | st.sampled_from([""]) | CONTROL,
+)
+def _hostile_filters(fuzz, route, tags, time_from, near, run) -> None:
+    method, path = route
+    params: list[tuple[str, str]] = [("tag", f"k{i}:v") for i in range(tags)]
+    if time_from is not None:
+        params.append(("time_from", time_from))
+    if run is not None:
+        params.append(("run", run))
+    if near is not None:
+        params += list(zip(("northing", "easting", "radius_m"), near, strict=True))
+    before = fuzz.snapshot()
+    key = WRITE_KEY if method == "DELETE" else READ_KEY
+    with asgi.get_client(fuzz.app) as c:
+        r = c.request(method, path, params=params, headers={"X-API-Key": key})
+    COUNTS["api fuzz hostile filters"] += 1
+    assert r.status_code < 500, f"{method} {path} {len(params)} params: {r.text[:300]}"
+    if r.status_code >= 400:  # one problem-JSON shape, with its status
+        assert r.headers["content-type"].startswith("application/problem+json"), r.headers
+        assert r.json()["status"] == r.status_code and r.json()["detail"], r.text[:300]
+    if method == "DELETE" and r.status_code == 200:
+        # only a filter that narrows may delete; the seeded submaps carry no tag, run or time
+        assert r.json()["deleted"] == 0, (params[:5], r.text)
+    assert fuzz.snapshot() == before
+
+
+def test_hostile_filters_never_answer_5xx_nor_delete_unfiltered(fuzz) -> None:
+    _hostile_filters(fuzz)
+
+
+@settings(max_examples=CI_EXAMPLES * 2, **SETTINGS)
+@given(name=CONTROL | st.text(min_size=0, max_size=70))
+def _hostile_map_names(fuzz, name) -> None:
+    with asgi.get_client(fuzz.app) as c:
+        r = c.post("/v1/maps", json={"name": name}, headers={"X-API-Key": WRITE_KEY})
+        COUNTS["api fuzz map names"] += 1
+        assert r.status_code < 500, r.text[:300]
+        if r.status_code == 201:  # a valid name: it can be read and deleted again
+            assert c.get(f"/v1/maps/{name}", headers={"X-API-Key": READ_KEY}).status_code == 200
+            gone = c.delete(f"/v1/maps/{name}", headers={"X-API-Key": WRITE_KEY})
+            assert gone.status_code == 204, gone.text
+        names = c.get("/v1/maps", headers={"X-API-Key": READ_KEY}).json()["items"]
+        assert [m["name"] for m in names] == ["default"]
+
+
+def test_hostile_map_names_never_break_the_map_list(fuzz) -> None:
+    _hostile_map_names(fuzz)
