@@ -409,3 +409,50 @@ def test_damaged_archives_never_escape_as_other_errors() -> None:
                 status = exc.status
             seen[status] = seen.get(status, 0) + 1
     assert seen.get(422, 0) > 100
+
+
+def _tar_of(members: dict[str, bytes]) -> bytes:
+    import tarfile
+
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w") as tf:
+        for name, data in members.items():
+            info = tarfile.TarInfo(name)
+            info.size = len(data)
+            tf.addfile(info, io.BytesIO(data))
+    return buf.getvalue()
+
+
+def _zip_of(members: dict[str, bytes]) -> bytes:
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("pack", [_tar_of, _zip_of], ids=["tar", "zip"])
+def test_a_member_of_exactly_the_limit_passes_and_one_byte_more_does_not(pack) -> None:
+    """A blind spot of issue 30: the declared-size check off by one (>= for >) survived.
+    Mutations killed: ``declared >= max_member_bytes``, ``size >= limit``."""
+    limits = ArchiveLimits(max_member_bytes=4096, max_total_bytes=1 << 20)
+    ok = read_archive(pack({"run/a.bin": bytes(4096)}), limits)
+    assert len(ok.files["run/a.bin"]) == 4096
+    with pytest.raises(PayloadTooLarge, match="4096"):
+        read_archive(pack({"run/a.bin": bytes(4097)}), limits)
+
+
+@pytest.mark.parametrize("pack", [_tar_of, _zip_of], ids=["tar", "zip"])
+def test_a_csv_over_its_byte_limit_is_refused_even_with_few_rows(pack) -> None:
+    """A blind spot of issue 30: the CSV byte limit ignored (only the row limit was tested)."""
+    limits = ArchiveLimits(max_csv_bytes=1000, max_member_bytes=1 << 20)
+    row = "1," + "9" * 290 + ",0\n"  # 5 rows of ~295 bytes: under every row limit, over 1000 B
+    csv = ("timestamp,northing,easting\n" + row * 5).encode()
+    with pytest.raises(PayloadTooLarge, match="1000"):
+        read_archive(pack({"run/pointcloud_locations_20m.csv": csv}), limits)
+    small = ("timestamp,northing,easting\n" + row * 3).encode()  # 27 + 3 x 295 = 912 bytes
+    assert len(small) <= 1000
+    out = read_archive(pack({"run/pointcloud_locations_20m.csv": small}), limits)
+    assert len(out.tables["run/pointcloud_locations_20m.csv"].rows) == 3
