@@ -301,3 +301,32 @@ def test_ivf_lists_grow_with_the_map_and_find_revisits(data) -> None:
 def test_ivf_nlist_scale() -> None:
     assert [ivf_nlist(n) for n in (0, 1, 77, 78, 10_000)] == [1, 1, 1, 2, 256]
     assert ivf_nlist(100_000) == 1265 and ivf_nlist(1_000_000) == 4000
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("size", [1, 4, 5, 6, 15, 16, 17])
+def test_subset_search_returns_exactly_the_subsets_top_k(kind: str, size: int) -> None:
+    """The store's own test of ``_search_subset`` (an off-by-one there was caught only by the
+    backend contract suite): subsets around k = 5 and around ``exact_subset_max`` = 16, each
+    against brute force over the subset; fewer than k allowed ids pad with -1 / inf.
+    Mutations killed: ``m = min(k, len(allowed)) - 1``; ``ip[:, : m - 1]``."""
+    rng = np.random.default_rng(size)
+    base = unit(rng, 200)
+    ids = np.arange(1000, 1200, dtype=np.int64)
+    store = make(kind, exact_subset_max=16)
+    store.add(ids, base)
+    subset = rng.choice(ids, size=size, replace=False)
+    q = unit(rng, 3)
+    k = 5
+    dist, got = store.search(q, k, subset=subset)
+    pick = np.isin(ids, subset)
+    ref_d, ref_ids = brute(base[pick], ids[pick], q, min(k, size))
+    n = min(k, size)
+    if size <= 16 or kind == "flat":  # exact paths
+        np.testing.assert_array_equal(got[:, :n], ref_ids)
+        np.testing.assert_allclose(dist[:, :n], ref_d, atol=1e-4)
+    else:  # the filtered HNSW / IVF walk: only subset ids, in order
+        assert np.isin(got[got >= 0], subset).all()
+        assert (np.diff(dist, axis=1) >= -1e-6).all()
+    assert (got[:, n:] == -1).all() and np.isinf(dist[:, n:]).all()
+    assert (got[:, :n] >= 0).all()
