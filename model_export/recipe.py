@@ -125,6 +125,9 @@ class ExportStage(_Strict):
     evaluate: bool = True
     reference: str | None = None
     min_cosine: float = Field(0.9999, gt=0, le=1)
+    # the manifest's preprocess block: PreprocessParams fields the model was trained with (the
+    # town generator crops a 25 m circle, the defaults a 50 m square box: LEARNING.md section 11)
+    preprocess: dict[str, Any] = Field(default_factory=dict)
 
 
 class Recipe(_Strict):
@@ -431,6 +434,7 @@ class RecipeRunner:
             training_info=training,
             evaluation=evaluation,
             threads=max(self.recipe.threads, 1),
+            preprocess=st.preprocess or None,
         )
         result: dict[str, Any] = {"model": str(path), "sha256": file_sha256(path)}
         if evaluation is not None:

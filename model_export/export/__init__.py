@@ -98,8 +98,11 @@ def export_onnx(
     exporter: str = "torchscript",
     thresholds: ParityThresholds | None = None,
     threads: int = 2,
+    preprocess: dict[str, Any] | None = None,
 ) -> Path:
-    """Export to out_dir (model.onnx + manifest.json); ParityError, writing nothing, if off."""
+    """Export to out_dir (model.onnx + manifest.json); ParityError, writing nothing, if off.
+    ``preprocess``: PreprocessParams fields the manifest carries instead of the defaults (the
+    preparation the model was trained with, e.g. a 25 m crop circle)."""
     import onnx
 
     if weights not in WEIGHT_VARIANTS:
@@ -164,7 +167,7 @@ def export_onnx(
         training.setdefault("export_git_sha", _git_sha())
         manifest = build_manifest(
             config, model_path, opset=opset, training=training, evaluation=evaluation,
-            parity=parity, variants=variants,
+            parity=parity, variants=variants, preprocess=preprocess,
         )  # fmt: skip
         manifest.save(tmp / "manifest.json")
         final = out_dir / MODEL_NAME

@@ -92,11 +92,17 @@ def build_manifest(
     evaluation: dict[str, Any] | None,
     parity: dict[str, Any],
     variants: dict[str, Any],
+    preprocess: dict[str, Any] | None = None,
 ) -> Manifest:
-    """The manifest of an exported model file."""
+    """The manifest of an exported model file; ``preprocess`` overrides PreprocessParams'
+    defaults (validated by it) in the manifest's block."""
     from service.pointcloud.preprocess import PreprocessParams
 
-    preprocess = json.loads(json.dumps(asdict(PreprocessParams(num_points=config.num_points))))
+    changes = dict(preprocess or {})
+    if changes.get("crop_box_m") is not None:
+        changes["crop_box_m"] = tuple(float(v) for v in changes["crop_box_m"])
+    params = PreprocessParams(num_points=config.num_points, **changes)
+    preprocess = json.loads(json.dumps(asdict(params)))
     return Manifest(
         variant=config.variant,
         inputs=_input_specs(config),

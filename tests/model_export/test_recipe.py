@@ -67,7 +67,8 @@ def _recipe(toy: Path, **extra) -> dict:
             "attention_bn": "batch",
             "config": {**COMMON, "variant": "pcan", "curve_train_submaps": 10},
         },
-        "export": {"weights": "fp32", "evaluate": True, "clouds": 20},
+        "export": {"weights": "fp32", "evaluate": True, "clouds": 20,
+                   "preprocess": {"crop_radius_m": 25.0, "crop_box_m": None}},
     }  # fmt: skip
     rec.update(extra)
     return rec
@@ -93,6 +94,9 @@ def test_recipe_runs_every_stage_resumes_and_checks_against_a_reference(
     assert training["command"].startswith("pcan train")
     assert set(training["stages"]) == {"data", "pretrain", "graft", "head"}
     assert manifest["evaluation"]["n_pairs"] > 0
+    # the crop the model was trained with reaches the service through the manifest
+    assert manifest["preprocess"]["crop_radius_m"] == 25.0
+    assert manifest["preprocess"]["crop_box_m"] is None
 
     # a rerun skips every finished stage
     again = CliRunner().invoke(app, ["train", str(path), "--work", str(work)])
