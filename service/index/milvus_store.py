@@ -177,7 +177,12 @@ class MilvusStore:
         try:
             return fn(*args, timeout=self.timeout_s, **kwargs)
         except self._errors as exc:
-            raise VectorStoreUnavailable(f"Milvus call failed: {_reason(exc)}") from exc
+            # Milvus's own text names its source paths and internals: the log has it, an answer
+            # says only what failed (issue 30, finding 4)
+            log.warning("Milvus %s failed: %s", getattr(fn, "__name__", "call"), _reason(exc))
+            raise VectorStoreUnavailable(
+                f"a Milvus {getattr(fn, '__name__', 'call')} call failed (see the server log)"
+            ) from exc
 
     def _ensure_meta(self) -> None:
         from pymilvus import DataType

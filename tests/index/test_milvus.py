@@ -372,3 +372,23 @@ def test_an_index_type_milvus_lite_lacks_is_a_clear_error(tmp_path, lite, prefix
 def test_bad_milvus_settings_are_refused(field, value) -> None:
     with pytest.raises(ValidationError, match=field):
         IndexSettings(**{field: value})
+
+
+def test_a_failing_milvus_call_names_no_milvus_internals(caplog) -> None:
+    """Issue 30 finding 4: Milvus's own message (its source paths) reached the answer's detail.
+    The log keeps it; the answer says which call failed."""
+    from types import SimpleNamespace
+
+    from pymilvus.exceptions import MilvusException
+
+    from service.errors import VectorStoreUnavailable
+    from service.index.milvus_store import MilvusStore
+
+    def search(*args, timeout=None, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        raise MilvusException(message="/go/src/milvus/internal/proxy/task.go:123: expr too deep")
+
+    fake_self = SimpleNamespace(timeout_s=1.0, _errors=(MilvusException,))
+    with pytest.raises(VectorStoreUnavailable) as exc:
+        MilvusStore._call(fake_self, search)
+    assert "internal" not in exc.value.detail and "search" in exc.value.detail
+    assert any("task.go" in r.getMessage() for r in caplog.records)
