@@ -233,7 +233,12 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         "/existing",
         operation_id="existing_submaps" + suffix,
         response_model=ExistingAnswer,
-        responses={401: _ERR[401], 422: _ERR[422]},
+        responses={
+            400: {"model": Problem, "description": "The JSON body cannot be parsed."},
+            401: _ERR[401],
+            404: {"model": Problem, "description": "No such map."},
+            422: _ERR[422],
+        },
         dependencies=[ReadAuth],
         summary="Which of these ids are stored",
     )
