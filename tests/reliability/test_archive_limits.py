@@ -411,7 +411,7 @@ def test_damaged_archives_never_escape_as_other_errors() -> None:
     assert seen.get(422, 0) > 100
 
 
-def _tar_of(members: dict[str, bytes]) -> bytes:
+def _one_tar(members: dict[str, bytes]) -> bytes:
     import tarfile
 
     buf = io.BytesIO()
@@ -423,7 +423,7 @@ def _tar_of(members: dict[str, bytes]) -> bytes:
     return buf.getvalue()
 
 
-def _zip_of(members: dict[str, bytes]) -> bytes:
+def _one_zip(members: dict[str, bytes]) -> bytes:
     import zipfile
 
     buf = io.BytesIO()
@@ -433,7 +433,7 @@ def _zip_of(members: dict[str, bytes]) -> bytes:
     return buf.getvalue()
 
 
-@pytest.mark.parametrize("pack", [_tar_of, _zip_of], ids=["tar", "zip"])
+@pytest.mark.parametrize("pack", [_one_tar, _one_zip], ids=["tar", "zip"])
 def test_a_member_of_exactly_the_limit_passes_and_one_byte_more_does_not(pack) -> None:
     """A blind spot of issue 30: the declared-size check off by one (>= for >) survived.
     Mutations killed: ``declared >= max_member_bytes``, ``size >= limit``."""
@@ -444,7 +444,7 @@ def test_a_member_of_exactly_the_limit_passes_and_one_byte_more_does_not(pack) -
         read_archive(pack({"run/a.bin": bytes(4097)}), limits)
 
 
-@pytest.mark.parametrize("pack", [_tar_of, _zip_of], ids=["tar", "zip"])
+@pytest.mark.parametrize("pack", [_one_tar, _one_zip], ids=["tar", "zip"])
 def test_a_csv_over_its_byte_limit_is_refused_even_with_few_rows(pack) -> None:
     """A blind spot of issue 30: the CSV byte limit ignored (only the row limit was tested)."""
     limits = ArchiveLimits(max_csv_bytes=1000, max_member_bytes=1 << 20)

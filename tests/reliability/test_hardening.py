@@ -171,8 +171,9 @@ def test_wrong_keys_are_rate_limited_per_client_address(tiny_model, tmp_path) ->
         blocked = client.delete("/v1/submaps/x", headers=wrong)
         assert blocked.status_code == 429 and int(blocked.headers["retry-after"]) >= 1
         assert blocked.json()["type"] == "too-many-requests"
-        # the block is per address: the same address is refused even with the right key ...
-        assert client.delete("/v1/submaps/x", headers=W).status_code == 429
+        # the block is per address and stops wrong keys only: a right key from the same
+        # address still passes (issue 30 finding 8: no lock-out of another client's key) ...
+        assert client.delete("/v1/submaps/x", headers=W).status_code == 404
         # ... while open routes and other addresses are unaffected
         assert client.get("/healthz").status_code == 200
         other = TestClient(app, client=("10.9.9.9", 1234), raise_server_exceptions=False)
