@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -179,9 +180,10 @@ class MilvusStore:
         except self._errors as exc:
             # Milvus's own text names its source paths and internals: the log has it, an answer
             # says only what failed (issue 30, finding 4)
-            log.warning("Milvus %s failed: %s", getattr(fn, "__name__", "call"), _reason(exc))
+            name = getattr(fn, "__name__", "call")
+            log.warning("Milvus %s failed: %s", name, _reason(exc))
             raise VectorStoreUnavailable(
-                f"a Milvus {getattr(fn, '__name__', 'call')} call failed (see the server log)"
+                f"a Milvus {name} call failed: {_public_reason(exc)}"
             ) from exc
 
     def _ensure_meta(self) -> None:
@@ -496,6 +498,17 @@ def _merge(
 def redact(uri: str) -> str:
     """A URI without its password or token (for logs and answers)."""
     return redact_url(uri)
+
+
+_SOURCE_PATH = re.compile(
+    r"(?:[\w.-]*/)+[\w.-]+(?::\d+)*:?|\b[\w.-]+\.(?:go|cc|cpp|h|py)(?::\d+)*:?"
+)
+
+
+def _public_reason(exc: BaseException) -> str:
+    """The reason without Milvus's source paths and line numbers (what an answer may say)."""
+    text = " ".join(_SOURCE_PATH.sub(" ", _reason(exc)).split())
+    return text or type(exc).__name__
 
 
 def _reason(exc: BaseException) -> str:

@@ -390,5 +390,6 @@ def test_a_failing_milvus_call_names_no_milvus_internals(caplog) -> None:
     fake_self = SimpleNamespace(timeout_s=1.0, _errors=(MilvusException,))
     with pytest.raises(VectorStoreUnavailable) as exc:
         MilvusStore._call(fake_self, search)
-    assert "internal" not in exc.value.detail and "search" in exc.value.detail
+    assert "internal" not in exc.value.detail and "task.go" not in exc.value.detail
+    assert "search" in exc.value.detail and "expr too deep" in exc.value.detail
     assert any("task.go" in r.getMessage() for r in caplog.records)
