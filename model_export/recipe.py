@@ -37,6 +37,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from service.model.manifest import sha256_file as file_sha256
+
 logger = logging.getLogger(__name__)
 
 STAGES = ("data", "pretrain", "graft", "head", "export")
@@ -185,14 +187,6 @@ def _drop_comments(v: Any) -> Any:
 
 def _sha(obj: Any) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 class RecipeRunner:
