@@ -55,12 +55,21 @@ class TownSpec(_Strict):
     runs: int = Field(6, ge=2, le=20)
     seed: int = Field(0, ge=0)
     size: str = "compact"
-    sensor: Literal["spinning", "spinning32", "spinning64", "spinning128", "pushbroom"] = "spinning"
+    sensor: str = "spinning"  # a sensor, or a comma list cycled over the runs (a mixed town)
     greenery: float = Field(1.0, ge=0.1, le=10.0)
     max_floors: int = Field(7, ge=2, le=20)
     seasons: float = Field(0.0, ge=0.0, le=1.0)
     single_scan: bool = False
     dataset: str = "town"
+
+    @model_validator(mode="after")
+    def _sensors(self) -> TownSpec:
+        from model_export.synth.generate import run_sensors
+
+        per_run = run_sensors(self.sensor, self.runs)  # ValueError: an unknown sensor
+        if self.single_scan and all(s == "pushbroom" for s in per_run):
+            raise ValueError("single_scan needs a spinning sensor")
+        return self
 
 
 class DataStage(_Strict):

@@ -30,7 +30,8 @@ def register(app: typer.Typer) -> None:
             "--sensor",
             help="spinning (16-beam, 360 deg every 3 m) | spinning32 | spinning64 | spinning128 "
             "(fleet units: more beams, 80-100 m range, the motion skew of a 10 Hz sweep) | "
-            "pushbroom (a vertical 2D fan every 0.25 m, like Oxford RobotCar's SICK LMS-151).",
+            "pushbroom (a vertical 2D fan every 0.25 m, like Oxford RobotCar's SICK LMS-151). "
+            "A comma list (pushbroom,spinning64) cycles over the runs: one town, several sensors.",
         ),
         single_scan: bool = typer.Option(
             False,
@@ -66,13 +67,18 @@ def register(app: typer.Typer) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
 
-        from model_export.synth.generate import SENSORS, SIZES, generate
+        from model_export.synth.generate import SENSORS, SIZES, generate, run_sensors
 
         if size not in SIZES:
             raise typer.BadParameter(f"choose one of {', '.join(SIZES)}", param_hint="--size")
-        if sensor not in SENSORS:
-            raise typer.BadParameter(f"choose one of {', '.join(SENSORS)}", param_hint="--sensor")
-        if single_scan and sensor == "pushbroom":
+        try:
+            per_run = run_sensors(sensor, max(runs, 1))
+        except ValueError:
+            raise typer.BadParameter(
+                f"choose one of {', '.join(SENSORS)}, or a comma list of them",
+                param_hint="--sensor",
+            ) from None
+        if single_scan and all(s == "pushbroom" for s in per_run):
             raise typer.BadParameter("needs a spinning sensor", param_hint="--single-scan")
         command = " ".join(["pcan", *sys.argv[1:]]) if sys.argv else "pcan synth"
         with tqdm(desc=f"synth {size}", unit="submap") as bar:

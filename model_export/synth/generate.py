@@ -72,6 +72,17 @@ SWEEP_MOTION_M = 0.8
 SINGLE_SCAN_MIN_POINTS = 1024  # the demo manifest's preprocess.min_points
 
 
+def run_sensors(sensor: str, runs: int) -> list[str]:
+    """The sensor of each run: ``sensor`` is one name, or a comma list cycled over the runs
+    (``pushbroom,spinning64``: runs 0, 2, 4 push-broom, 1, 3, 5 spinning64), so one town is seen
+    by several sensor kinds along the same routes."""
+    names = [s.strip() for s in sensor.split(",")]
+    for name in names:
+        if name not in SENSORS:
+            raise ValueError(f"sensor must be one of {SENSORS} (or a comma list), got {name!r}")
+    return [names[r % len(names)] for r in range(runs)]
+
+
 def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
     """(lidar parameters, metres between scans) of ``sensor`` in a ``size`` town."""
     spec = SIZES[size]
@@ -337,14 +348,16 @@ def generate(
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps.
     ``single_scan`` (spinning sensors): each submap is the one sweep nearest its centre instead
-    of the scans of a 20 m window."""
-    if single_scan and sensor == "pushbroom":
+    of the scans of a 20 m window. ``sensor``: one name or a comma list (``run_sensors``); in a
+    mixed town ``single_scan`` applies to the spinning runs."""
+    if runs < 2:
+        raise ValueError("need at least 2 runs (queries and database come from different runs)")
+    per_run = run_sensors(sensor, runs)
+    if single_scan and all(s == "pushbroom" for s in per_run):
         raise ValueError("single_scan needs a spinning sensor (a push-broom line is no scan)")
     if size not in SIZES:
         raise ValueError(f"size must be one of {sorted(SIZES)}, got {size!r}")
-    if runs < 2:
-        raise ValueError("need at least 2 runs (queries and database come from different runs)")
-    lidar_params, scan_step = sensor_setup(size, sensor)
+    lidar_params, scan_step = sensor_setup(size, per_run[0])
     t0 = time.perf_counter()
     spec = SIZES[size]
     out = Path(root) / dataset
@@ -385,9 +398,9 @@ def generate(
         for c in range(int(trav.length // spec.chunk_m) + 1):
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
-                tasks.append(
-                    Task(seed, size, r, names[r], str(out), part, sensor, changes, single_scan)
-                )
+                one = single_scan and per_run[r] != "pushbroom"
+                task = Task(seed, size, r, names[r], str(out), part, per_run[r], changes, one)
+                tasks.append(task)
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
             d.mkdir(parents=True, exist_ok=True)
@@ -451,6 +464,8 @@ def generate(
                 if not (k == "sweep_motion_m" and v == 0.0)
             },
             "true_positions": TRUE_CSV,
+            # a mixed town: each run's sensor (the lidar block above is the first run's)
+            **({"run_sensors": dict(zip(names, per_run, strict=True))} if "," in sensor else {}),
         },
     )
     info.generator.update(dict(changes))
