@@ -153,6 +153,13 @@ def test_recipe_errors_are_clear(toy: Path, tmp_path: Path) -> None:
     path.write_text(json.dumps(no_pre))
     res = CliRunner().invoke(app, ["train", str(path)])
     assert res.exit_code == 2 and "needs a pretrain stage" in res.output
+    mixed = {"train": {"sensor": "pushbroom,spinning64", "single_scan": True}}
+    assert Recipe.model_validate({"data": mixed}).data.train.sensor == "pushbroom,spinning64"
+    for sensor in ("pushbroom,velodyne", "pushbroom"):
+        bad = {"data": {"train": {"sensor": sensor, "single_scan": True}}}
+        path.write_text(json.dumps(bad))
+        res = CliRunner().invoke(app, ["train", str(path)])
+        assert res.exit_code == 2 and ("velodyne" in res.output or "spinning" in res.output)
 
 
 def test_the_demo_recipe_is_the_shipped_models_configuration() -> None:

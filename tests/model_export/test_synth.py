@@ -289,3 +289,25 @@ def test_single_scan_submaps_are_one_sweep(tmp_path: Path) -> None:
     assert len(bins) > 10
     with pytest.raises(ValueError, match="spinning"):
         generate(tmp_path / "p", size="small", sensor="pushbroom", single_scan=True)
+
+
+def test_a_mixed_town_is_each_sensors_town_run_by_run(tmp_path: Path) -> None:
+    """``--sensor pushbroom,spinning64``: run 0 is the push-broom town's run 0 and run 1 the
+    spinning64 town's run 1, byte for byte (same routes, so positives pair the two sensors)."""
+    from model_export.synth.generate import generate, run_sensors
+
+    assert run_sensors("pushbroom,spinning64", 5) == ["pushbroom", "spinning64"] * 2 + ["pushbroom"]
+    with pytest.raises(ValueError, match="comma list"):
+        run_sensors("pushbroom,lidar9000", 2)
+    kw = {"size": "small", "seed": 4, "runs": 2, "workers": 1, "plot": False}
+    mixed = generate(tmp_path / "m", sensor="pushbroom,spinning64", single_scan=True, **kw)
+    assert mixed.generator["run_sensors"] == {"run_00": "pushbroom", "run_01": "spinning64"}
+    generate(tmp_path / "p", sensor="pushbroom", **kw)
+    generate(tmp_path / "s", sensor="spinning64", single_scan=True, **kw)
+    for run, alone in (("run_00", "p"), ("run_01", "s")):
+        got = sorted((tmp_path / "m" / "town" / run).rglob("*.bin"))
+        want = sorted((tmp_path / alone / "town" / run).rglob("*.bin"))
+        assert len(got) > 3 and [p.name for p in got] == [p.name for p in want]
+        assert all(a.read_bytes() == b.read_bytes() for a, b in zip(got, want, strict=True))
+    with pytest.raises(ValueError, match="spinning"):
+        generate(tmp_path / "x", sensor="pushbroom,pushbroom", single_scan=True, **kw)
