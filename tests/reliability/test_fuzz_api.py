@@ -10,13 +10,17 @@ the route, with no key and with an unknown key. Checked for every answer:
 - a write that was not answered 2xx, and every read, leaves the map identical
   (``GET /v1/submaps`` and the index size before and after).
 
-CI runs a few examples per route; ``PCAN_FUZZ_EXAMPLES=N`` or ``-m slow`` runs more. The number
-of requests sent is printed in the terminal summary ("reliability counts").
+Everything runs on the four backend pairs: SQLite or PostgreSQL (a throw-away database on the
+real server) with faiss or Milvus Lite. CI runs a few examples per route (a third of them on the
+three pairs beside SQLite + faiss); ``PCAN_FUZZ_EXAMPLES=N`` or ``-m slow`` runs more, on every
+pair alike. The number of requests sent, per pair, is printed in the terminal summary
+("reliability counts").
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
 
 import pytest
@@ -42,6 +46,7 @@ from schemathesis.specs.openapi.checks import (
     status_code_conformance,
 )
 
+from pghelpers import temp_database
 from service.api.app import create_app
 from service.factory import get_pipeline
 from service.settings import Settings
@@ -56,8 +61,13 @@ SEEDED = 3
 class Fuzz:
     """The app under test with its ready pipeline, and a client to snapshot the map."""
 
-    def __init__(self, app) -> None:
+    def __init__(self, app, full: bool = True) -> None:
         self.app = app
+        self.full = full  # False: a third of the examples (a second backend pair in CI)
+        self.sent = 0
+
+    def examples(self, n: int) -> int:
+        return n if self.full or n >= SLOW_EXAMPLES else max(3, n // 3)
 
     def snapshot(self) -> tuple:
         """Everything a rejected request must not change: the catalog page and the index size."""
@@ -68,26 +78,41 @@ class Fuzz:
         return page.json(), info.json()["index"]["size"]
 
 
-@pytest.fixture(scope="module")
-def fuzz(tiny_model: Path, tmp_path_factory) -> Iterator[Fuzz]:
-    cfg = make_settings(tiny_model, tmp_path_factory.mktemp("fuzz") / "data", read_keys=True)
-    pipeline = get_pipeline(cfg)
-    app = create_app(cfg, pipeline=pipeline)
-    with asgi.get_client(app) as c:
-        for i in range(SEEDED):
-            files = {"file": (f"s{i}.bin", pnv_bytes(i), "application/octet-stream")}
-            r = c.post(
-                "/v1/submaps",
-                data={"id": f"seed-{i}", "format": "pnv-bin"},
-                files=files,
-                headers={"X-API-Key": WRITE_KEY},
-            )
-            assert r.status_code == 201, r.text
-    try:
-        yield Fuzz(app)
-    finally:
-        asgi.shutdown_lifespans()
-        pipeline.index.close()
+# The four backend pairs (catalog + vector store). The embedded pair gets every example; the
+# others a third of them in CI (the long run: all of them) on the same document and checks.
+PAIRS = ["sqlite+faiss", "postgres+faiss", "sqlite+milvus", "postgres+milvus"]
+
+
+@pytest.fixture(scope="module", params=PAIRS)
+def fuzz(request, tiny_model: Path, tmp_path_factory) -> Iterator[Fuzz]:
+    catalog, store = request.param.split("+")
+    with ExitStack() as stack:
+        cfg = make_settings(tiny_model, tmp_path_factory.mktemp("fuzz") / "data", read_keys=True)
+        cfg.index.backend = store
+        if catalog == "postgres":
+            cfg.catalog.url = stack.enter_context(temp_database())
+        pipeline = get_pipeline(cfg)
+        app = create_app(cfg, pipeline=pipeline)
+        with asgi.get_client(app) as c:
+            for i in range(SEEDED):
+                files = {"file": (f"s{i}.bin", pnv_bytes(i), "application/octet-stream")}
+                r = c.post(
+                    "/v1/submaps",
+                    data={"id": f"seed-{i}", "format": "pnv-bin"},
+                    files=files,
+                    headers={"X-API-Key": WRITE_KEY},
+                )
+                assert r.status_code == 201, r.text
+            info = c.get("/v1/info", headers={"X-API-Key": READ_KEY}).json()
+            assert info["index"]["backend"] == store, info["index"]
+        fz = Fuzz(app, full=request.param == PAIRS[0])
+        try:
+            yield fz
+        finally:
+            asgi.shutdown_lifespans()
+            pipeline.index.close()
+            if fz.sent:
+                COUNTS[f"api fuzz requests on {request.param}"] += fz.sent
 
 
 @pytest.fixture(scope="module")
@@ -119,6 +144,7 @@ def send_variants(case, fuzz: Fuzz) -> None:
         before = fuzz.snapshot()
         response = case.call(timeout=HANG_GUARD_S)
         COUNTS["api fuzz requests"] += 1
+        fuzz.sent += 1
         where = f"{case.method} {case.formatted_path} ({label} key): {response.status_code}"
         assert response.status_code < 500, f"{where} {response.text[:500]}"
         case.validate_response(response, checks=CHECKS)
@@ -192,9 +218,21 @@ SETTINGS = dict(
 )
 
 
+def run_property(body, strategies: dict, fuzz: Fuzz, examples: int) -> None:
+    """``body(fuzz, **drawn)`` as a hypothesis property with ``fuzz.examples(examples)``
+    examples (a fresh @given function per backend pair)."""
+
+    @settings(max_examples=fuzz.examples(examples), **SETTINGS)
+    @given(**strategies)
+    def prop(**drawn) -> None:
+        body(fuzz, **drawn)
+
+    prop()
+
+
 @pytest.mark.parametrize(("method", "path"), OPERATIONS)
 def test_fuzz_route(api_schema, fuzz: Fuzz, method: str, path: str) -> None:
-    fuzz_operation(api_schema, fuzz, method, path, CI_EXAMPLES)
+    fuzz_operation(api_schema, fuzz, method, path, fuzz.examples(CI_EXAMPLES))
 
 
 @pytest.mark.slow
@@ -234,14 +272,15 @@ CONTROL = st.text(alphabet=st.characters(max_codepoint=0x9F), min_size=1, max_si
 UNBOUNDED = st.sampled_from(["", "1e308", "-1e308", "inf", "nan", "1e7", "0", "-0"])
 
 
-@settings(max_examples=CI_EXAMPLES * 2, **SETTINGS)
-@given(
+FILTERS = dict(
     route=st.sampled_from(FILTER_ROUTES),
     tags=st.integers(0, 2000),
     time_from=st.none() | st.sampled_from(["", " "]) | CONTROL,
     near=st.none() | st.tuples(UNBOUNDED, UNBOUNDED, UNBOUNDED),
     run=st.none() | st.sampled_from([""]) | CONTROL,
 )
+
+
 def _hostile_filters(fuzz, route, tags, time_from, near, run) -> None:
     method, path = route
     params: list[tuple[str, str]] = [("tag", f"k{i}:v") for i in range(tags)]
@@ -267,11 +306,9 @@ def _hostile_filters(fuzz, route, tags, time_from, near, run) -> None:
 
 
 def test_hostile_filters_never_answer_5xx_nor_delete_unfiltered(fuzz) -> None:
-    _hostile_filters(fuzz)
+    run_property(_hostile_filters, FILTERS, fuzz, CI_EXAMPLES * 2)
 
 
-@settings(max_examples=CI_EXAMPLES * 2, **SETTINGS)
-@given(name=CONTROL | st.text(min_size=0, max_size=70))
 def _hostile_map_names(fuzz, name) -> None:
     with asgi.get_client(fuzz.app) as c:
         r = c.post("/v1/maps", json={"name": name}, headers={"X-API-Key": WRITE_KEY})
@@ -286,4 +323,5 @@ def _hostile_map_names(fuzz, name) -> None:
 
 
 def test_hostile_map_names_never_break_the_map_list(fuzz) -> None:
-    _hostile_map_names(fuzz)
+    names = {"name": CONTROL | st.text(min_size=0, max_size=70)}
+    run_property(_hostile_map_names, names, fuzz, CI_EXAMPLES * 2)
