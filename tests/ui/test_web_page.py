@@ -276,3 +276,32 @@ def test_reads_wait_for_a_read_key_kept_in_the_tab(watched, tmp_path) -> None:
         watched.assert_clean()
     finally:
         stop_server(server)
+
+
+def test_the_map_picker_pages_through_many_maps(watched, tmp_path) -> None:
+    """More maps than a /v1/maps page (100): the picker lists the first page and a "more" entry
+    that loads the next; a map named in the address past the first page is listed at once."""
+    key = "ui-write-key"
+    server = start_server(tmp_path, demo=False, env={"PCAN_AUTH__WRITE_KEYS": f'["{key}"]'})
+    try:
+        with httpx.Client(base_url=server.base, headers={"X-API-Key": key}) as c:
+            for i in range(105):
+                assert c.post("/v1/maps", json={"name": f"m{i:03d}"}).status_code == 201
+        names = ["default", *(f"m{i:03d}" for i in range(105))]  # the list is by name
+        page = _open(watched, server.base, "/?map=m104")
+        expect(page.locator("#map-pick")).to_have_value("m104")
+        options = page.locator("#map-pick option")
+        values = [options.nth(i).get_attribute("value") for i in range(options.count())]
+        assert values == [*names[:100], "m104", " more"]
+        assert "6 more of 6 maps" in options.last.inner_text()
+        page.select_option("#map-pick", " more")  # the next page, and the picked map stays
+        expect(page.locator("#map-pick option")).to_have_count(106)
+        values = page.eval_on_selector_all("#map-pick option", "os => os.map(o => o.value)")
+        assert sorted(values) == names and values[:100] == names[:100]
+        assert page.input_value("#map-pick") == "m104"
+        assert len([u for u in watched.requests if "/v1/maps?" in u]) == 2  # one per page
+        page.select_option("#map-pick", "m099")
+        assert "map=m099" in page.url
+        watched.assert_clean()
+    finally:
+        stop_server(server)

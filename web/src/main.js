@@ -7,11 +7,13 @@ import { MapView } from "./mapview.js";
 import { decodeXyz, flatten, localFormat, take, transform } from "./parse.js";
 
 const $ = (sel) => document.querySelector(sel);
-// map: the picked map's name; maps: what /v1/maps listed
+// map: the picked map's name; maps: the pages of /v1/maps loaded so far, of mapsTotal
 const state = {
   config: null,
   map: null,
   maps: [],
+  mapsTotal: 0,
+  mapsPaged: 0,
   mapsReady: Promise.resolve(),
   examplePicked: false, // the user chose an example (not the page's preselection)
   submaps: [],
@@ -19,6 +21,8 @@ const state = {
   last: null,
 };
 const QUERY_COLOUR = "#ff922b";
+const MAP_PAGE = 100; // maps per /v1/maps page (its default limit)
+const MORE_MAPS = " more"; // the picker's "load the next page" entry: no map name has a space
 const SUBMAP_COLOUR = "#74c0fc";
 
 function notice(text) {
@@ -460,17 +464,58 @@ function pickMap(name) {
   loadMap();
 }
 
-async function loadMaps() {
+async function loadMapPage() {
+  // mapsPaged: maps listed page by page (a map named in the address may be added beside them)
+  const page = await getJson(`/v1/maps?limit=${MAP_PAGE}&offset=${state.mapsPaged}`);
+  const known = new Set(state.maps.map((m) => m.name));
+  state.maps.push(...page.items.filter((m) => !known.has(m.name)));
+  state.mapsTotal = page.total;
+  state.mapsPaged += page.items.length;
+}
+
+function renderMapPicker() {
+  const sel = $("#map-pick");
+  const options = state.maps.map((m) => el("option", { value: m.name }, `${m.name} (${m.count})`));
+  const rest = state.mapsTotal - state.mapsPaged;
+  if (rest > 0) {
+    const next = Math.min(MAP_PAGE, rest);
+    options.push(el("option", { value: MORE_MAPS }, `… ${next} more of ${rest} maps not listed`));
+  }
+  sel.replaceChildren(...options);
+  if (state.map) sel.value = state.map;
+  const total = state.maps.reduce((a, m) => a + m.count, 0);
+  sel.title = `${state.mapsTotal} maps; the ${state.maps.length} listed hold ${total} submaps`;
+}
+
+async function loadMoreMaps() {
   try {
-    state.maps = (await getJson("/v1/maps")).items;
+    await loadMapPage();
+  } catch (err) {
+    failed(err, "could not list more maps");
+  }
+  renderMapPicker();
+}
+
+async function loadMaps() {
+  state.maps = [];
+  state.mapsPaged = 0;
+  try {
+    await loadMapPage();
   } catch (err) {
     failed(err, "could not list the maps");
     return;
   }
-  const sel = $("#map-pick");
-  sel.replaceChildren(...state.maps.map((m) => el("option", { value: m.name }, `${m.name} (${m.count})`)));
-  const names = state.maps.map((m) => m.name);
   const asked = new URL(location.href).searchParams.get("map");
+  if (asked && !state.maps.some((m) => m.name === asked)) {
+    // a map past the first page, named in the address: ask for it alone
+    try {
+      state.maps.push(await getJson(mapPath(asked)));
+    } catch (err) {
+      if (!(err instanceof ApiError && err.status === 404)) failed(err, `could not read map ${asked}`);
+    }
+  }
+  renderMapPicker();
+  const names = state.maps.map((m) => m.name);
   // an example the user picked while the maps loaded names its map
   const ex = selectedExample();
   const picked = state.examplePicked && ex && ex.map ? ex.map : null;
@@ -484,8 +529,6 @@ async function loadMaps() {
     exampleChanged();
   }
   if (start) pickMap(start);
-  const total = state.maps.reduce((a, m) => a + m.count, 0);
-  $("#map-pick").title = `${state.maps.length} maps, ${total} submaps in all`;
 }
 
 // --- start ---------------------------------------------------------------------------------------
@@ -509,7 +552,11 @@ async function start() {
     tab.addEventListener("click", () => showView(tab.dataset.view));
   }
   $("#colour-by").addEventListener("change", colourMap);
-  $("#map-pick").addEventListener("change", () => pickMap($("#map-pick").value));
+  $("#map-pick").addEventListener("change", () => {
+    const value = $("#map-pick").value;
+    if (value === MORE_MAPS) loadMoreMaps();
+    else pickMap(value);
+  });
   $("#map-fit").addEventListener("click", () => map.fit());
   $("#example").addEventListener("change", () => {
     state.examplePicked = true;
