@@ -82,24 +82,21 @@ def _oxford_needs_metric(pipeline) -> bool:
     return bool(records) and not pipeline.index.metric_clouds_for([records[0].int_id])
 
 
-def _ensure_maps(catalog) -> None:
+def _ensure_maps(index) -> None:
     for name, description in MAP_DESCRIPTIONS.items():
-        if not catalog.has_map(name):
-            catalog.create_map(name, description)
+        if not index.has_map(name):
+            index.create_map(name, description)
 
 
 def move_old_demo(pipeline) -> dict[str, int]:
     """Move a one-map demo (both in ``default``, a ``map`` tag apart) into ``town`` and
     ``oxford``; one transaction per map, so running it again moves nothing."""
-    catalog = pipeline.index.catalog
-    _ensure_maps(catalog)
+    index = pipeline.index
+    _ensure_maps(index)
     moved = {}
     for name, tag in _OLD_TAG.items():
         where = Filters(map=DEFAULT_MAP, tags={"map": tag})
-        with pipeline.index.lock:  # the store replays the move's change-log entries
-            n = catalog.move_to_map(where, name, drop_tag="map")
-            if n:
-                pipeline.index.sync()
+        n = index.move_to_map(where, name, drop_tag="map")  # the store replays the move
         if n:
             moved[name] = n
     if moved:
@@ -113,8 +110,8 @@ def build_demo_map(pipeline) -> dict[str, int]:
     counts: dict[str, int] = {}
     moved = move_old_demo(pipeline)
     counts.update({f"moved_{k}": v for k, v in moved.items()})
-    catalog = pipeline.index.catalog
-    if catalog.count_where(Filters(map=TOWN)) == 0:
+    index = pipeline.index
+    if index.count_where(Filters(map=TOWN)) == 0:
         if DEMO_MAP.is_file():
             with np.load(DEMO_MAP) as z:
                 run = str(z["run"])
@@ -124,7 +121,7 @@ def build_demo_map(pipeline) -> dict[str, int]:
         else:
             log.warning("%s missing: no synthetic demo map", DEMO_MAP)
     if OXFORD_DIR.joinpath("locations.csv").is_file():
-        if catalog.count_where(Filters(map=OXFORD)) == 0:
+        if index.count_where(Filters(map=OXFORD)) == 0:
             counts[OXFORD] = _add_oxford(pipeline)
         elif _oxford_needs_metric(pipeline):
             counts[OXFORD] = _add_oxford(pipeline, upsert=True)

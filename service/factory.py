@@ -154,8 +154,8 @@ def rolled_out_model(settings: Settings, engine: Engine):
 
     index = MapIndex(settings.index.data_dir, model_sha=engine.sha, dim=engine.descriptor_dim)
     try:
-        path, sha = index.catalog.get_meta(META_PATH), index.catalog.get_meta(META_SHA)
-        if not path or set(index.catalog.model_shas()) != {sha}:
+        path, sha = index.get_meta(META_PATH), index.get_meta(META_SHA)
+        if not path or set(index.model_shas()) != {sha}:
             return None
     finally:
         index.close()

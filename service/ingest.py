@@ -241,7 +241,7 @@ def ingest_run(
     ]
     report = RunIngested(rows=len(rows), csv=table.csv, max_reported=max_reported)
     sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
-    catalog = pipeline.index.catalog
+    catalog = pipeline.index
     # ids already stored answer 409 before their clouds are decoded and embedded
     stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.fullmatch(s)])
     row_of: dict[str, dict] = {}

@@ -158,7 +158,7 @@ class Rollout:
                 f"{index.backend}: run `pcan reindex` with the service stopped instead",
                 field="model_path",
             )
-        if getattr(index.catalog, "shared", False):
+        if index.is_shared:
             raise AlreadyExists(
                 "an online rollout switches one process; on a catalog shared by replicas "
                 "(PostgreSQL) the others would read the new model's descriptors with the old "
@@ -206,7 +206,7 @@ class Rollout:
                 "original scans with it instead",
                 field="model_path",
             )
-        _todo, without = index.catalog.int_ids_not_of_model(engine.sha)
+        _todo, without = index.int_ids_not_of_model(engine.sha)
         if without:
             raise AlreadyExists(
                 f"{len(without)} submaps have no stored cloud (e.g. {without[0]!r}) and cannot "
@@ -249,7 +249,7 @@ class Rollout:
     def _embed(self, engine, int_ids: list[int]) -> dict[int, np.ndarray]:
         """New-model descriptors of these submaps' stored clouds (deleted ones are left out)."""
         out: dict[int, np.ndarray] = {}
-        catalog = self.pipeline.index.catalog
+        catalog = self.pipeline.index
         for start in range(0, len(int_ids), self.batch_size):
             if self._stop.is_set():
                 raise _Stopped
@@ -265,7 +265,7 @@ class Rollout:
     def _catch_up(self, engine, vecs: dict[int, np.ndarray], store, cursor: int) -> int:
         """Replay change-log entries after ``cursor`` into ``vecs`` (and ``store`` when
         built); the new cursor."""
-        catalog = self.pipeline.index.catalog
+        catalog = self.pipeline.index
         if catalog.pruned_through() > cursor:
             raise RuntimeError("the change log was pruned past the rollout's cursor")
         changes = catalog.changes_since(cursor)
@@ -299,7 +299,7 @@ class Rollout:
 
     def _rebuild_and_switch(self, engine) -> None:
         pipeline, index = self.pipeline, self.pipeline.index
-        catalog = index.catalog
+        catalog = index
         old_sha = index.model_sha
         # 1. where the new generation starts: the change log after this is replayed into it
         with index.lock:

@@ -43,3 +43,24 @@ def test_make_test_fails_when_no_test_is_collected() -> None:
     assert out.returncode != 0
     assert "collected no tests" in out.stderr
     assert "make test" in (REPO / ".ci" / "run").read_text()
+
+
+def test_storage_has_one_door_map_index() -> None:
+    """Outside ``service/index``, code reaches storage through ``MapIndex`` only: no
+    ``<something>.catalog`` but the settings section of that name."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "service"
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).parts[0] == "index":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr == "catalog":
+                base = ast.unparse(node.value)
+                settings_section = base == "settings" or (
+                    base == "self" and path.name == "settings.py"
+                )
+                if not settings_section:
+                    found.append(f"{path.relative_to(root)}:{node.lineno}: {base}.catalog")
+    assert not found, found

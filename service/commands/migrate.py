@@ -100,7 +100,7 @@ def migrate(
     from service.index.catalog import Filters
 
     report = MigrateReport()
-    src, dst = source.catalog, target.catalog
+    src, dst = source, target
     # 1. maps (the default map exists everywhere)
     for m in src.maps():
         report.maps[m["name"]] = int(m["count"])
@@ -168,10 +168,10 @@ def migrate(
     return report
 
 
-def _records_by_id(catalog: Any, ids: list[str]) -> list[Any]:
-    """Records (with descriptors) of the ids that exist in ``catalog``."""
-    present = catalog.existing(ids)
-    return [catalog.get(i, with_descriptor=True) for i in ids if i in present]
+def _records_by_id(index: Any, ids: list[str]) -> list[Any]:
+    """Records (with descriptors) of the ids that exist in ``index`` (a MapIndex)."""
+    present = index.existing(ids)
+    return [index.get(i, with_descriptor=True) for i in ids if i in present]
 
 
 def _source_vectors(source: Any, int_ids: list[int]) -> dict[int, np.ndarray]:
@@ -252,7 +252,7 @@ def register(app: typer.Typer) -> None:
             locks.append(DataDirLock(to_dir, "pcan migrate").acquire())
             dim = source_dim(catalog_path, default=256)
             probe = MapIndex(source_dir, model_sha="probe", dim=dim)
-            shas = probe.catalog.model_shas()
+            shas = probe.model_shas()
             probe.close()
             if len(shas) > 1:
                 shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))

@@ -205,7 +205,7 @@ def register(app: typer.Typer) -> None:
             counts = build_demo_map(pipeline)
             if counts:
                 typer.echo(f"demo maps built: {counts}")
-            maps = ", ".join(f"{m['name']} ({m['count']})" for m in pipeline.index.catalog.maps())
+            maps = ", ".join(f"{m['name']} ({m['count']})" for m in pipeline.index.maps())
             typer.echo(
                 f"demo maps in {settings.index.data_dir}: {maps}; the routes without "
                 f"/v1/maps/{{map}} serve {settings.api.default_map!r}"

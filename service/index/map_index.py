@@ -523,6 +523,86 @@ class MapIndex:
             self._after_write()
         return n
 
+    def create_map(self, name: str, description: str = "") -> dict[str, Any]:
+        """A new, empty map (its describe_map record); AlreadyExists when the name is taken."""
+        with self._lock:
+            return self.catalog.create_map(name, description)
+
+    def move_to_map(self, where: Filters, dest: str, *, drop_tag: str | None = None) -> int:
+        """Move every submap matching ``where`` into map ``dest`` (dropping tag ``drop_tag``) in
+        one catalog transaction; how many."""
+        self._require_store()
+        with self._lock:
+            n = self.catalog.move_to_map(where, dest, drop_tag=drop_tag)
+            self._after_write()
+        return n
+
+    # --- reads: maps ------------------------------------------------------------------------------
+    def has_map(self, name: str) -> bool:
+        """Whether map ``name`` exists."""
+        return self.catalog.has_map(name)
+
+    def describe_map(self, name: str) -> dict[str, Any]:
+        """Count, bounding box, runs and model shas of one map; NotFound when absent."""
+        return self.catalog.describe_map(name)
+
+    def maps(self) -> list[dict[str, Any]]:
+        """Every map with its submap count, by name."""
+        return self.catalog.maps()
+
+    # --- reads: submaps ---------------------------------------------------------------------------
+    def existing(self, ids: Sequence[str]) -> set[str]:
+        """Which of ``ids`` are stored (one query)."""
+        return self.catalog.existing(ids)
+
+    def count_where(self, where: Filters) -> int:
+        """How many submaps match ``where``."""
+        return self.catalog.count_where(where)
+
+    def int_ids_where(self, where: Filters) -> NDArray[np.int64]:
+        """Int ids (n,) of the submaps matching ``where``, ascending."""
+        return self.catalog.int_ids_where(where)
+
+    def get_by_int_ids(
+        self, int_ids: Sequence[int] | NDArray[np.int64], *, with_descriptor: bool = False
+    ) -> dict[int, SubmapRecord]:
+        """Records keyed by int id; ids that do not exist are left out."""
+        return self.catalog.get_by_int_ids(int_ids, with_descriptor=with_descriptor)
+
+    def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+        """Stored prepared clouds (N, 3) keyed by int id; ids without one are left out."""
+        return self.catalog.clouds_for(int_ids)
+
+    # --- reads: models and the change log (rollout, migrate) --------------------------------------
+    @property
+    def is_shared(self) -> bool:
+        """Whether the catalog is shared by replicas (PostgreSQL)."""
+        return bool(getattr(self.catalog, "shared", False))
+
+    def get_meta(self, key: str, default: str | None = None) -> str | None:
+        """One string setting of the catalog's meta table, or ``default``."""
+        return self.catalog.get_meta(key, default)
+
+    def model_shas(self) -> dict[str, int]:
+        """How many descriptors each model sha computed."""
+        return self.catalog.model_shas()
+
+    def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
+        """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
+        return self.catalog.int_ids_not_of_model(model_sha)
+
+    def generation(self) -> int:
+        """The catalog's highest change sequence number (0 when fresh)."""
+        return self.catalog.generation()
+
+    def changes_since(self, generation: int) -> list[tuple[int, str, int]]:
+        """Change-log entries (seq, 'add' | 'remove', int_id) after ``generation``, in order."""
+        return self.catalog.changes_since(generation)
+
+    def pruned_through(self) -> int:
+        """Highest change seq that may have been pruned from the log (0 when none)."""
+        return self.catalog.pruned_through()
+
     # --- reads ------------------------------------------------------------------------------------
     def get(
         self, id: str, *, with_descriptor: bool = False, map: str | None = None

@@ -178,7 +178,7 @@ def default_map(request: Request) -> str:
     name = request.app.state.settings.api.default_map
     if name != DEFAULT_MAP:  # the catalog always has "default"; another may be missing
         pipeline = getattr(request.app.state, "pipeline", None)
-        if pipeline is not None and not pipeline.index.catalog.has_map(name):
+        if pipeline is not None and not pipeline.index.has_map(name):
             raise NotFound(
                 f"map {name!r} (PCAN_API__DEFAULT_MAP, served by the routes without "
                 "/v1/maps/{map}) does not exist (POST /v1/maps creates it)",
@@ -192,7 +192,7 @@ def path_map(
     map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN, description="Map name.")],
 ) -> str:
     """The map named in the path; 404 when it does not exist."""
-    if not pipeline.index.catalog.has_map(map_name):
+    if not pipeline.index.has_map(map_name):
         raise NotFound(f"map {map_name!r} does not exist (POST /v1/maps creates it)", field="map")
     return map_name
 

@@ -44,12 +44,12 @@ def create_map(
     pipeline: PipelineDep, settings: SettingsDep, body: MapCreate, response: Response
 ) -> MapInfo:
     cap = settings.index.max_maps
-    if len(pipeline.index.catalog.maps()) >= cap:
+    if len(pipeline.index.maps()) >= cap:
         raise AlreadyExists(
             f"this service holds {cap} maps, its limit (PCAN_INDEX__MAX_MAPS); delete one first",
             field="name",
         )
-    info = pipeline.index.catalog.create_map(body.name, body.description)
+    info = pipeline.index.create_map(body.name, body.description)
     response.headers["Location"] = f"/v1/maps/{info['name']}"
     return MapInfo(**info)
 
@@ -67,7 +67,7 @@ def list_maps(
     limit: Annotated[int, Query(ge=1, le=1000, description="Maps per page.")] = 100,
     offset: Annotated[int, Query(ge=0, description="Maps to skip (by name).")] = 0,
 ) -> MapList:
-    maps = pipeline.index.catalog.maps()
+    maps = pipeline.index.maps()
     page = [MapInfo(**m) for m in maps[offset : offset + limit]]
     return MapList(items=page, total=len(maps), limit=limit, offset=offset)
 
@@ -83,7 +83,7 @@ def list_maps(
 def describe_map(
     pipeline: PipelineDep, map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)]
 ) -> MapInfo:
-    return MapInfo(**pipeline.index.catalog.describe_map(map_name))
+    return MapInfo(**pipeline.index.describe_map(map_name))
 
 
 @router.delete(
@@ -107,7 +107,7 @@ def delete_map(
     settings: SettingsDep,
     map_name: Annotated[str, Path(pattern=MAP_NAME_PATTERN)],
 ) -> Response:
-    if map_name == settings.api.default_map and pipeline.index.catalog.has_map(map_name):
+    if map_name == settings.api.default_map and pipeline.index.has_map(map_name):
         raise AlreadyExists(
             f"map {map_name!r} is the one the routes without /v1/maps/{{map}} serve "
             "(PCAN_API__DEFAULT_MAP): delete its submaps by filter, or serve another map first",

@@ -227,7 +227,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
     ) -> Submap:
         """The stored record (no descriptor)."""
-        return submap_out(pipeline.index.catalog.get(submap_id, map=map_name))
+        return submap_out(pipeline.index.get(submap_id, map=map_name))
 
     @router.post(
         "/existing",
@@ -247,7 +247,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
     ) -> ExistingAnswer:
         """One query for up to 1000 ids: those stored (a resumed ingest checks its state so)."""
         del map_name  # the map must exist (404 otherwise); ids are unique across maps
-        return ExistingAnswer(existing=sorted(pipeline.index.catalog.existing(body.ids)))
+        return ExistingAnswer(existing=sorted(pipeline.index.existing(body.ids)))
 
     NPY_MEDIA_TYPE = "application/x-npy"
 
@@ -346,7 +346,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
     ) -> SubmapPage:
         """Paged, ordered by insertion; filters: run, tag=key:value (repeatable), time range,
         position."""
-        records, total = pipeline.index.catalog.list(offset=offset, limit=limit, where=where)
+        records, total = pipeline.index.list(offset=offset, limit=limit, where=where)
         return SubmapPage(
             items=[submap_out(r) for r in records], total=total, offset=offset, limit=limit
         )
@@ -388,7 +388,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         are refused.
         """
         settings = request.app.state.settings
-        pipeline.index.catalog.describe_map(map_name)  # 404 before the upload is read
+        pipeline.index.describe_map(map_name)  # 404 before the upload is read
         done = await run_cpu(
             request,
             ingest_run,
