@@ -270,7 +270,7 @@ def main() -> None:
     report(args, results, out)
 
 
-def run_all(args, splits, one_core, clients, out) -> dict | None:  # noqa: ANN001
+def run_all(args, splits, one_core, clients, out) -> dict | None:
     """Sections 1-4; None when only the end-to-end part ran."""
     with tempfile.TemporaryDirectory(prefix="pcan-serving-") as tmp:
         data_dir = Path(tmp) / "data"
@@ -315,7 +315,7 @@ def run_all(args, splits, one_core, clients, out) -> dict | None:  # noqa: ANN00
     return results
 
 
-def by_engine(args, clients: list[int], out: dict) -> None:  # noqa: ANN001
+def by_engine(args, clients: list[int], out: dict) -> None:
     """Per engine: HTTP p50 vs grouping + model + search (1 thread), queries/s at clients."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="pcan-serving-") as tmp:
@@ -349,7 +349,7 @@ def by_engine(args, clients: list[int], out: dict) -> None:  # noqa: ANN001
         args.json.write_text(json.dumps(out, indent=2) + "\n")
 
 
-def report(args, results: dict, out: dict) -> None:  # noqa: ANN001
+def report(args, results: dict, out: dict) -> None:
     """Concurrency table, the 1 vs 2 core verdict, the PNG and the JSON."""
     print(f"\n## Concurrency ({args.duration:g} s per level, closed loop, queries only)\n")
     print("| cores, ORT threads x workers | clients | req/s | p50 ms | p99 ms | errors |")

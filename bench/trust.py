@@ -22,7 +22,7 @@ from bench.grouping import cpu_model
 TRUE_M = 25.0
 
 
-def before(params):  # noqa: ANN001, ANN201 - VerifyParams
+def before(params):
     """The verifier of 04ae127: whole-query score only, no gates, 15 GICP iterations (and,
     through ``consistency=False``, no check between verified candidates)."""
     return dataclasses.replace(
@@ -32,7 +32,7 @@ def before(params):  # noqa: ANN001, ANN201 - VerifyParams
     )  # fmt: skip
 
 
-def hostile(pipeline, params, d: dict, seed: int, top: int, consistency: bool):  # noqa: ANN001, ANN201
+def hostile(pipeline, params, d: dict, seed: int, top: int, consistency: bool):
     """The corpus against every Oxford submap as one map -> (status counts by category, the
     names of the queries verified at a wrong place)."""
     from model_export.hostile import corpus

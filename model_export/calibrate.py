@@ -54,7 +54,7 @@ def fit_logistic(
 
 def town_records(
     pipeline, params, top: int, seed: int = 11, n_map: int = 200, n_query: int = 40
-) -> list[dict]:  # noqa: ANN001
+) -> list[dict]:
     """Spinning-LiDAR answers of a synthetic town (``pcan synth``'s compact town, a seed no test
     uses): ``n_query`` scans of run 1 against a map of ``n_map`` scans of run 0, labelled right
     when the first match lies within 25 m."""
@@ -83,7 +83,7 @@ def town_records(
     return records
 
 
-def garbage_records(pipeline, params, top: int, d: dict, seed: int = 1) -> list[dict]:  # noqa: ANN001
+def garbage_records(pipeline, params, top: int, d: dict, seed: int = 1) -> list[dict]:
     """The generated garbage queries answered against both Oxford runs as one map (``d``:
     ``load_oxford``'s data)."""
     from model_export.hostile import corpus
@@ -187,7 +187,7 @@ def calibrate(
     *,
     top: int = 5,
     threads: int = 1,
-    say=print,  # noqa: ANN001
+    say=print,
 ) -> dict:
     """Fit and write ``out`` (confidence.json) for the model at ``model_path``; the report.
     ``say``: where the progress lines go."""

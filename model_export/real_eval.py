@@ -185,7 +185,7 @@ def evaluate_real(embed: EmbedFn, data: RealSet | None = None, batch: int = 8) -
     return cross_run_recall(np.concatenate(out), data.runs, data.xy)
 
 
-def torch_embed(model) -> EmbedFn:  # noqa: ANN001 - PlaceRecognitionNet (torch kept optional)
+def torch_embed(model) -> EmbedFn:
     """Descriptors of a PyTorch network in eval mode."""
     from model_export.network_embed import embed_clouds
 

@@ -318,7 +318,7 @@ class RecipeRunner:
         self.echo(f"  {n} submaps")
         return str(root)
 
-    def _train_config(self, stage: PretrainStage | HeadStage, data: dict[str, Any], out: Path):  # noqa: ANN202
+    def _train_config(self, stage: PretrainStage | HeadStage, data: dict[str, Any], out: Path):
         from model_export.train import TrainConfig
 
         if isinstance(stage.config, str):

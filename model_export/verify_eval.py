@@ -32,7 +32,7 @@ def band_of(metres: float) -> str:
     return f">{TRUE_M:g}"
 
 
-def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a Pipeline
+def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:
     """Every Oxford submap under root: descriptor, metric cloud (kept points), the preparation
     (what the query quality is measured on), run, position."""
     with open(root / "locations.csv", newline="") as fh:
@@ -57,12 +57,12 @@ def load_oxford(pipeline, root: Path = OXFORD_DH3D) -> dict:  # noqa: ANN001 - a
 
 
 def answer(
-    query_metric,  # noqa: ANN001 - (N, 3) metres, or None
-    quality,  # noqa: ANN001 - QueryQuality
+    query_metric,
+    quality,
     distances: np.ndarray,
     positions: list,
-    candidate,  # noqa: ANN001 - index -> PreparedCloud or metric cloud
-    params,  # noqa: ANN001 - VerifyParams
+    candidate,
+    params,
     top: int,
     consistency: bool = True,
 ) -> dict:
@@ -101,11 +101,11 @@ def answer(
 
 
 def answer_embedded(
-    emb,  # noqa: ANN001 - an Embedded query
+    emb,
     desc: np.ndarray,
     xy: np.ndarray,
     clouds: list,
-    params,  # noqa: ANN001 - VerifyParams
+    params,
     top: int,
     consistency: bool = True,
 ) -> tuple[dict, np.ndarray]:
@@ -123,7 +123,7 @@ def answer_embedded(
     return res, order
 
 
-def oxford(  # noqa: ANN001
+def oxford(
     pipeline, params, top: int, root: Path = OXFORD_DH3D, consistency: bool = True,
     data: dict | None = None,
 ) -> dict:  # fmt: skip
@@ -247,7 +247,7 @@ def kitti_poses() -> tuple[dict, dict]:
     return raw, world
 
 
-def kitti(pipeline, params) -> list[dict]:  # noqa: ANN001
+def kitti(pipeline, params) -> list[dict]:
     from service.pointcloud.registration import QueryFrame
 
     raw, world = kitti_poses()
@@ -339,7 +339,7 @@ def brier(p: np.ndarray, y: np.ndarray) -> float:
     return float(np.mean((np.asarray(p, float) - np.asarray(y, float)) ** 2))
 
 
-def served_confidence(records: list[dict], model) -> np.ndarray:  # noqa: ANN001
+def served_confidence(records: list[dict], model) -> np.ndarray:
     """The confidence the service answers for each record (a ConfidenceModel)."""
     return np.array([model.probability(r["features"], r["status"]) for r in records])
 
@@ -381,7 +381,7 @@ def plot_reliability(curves: list[tuple[str, np.ndarray, np.ndarray]], path: Pat
     return path
 
 
-def verify_report(settings, top: int, root: Path = OXFORD_DH3D, png: Path | None = None):  # noqa: ANN001, ANN201
+def verify_report(settings, top: int, root: Path = OXFORD_DH3D, png: Path | None = None):
     """``oxford`` with the service's settings, model and calibration -> (JSON-able report,
     printed lines); ``png``: where the reliability diagram of the served confidence goes."""
     from service.factory import get_confidence, get_engine, get_preprocess, get_verify

@@ -48,7 +48,7 @@ class PcanClientError(Exception):
     def __init__(
         self,
         status: int | None,
-        type: str,  # noqa: A002 - the problem body's name
+        type: str,
         title: str,
         detail: str,
         *,
@@ -273,7 +273,7 @@ class PcanClient:
         self,
         cloud: CloudInput,
         *,
-        format: str | None = None,  # noqa: A002 - the API's field name
+        format: str | None = None,
         top_k: int = 5,
         near: tuple[float, float, float] | None = None,
         attention: str = "none",
@@ -298,8 +298,8 @@ class PcanClient:
         self,
         cloud: CloudInput,
         *,
-        id: str | None = None,  # noqa: A002 - the API's field name
-        format: str | None = None,  # noqa: A002
+        id: str | None = None,
+        format: str | None = None,
         northing: float | None = None,
         easting: float | None = None,
         lat: float | None = None,

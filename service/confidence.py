@@ -139,7 +139,7 @@ def descriptor_gate(confidence: ConfidenceModel | None) -> float:
 def feature_row(
     distances: list[float],
     status: str,
-    first,  # noqa: ANN001 - the first match's Alignment, or None
+    first,
     inlier_m: float,
 ) -> dict[str, float]:
     """The confidence features of one answer. ``distances``: the descriptor distances of the

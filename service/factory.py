@@ -67,7 +67,7 @@ def get_engine(settings: Settings, *, warmup: bool = True) -> Engine:
     )
 
 
-def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True) -> MapIndex:  # noqa: A002
+def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True) -> MapIndex:
     """The map index of ``settings.index`` for a model (opened unless ``open=False``)."""
     from service.index.map_index import MapIndex
 
@@ -215,7 +215,7 @@ def get_pipeline(settings: Settings) -> Pipeline:
     )
 
 
-def get_confidence(settings: Settings, model_path=None) -> ConfidenceModel | None:  # noqa: ANN001
+def get_confidence(settings: Settings, model_path=None) -> ConfidenceModel | None:
     """The calibrated confidence model: ``settings.verify.confidence``, else confidence.json
     beside the model (``model_path``, default ``settings.model.path``), else None (answers then
     carry no confidence)."""

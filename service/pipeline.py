@@ -433,7 +433,7 @@ class Pipeline:
         matches: list[tuple[SubmapRecord, float]],
         top: int,
         extent_m: float,
-        check,  # noqa: ANN001 - CancelToken.check or _go_on
+        check,
     ) -> tuple[list[int], Verification]:
         """Verify the first ``top`` matches -> (new order of every match, what was found), as
         ``decide`` orders them; ``extent_m``: the query's largest principal extent."""

@@ -83,7 +83,7 @@ def plot_scores(results: list[Path], out: Path, title: str = "") -> Path:
     return _save(fig, plt, out, title)
 
 
-def _figure(n_panels: int):  # noqa: ANN202 - matplotlib objects, imported late
+def _figure(n_panels: int):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -94,7 +94,7 @@ def _figure(n_panels: int):  # noqa: ANN202 - matplotlib objects, imported late
 
 
 def _line(
-    ax,  # noqa: ANN001 - a matplotlib Axes
+    ax,
     xs: list,
     ys: list,
     colour: str,
@@ -110,7 +110,7 @@ def _line(
     ax.set_xlabel("step")
 
 
-def _save(fig, plt, out: Path, title: str) -> Path:  # noqa: ANN001 - matplotlib objects
+def _save(fig, plt, out: Path, title: str) -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()

@@ -36,7 +36,7 @@ EVAL_RESERVE_S = 60.0  # left for the final scoring when the budget is checked
 
 
 def _score(
-    model,  # noqa: ANN001 - a PlaceRecognitionNet (torch is imported late)
+    model,
     fresh_root: Path | None,
     fresh_dataset: str,
     oxford: Path | None,

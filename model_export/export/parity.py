@@ -95,7 +95,7 @@ def check_parity(
     model: PlaceRecognitionNet,
     onnx_path: Path,
     clouds: NDArray[np.float32],
-    thresholds: ParityThresholds = ParityThresholds(),  # noqa: B008 - frozen
+    thresholds: ParityThresholds = ParityThresholds(),
     *,
     batches: Sequence[int] = (1, 8),
     threads: int = 2,

@@ -47,7 +47,7 @@ def pushbroom_params(**changes: float) -> LidarParams:
     return LidarParams(**{**base, **changes})
 
 
-def _intersector(mesh: trimesh.Trimesh):  # noqa: ANN202 - trimesh intersector classes
+def _intersector(mesh: trimesh.Trimesh):
     """Embree intersector when embreex is installed, else trimesh's slow pure-NumPy one."""
     if trimesh.ray.has_embree:
         from trimesh.ray.ray_pyembree import RayMeshIntersector
@@ -62,7 +62,7 @@ def _intersector(mesh: trimesh.Trimesh):  # noqa: ANN202 - trimesh intersector c
 class Lidar:
     """Casts one 360-degree sweep per ``scan`` call against a scene's mesh."""
 
-    def __init__(self, scene: Scene, params: LidarParams = LidarParams()) -> None:  # noqa: B008
+    def __init__(self, scene: Scene, params: LidarParams = LidarParams()) -> None:
         self.params = params
         self.face_class = scene.face_class
         self._rays = _intersector(scene.mesh)

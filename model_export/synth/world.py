@@ -107,7 +107,7 @@ def _instances(
     return verts, faces, cls
 
 
-def _row(cx, cy, z0, sx, sy, sz, yaw, cls) -> list[float]:  # noqa: ANN001 - plain floats
+def _row(cx, cy, z0, sx, sy, sz, yaw, cls) -> list[float]:
     """One instance row [cx, cy, z0, sx, sy, sz, yaw, cls]."""
     return [float(cx), float(cy), float(z0), float(sx), float(sy), float(sz), float(yaw), cls]
 
@@ -219,7 +219,7 @@ def _streets(rng: np.random.Generator, p: TownParams) -> tuple[list, list, list]
     return xs, ew, ns
 
 
-def _crossing(f, g) -> NDArray[np.float64]:  # noqa: ANN001 - street callables
+def _crossing(f, g) -> NDArray[np.float64]:
     """Intersection of an east-west street y=f(x) with a north-south street x=g(y)."""
     x = g(0.0)
     for _ in range(30):

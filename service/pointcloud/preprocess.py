@@ -659,7 +659,7 @@ def _pass_through(xyz: NDArray, num_points: int) -> Prepared:
 
 def preprocess(
     xyz: NDArray,
-    params: PreprocessParams = PreprocessParams(),  # noqa: B008 - frozen, so sharing is safe
+    params: PreprocessParams = PreprocessParams(),
     *,
     seed: int = 0,
     prepared: bool | None = None,

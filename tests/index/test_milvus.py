@@ -384,7 +384,7 @@ def test_a_failing_milvus_call_names_no_milvus_internals(caplog) -> None:
     from service.errors import VectorStoreUnavailable
     from service.index.milvus_store import MilvusStore
 
-    def search(*args, timeout=None, **kwargs):  # noqa: ANN002, ANN003, ANN202
+    def search(*args, timeout=None, **kwargs):
         raise MilvusException(message="/go/src/milvus/internal/proxy/task.go:123: expr too deep")
 
     fake_self = SimpleNamespace(timeout_s=1.0, _errors=(MilvusException,))

@@ -171,7 +171,7 @@ def test_two_runs_in_one_work_folder_generate_the_town_once(tmp_path: Path, monk
     calls: list[Path] = []
     real = gen_mod.generate
 
-    def counted(root, **kw):  # noqa: ANN001, ANN202 - the real generator, counted
+    def counted(root, **kw):
         calls.append(root)
         return real(root, **kw)
 

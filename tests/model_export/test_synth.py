@@ -240,7 +240,7 @@ def test_seasons_change_vegetation_between_runs_only(tmp_path: Path) -> None:
         generate(tmp_path / "bad", size="small", seasons=1.5)
 
 
-def _room(half: float = 20.0):  # noqa: ANN202 - a Scene
+def _room(half: float = 20.0):
     """A closed 40 m x 40 m x 20 m box around the origin, every face a building."""
     import trimesh
 

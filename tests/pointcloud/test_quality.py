@@ -19,7 +19,7 @@ from service.pointcloud.registration import VerifyParams
 GATE = VerifyParams(max_descriptor_distance=1.0)  # the defaults
 
 
-def _quality(xyz: np.ndarray, params: PreprocessParams = PreprocessParams()):  # noqa: B008
+def _quality(xyz: np.ndarray, params: PreprocessParams = PreprocessParams()):
     prep = preprocess(xyz, params, seed=0)
     return measure(prep, xyz[prep.kept_index])
 

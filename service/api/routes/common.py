@@ -239,7 +239,7 @@ def filters(
 
 
 def _filters_dep(map_dep: Callable[..., str]) -> Callable[..., Filters]:
-    def dep(  # noqa: B008 - Depends as a default: the annotation cannot name a local
+    def dep(
         map_name: str = Depends(map_dep),
         run: Annotated[str | None, Query(max_length=256)] = None,
         tag: Annotated[

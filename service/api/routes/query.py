@@ -280,7 +280,7 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
         pipeline: PipelineDep,
         map_name: MapName,
         file: Annotated[UploadFile, File(description="The point cloud.")],
-        format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,  # noqa: A002
+        format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,
         top_k: Annotated[
             int, Form(ge=1, description="How many matches (bounded by settings).")
         ] = 5,
@@ -352,7 +352,7 @@ def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
         request: Request,
         pipeline: PipelineDep,
         map_name: MapName,
-        format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,  # noqa: A002
+        format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,
         filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
         top_k: Annotated[int, Query(ge=1)] = 5,
         prepared: Annotated[bool | None, Query()] = None,

@@ -165,8 +165,8 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         file: FileField,
         id: Annotated[
             str | None, Form(description=f"Submap id ({ID_PATTERN}); generated if absent.")
-        ] = None,  # noqa: A002
-        format: FormatField = None,  # noqa: A002
+        ] = None,
+        format: FormatField = None,
         prepared: PreparedField = None,
         northing: Annotated[float | None, Form()] = None,
         easting: Annotated[float | None, Form()] = None,
@@ -199,7 +199,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         map_name: MapName,
         submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
         file: FileField,
-        format: FormatField = None,  # noqa: A002
+        format: FormatField = None,
         prepared: PreparedField = None,
         northing: Annotated[float | None, Form()] = None,
         easting: Annotated[float | None, Form()] = None,
@@ -283,7 +283,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
                 "stored, else normalised (the answer's `frame` says which)."
             ),
         ] = "normalised",
-        format: Annotated[  # noqa: A002
+        format: Annotated[
             Literal["json", "npy"], Query(description="json (default) or npy (float32, exact).")
         ] = "json",
     ) -> SubmapCloud | Response:
@@ -375,7 +375,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
         ] = None,
         format: Annotated[
             str | None, Form(description="Format of the cloud files (default: from names).")
-        ] = None,  # noqa: A002
+        ] = None,
         prepared: PreparedField = None,
         upsert: Annotated[
             bool, Form(description="Replace existing ids instead of reporting 409.")
@@ -429,7 +429,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
     def delete_submaps_where(
         pipeline: PipelineDep,
         where: FiltersDep,
-        all: Annotated[  # noqa: A002
+        all: Annotated[
             bool, Query(description="Needed to delete a whole map's submaps with no filter.")
         ] = False,
     ) -> DeletedAnswer:
