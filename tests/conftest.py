@@ -1,11 +1,13 @@
 """Puts ``tests/`` on ``sys.path`` (pytest's rootdir conftest), so every suite imports the shared
 ``helpers`` module (``tests/helpers.py``). Also the ``pg_url`` fixture (``tests/pghelpers.py``),
+the session's ``tiny_model`` (every suite's one exported test model),
 and, under ``CI``, a start that fails when ../shared/data is missing."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -28,3 +30,11 @@ def pg_url() -> Iterator[str]:
 
     with temp_database() as url:
         yield url
+
+
+@pytest.fixture(scope="session")
+def tiny_model(tmp_path_factory) -> Path:
+    """A small randomly initialised PCAN (BN given real statistics), exported with parity."""
+    from support.tiny import export_tiny_model
+
+    return export_tiny_model(tmp_path_factory.mktemp("tiny_model"), seed=0)

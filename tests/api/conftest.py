@@ -13,14 +13,6 @@ from service.api.app import create_app
 from service.settings import Settings
 
 
-@pytest.fixture(scope="session")
-def tiny_model(tmp_path_factory) -> Path:
-    """A small randomly initialised PCAN (BN given real statistics), exported with parity."""
-    from support.tiny import export_tiny_model
-
-    return export_tiny_model(tmp_path_factory.mktemp("tiny_model"))
-
-
 @pytest.fixture
 def settings(tiny_model: Path, tmp_path: Path) -> Settings:
     return make_settings(tiny_model, tmp_path / "data")

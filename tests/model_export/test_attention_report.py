@@ -6,12 +6,11 @@ import json
 from pathlib import Path
 
 from model_export.attention_report import attention_report, onnx_attention
-from support.tiny import export_tiny_model
 from support.toybench import make_toy_benchmark
 
 
-def test_attention_report_tables_and_pictures(tmp_path: Path) -> None:
-    model = export_tiny_model(tmp_path / "model")
+def test_attention_report_tables_and_pictures(tiny_model: Path, tmp_path: Path) -> None:
+    model = tiny_model
     root = make_toy_benchmark(tmp_path / "bench", runs=2, n=4, with_train=False, with_labels=True)
     table = attention_report(
         root, "toy", onnx_attention(model, 1), tmp_path / "out", count=5, pictures=2

@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 from bench.learning.grid import cells, main
-from support.tiny import export_tiny_model
 
 
 def test_cells_are_named_sensor_style_seasons() -> None:
@@ -18,8 +17,8 @@ def test_cells_are_named_sensor_style_seasons() -> None:
         cells("lidar/default/0")
 
 
-def test_grid_scores_every_model_on_the_same_town(tmp_path: Path, capsys) -> None:
-    model = export_tiny_model(tmp_path / "tiny", seed=0)
+def test_grid_scores_every_model_on_the_same_town(tiny_model: Path, tmp_path: Path, capsys) -> None:
+    model = tiny_model
     out = tmp_path / "grid.json"
     argv = ["--model", f"a={model}", "--model", f"b={model}", "--size", "small", "--runs", "2"]
     argv += ["--cells", "spinning/default/0", "--data", str(tmp_path / "data"), "--out", str(out)]

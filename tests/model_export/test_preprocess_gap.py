@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 
 from bench.learning.preprocess_gap import main
-from support.tiny import export_tiny_model
 
 
-def test_preprocess_gap_reports_every_comparison(tmp_path, capsys) -> None:
-    model = export_tiny_model(tmp_path / "tiny", seed=0)
+def test_preprocess_gap_reports_every_comparison(tiny_model, capsys) -> None:
+    model = tiny_model
     main(["--onnx", str(model), "--size", "small", "--sweeps", "3", "--every", "3"])
     out = json.loads(capsys.readouterr().out)
     assert out["sweeps"] == 3
