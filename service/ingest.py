@@ -2,7 +2,7 @@
 
 ``ingest`` stores one submap (decode, preprocess, embed, ``MapIndex.add_many``); ``ingest_run``
 a whole PointNetVLAD-layout run from a tar/zip (its CSV chosen and read by
-``service.layout.read_run``, rows checked, ids already stored answered 409
+``service.layout.read_run``, rows checked, ids already stored reported as taken
 with one catalog query, every valid cloud embedded in batches, one transaction). Both return
 dataclasses; the routes (``service/api/routes/submaps.py``) only parse forms and map answers.
 
@@ -17,7 +17,7 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -160,40 +160,51 @@ def ingest(
 
 
 # --- a whole run ---------------------------------------------------------------------------------
+Outcome = Literal["stored", "exists", "invalid"]
+EXISTS = "exists (upsert=true replaces)"
+
+
 @dataclass
 class RowResult:
-    """One CSV row's outcome: 201 stored, else the status and why."""
+    """One CSV row's outcome: ``stored``, ``exists`` (the id is taken; upsert replaces) or
+    ``invalid`` (``error``: the domain error that refused it). The API maps them to HTTP codes."""
 
     id: str
-    status: int
+    outcome: Outcome
     detail: str | None
     member: str | None  # the archive member of the row's cloud
     line: int  # the CSV line
+    error: type[PcanError] | None = None  # invalid rows: what refused them
 
 
 @dataclass
 class RunIngested:
-    """Counts of every row; ``failures`` and ``created`` hold at most ``max_reported`` rows each."""
+    """Counts of every row; ``failures`` and ``created`` hold at most ``max_reported`` rows each.
+    ``failed_by``: failed rows counted by (outcome, error class)."""
 
     rows: int
     csv: str | None = None  # the archive member read as the locations CSV
     created: int = 0
     failed: int = 0
-    failed_by_status: dict[str, int] = field(default_factory=dict)
+    failed_by: dict[tuple[Outcome, type[PcanError] | None], int] = field(default_factory=dict)
     failures: list[RowResult] = field(default_factory=list)
     created_rows: list[RowResult] = field(default_factory=list)
     max_reported: int = 100
 
-    def fail(self, sid: str, status: int, detail: str, row: dict) -> None:
+    def fail(self, sid: str, detail: str, row: dict, error: type[PcanError] | None) -> None:
+        """Row ``sid`` refused: by ``error`` (invalid), or, with ``error`` None, as taken."""
+        outcome: Outcome = "exists" if error is None else "invalid"
         self.failed += 1
-        self.failed_by_status[str(status)] = self.failed_by_status.get(str(status), 0) + 1
+        key = (outcome, error)
+        self.failed_by[key] = self.failed_by.get(key, 0) + 1
         if len(self.failures) < self.max_reported:
-            self.failures.append(RowResult(sid, status, detail, row["file"], row["line"]))
+            result = RowResult(sid, outcome, detail, row["file"], row["line"], error)
+            self.failures.append(result)
 
     def stored(self, sid: str, row: dict) -> None:
         self.created += 1
         if len(self.created_rows) < self.max_reported:
-            self.created_rows.append(RowResult(sid, 201, None, row["file"], row["line"]))
+            self.created_rows.append(RowResult(sid, "stored", None, row["file"], row["line"]))
 
     @property
     def truncated(self) -> bool:
@@ -242,24 +253,24 @@ def ingest_run(
     report = RunIngested(rows=len(rows), csv=table.csv, max_reported=max_reported)
     sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
     catalog = pipeline.index
-    # ids already stored answer 409 before their clouds are decoded and embedded
+    # ids already stored are "exists" before their clouds are decoded and embedded
     stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.fullmatch(s)])
     row_of: dict[str, dict] = {}
     ready: list[tuple[SubmapMeta, NDArray[np.float32]]] = []
     for sid, row in zip(sids, rows, strict=True):
         if not _ID_RE.fullmatch(sid):
-            report.fail(sid, 422, f"id must match {ID_PATTERN}", row)
+            report.fail(sid, f"id must match {ID_PATTERN}", row, InvalidInput)
             continue
         if sid in row_of:
             earlier = row_of[sid]["line"]
-            report.fail(sid, 422, f"an earlier CSV row (line {earlier}) has this id", row)
+            report.fail(sid, f"an earlier CSV row (line {earlier}) has this id", row, InvalidInput)
             continue
         row_of[sid] = row
         if row["file"] is None:
-            report.fail(sid, 422, "no cloud file for this CSV row", row)
+            report.fail(sid, "no cloud file for this CSV row", row, InvalidInput)
             continue
         if sid in stored:
-            report.fail(sid, 409, "exists (upsert=true replaces)", row)
+            report.fail(sid, EXISTS, row, None)
             continue
         try:
             meta = SubmapMeta(
@@ -275,17 +286,17 @@ def ingest_run(
                 files.pop(row["file"], b""), fmt, filename=row["file"], prepared=prepared
             )
         except PcanError as exc:
-            report.fail(sid, exc.status, exc.detail, row)
+            report.fail(sid, exc.detail, row, type(exc))
             continue
         ready.append((meta, prep.points, metric_points(cloud, prep)))
     if not ready:
         return report
-    # Ids stored meanwhile are 409 too (unless upsert); the rest is one transaction.
+    # Ids stored meanwhile are "exists" too (unless upsert); the rest is one transaction.
     if not upsert:
         existing = catalog.existing([meta.id for meta, _p, _m in ready])
         for meta, _p, _m in ready:
             if meta.id in existing:
-                report.fail(meta.id, 409, "exists (upsert=true replaces)", row_of[meta.id])
+                report.fail(meta.id, EXISTS, row_of[meta.id], None)
         ready = [r for r in ready if r[0].id not in existing]
     if not ready:
         return report

@@ -45,3 +45,27 @@ def test_no_route_private_names_outside_the_api() -> None:
                 "service.api.routes"
             ):
                 raise AssertionError(f"{path.name} imports {node.module}")
+
+
+def test_row_results_are_outcomes_and_the_route_maps_them_to_codes() -> None:
+    """The data plane says stored / exists / invalid (with the refusing error); HTTP codes are
+    the route's: 201 / 409 / the error's status (415 for a format nobody reads)."""
+    from service.api.routes.submaps import row_status
+    from service.errors import UnsupportedFormat
+    from service.ingest import RunIngested
+
+    report = RunIngested(rows=3)
+    row = {"file": "a.bin", "line": 2}
+    report.stored("a", row)
+    report.fail("b", "taken", row, None)
+    report.fail("c", "what is .xyz9", row, UnsupportedFormat)
+    report.fail("d", "bad id", row, InvalidInput)
+    assert [r.outcome for r in report.created_rows + report.failures] == [
+        "stored", "exists", "invalid", "invalid"
+    ]  # fmt: skip
+    codes = [row_status(r.outcome, r.error) for r in report.created_rows + report.failures]
+    assert codes == [201, 409, 415, 422]
+    assert report.failed_by == {("exists", None): 1, ("invalid", UnsupportedFormat): 1,
+                                ("invalid", InvalidInput): 1}  # fmt: skip
+    source = (ROOT / "service" / "ingest.py").read_text()
+    assert not [n for n in ("201", "409", "415", "422") if n in source]

@@ -130,10 +130,19 @@ def _clip(text: str | None, n: int) -> str | None:
     return text if text is None or len(text) <= n else text[: n - 3] + "..."
 
 
+def row_status(outcome: str, error: type[PcanError] | None) -> int:
+    """A bulk row's HTTP code: 201 stored, 409 exists, else its refusing error's."""
+    if outcome == "stored":
+        return 201
+    if outcome == "exists":
+        return 409
+    return error.status if error is not None else 422
+
+
 def _item(r: RowResult) -> BulkItemResult:
     return BulkItemResult(
         id=_clip(r.id, 160),
-        status=r.status,
+        status=row_status(r.outcome, r.error),
         detail=_clip(r.detail, 500),
         member=_clip(r.member, 300),
         line=r.line,
@@ -405,6 +414,10 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
             kind="bulk",
             deadline=False,
         )
+        failed_by_status: dict[str, int] = {}
+        for (outcome, error), n in done.failed_by.items():
+            code = str(row_status(outcome, error))
+            failed_by_status[code] = failed_by_status.get(code, 0) + n
         metrics = request.app.state.metrics
         metrics.ingests.labels(result="stored").inc(done.created)
         metrics.ingests.labels(result="rejected").inc(done.failed)
@@ -413,7 +426,7 @@ def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "
             failed=done.failed,
             rows=done.rows,
             csv=_clip(done.csv, 300),
-            failed_by_status=done.failed_by_status,
+            failed_by_status=failed_by_status,
             results=[_item(r) for r in done.failures + done.created_rows],
             results_truncated=done.truncated,
         )
