@@ -28,7 +28,7 @@ install-runtime:
 	$(RUNTIME_VENV)/bin/pip install -q --upgrade pip setuptools wheel
 	$(RUNTIME_VENV)/bin/pip install -q .
 
-# Per-stage latency on this machine (bench/stages.py); the other benchmarks: README "Performance".
+# Per-stage latency on this machine (bench/stages.py); the other benchmarks: service/docs/figures.md.
 bench: $(STAMP)
 	$(BIN)/python -m bench.stages
 

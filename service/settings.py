@@ -82,23 +82,51 @@ class PreprocessSettings(BaseModel):
     crop_box_m: tuple[float, float, float, float, float, float] | None = Field(
         None, description="Crop box xmin, xmax, ymin, ymax, zmin, zmax in metres (null: off)."
     )
-    ground: Literal["ransac", "ransac_tiles", "none"] | None = None
+    ground: Literal["ransac", "ransac_tiles", "none"] | None = Field(
+        None, description="ransac, ransac_tiles (one plane per xy tile) or none."
+    )
     ground_threshold_m: float | None = Field(None, gt=0, description="Ground inlier band.")
-    ransac_iterations: int | None = Field(None, ge=1)
-    ground_max_tilt_deg: float | None = Field(None, ge=0, le=90)
-    ground_below_penalty: float | None = Field(None, ge=0)
-    ground_seed_cell_m: float | None = Field(None, gt=0)
-    ransac_score_points: int | None = Field(None, ge=1)
-    ground_tile_m: float | None = Field(None, gt=0)
-    ground_tile_max_offset_m: float | None = Field(None, gt=0)
-    leaf_start_m: float | None = Field(None, gt=0)
-    leaf_step_m: float | None = Field(None, gt=0)
+    ransac_iterations: int | None = Field(None, ge=1, description="RANSAC hypotheses.")
+    ground_max_tilt_deg: float | None = Field(
+        None,
+        ge=0,
+        le=90,
+        description="Only ground planes within this angle of horizontal (null: any).",
+    )
+    ground_below_penalty: float | None = Field(
+        None, ge=0, description="Plane score = inliers - this x points below the plane."
+    )
+    ground_seed_cell_m: float | None = Field(
+        None,
+        gt=0,
+        description="Half the hypotheses from the lowest point per xy cell of this size "
+        "(null: off).",
+    )
+    ransac_score_points: int | None = Field(
+        None, ge=1, description="Hypotheses are scored on this many random points."
+    )
+    ground_tile_m: float | None = Field(None, gt=0, description="ransac_tiles: the tile side.")
+    ground_tile_max_offset_m: float | None = Field(
+        None,
+        gt=0,
+        description="ransac_tiles: a tile plane this far from the global one is refused.",
+    )
+    leaf_start_m: float | None = Field(
+        None, gt=0, description="First voxel leaf size of the search for num_points."
+    )
+    leaf_step_m: float | None = Field(None, gt=0, description="Voxel leaf grid step.")
     min_points: int | None = Field(
         None, ge=16, description="Fewest usable points after crop/ground."
     )
-    mean_radius: float | None = Field(None, gt=0, lt=1)
-    flip_sign: bool | None = None
-    kdtree_workers: int | None = Field(None, ge=-1, le=256)
+    mean_radius: float | None = Field(
+        None, gt=0, lt=1, description="Mean distance to the centroid after normalising."
+    )
+    flip_sign: bool | None = Field(
+        None, description="Negate the coordinates, as the benchmark's submaps are."
+    )
+    kdtree_workers: int | None = Field(
+        None, ge=-1, le=256, description="Threads of the input -> kept point query (-1: all cores)."
+    )
     seed: int = Field(0, description="Seed of the random fill (deterministic answers).")
 
     def overrides(self) -> dict[str, Any]:
@@ -130,8 +158,17 @@ class IndexSettings(BaseModel):
         description="Vector index: faiss in process (kind, hnsw_m, ...) or Milvus (milvus_*); "
         "the catalog stays the truth either way.",
     )
-    kind: Literal["flat", "hnsw", "ivf"] = "flat"
-    hnsw_m: int = Field(32, ge=4, le=128)
+    kind: Literal["flat", "hnsw", "ivf"] = Field(
+        "flat",
+        description="flat (exact), hnsw (maps of about 1e5 submaps and up) or ivf (IVF-flat, "
+        "about 4 sqrt(n) lists retrained as the map doubles); bench/RESULTS.md has the speeds.",
+    )
+    hnsw_m: int = Field(
+        32,
+        ge=4,
+        le=128,
+        description="HNSW graph degree (applies to stored maps at the next start).",
+    )
     ef_search: int = Field(
         256, ge=1, description="hnsw: search breadth (256: recall@1 of revisits 0.995 at 1e6)."
     )
@@ -204,12 +241,16 @@ class CatalogSettings(BaseModel):
 
 
 class ApiSettings(BaseModel):
-    host: str = "127.0.0.1"
-    port: int = Field(8000, ge=1, le=65535)
+    host: str = Field("127.0.0.1", description="Bind address.")
+    port: int = Field(8000, ge=1, le=65535, description="Bind port.")
     max_body_bytes: int = Field(32 * 1024 * 1024, ge=1024, description="Enforced while reading.")
-    max_points: int = Field(2_000_000, ge=4096)
-    max_top_k: int = Field(100, ge=1)
-    request_timeout_s: float = Field(30.0, gt=0)
+    max_points: int = Field(
+        2_000_000, ge=4096, description="Most points in one uploaded cloud (more: 413)."
+    )
+    max_top_k: int = Field(100, ge=1, description="Largest top_k a query may ask.")
+    request_timeout_s: float = Field(
+        30.0, gt=0, description="A request running longer answers 504."
+    )
     # X-Forwarded-For / X-Forwarded-Proto: uvicorn trusts them from 127.0.0.1 by default, so any
     # local client could pick its address for the wrong-key limiter (issue 30, finding 8). Off
     # here: set it on behind a reverse proxy, with that proxy's address in forwarded_allow_ips.
@@ -323,7 +364,12 @@ class VerifySettings(BaseModel):
         description="A candidate is verified when this fraction of the query's points lies "
         "within inlier_m of it after alignment (0.45: 100 % precision on the Oxford queries).",
     )
-    inlier_m: float = Field(0.5, gt=0, le=10)
+    inlier_m: float = Field(
+        0.5,
+        gt=0,
+        le=10,
+        description="A query point within this of the candidate after alignment is an inlier.",
+    )
     min_overlap_score: float = Field(
         0.65,
         ge=0,
@@ -333,7 +379,13 @@ class VerifySettings(BaseModel):
         "(min_overlap_fraction, min_overlap_m2). 0.65 lies above every wrong candidate "
         "measured (Oxford: 0.52, a synthetic-town scan on Oxford: 0.59).",
     )
-    min_overlap_fraction: float = Field(0.5, ge=0, le=1)
+    min_overlap_fraction: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="A partial overlap counts when the query points on the candidate's "
+        "footprint are at least this share of the query.",
+    )
     min_tight_score: float = Field(
         0.22,
         ge=0,
@@ -342,7 +394,9 @@ class VerifySettings(BaseModel):
         "0.25 m after alignment (right Oxford alignments: >= 0.24; wrong ones, a half-scale "
         "street on another street included: <= 0.18).",
     )
-    min_overlap_m2: float = Field(100.0, ge=0)
+    min_overlap_m2: float = Field(
+        100.0, ge=0, description="... and the overlap covers at least this area (m^2)."
+    )
     min_axis_m: float = Field(
         1.0,
         ge=0,
@@ -414,3 +468,58 @@ class Settings(BaseSettings):
             "admin_keys": len(self.auth.admin_keys),
         }
         return data
+
+
+def _type_text(annotation: Any) -> str:
+    text = getattr(annotation, "__name__", None) if isinstance(annotation, type) else None
+    text = text or str(annotation).replace("typing.", "").replace("pathlib.", "")
+    return text.replace("pydantic.types.", "").replace("NoneType", "None")
+
+
+def _default_text(value: Any) -> str:
+    if isinstance(value, Path) and value == DEMO_MODEL:
+        return "service/model/demo/model.onnx"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(str(v) for v in value) + "]"
+    return str(value)
+
+
+def settings_markdown() -> str:
+    """service/docs/configuration.md: every setting with its variable, type, default and
+    meaning, from the models above (``pcan settings --markdown``; a test keeps it in step)."""
+    cell = lambda s: str(s).replace("|", "\\|").replace("\n", " ")  # noqa: E731
+    lines = [
+        "# Configuration",
+        "",
+        "Generated from `service/settings.py` by `pcan settings --markdown --out "
+        "service/docs/configuration.md`; do not edit by hand (`make test` checks it is current).",
+        "",
+        "One settings tree (pydantic-settings): environment variables with the `PCAN_` prefix "
+        "and `__` between section and field, or a `.env` file. Lists and null are JSON: "
+        "`PCAN_AUTH__WRITE_KEYS='[\"k1\"]'`, `PCAN_PREPROCESS__CROP_RADIUS_M=null`. "
+        "`pcan settings` prints the effective values (secrets counted, not shown).",
+        "",
+        "| variable | type | default | meaning |",
+        "|---|---|---|---|",
+        f"| `PCAN_LOG_LEVEL` | str | `{Settings.model_fields['log_level'].default}` | "
+        "Log level of the service and the CLI. |",
+    ]
+    for section, field in Settings.model_fields.items():
+        model = field.annotation
+        if not isinstance(model, type) or not issubclass(model, BaseModel):
+            continue
+        doc = (model.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        if doc:
+            lines.append(f"| **{section}** | | | {cell(doc)} |")
+        for name, f in model.model_fields.items():
+            default = f.default
+            shown = "manifest" if section == "preprocess" else _default_text(default)
+            lines.append(
+                f"| `PCAN_{section.upper()}__{name.upper()}` | {cell(_type_text(f.annotation))} "
+                f"| `{cell(shown)}` | {cell(f.description or '')} |"
+            )
+    return "\n".join(lines) + "\n"

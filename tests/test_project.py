@@ -1,4 +1,5 @@
-"""Project-level checks: settings documented in the README exist; CI fails on "no tests"."""
+"""Project-level checks: the settings reference is generated and current, the README is short and
+its links resolve, storage has one door; CI fails on "no tests"."""
 
 from __future__ import annotations
 
@@ -20,12 +21,33 @@ def _env_names() -> set[str]:
     return names
 
 
-def test_readme_configuration_table_matches_settings() -> None:
-    readme = (REPO / "README.md").read_text()
-    documented = set(re.findall(r"`(PCAN_[A-Z0-9_]+)`", readme))
+def test_configuration_reference_is_generated_from_settings() -> None:
+    """service/docs/configuration.md is `pcan settings --markdown` of today's Settings, it names
+    every setting, and the README and the operations guide name no setting that does not exist."""
+    from service.settings import settings_markdown
+
+    ref = (REPO / "service" / "docs" / "configuration.md").read_text()
+    assert ref == settings_markdown(), (
+        "stale: run `pcan settings --markdown --out service/docs/configuration.md`"
+    )
     known = _env_names()
-    assert documented <= known, f"README names unknown settings: {sorted(documented - known)}"
-    assert known <= documented, f"settings missing from README: {sorted(known - documented)}"
+    assert set(re.findall(r"`(PCAN_[A-Z0-9_]+)`", ref)) == known
+    for doc in ("README.md", "service/docs/operations.md", "service/docs/api.md"):
+        named = set(re.findall(r"`(PCAN_[A-Z0-9_]+)`", (REPO / doc).read_text()))
+        assert named <= known, f"{doc} names unknown settings: {sorted(named - known)}"
+
+
+def test_readme_stays_short_and_its_links_resolve() -> None:
+    readme = (REPO / "README.md").read_text()
+    assert len(readme.splitlines()) <= 300
+    for doc in (
+        "README.md",
+        *(f"service/docs/{p.name}" for p in (REPO / "service" / "docs").glob("*.md")),
+    ):
+        base = (REPO / doc).parent
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", (REPO / doc).read_text()):
+            if "://" not in target:
+                assert (base / target).exists(), f"{doc} links to {target}, which does not exist"
 
 
 def test_readme_starts_with_the_two_commands() -> None:

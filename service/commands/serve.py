@@ -129,7 +129,7 @@ def guarded_h11_protocol(api, metrics=None):
 
 
 def uvicorn_options(api, metrics=None) -> dict:
-    """uvicorn settings against slow and too many clients (README: "Behind a reverse proxy")."""
+    """uvicorn settings against slow and too many clients (service/docs/operations.md)."""
     return {
         "http": guarded_h11_protocol(api, metrics),
         "limit_concurrency": api.max_connections,
@@ -226,6 +226,45 @@ def register(app: typer.Typer) -> None:
             pipeline.index.close()  # a checkpoint of what changed (the lifespan owns no pipeline)
         if demo_lock is not None:
             demo_lock.release()
+
+    @app.command("settings")
+    def settings_cmd(
+        markdown: bool = typer.Option(
+            False,
+            "--markdown",
+            help="The reference of every setting (service/docs/configuration.md).",
+        ),
+        out: Path | None = typer.Option(None, help="Write the Markdown here instead of stdout."),
+        check: bool = typer.Option(
+            False,
+            "--check",
+            help="With --markdown: exit 1 if --out (service/docs/configuration.md) is stale.",
+        ),
+    ) -> None:
+        """Print the effective settings (from PCAN_* and .env; secrets counted, not shown), or
+        with --markdown the reference of every setting."""
+        from service.settings import Settings, settings_markdown
+
+        if not markdown:
+            if check or out is not None:
+                raise typer.BadParameter("--out and --check go with --markdown")
+            typer.echo(json.dumps(Settings().public_dict(), indent=2, sort_keys=True))
+            return
+        text = settings_markdown()
+        if check:
+            path = out or Path("service/docs/configuration.md")
+            if not path.is_file() or path.read_text() != text:
+                typer.echo(
+                    f"{path} is stale: run `pcan settings --markdown --out {path}`", err=True
+                )
+                raise typer.Exit(1)
+            typer.echo(f"{path} is up to date")
+        elif out is not None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(text)
+            typer.echo(f"wrote {out}")
+        else:
+            typer.echo(text, nl=False)
 
     @app.command("openapi")
     def openapi(

@@ -583,6 +583,11 @@ class MapIndex:
         """One string setting of the catalog's meta table, or ``default``."""
         return self.catalog.get_meta(key, default)
 
+    def set_meta(self, key: str, value: str) -> None:
+        """Store one string setting in the catalog's meta table."""
+        with self._lock:
+            self.catalog.set_meta(key, value)
+
     def model_shas(self) -> dict[str, int]:
         """How many descriptors each model sha computed."""
         return self.catalog.model_shas()
