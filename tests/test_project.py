@@ -86,3 +86,26 @@ def test_storage_has_one_door_map_index() -> None:
                 if not settings_section:
                     found.append(f"{path.relative_to(root)}:{node.lineno}: {base}.catalog")
     assert not found, found
+
+
+def test_no_module_of_the_service_uses_anothers_private_names() -> None:
+    """``from service.x import _name`` and ``obj._name`` on another object (not self / cls) are
+    refused in ``service/``: what one module needs of another is public."""
+    import ast
+
+    root = REPO / "service"
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("service"):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.Attribute):
+                base = ast.unparse(node.value)
+                if base not in ("self", "cls") and not base.startswith("self."):
+                    names = [node.attr]
+            bad = [n for n in names if n.startswith("_") and not n.startswith("__")]
+            # namedtuple's public API is underscored; a store's own helpers reach their peers
+            bad = [n for n in bad if n != "_replace" and path.name != "store.py"]
+            found += [f"{path.relative_to(REPO)}:{node.lineno}: {n}" for n in bad]
+    assert not found, found

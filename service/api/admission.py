@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import logging
 import math
 import os
@@ -38,6 +37,7 @@ from typing import Literal, TypeVar
 import anyio
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.api.errors import problem_bytes, send_problem
 from service.errors import Overloaded
 from service.pipeline import STAGES, Cancelled, CancelToken
 
@@ -49,7 +49,6 @@ WORK_KINDS: tuple[WorkKind, ...] = ("query", "ingest", "bulk")
 SHED_REASONS = ("queue_full", "queue_timeout")
 CANCEL_REASONS = ("timeout", "disconnect")
 SLOW_CLIENT_REASONS = ("body_timeout", "header_timeout", "drain_timeout", "max_connections")
-_PROBLEM = b"application/problem+json"
 UNPROCESSED_HEADER = "x-pcan-unprocessed"  # on answers sent before the request body was read
 _EWMA = 0.2  # weight of the newest slot hold time in the Retry-After estimate
 
@@ -289,16 +288,7 @@ class AdmissionController:
 
 # --- ASGI -----------------------------------------------------------------------------------------
 def _problem(status: int, type_: str, title: str, detail: str, scope: Scope) -> bytes:
-    rid = scope.get("state", {}).get("request_id")
-    body = {"type": type_, "title": title, "status": status, "detail": detail, "field": None}
-    body["request_id"] = rid
-    return json.dumps(body).encode()
-
-
-async def _answer(send: Send, status: int, body: bytes, extra: list[tuple[bytes, bytes]]) -> None:
-    headers = [(b"content-type", _PROBLEM), (b"content-length", str(len(body)).encode()), *extra]
-    await send({"type": "http.response.start", "status": status, "headers": headers})
-    await send({"type": "http.response.body", "body": body})
+    return problem_bytes(status, type_, title, detail, scope.get("state", {}).get("request_id"))
 
 
 class AdmissionMiddleware:
@@ -328,7 +318,7 @@ class AdmissionMiddleware:
             # the body was never read and nothing ran: a create may be sent again (the client
             # retries non-idempotent requests on this header only, issue 30 finding 7)
             extra = [(b"retry-after", retry), (UNPROCESSED_HEADER.encode(), b"true")]
-            await _answer(send, exc.status, body, extra)
+            await send_problem(send, exc.status, body, extra)
             return
         scope.setdefault("state", {})["admission"] = ticket
         try:
@@ -390,4 +380,4 @@ class BodyTimeoutMiddleware:
                 self.metrics.slow_clients.labels(reason="body_timeout").inc()
             detail = f"no request body data for {self.timeout_s:g} s"
             body = _problem(408, "request-timeout", "Request body timed out", detail, scope)
-            await _answer(send, 408, body, [(b"connection", b"close")])
+            await send_problem(send, 408, body, [(b"connection", b"close")])

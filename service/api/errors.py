@@ -5,8 +5,11 @@ Body (RFC 9457 problem details, trimmed): ``{"type", "title", "status", "detail"
 
 from __future__ import annotations
 
+import json
 import logging
 import math
+from collections.abc import Awaitable, Callable, MutableMapping, Sequence
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -31,6 +34,44 @@ class Problem(BaseModel):
     request_id: str | None = None
 
 
+def problem_body(
+    status: int,
+    type_: str,
+    title: str,
+    detail: str,
+    field: str | None = None,
+    request_id: str | None = None,
+) -> dict[str, Any]:
+    """The one problem body (every error answer, whichever layer sends it)."""
+    return Problem(
+        type=type_, title=title, status=status, detail=detail, field=field, request_id=request_id
+    ).model_dump()
+
+
+def problem_bytes(
+    status: int, type_: str, title: str, detail: str, request_id: str | None = None
+) -> bytes:
+    """The problem body as JSON bytes, for the ASGI middlewares that answer before a route."""
+    return json.dumps(problem_body(status, type_, title, detail, None, request_id)).encode()
+
+
+async def send_problem(
+    send: Callable[[MutableMapping[str, Any]], Awaitable[None]],
+    status: int,
+    body: bytes,
+    headers: Sequence[tuple[bytes, bytes]] = (),
+) -> None:
+    """Send a whole problem answer on an ASGI ``send``: its status, type, length and
+    ``headers``."""
+    start = [
+        (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
+        (b"content-length", str(len(body)).encode()),
+        *headers,
+    ]
+    await send({"type": "http.response.start", "status": status, "headers": start})
+    await send({"type": "http.response.body", "body": body})
+
+
 def problem_response(
     status: int,
     type_: str,
@@ -41,10 +82,8 @@ def problem_response(
 ) -> JSONResponse:
     """Render one problem body."""
     rid = getattr(request.state, "request_id", None) if request is not None else None
-    body = Problem(
-        type=type_, title=title, status=status, detail=detail, field=field, request_id=rid
-    )
-    return JSONResponse(body.model_dump(), status_code=status, media_type=PROBLEM_MEDIA_TYPE)
+    body = problem_body(status, type_, title, detail, field, rid)
+    return JSONResponse(body, status_code=status, media_type=PROBLEM_MEDIA_TYPE)
 
 
 _HTTP_TITLES = {

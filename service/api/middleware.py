@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import re
@@ -20,7 +19,7 @@ from collections import OrderedDict, deque
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.api.auth_rules import AuthRules
-from service.api.errors import PROBLEM_MEDIA_TYPE
+from service.api.errors import problem_bytes, send_problem
 from service.api.metrics import Metrics
 
 log = logging.getLogger("service.api.access")
@@ -33,26 +32,15 @@ class _TooLargeError(Exception):
     pass
 
 
-def _problem_bytes(status: int, type_: str, title: str, detail: str, rid: str | None) -> bytes:
-    body = {"type": type_, "title": title, "status": status, "detail": detail, "field": None}
-    body["request_id"] = rid
-    return json.dumps(body).encode()
-
-
 async def _send_problem(
     send: Send, status: int, body: bytes, rid: str | None, *, retry_after_s: float | None = None
 ) -> None:
     headers = [(b"www-authenticate", b'Bearer realm="pcan"')] if status == 401 else []
     if retry_after_s is not None:
         headers.append((b"retry-after", str(max(1, math.ceil(retry_after_s))).encode()))
-    headers += [
-        (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
-        (b"content-length", str(len(body)).encode()),
-    ]
     if rid:
         headers.append((b"x-request-id", rid.encode()))
-    await send({"type": "http.response.start", "status": status, "headers": headers})
-    await send({"type": "http.response.body", "body": body})
+    await send_problem(send, status, body, headers)
 
 
 class FailureLimiter:
@@ -108,7 +96,7 @@ class BodyLimitMiddleware:
                     await _send_problem(
                         send,
                         413,
-                        _problem_bytes(
+                        problem_bytes(
                             413, "payload-too-large", "Request body too large", detail, rid
                         ),
                         rid,
@@ -144,7 +132,7 @@ class BodyLimitMiddleware:
             if not exceeded:
                 raise
         if exceeded and not response_started:
-            body = _problem_bytes(413, "payload-too-large", "Request body too large", detail, rid)
+            body = problem_bytes(413, "payload-too-large", "Request body too large", detail, rid)
             await _send_problem(send, 413, body, rid)
 
 
@@ -266,7 +254,7 @@ class AuthGateMiddleware:
             if wait > 0:
                 rid = scope.get("state", {}).get("request_id")
                 detail = "too many wrong API keys from this address; retry later"
-                body = _problem_bytes(429, "too-many-requests", "Too many requests", detail, rid)
+                body = problem_bytes(429, "too-many-requests", "Too many requests", detail, rid)
                 await _send_problem(send, 429, body, rid, retry_after_s=wait)
                 return
             if denied and denied[0] == 401 and key is not None:
@@ -278,7 +266,7 @@ class AuthGateMiddleware:
                     if denied[0] == 401
                     else ("forbidden", "Not allowed")
                 )
-                body = _problem_bytes(denied[0], type_, title, denied[1], rid)
+                body = problem_bytes(denied[0], type_, title, denied[1], rid)
                 await _send_problem(send, denied[0], body, rid)
                 return
         await self.app(scope, receive, send)

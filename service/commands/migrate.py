@@ -135,7 +135,7 @@ def migrate(
         got = dst.count_where(Filters(map=name))
         if got != n:
             report.problems.append(f"map {name!r}: {n} submaps in the source, {got} in the target")
-    store = target._require_store()
+    store = target.vector_store()
     report.target_count = dst.count()
     report.milvus_count = store.refresh_count()
     if report.milvus_count != report.target_count:
@@ -176,7 +176,7 @@ def _records_by_id(index: Any, ids: list[str]) -> list[Any]:
 
 def _source_vectors(source: Any, int_ids: list[int]) -> dict[int, np.ndarray]:
     """The source faiss store's vectors of these ids (those it holds)."""
-    store = source._require_store()
+    store = source.vector_store()
     held = set(store.ids().tolist())
     keep = [i for i in int_ids if i in held]
     if not keep:
@@ -213,9 +213,9 @@ def register(app: typer.Typer) -> None:
         from tqdm import tqdm
 
         from service.errors import PcanError
+        from service.factory import get_index
         from service.index.lock import DataDirLock
         from service.index.map_index import CATALOG_FILE, MapIndex
-        from service.index.milvus_index import MilvusMapIndex
         from service.settings import IndexSettings, Settings
 
         def fail(msg: str, code: int = 2) -> None:
@@ -258,26 +258,28 @@ def register(app: typer.Typer) -> None:
                 shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
                 fail(f"the source mixes descriptors of several models ({shown}): reindex first")
             sha = next(iter(shas), "empty-map")
-            source = MapIndex(source_dir, model_sha=sha, dim=dim, threads=settings.index.threads)
-            source.open()
-            s = target_settings
-            target = MilvusMapIndex(
-                to_dir,
-                model_sha=sha,
-                dim=dim,
-                uri=s.milvus_uri,
-                token=s.milvus_token.get_secret_value(),
-                prefix=s.milvus_collection_prefix,
-                index_type=s.milvus_index,
-                index_params=s.milvus_index_params,
-                search_params=s.milvus_search_params,
-                timeout_s=s.milvus_timeout_s,
-                catalog_url=to_catalog,
-                catalog_pool=settings.catalog.pool_size,
-                catalog_timeout_s=settings.catalog.timeout_s,
-                poll_s=0,
+            # both through the factory: the source as a local faiss map, the target as Milvus
+            # (and PostgreSQL when --to-catalog), one process writing it (no polling)
+            source_cfg = settings.model_copy(
+                update={
+                    "index": settings.index.model_copy(
+                        update={"data_dir": source_dir, "backend": "faiss"}
+                    ),
+                    "catalog": settings.catalog.model_copy(update={"url": ""}),
+                }
             )
-            target.open()
+            source = get_index(source_cfg, model_sha=sha, dim=dim)
+            target_cfg = settings.model_copy(
+                update={
+                    "index": target_settings.model_copy(
+                        update={"data_dir": to_dir, "backend": "milvus"}
+                    ),
+                    "catalog": settings.catalog.model_copy(
+                        update={"url": to_catalog or "", "poll_s": 0}
+                    ),
+                }
+            )
+            target = get_index(target_cfg, model_sha=sha, dim=dim)
             bar = tqdm(desc="migrate", unit="submap")
 
             def progress(done: int, total: int) -> None:

@@ -110,7 +110,7 @@ CREATE TABLE IF NOT EXISTS changes (
 );
 """
 
-_RECORD_COLS = (
+RECORD_COLS = (
     "int_id, id, northing, easting, lat, lon, run, timestamp, tags, model_sha, "
     "created_at, updated_at, has_cloud, map"
 )
@@ -134,7 +134,7 @@ _PUT_KEYS = frozenset(
 )
 
 
-_INSERT_SUBMAP = (  # "?" placeholders: PostgreSQL's put_many writes them as "%s"
+INSERT_SUBMAP = (  # "?" placeholders: PostgreSQL's put_many writes them as "%s"
     "INSERT INTO submaps (id, northing, easting, lat, lon, run, timestamp, tags,"
     " model_sha, created_at, updated_at, has_cloud, descriptor, map)"
     " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
@@ -203,7 +203,7 @@ class CatalogBase:
         raise NotImplementedError
 
     def _insert_submap(self, cur: Any, params: tuple) -> int:
-        """INSERT one submaps row (``_INSERT_SUBMAP``'s columns); its new int_id (put_many)."""
+        """INSERT one submaps row (``INSERT_SUBMAP``'s columns); its new int_id (put_many)."""
         raise NotImplementedError
 
     # --- shared queries (the same SQL on every backend) ----------------------------------------
@@ -369,9 +369,9 @@ class CatalogBase:
     def _get(
         self, cur: Any, id: str, *, with_descriptor: bool, map: str | None = None
     ) -> SubmapRecord:
-        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        cols = RECORD_COLS + (", descriptor" if with_descriptor else "")
         row = None  # no stored id holds a NUL, and PostgreSQL cannot take one (see Filters.sql)
-        if not _has_nul(id):
+        if not has_nul(id):
             row = self._x(cur, f"SELECT {cols} FROM submaps WHERE id = ?", (id,)).fetchone()
         return self._found(row, id, map)
 
@@ -391,7 +391,7 @@ class CatalogBase:
             total = self._x(cur, f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
             rows = self._x(
                 cur,
-                f"SELECT {_RECORD_COLS} FROM submaps{where} ORDER BY int_id LIMIT ? OFFSET ?",
+                f"SELECT {RECORD_COLS} FROM submaps{where} ORDER BY int_id LIMIT ? OFFSET ?",
                 [*params, int(limit), int(offset)],
             ).fetchall()
         return [self._record(r) for r in rows], int(total)
@@ -423,7 +423,7 @@ class CatalogBase:
         """The stored prepared cloud (N, 3) of a submap, or None; NotFound when absent."""
         row = None  # no stored id holds a NUL (see _get)
         with self._read() as cur:
-            if not _has_nul(id):
+            if not has_nul(id):
                 row = self._x(
                     cur,
                     "SELECT s.int_id, c.n_points, c.cloud FROM submaps s"
@@ -900,7 +900,7 @@ class Catalog(CatalogBase):
         return json.dumps(tags, sort_keys=True)  # JSON text (PostgreSQL: jsonb)
 
     def _insert_submap(self, cur: Any, params: tuple) -> int:
-        cur.execute(_INSERT_SUBMAP, params)
+        cur.execute(INSERT_SUBMAP, params)
         return int(cur.lastrowid)
 
     def delete_where(self, where: Filters) -> int:
@@ -975,7 +975,7 @@ class Catalog(CatalogBase):
     ) -> dict[int, SubmapRecord]:
         """Records keyed by int id; ids that do not exist are left out."""
         wanted = sorted({int(i) for i in int_ids if int(i) >= 0})
-        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        cols = RECORD_COLS + (", descriptor" if with_descriptor else "")
         out: dict[int, SubmapRecord] = {}
         with self._read() as cur:
             for start in range(0, len(wanted), _IN_CHUNK):
@@ -1152,7 +1152,7 @@ class Filters:
         params: list[Any] = []
         tags = sorted((self.tags or {}).items())
         equal = [("map", self.map), ("run", self.run)]
-        if any(_has_nul(v) for v in (self.map, self.run, *tags)):
+        if any(has_nul(v) for v in (self.map, self.run, *tags)):
             clauses.append("1 = 0")  # an equality with a NUL-holding value: nothing matches
             equal, tags = [], []  # nor need the other equalities be asked
         for column, value in equal:
@@ -1196,10 +1196,10 @@ class Filters:
         return sql, params
 
 
-def _has_nul(value: Any) -> bool:
+def has_nul(value: Any) -> bool:
     """Whether a filter value (a string, or a tag's (key, value)) holds a NUL."""
     if isinstance(value, tuple):
-        return any(_has_nul(v) for v in value)
+        return any(has_nul(v) for v in value)
     return isinstance(value, str) and "\x00" in value
 
 

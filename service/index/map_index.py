@@ -298,6 +298,10 @@ class MapIndex:
         self._since_checkpoint = 0
         log.info("rebuilt %s store from %d descriptors", self.kind, len(ids))
 
+    def vector_store(self) -> VectorStore:
+        """The open vector store (NotReady before open)."""
+        return self._require_store()
+
     def _require_store(self) -> VectorStore:
         store = self._store
         if store is None:

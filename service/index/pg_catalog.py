@@ -36,13 +36,13 @@ from psycopg_pool import ConnectionPool, PoolTimeout
 
 from service.errors import InvalidInput, ModelMismatch, StorageUnavailable
 from service.index.catalog import (
-    _INSERT_SUBMAP,
-    _RECORD_COLS,
     DEFAULT_MAP,
+    INSERT_SUBMAP,
+    RECORD_COLS,
     CatalogBase,
     Filters,
     SubmapRecord,
-    _has_nul,
+    has_nul,
 )
 from service.redaction import redact_url
 
@@ -301,7 +301,7 @@ class PgCatalog(CatalogBase):
         return Jsonb(tags)
 
     def _insert_submap(self, cur: Any, params: tuple) -> int:
-        sql = _INSERT_SUBMAP.replace("?", "%s") + " RETURNING int_id"
+        sql = INSERT_SUBMAP.replace("?", "%s") + " RETURNING int_id"
         return int(cur.execute(sql, params).fetchone()[0])
 
     def delete_where(self, where: Filters) -> int:
@@ -364,7 +364,7 @@ class PgCatalog(CatalogBase):
     def existing(self, ids: Sequence[str]) -> set[str]:
         """Which of ``ids`` are stored (one query for the whole set)."""
         # no stored id holds a NUL, which PostgreSQL cannot take as a parameter
-        wanted = sorted({str(i) for i in ids if not _has_nul(str(i))})
+        wanted = sorted({str(i) for i in ids if not has_nul(str(i))})
         if not wanted:
             return set()
         with self._read() as cur:
@@ -378,7 +378,7 @@ class PgCatalog(CatalogBase):
         wanted = sorted({int(i) for i in int_ids if int(i) >= 0})
         if not wanted:
             return {}
-        cols = _RECORD_COLS + (", descriptor" if with_descriptor else "")
+        cols = RECORD_COLS + (", descriptor" if with_descriptor else "")
         with self._read() as cur:
             rows = cur.execute(
                 f"SELECT {cols} FROM submaps WHERE int_id = ANY(%s::bigint[])", (wanted,)
