@@ -58,11 +58,12 @@ def model_only(pipeline: Pipeline, blobs: list[bytes]) -> float:
 
 def ingest_in_process(pipeline: Pipeline, blobs: list[bytes]) -> float:
     """The data plane's ingest (what ``POST /v1/submaps`` calls, without HTTP), clouds stored."""
-    from service.ingest import SubmapMeta, ingest
+    from service.index.catalog import SubmapIn
+    from service.ingest import ingest
 
     t0 = time.perf_counter()
     for i, b in enumerate(blobs):
-        meta = SubmapMeta(id=f"bench-{i}", northing=float(i), easting=0.0, run="bench")
+        meta = SubmapIn(id=f"bench-{i}", northing=float(i), easting=0.0, run="bench")
         ingest(pipeline, b, meta, fmt="pnv-bin", store_cloud=True)
     return len(blobs) / (time.perf_counter() - t0)
 

@@ -53,24 +53,27 @@ _OLD_TAG = {TOWN: "synthetic", OXFORD: "oxford"}
 def _ingest_prepared(
     pipeline, map_name, ids, clouds, northing, easting, run, metric=None, upsert=False
 ) -> int:
-    from service.ingest import SubmapMeta
+    from service.index.catalog import SubmapIn
+    from service.ingest import catalog_item
 
     stored = 0
     for start in range(0, len(ids), 16):
         chunk = np.asarray(clouds[start : start + 16], dtype=np.float32)
 
-        def items(descs, sha, chunk=chunk, start=start):
-            return [
-                SubmapMeta(
+        items = [
+            catalog_item(
+                SubmapIn(
                     id=str(ids[start + j]),
                     northing=float(northing[start + j]),
                     easting=float(easting[start + j]),
                     run=run,
                     map=map_name,
-                ).item(descs[j], sha, chunk[j], None if metric is None else metric[start + j])
-                for j in range(len(chunk))
-            ]
-
+                ),
+                chunk[j],
+                None if metric is None else metric[start + j],
+            )
+            for j in range(len(chunk))
+        ]
         stored += len(pipeline.store_embedded(chunk, items, upsert=upsert)[0])
     return stored
 

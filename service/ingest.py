@@ -6,49 +6,42 @@ a whole PointNetVLAD-layout run from a tar/zip (its CSV chosen and read by
 with one catalog query, every valid cloud embedded in batches, one transaction). Both return
 dataclasses; the routes (``service/api/routes/submaps.py``) only parse forms and map answers.
 
-``SubmapMeta`` is the one typed metadata model of a submap. It is validated once, before any
-work, with the catalog's limits (``service/index/catalog.py``: ``MAX_ID_LEN``, ``MAX_TEXT_LEN``,
-``check_text``/``check_tags``); ids follow ``ID_PATTERN``, the API's id grammar.
+``SubmapIn`` (``service/index/catalog.py``) is the one typed metadata model of a submap: the
+form, bulk rows and the catalog validate with it, once here before any work is done; ids follow
+``ID_PATTERN``, the API's id grammar.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import re
 from dataclasses import dataclass, field
 from typing import Any, BinaryIO, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, model_validator
 
 from service.archive import ArchiveLimits, read_archive
 from service.errors import InvalidInput, PcanError
 from service.index.catalog import (
     DEFAULT_MAP,
-    MAX_ID_LEN,
-    MAX_TEXT_LEN,
+    ID_PATTERN,
+    SubmapIn,
     SubmapRecord,
-    check_map_name,
+    check_submap_id,
     check_tags,
-    check_text,
+    valid_submap_id,
 )
 from service.layout import read_run
 from service.pipeline import Pipeline, metric_points
 from service.pointcloud.preprocess import Prepared
 
-ID_PATTERN = rf"^[A-Za-z0-9._:-]{{1,{MAX_ID_LEN}}}$"
-_ID_RE = re.compile(ID_PATTERN)
 MAX_TAGS_JSON_BYTES = 256 * 1024  # 64 tags of 128 + 1024 chars, with room for \u escapes
 MAX_BULK_ITEMS = 5000  # CSV rows of one bulk ingest
 
 
 def check_id(submap_id: str | None) -> str | None:
     """An id in the API's grammar (None: the catalog generates one)."""
-    if submap_id is not None and not _ID_RE.fullmatch(submap_id):
-        raise InvalidInput(f"id must match {ID_PATTERN}", field="id")
-    return submap_id
+    return None if submap_id is None else check_submap_id(submap_id)
 
 
 def parse_tags(raw: str | None) -> dict[str, str]:
@@ -69,56 +62,16 @@ def parse_tags(raw: str | None) -> dict[str, str]:
     return check_tags(tags)
 
 
-class SubmapMeta(BaseModel):
-    """What a submap is stored with besides its descriptor and cloud (validated on creation)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    id: str | None = None
-    northing: float | None = None
-    easting: float | None = None
-    lat: float | None = None
-    lon: float | None = None
-    run: str | None = None
-    timestamp: str | None = None
-    tags: dict[str, str] = {}
-    map: str = DEFAULT_MAP
-
-    @model_validator(mode="after")
-    def _check(self) -> SubmapMeta:
-        check_id(self.id)
-        check_map_name(self.map)
-        for name in ("northing", "easting", "lat", "lon"):
-            v = getattr(self, name)
-            if v is not None and not math.isfinite(v):
-                raise InvalidInput(f"{name} must be finite", field=name)
-        if self.lat is not None and not -90 <= self.lat <= 90:
-            raise InvalidInput("lat must be within [-90, 90]", field="lat")
-        if self.lon is not None and not -180 <= self.lon <= 180:
-            raise InvalidInput("lon must be within [-180, 180]", field="lon")
-        if (self.northing is None) != (self.easting is None):
-            raise InvalidInput("give northing and easting together", field="easting")
-        for name in ("run", "timestamp"):
-            v = getattr(self, name)
-            if v is not None:
-                check_text(v, name, MAX_TEXT_LEN)
-        check_tags(self.tags)
-        return self
-
-    def item(
-        self,
-        descriptor: NDArray[np.float32],
-        model_sha: str,
-        cloud: NDArray | None,
-        metric_cloud: NDArray | None = None,
-    ) -> dict[str, Any]:
-        """The catalog item (``MapIndex.add_many``) of this submap; ``metric_cloud`` (the same
-        points in metres, for verification) is stored only with ``cloud``."""
-        meta = self.model_dump()
-        item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
-        if cloud is not None and metric_cloud is not None:
-            item["metric_cloud"] = metric_cloud
-        return item
+def catalog_item(
+    meta: SubmapIn, cloud: NDArray | None, metric_cloud: NDArray | None = None
+) -> dict[str, Any]:
+    """The catalog item of a submap, but its descriptor and model sha (``Pipeline.store_embedded``
+    adds them); ``metric_cloud`` (the same points in metres, for verification) is stored only with
+    ``cloud``."""
+    item = {**meta.model_dump(), "cloud": cloud}
+    if cloud is not None and metric_cloud is not None:
+        item["metric_cloud"] = metric_cloud
+    return item
 
 
 # --- one submap ----------------------------------------------------------------------------------
@@ -133,7 +86,7 @@ class Ingested:
 def ingest(
     pipeline: Pipeline,
     data: bytes,
-    meta: SubmapMeta,
+    meta: SubmapIn,
     *,
     fmt: str | None = None,
     filename: str | None = None,
@@ -145,10 +98,9 @@ def ingest(
     cloud, prep, timings = pipeline.prepare_bytes(data, fmt, filename=filename, prepared=prepared)
     (record,), t_model = pipeline.store_embedded(
         prep.points[None],
-        lambda desc, sha: [
-            meta.item(
-                desc[0],
-                sha,
+        [
+            catalog_item(
+                meta,
                 prep.points if store_cloud else None,
                 metric_points(cloud, prep) if store_cloud else None,
             )
@@ -254,11 +206,11 @@ def ingest_run(
     sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
     catalog = pipeline.index
     # ids already stored are "exists" before their clouds are decoded and embedded
-    stored = set() if upsert else catalog.existing([s for s in sids if _ID_RE.fullmatch(s)])
+    stored = set() if upsert else catalog.existing([s for s in sids if valid_submap_id(s)])
     row_of: dict[str, dict] = {}
-    ready: list[tuple[SubmapMeta, NDArray[np.float32]]] = []
+    ready: list[tuple[SubmapIn, NDArray[np.float32]]] = []
     for sid, row in zip(sids, rows, strict=True):
-        if not _ID_RE.fullmatch(sid):
+        if not valid_submap_id(sid):
             report.fail(sid, f"id must match {ID_PATTERN}", row, InvalidInput)
             continue
         if sid in row_of:
@@ -273,7 +225,7 @@ def ingest_run(
             report.fail(sid, EXISTS, row, None)
             continue
         try:
-            meta = SubmapMeta(
+            meta = SubmapIn(
                 id=sid,
                 northing=row["northing"],
                 easting=row["easting"],
@@ -301,12 +253,10 @@ def ingest_run(
     if not ready:
         return report
 
-    def items(descs, sha):
-        return [
-            meta.item(desc, sha, points if store_cloud else None, metric)
-            for (meta, points, metric), desc in zip(ready, descs, strict=True)
-        ]
-
+    items = [
+        catalog_item(meta, points if store_cloud else None, metric)
+        for meta, points, metric in ready
+    ]
     records, _t = pipeline.store_embedded(np.stack([r[1] for r in ready]), items, upsert=upsert)
     for record in records:
         report.stored(record.id, row_of[record.id])

@@ -8,12 +8,10 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
-from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,11 +24,18 @@ from service.model.engine import Engine
 from service.pointcloud.formats import Cloud, read_cloud
 from service.pointcloud.preprocess import Prepared, PreprocessParams, preprocess
 from service.pointcloud.quality import QueryQuality, gate, measure
-from service.pointcloud.registration import Alignment, PreparedCloud, QueryFrame, VerifyParams
+from service.pointcloud.registration import (
+    Alignment,
+    CandidateCache,
+    PreparedCloud,
+    QueryFrame,
+    VerifyParams,
+)
 
 AttentionMode = Literal["none", "points", "input"]
 VerifyMode = Literal["auto", "on", "off"]
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 STAGES = ("decode", "preprocess", "grouping", "model", "search", "verify")
 
 
@@ -190,6 +195,21 @@ class QueryResult:
     descriptor_ranks: list[int] = field(default_factory=list)  # 1-based, before re-ranking
 
 
+@dataclass(frozen=True)
+class Serving:
+    """What answers a request: the model, its calibrated confidence and the verification
+    parameters (whose descriptor gate may come from that calibration). An online rollout swaps
+    it whole (``Pipeline.switch``); a request reads it once and uses that one throughout."""
+
+    engine: Engine
+    confidence: ConfidenceModel | None
+    verify_params: VerifyParams
+
+    @property
+    def model_sha(self) -> str:
+        return self.engine.sha
+
+
 class Pipeline:
     """Decode, preprocess, embed and search, with per-stage timings."""
 
@@ -205,8 +225,7 @@ class Pipeline:
         confidence: ConfidenceModel | None = None,
         gate_follows_model: bool = False,
     ) -> None:
-        self.engine = engine
-        self.confidence = confidence
+        self.serving = Serving(engine, confidence, verify_params or VerifyParams())
         # the descriptor gate came from the model's calibration (not from settings): a rollout
         # to another model takes that model's
         self.gate_follows_model = gate_follows_model
@@ -214,11 +233,52 @@ class Pipeline:
         self.preprocess_params = preprocess_params
         self.max_points = max_points
         self.seed = seed
-        self.verify_params = verify_params or VerifyParams()
-        # candidates prepared for GICP, reused across queries: (int id, updated_at) -> cloud
-        self._prepared: OrderedDict[tuple[int, float], PreparedCloud] = OrderedDict()
-        self._prepared_lock = threading.Lock()
-        self.prepared_cache_size = 64  # about 1 MB each (points, covariances, two trees)
+        self.candidates = CandidateCache()  # candidates prepared for GICP, across queries
+
+    # one attribute, swapped whole: these read (and, for tests and tools, replace) its parts
+    @property
+    def engine(self) -> Engine:
+        return self.serving.engine
+
+    @engine.setter
+    def engine(self, engine: Engine) -> None:
+        self.serving = replace(self.serving, engine=engine)
+
+    @property
+    def confidence(self) -> ConfidenceModel | None:
+        return self.serving.confidence
+
+    @confidence.setter
+    def confidence(self, confidence: ConfidenceModel | None) -> None:
+        self.serving = replace(self.serving, confidence=confidence)
+
+    @property
+    def verify_params(self) -> VerifyParams:
+        return self.serving.verify_params
+
+    @verify_params.setter
+    def verify_params(self, params: VerifyParams) -> None:
+        self.serving = replace(self.serving, verify_params=params)
+
+    def switch(self, serving: Serving) -> None:
+        """Serve ``serving`` from the next request on (one assignment: atomic for readers)."""
+        self.serving = serving
+
+    def _with_serving(self, attempt: Callable[[Serving], T], what: str) -> T:
+        """``attempt(serving)`` with the serving snapshot; when an online rollout switched the
+        model meanwhile (the index refuses the old model's descriptors), again with the new one.
+        The one retry of a switch, for writes and queries alike."""
+        for _attempt in range(3):
+            serving = self.serving
+            try:
+                return attempt(serving)
+            except ModelSwitched:  # the index switched: the serving follows under its lock
+                pass
+            except ModelMismatch:
+                if self.serving is serving:
+                    raise
+            log.info("the model switched during a %s: embedding it again", what)
+        raise ModelMismatch(f"the model switched three times during one {what}", field="model_sha")
 
     def embed_bytes(
         self,
@@ -282,27 +342,30 @@ class Pipeline:
     def store_embedded(
         self,
         clouds: NDArray[np.float32],
-        make_items: Callable[[NDArray[np.float32], str], list[dict]],
+        items: Sequence[dict[str, Any]],
         *,
         upsert: bool = False,
     ) -> tuple[list[SubmapRecord], dict[str, float]]:
-        """Embed prepared submaps (B, N, 3) and store ``make_items(descriptors, model_sha)`` in one
-        transaction -> (records, model timings); the one write path of a computed descriptor.
+        """Embed prepared submaps (B, N, 3) and store ``items`` (catalog items, one per cloud,
+        without descriptor and model sha: ``service.ingest.catalog_item``) with their
+        descriptors in one transaction -> (records, model timings); the one write path of a
+        computed descriptor.
 
         An online model rollout (``service/rollout.py``) may switch the model between the embed
         and the commit: the index then refuses the old model's descriptors, and they are
         computed again with the model now serving, so no write is lost to a switch.
         """
-        for _attempt in range(3):
-            engine = self.engine
-            descs, _att, timings = self.embed_prepared(clouds, engine=engine)
-            try:
-                return self.index.add_many(make_items(descs, engine.sha), upsert=upsert), timings
-            except ModelMismatch:
-                if self.engine is engine:
-                    raise
-                log.info("the model switched during a write: embedding it again")
-        raise ModelMismatch("the model switched three times during one write", field="model_sha")
+
+        def attempt(serving: Serving) -> tuple[list[SubmapRecord], dict[str, float]]:
+            descs, _att, timings = self.embed_prepared(clouds, engine=serving.engine)
+            sha = serving.model_sha
+            full = [
+                {**item, "descriptor": desc, "model_sha": sha}
+                for item, desc in zip(items, descs, strict=True)
+            ]
+            return self.index.add_many(full, upsert=upsert), timings
+
+        return self._with_serving(attempt, "write")
 
     def query(
         self,
@@ -389,10 +452,10 @@ class Pipeline:
         """3-5. grouping + model + search with one model: a query embedded by a model that an
         online rollout retired meanwhile is embedded again by the new one."""
         check = cancel.check if cancel is not None else _go_on
-        for _attempt in range(3):
-            engine = self.engine
+
+        def attempt(serving: Serving) -> tuple[Embedded, list[tuple[SubmapRecord, float]], float]:
             descs, atts, t_model = self.embed_prepared(
-                prep.points[None], cancel=cancel, engine=engine
+                prep.points[None], cancel=cancel, engine=serving.engine
             )
             emb = Embedded(cloud, prep, descs[0], atts[0], {**timings, **t_model})
             check("search")
@@ -400,32 +463,12 @@ class Pipeline:
             # 5. search (optionally restricted to submaps near a position prior); verification
             # looks at verify_top candidates even when fewer are returned
             want = max(top_k, verify_top) if verify != "off" else top_k
-            try:
-                matches = self.index.search(
-                    emb.descriptor[None], want, near=near, where=where, model_sha=engine.sha
-                )[0]
-            except ModelSwitched:
-                continue
+            matches = self.index.search(
+                emb.descriptor[None], want, near=near, where=where, model_sha=serving.model_sha
+            )[0]
             return emb, matches, (time.perf_counter() - t0) * 1e3
-        raise ModelMismatch("the model switched three times during one query", field="model_sha")
 
-    def _cached_candidates(
-        self, head: list[tuple[SubmapRecord, float]]
-    ) -> dict[tuple[int, float], PreparedCloud]:
-        with self._prepared_lock:
-            out = {}
-            for rec, _ in head:
-                key = (rec.int_id, rec.updated_at)
-                if key in self._prepared:
-                    self._prepared.move_to_end(key)
-                    out[key] = self._prepared[key]
-            return out
-
-    def _remember(self, key: tuple[int, float], cand: PreparedCloud) -> None:
-        with self._prepared_lock:
-            self._prepared[key] = cand
-            while len(self._prepared) > self.prepared_cache_size:
-                self._prepared.popitem(last=False)
+        return self._with_serving(attempt, "query")
 
     def _verify(
         self,
@@ -439,7 +482,7 @@ class Pipeline:
         ``decide`` orders them; ``extent_m``: the query's largest principal extent."""
         params = self.verify_params
         head, tail = matches[:top], matches[top:]
-        cached = self._cached_candidates(head)
+        cached = self.candidates.get([(rec.int_id, rec.updated_at) for rec, _ in head])
         missing = [rec.int_id for rec, _ in head if (rec.int_id, rec.updated_at) not in cached]
         clouds = self.index.metric_clouds_for(missing) if missing else {}
         frame = QueryFrame(query_metric, params)
@@ -450,7 +493,7 @@ class Pipeline:
             cand = cached.get(key)
             if cand is None and rec.int_id in clouds:
                 cand = PreparedCloud(clouds[rec.int_id], params)
-                self._remember(key, cand)
+                self.candidates.put(key, cand)
             results.append(None if cand is None else frame.verify(cand))
         positions = [
             None if rec.northing is None or rec.easting is None else (rec.northing, rec.easting)

@@ -33,6 +33,7 @@ import numpy as np
 
 from service.confidence import ConfidenceModel, descriptor_gate
 from service.errors import AlreadyExists, InvalidInput, ManifestError, PcanError
+from service.pipeline import Serving
 
 log = logging.getLogger(__name__)
 
@@ -347,15 +348,14 @@ class Rollout:
                 else np.zeros((0, index.dim), np.float32)
             )
             index.adopt_generation(engine.sha, store, ids, desc)
-            pipeline.engine = engine  # under the lock: a waiting write sees both switched
             # the new model's calibrated confidence (its own confidence.json), or none: the old
             # model's calibration does not describe the new model's distances
-            pipeline.confidence = ConfidenceModel.beside(engine.model_path)
+            confidence = ConfidenceModel.beside(engine.model_path)
+            params = pipeline.verify_params
             if pipeline.gate_follows_model:
-                pipeline.verify_params = replace(
-                    pipeline.verify_params,
-                    max_descriptor_distance=descriptor_gate(pipeline.confidence),
-                )
+                params = replace(params, max_descriptor_distance=descriptor_gate(confidence))
+            # one swap, under the lock: a waiting write sees the index and the model switched
+            pipeline.switch(Serving(engine, confidence, params))
             catalog.set_meta(META_PATH, str(self._status.model_path))
             catalog.set_meta(META_SHA, engine.sha)
         self._set(state="done", finished_at=time.time())

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, model_validator
 
 from service.errors import (
     AlreadyExists,
@@ -167,6 +168,55 @@ def new_submap_id() -> str:
     alphabet = "0123456789ABCDEFGHJKMNPQRSTVWXYZ"
     value = (int(time.time() * 1000) << 80) | secrets.randbits(80)
     return "".join(alphabet[(value >> (5 * i)) & 31] for i in reversed(range(26)))
+
+
+META_FIELDS = ("id", "northing", "easting", "lat", "lon", "run", "timestamp", "tags", "map")
+
+
+class SubmapIn(BaseModel):
+    """A submap's metadata, as every writer sends it: the upload form, bulk rows, the demo, the
+    benchmarks and the catalog's own ``add`` (which takes these fields beside the descriptor and
+    clouds). This is the one validator of those fields; every refusal is an ``InvalidInput``
+    naming its field, raised before anything is decoded or embedded."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    id: str | None = None  # None: the catalog generates one
+    northing: float | None = None
+    easting: float | None = None
+    lat: float | None = None
+    lon: float | None = None
+    run: str | None = None
+    timestamp: str | None = None
+    tags: dict[str, str] = {}
+    map: str = DEFAULT_MAP
+
+    @model_validator(mode="before")
+    @classmethod
+    def _check(cls, data: Any) -> dict[str, Any]:
+        if not isinstance(data, dict):
+            raise InvalidInput("submap metadata must be an object", field="item")
+        unknown = set(data) - set(META_FIELDS)
+        if unknown:
+            raise InvalidInput(f"unknown submap fields {sorted(unknown)}", field="item")
+        r: dict[str, Any] = {}
+        r["id"] = None if data.get("id") is None else check_submap_id(data["id"])
+        for key in ("northing", "easting", "lat", "lon"):
+            r[key] = _check_float(data.get(key), key)
+        if (r["northing"] is None) != (r["easting"] is None):
+            raise InvalidInput("give northing and easting together", field="easting")
+        if (r["lat"] is None) != (r["lon"] is None):
+            raise InvalidInput("give lat and lon together", field="lon")
+        if r["lat"] is not None and not -90 <= r["lat"] <= 90:
+            raise InvalidInput("lat must be within [-90, 90]", field="lat")
+        if r["lon"] is not None and not -180 <= r["lon"] <= 180:
+            raise InvalidInput("lon must be within [-180, 180]", field="lon")
+        for key in ("run", "timestamp"):
+            value = data.get(key)
+            r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
+        r["tags"] = check_tags(data.get("tags"))
+        r["map"] = check_map_name(data.get("map", DEFAULT_MAP))
+        return r
 
 
 class CatalogBase:
@@ -500,7 +550,7 @@ class CatalogBase:
     ) -> SubmapRecord:
         """Insert one submap (or replace it when ``upsert``); committed when this returns.
 
-        ``meta``: the fields of ``service.ingest.SubmapMeta`` (id, northing, easting, lat, lon,
+        ``meta``: the fields of ``service.ingest.SubmapIn`` (id, northing, easting, lat, lon,
         run, timestamp, tags).
         """
         item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
@@ -667,11 +717,10 @@ class CatalogBase:
         unknown = set(item) - _PUT_KEYS
         if unknown:
             raise InvalidInput(f"item {index}: unknown fields {sorted(unknown)}", field="item")
-        r: dict[str, Any] = {}
-        sid = item.get("id")
-        if sid is None:
-            sid = new_submap_id()
-        r["id"] = _check_id(sid)
+        meta = SubmapIn.model_validate({k: item[k] for k in META_FIELDS if k in item})
+        r: dict[str, Any] = meta.model_dump()
+        if r["id"] is None:
+            r["id"] = new_submap_id()
         desc = item.get("descriptor")
         if desc is None:
             raise InvalidInput(f"item {index}: descriptor is required", field="descriptor")
@@ -687,19 +736,6 @@ class CatalogBase:
             )
         r["descriptor"] = self._validate_descriptors(arr[None], n=1)[0]
         r["model_sha"] = _check_model_sha(item.get("model_sha"))
-        for key in ("northing", "easting", "lat", "lon"):
-            r[key] = _check_float(item.get(key), key)
-        if (r["northing"] is None) != (r["easting"] is None):
-            raise InvalidInput("northing and easting go together", field="northing")
-        if (r["lat"] is None) != (r["lon"] is None):
-            raise InvalidInput("lat and lon go together", field="lat")
-        if r["lat"] is not None and not (-90 <= r["lat"] <= 90 and -180 <= r["lon"] <= 180):
-            raise InvalidInput("lat must be in [-90, 90] and lon in [-180, 180]", field="lat")
-        for key in ("run", "timestamp"):
-            value = item.get(key)
-            r[key] = None if value is None else check_text(value, key, MAX_TEXT_LEN)
-        r["tags"] = check_tags(item.get("tags"))
-        r["map"] = check_map_name(item.get("map", DEFAULT_MAP))
         r["cloud"] = _check_cloud(item.get("cloud"))
         r["metric_cloud"] = _check_cloud(item.get("metric_cloud"), "metric_cloud", max_abs=1e7)
         if r["metric_cloud"] is not None and (
@@ -1222,14 +1258,20 @@ def _page_filters(
     return Filters(run=run, near=near) if where is None else where
 
 
-def _check_id(value: Any) -> str:
-    if not isinstance(value, str) or not value or len(value) > MAX_ID_LEN:
-        raise InvalidInput(f"id must be a string of 1..{MAX_ID_LEN} characters", field="id")
-    if value != value.strip() or any(not c.isprintable() for c in value):
-        raise InvalidInput(
-            "id must not contain control characters or surrounding whitespace", field="id"
-        )
-    return check_text(value, "id", MAX_ID_LEN)
+ID_PATTERN = rf"^[A-Za-z0-9._:-]{{1,{MAX_ID_LEN}}}$"
+_ID_RE = re.compile(ID_PATTERN)
+
+
+def valid_submap_id(value: str) -> bool:
+    """Whether ``value`` is a submap id in the API's grammar."""
+    return bool(_ID_RE.fullmatch(value))
+
+
+def check_submap_id(value: Any) -> str:
+    """A submap id: 1..MAX_ID_LEN of A-Z a-z 0-9 . _ : - (the API's grammar, on every path)."""
+    if not isinstance(value, str) or not _ID_RE.fullmatch(value):
+        raise InvalidInput(f"id must match {ID_PATTERN}", field="id")
+    return value
 
 
 def check_text(value: Any, name: str, max_len: int, *, min_len: int = 0) -> str:

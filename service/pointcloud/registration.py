@@ -20,6 +20,9 @@ are voxel-downsampled and capped in points, GICP iterations are capped, threads 
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -290,3 +293,30 @@ class QueryFrame:
         tight = float(np.count_nonzero(d <= p.tight_m)) / len(moved)
         ok = (score >= p.min_score or partial) and tight >= p.min_tight_score
         return Alignment(T, score, rmse, coarse, ok, ov_score, ov_fraction, ov_m2, tight)
+
+
+class CandidateCache:
+    """Map candidates prepared for alignment (``PreparedCloud``: points, covariances, trees;
+    about 1 MB each), reused across queries, least recently used out first. Keyed by (int id,
+    updated_at), so a replaced submap is prepared again. Thread-safe."""
+
+    def __init__(self, size: int = 64) -> None:
+        self.size = size
+        self._items: OrderedDict[tuple[int, float], PreparedCloud] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, keys: Sequence[tuple[int, float]]) -> dict[tuple[int, float], PreparedCloud]:
+        """The cached ones of ``keys`` (each marked as used)."""
+        with self._lock:
+            out = {}
+            for key in keys:
+                if key in self._items:
+                    self._items.move_to_end(key)
+                    out[key] = self._items[key]
+            return out
+
+    def put(self, key: tuple[int, float], cand: PreparedCloud) -> None:
+        with self._lock:
+            self._items[key] = cand
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)

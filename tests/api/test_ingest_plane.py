@@ -10,7 +10,8 @@ from apihelpers import make_settings, pnv_bytes
 
 from service.errors import InvalidInput
 from service.factory import get_pipeline
-from service.ingest import SubmapMeta, ingest
+from service.index.catalog import SubmapIn
+from service.ingest import ingest
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -18,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_ingest_stores_and_existing_is_one_query(tiny_model, tmp_path) -> None:
     pipeline = get_pipeline(make_settings(tiny_model, tmp_path / "data"))
     try:
-        done = ingest(pipeline, pnv_bytes(0), SubmapMeta(id="a", run="r"), fmt="pnv-bin")
+        done = ingest(pipeline, pnv_bytes(0), SubmapIn(id="a", run="r"), fmt="pnv-bin")
         assert done.record.id == "a" and done.record.has_cloud and done.input_points == 4096
         catalog = pipeline.index.catalog
         assert catalog.existing(["a", "b", *[f"x{i}" for i in range(2000)]]) == {"a"}
@@ -29,13 +30,13 @@ def test_ingest_stores_and_existing_is_one_query(tiny_model, tmp_path) -> None:
 
 def test_metadata_is_checked_with_the_catalogs_limits() -> None:
     with pytest.raises(InvalidInput):
-        SubmapMeta(id="bad id")
+        SubmapIn(id="bad id")
     with pytest.raises(InvalidInput):
-        SubmapMeta(run="x" * 257)
+        SubmapIn(run="x" * 257)
     with pytest.raises(InvalidInput):
-        SubmapMeta(northing=1.0)
+        SubmapIn(northing=1.0)
     with pytest.raises(InvalidInput):
-        SubmapMeta(tags={"k": "\x00"})
+        SubmapIn(tags={"k": "\x00"})
 
 
 def test_no_route_private_names_outside_the_api() -> None:
@@ -69,3 +70,25 @@ def test_row_results_are_outcomes_and_the_route_maps_them_to_codes() -> None:
                                 ("invalid", InvalidInput): 1}  # fmt: skip
     source = (ROOT / "service" / "ingest.py").read_text()
     assert not [n for n in ("201", "409", "415", "422") if n in source]
+
+
+def test_one_validator_for_submap_metadata(tiny_model, tmp_path) -> None:
+    """SubmapIn is the form's and the catalog's rule alike: lat without lon is refused by both,
+    naming the same field (before: the form let it through to be embedded, then the catalog
+    refused it; and northing-without-easting named 'easting' here, 'northing' there)."""
+    import numpy as np
+
+    for bad, field in (({"lat": 10.0}, "lon"), ({"northing": 1.0}, "easting"),
+                       ({"id": "a b"}, "id"), ({"lon": 200.0, "lat": 0.0}, "lon")):  # fmt: skip
+        with pytest.raises(InvalidInput) as form:
+            SubmapIn(**bad)
+        assert form.value.field == field
+        pipeline = get_pipeline(make_settings(tiny_model, tmp_path / f"d{field}{len(bad)}"))
+        try:
+            item = {**bad, "descriptor": np.ones(256, np.float32)}  # the index's model
+            with pytest.raises(InvalidInput) as stored:
+                pipeline.index.add_many([item])
+            assert stored.value.field == field and stored.value.detail == form.value.detail
+            assert pipeline.index.count() == 0
+        finally:
+            pipeline.index.close()

@@ -6,10 +6,10 @@ import asyncio
 import functools
 import time
 from collections.abc import Callable
-from typing import Annotated, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import anyio
-from fastapi import Depends, HTTPException, Path, Query, Request
+from fastapi import APIRouter, Depends, HTTPException, Path, Query, Request
 
 from service.api.admission import TrackedCall, WorkKind
 from service.api.deps import PipelineDep
@@ -28,6 +28,7 @@ from service.pipeline import Cancelled, CancelToken
 from service.pointcloud.preprocess import Prepared
 
 T = TypeVar("T")
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 async def run_cpu(
@@ -197,8 +198,59 @@ def path_map(
     return map_name
 
 
+def map_scope(request: Request) -> str:
+    """The map a route works on: the path's (``/v1/maps/{map_name}/...``, checked by ``path_map``,
+    the router-level dependency of those routes) or the default map (the routes without it)."""
+    name = request.path_params.get("map_name")
+    return name if name is not None else default_map(request)
+
+
+class RouteTable:
+    """Routes written once at module level and mounted on several routers: the submap and query
+    routes serve the default map (``/v1/submaps``, ``/v1/query``) and the map in the path
+    (``/v1/maps/{map_name}/...``). ``@table.post(path, **options)`` records a route (the options
+    of ``APIRouter.add_api_route``); ``table.router(prefix, ...)`` builds one router of them all,
+    each operation id the function's name + ``suffix``."""
+
+    def __init__(self) -> None:
+        self._routes: list[tuple[str, str, Callable[..., Any], dict[str, Any]]] = []
+
+    def _add(self, method: str, path: str, **options: Any) -> Callable[[F], F]:
+        def record(endpoint: F) -> F:
+            self._routes.append((method, path, endpoint, options))
+            return endpoint
+
+        return record
+
+    def get(self, path: str, **options: Any) -> Callable[[F], F]:
+        return self._add("GET", path, **options)
+
+    def post(self, path: str, **options: Any) -> Callable[[F], F]:
+        return self._add("POST", path, **options)
+
+    def put(self, path: str, **options: Any) -> Callable[[F], F]:
+        return self._add("PUT", path, **options)
+
+    def delete(self, path: str, **options: Any) -> Callable[[F], F]:
+        return self._add("DELETE", path, **options)
+
+    def router(self, prefix: str, *, suffix: str = "", **router_options: Any) -> APIRouter:
+        """An ``APIRouter(prefix, **router_options)`` holding every recorded route."""
+        router = APIRouter(prefix=prefix, **router_options)
+        for method, path, endpoint, options in self._routes:
+            router.add_api_route(
+                path,
+                endpoint,
+                methods=[method],
+                operation_id=endpoint.__name__ + suffix,
+                **options,
+            )
+        return router
+
+
 DefaultMap = Annotated[str, Depends(default_map)]
 PathMap = Annotated[str, Depends(path_map)]
+MapName = Annotated[str, Depends(map_scope)]
 
 
 def parse_tag_filters(tags: list[str] | None) -> dict[str, str] | None:
@@ -260,5 +312,4 @@ def _filters_dep(map_dep: Callable[..., str]) -> Callable[..., Filters]:
     return dep
 
 
-DefaultMapFilters = Annotated[Filters, Depends(_filters_dep(default_map))]
-PathMapFilters = Annotated[Filters, Depends(_filters_dep(path_map))]
+FiltersDep = Annotated[Filters, Depends(_filters_dep(map_scope))]

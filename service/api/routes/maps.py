@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Query, Response
+from fastapi import APIRouter, Depends, Path, Query, Response
 
 from service.api.deps import PipelineDep, ReadAuth, SettingsDep, WriteAuth
 from service.api.errors import Problem
 from service.api.routes import query as query_routes
 from service.api.routes import submaps as submap_routes
-from service.api.routes.common import MAP_404, PathMap, PathMapFilters
+from service.api.routes.common import MAP_404, path_map
 from service.api.schemas import MapCreate, MapInfo, MapList
 from service.errors import AlreadyExists
 from service.index.catalog import MAP_NAME_PATTERN
@@ -117,8 +117,9 @@ def delete_map(
     return Response(status_code=204)
 
 
-_NO_MAP = {404: {"model": Problem, "description": "No such map (or no such submap in it)."}}
-submaps_router = APIRouter(prefix="/v1/maps/{map_name}/submaps", tags=["maps"], responses=_NO_MAP)
-submap_routes.add_routes(submaps_router, PathMap, PathMapFilters, suffix="_in_map")
-query_router = APIRouter(prefix="/v1/maps/{map_name}", tags=["maps"], responses=_NO_MAP)
-query_routes.add_routes(query_router, PathMap, suffix="_in_map")
+NO_MAP = {404: {"model": Problem, "description": "No such map (or no such submap in it)."}}
+IN_MAP = {"suffix": "_in_map", "tags": ["maps"], "dependencies": [Depends(path_map)]}
+submaps_router = submap_routes.routes.router(
+    "/v1/maps/{map_name}/submaps", responses=NO_MAP, **IN_MAP
+)
+query_router = query_routes.routes.router("/v1/maps/{map_name}", responses={404: MAP_404}, **IN_MAP)

@@ -1,21 +1,23 @@
 """``POST /v1/query``: which mapped places does this cloud look like."""
 
-# no `from __future__ import annotations`: the routes are defined inside add_routes, and
-# FastAPI must resolve their annotations (MapName, FiltersDep are locals there) at definition.
+# Each route is written once (``routes``) and mounted twice: here for the default map, in
+# maps.py for the map in the path; MapName resolves which.
+
+from __future__ import annotations
 
 import base64
 import io
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
+from fastapi import File, Form, Query, Request, Response, UploadFile
 
 from service.api.deps import PipelineDep, ReadAuth
 from service.api.errors import Problem
 from service.api.routes.common import (
-    MAP_404,
-    DefaultMap,
+    MapName,
+    RouteTable,
     filters,
     parse_near,
     preprocess_out,
@@ -262,134 +264,122 @@ async def _query(
     )
 
 
-def add_routes(router: APIRouter, MapName: Any, suffix: str = "") -> None:
-    """The query routes on ``router`` for the map ``MapName`` resolves (the default map under
-    /v1/query, the path's map under /v1/maps/{map_name}/query)."""
-    map_404 = {404: MAP_404} if suffix else {}  # a map named in the path may not exist
+routes = RouteTable()  # mounted twice: the default map here, the path's map in maps.py
 
-    @router.post(
-        "/query",
-        operation_id="query" + suffix,
-        response_model=QueryAnswer,
-        responses={**_MULTIPART_ERRORS, **map_404},
-        dependencies=[ReadAuth],
-        summary="Find the mapped places an uploaded point cloud resembles",
+
+@routes.post(
+    "/query",
+    response_model=QueryAnswer,
+    responses=_MULTIPART_ERRORS,
+    dependencies=[ReadAuth],
+    summary="Find the mapped places an uploaded point cloud resembles",
+)
+async def query(
+    request: Request,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    file: Annotated[UploadFile, File(description="The point cloud.")],
+    format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,
+    top_k: Annotated[int, Form(ge=1, description="How many matches (bounded by settings).")] = 5,
+    prepared: Annotated[
+        bool | None,
+        Form(description="true: a 4096-point benchmark submap; false: a raw scan; unset: detect."),
+    ] = None,
+    northing: Annotated[float | None, Form(description="Position prior (metric frame).")] = None,
+    easting: Annotated[float | None, Form()] = None,
+    radius_m: Annotated[float | None, Form(description="Search only submaps this close.")] = None,
+    attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
+    verify: Annotated[VerifyMode | None, Form(description=VERIFY_HELP)] = None,
+    verify_top: Annotated[
+        int | None, Form(ge=1, description="Candidates to verify (default 5).")
+    ] = None,
+    run: Annotated[str | None, Form(max_length=256, description="Only this run.")] = None,
+    tag: Annotated[
+        list[str] | None, Form(description="key:value tag equality (repeatable).")
+    ] = None,
+    time_from: Annotated[str | None, Form(max_length=256)] = None,
+    time_to: Annotated[str | None, Form(max_length=256)] = None,
+    attention_format: Annotated[
+        AttentionFormat | None, Form(description=ATTENTION_FORMAT_HELP)
+    ] = None,
+) -> QueryAnswer | Response:
+    """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
+    data = await file.read()
+    near = parse_near(northing, easting, radius_m)
+    where = filters(map_name, run, tag, time_from, time_to, None, None, None)
+    return await _query(
+        request,
+        pipeline,
+        data,
+        file.filename,
+        format,
+        top_k,
+        prepared,
+        near,
+        attention,
+        verify,
+        verify_top,
+        where,
+        attention_format,
     )
-    async def query(
-        request: Request,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        file: Annotated[UploadFile, File(description="The point cloud.")],
-        format: Annotated[str | None, Form(description=FORMAT_HELP)] = None,
-        top_k: Annotated[
-            int, Form(ge=1, description="How many matches (bounded by settings).")
-        ] = 5,
-        prepared: Annotated[
-            bool | None,
-            Form(
-                description="true: a 4096-point benchmark submap; false: a raw scan; unset: detect."
-            ),
-        ] = None,
-        northing: Annotated[
-            float | None, Form(description="Position prior (metric frame).")
-        ] = None,
-        easting: Annotated[float | None, Form()] = None,
-        radius_m: Annotated[
-            float | None, Form(description="Search only submaps this close.")
-        ] = None,
-        attention: Annotated[AttentionMode, Form(description="none, points or input.")] = "none",
-        verify: Annotated[VerifyMode | None, Form(description=VERIFY_HELP)] = None,
-        verify_top: Annotated[
-            int | None, Form(ge=1, description="Candidates to verify (default 5).")
-        ] = None,
-        run: Annotated[str | None, Form(max_length=256, description="Only this run.")] = None,
-        tag: Annotated[
-            list[str] | None, Form(description="key:value tag equality (repeatable).")
-        ] = None,
-        time_from: Annotated[str | None, Form(max_length=256)] = None,
-        time_to: Annotated[str | None, Form(max_length=256)] = None,
-        attention_format: Annotated[
-            AttentionFormat | None, Form(description=ATTENTION_FORMAT_HELP)
-        ] = None,
-    ) -> QueryAnswer | Response:
-        """Multipart upload; answers ranked (and verified) matches, attention, model id, timings."""
-        data = await file.read()
-        near = parse_near(northing, easting, radius_m)
-        where = filters(map_name, run, tag, time_from, time_to, None, None, None)
-        return await _query(
-            request,
-            pipeline,
-            data,
-            file.filename,
-            format,
-            top_k,
-            prepared,
-            near,
-            attention,
-            verify,
-            verify_top,
-            where,
-            attention_format,
-        )
 
-    @router.post(
-        "/query/raw",
-        operation_id="query_raw" + suffix,
-        response_model=QueryAnswer,
-        responses={**_ERRORS, **map_404},
-        dependencies=[ReadAuth],
-        summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
-        openapi_extra={
-            "requestBody": {
-                "required": True,
-                "content": {
-                    "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
-                },
-            }
-        },
+
+@routes.post(
+    "/query/raw",
+    response_model=QueryAnswer,
+    responses=_ERRORS,
+    dependencies=[ReadAuth],
+    summary="Same as /v1/query with the cloud as the raw body (application/octet-stream)",
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
+            },
+        }
+    },
+)
+async def query_raw(
+    request: Request,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,
+    filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
+    top_k: Annotated[int, Query(ge=1)] = 5,
+    prepared: Annotated[bool | None, Query()] = None,
+    northing: Annotated[float | None, Query()] = None,
+    easting: Annotated[float | None, Query()] = None,
+    radius_m: Annotated[float | None, Query()] = None,
+    attention: Annotated[AttentionMode, Query()] = "none",
+    verify: Annotated[VerifyMode | None, Query(description=VERIFY_HELP)] = None,
+    verify_top: Annotated[int | None, Query(ge=1)] = None,
+    run: Annotated[str | None, Query(max_length=256)] = None,
+    tag: Annotated[list[str] | None, Query()] = None,
+    time_from: Annotated[str | None, Query(max_length=256)] = None,
+    time_to: Annotated[str | None, Query(max_length=256)] = None,
+    attention_format: Annotated[
+        AttentionFormat | None, Query(description=ATTENTION_FORMAT_HELP)
+    ] = None,
+) -> QueryAnswer | Response:
+    """For clients that cannot send multipart."""
+    data = await request.body()
+    near = parse_near(northing, easting, radius_m)
+    where = filters(map_name, run, tag, time_from, time_to, None, None, None)
+    return await _query(
+        request,
+        pipeline,
+        data,
+        filename,
+        format,
+        top_k,
+        prepared,
+        near,
+        attention,
+        verify,
+        verify_top,
+        where,
+        attention_format,
     )
-    async def query_raw(
-        request: Request,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        format: Annotated[str | None, Query(description=FORMAT_HELP)] = None,
-        filename: Annotated[str | None, Query(description="Lets the name pick the format.")] = None,
-        top_k: Annotated[int, Query(ge=1)] = 5,
-        prepared: Annotated[bool | None, Query()] = None,
-        northing: Annotated[float | None, Query()] = None,
-        easting: Annotated[float | None, Query()] = None,
-        radius_m: Annotated[float | None, Query()] = None,
-        attention: Annotated[AttentionMode, Query()] = "none",
-        verify: Annotated[VerifyMode | None, Query(description=VERIFY_HELP)] = None,
-        verify_top: Annotated[int | None, Query(ge=1)] = None,
-        run: Annotated[str | None, Query(max_length=256)] = None,
-        tag: Annotated[list[str] | None, Query()] = None,
-        time_from: Annotated[str | None, Query(max_length=256)] = None,
-        time_to: Annotated[str | None, Query(max_length=256)] = None,
-        attention_format: Annotated[
-            AttentionFormat | None, Query(description=ATTENTION_FORMAT_HELP)
-        ] = None,
-    ) -> QueryAnswer | Response:
-        """For clients that cannot send multipart."""
-        data = await request.body()
-        near = parse_near(northing, easting, radius_m)
-        where = filters(map_name, run, tag, time_from, time_to, None, None, None)
-        return await _query(
-            request,
-            pipeline,
-            data,
-            filename,
-            format,
-            top_k,
-            prepared,
-            near,
-            attention,
-            verify,
-            verify_top,
-            where,
-            attention_format,
-        )
 
 
-router = APIRouter(prefix="/v1", tags=["query"])
-add_routes(router, DefaultMap)
+router = routes.router("/v1", tags=["query"])

@@ -1,20 +1,23 @@
 """Map ingestion: create, upsert, read, list, delete and bulk-load submaps."""
 
-# no `from __future__ import annotations`: the routes are defined inside add_routes, and
-# FastAPI must resolve their annotations (MapName, FiltersDep are locals there) at definition.
+# Each route is written once (``routes``) and mounted twice: here for the default map, in
+# maps.py for the map in the path; MapName resolves which.
+
+from __future__ import annotations
 
 import io
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, File, Form, Path, Query, Request, Response, UploadFile
+from fastapi import File, Form, Path, Query, Request, Response, UploadFile
 
 from service.api.deps import PipelineDep, ReadAuth, WriteAuth
 from service.api.errors import Problem
 from service.api.routes.common import (
     MAP_404,
-    DefaultMap,
-    DefaultMapFilters,
+    FiltersDep,
+    MapName,
+    RouteTable,
     preprocess_out,
     run_cpu,
     submap_out,
@@ -35,7 +38,7 @@ from service.ingest import (
     ID_PATTERN,
     MAX_BULK_ITEMS,
     RowResult,
-    SubmapMeta,
+    SubmapIn,
     archive_limits,
     check_id,
     ingest,
@@ -61,9 +64,9 @@ _ERR = {
 
 def _meta(
     submap_id, northing, easting, lat, lon, run, timestamp, tags: str | None, map_name: str
-) -> SubmapMeta:
+) -> SubmapIn:
     """The metadata form fields of one upload, validated."""
-    return SubmapMeta(
+    return SubmapIn(
         map=map_name,
         id=submap_id,
         northing=northing,
@@ -149,312 +152,307 @@ def _item(r: RowResult) -> BulkItemResult:
     )
 
 
-def add_routes(router: APIRouter, MapName: Any, FiltersDep: Any, suffix: str = "") -> None:
-    """The submap routes on ``router``, for the map that ``MapName`` resolves (the default map
-    under /v1/submaps, the path's map under /v1/maps/{map_name}/submaps)."""
-    base = router.prefix
+routes = RouteTable()  # mounted twice: the default map here, the path's map in maps.py
 
-    @router.post(
-        "",
-        operation_id="create_submap" + suffix,
-        status_code=201,
-        response_model=IngestAnswer,
-        responses={
-            **_ERR,
-            409: {"model": Problem, "description": "The id exists (use PUT to replace)."},
+
+@routes.post(
+    "",
+    status_code=201,
+    response_model=IngestAnswer,
+    responses={
+        **_ERR,
+        409: {"model": Problem, "description": "The id exists (use PUT to replace)."},
+    },
+    dependencies=[WriteAuth],
+    summary="Add one submap to the map",
+)
+async def create_submap(
+    request: Request,
+    response: Response,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    file: FileField,
+    id: Annotated[
+        str | None, Form(description=f"Submap id ({ID_PATTERN}); generated if absent.")
+    ] = None,
+    format: FormatField = None,
+    prepared: PreparedField = None,
+    northing: Annotated[float | None, Form()] = None,
+    easting: Annotated[float | None, Form()] = None,
+    lat: Annotated[float | None, Form()] = None,
+    lon: Annotated[float | None, Form()] = None,
+    run: Annotated[str | None, Form(max_length=256)] = None,
+    timestamp: Annotated[str | None, Form(max_length=64)] = None,
+    tags: Annotated[str | None, Form(description='JSON object, e.g. {"source": "fleet"}')] = None,
+) -> IngestAnswer:
+    """Embed the cloud and store it with its metadata; 409 if the id exists."""
+    check_id(id)
+    meta = _meta(id, northing, easting, lat, lon, run, timestamp, tags, map_name)
+    answer = await _create(request, pipeline, file, format, prepared, meta, upsert=False)
+    response.headers["Location"] = f"{request.url.path.rstrip('/')}/{answer.submap.id}"
+    return answer
+
+
+@routes.put(
+    "/{submap_id}",
+    response_model=IngestAnswer,
+    responses=_ERR,
+    dependencies=[WriteAuth],
+    summary="Create or replace the submap with this id",
+)
+async def put_submap(
+    request: Request,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
+    file: FileField,
+    format: FormatField = None,
+    prepared: PreparedField = None,
+    northing: Annotated[float | None, Form()] = None,
+    easting: Annotated[float | None, Form()] = None,
+    lat: Annotated[float | None, Form()] = None,
+    lon: Annotated[float | None, Form()] = None,
+    run: Annotated[str | None, Form(max_length=256)] = None,
+    timestamp: Annotated[str | None, Form(max_length=64)] = None,
+    tags: Annotated[str | None, Form()] = None,
+) -> IngestAnswer:
+    """Upsert: the old descriptor and metadata are replaced."""
+    meta = _meta(submap_id, northing, easting, lat, lon, run, timestamp, tags, map_name)
+    return await _create(request, pipeline, file, format, prepared, meta, upsert=True)
+
+
+@routes.get(
+    "/{submap_id}",
+    response_model=Submap,
+    responses={404: {"model": Problem, "description": "No such submap."}, 401: _ERR[401]},
+    dependencies=[ReadAuth],
+    summary="One submap's record",
+)
+def get_submap(
+    pipeline: PipelineDep,
+    map_name: MapName,
+    submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
+) -> Submap:
+    """The stored record (no descriptor)."""
+    return submap_out(pipeline.index.get(submap_id, map=map_name))
+
+
+@routes.post(
+    "/existing",
+    response_model=ExistingAnswer,
+    responses={
+        400: {"model": Problem, "description": "The JSON body cannot be parsed."},
+        401: _ERR[401],
+        404: {"model": Problem, "description": "No such map."},
+        422: _ERR[422],
+    },
+    dependencies=[ReadAuth],
+    summary="Which of these ids are stored",
+)
+def existing_submaps(
+    pipeline: PipelineDep, map_name: MapName, body: ExistingQuery
+) -> ExistingAnswer:
+    """One query for up to 1000 ids: those stored (a resumed ingest checks its state so)."""
+    del map_name  # the map must exist (404 otherwise); ids are unique across maps
+    return ExistingAnswer(existing=sorted(pipeline.index.existing(body.ids)))
+
+
+NPY_MEDIA_TYPE = "application/x-npy"
+
+
+@routes.get(
+    "/{submap_id}/cloud",
+    response_model=SubmapCloud,
+    responses={
+        200: {
+            "content": {NPY_MEDIA_TYPE: {"schema": {"type": "string", "format": "binary"}}},
+            "description": "The points as JSON, or a float32 (N, 3) .npy with format=npy.",
         },
-        dependencies=[WriteAuth],
-        summary="Add one submap to the map",
-    )
-    async def create_submap(
-        request: Request,
-        response: Response,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        file: FileField,
-        id: Annotated[
-            str | None, Form(description=f"Submap id ({ID_PATTERN}); generated if absent.")
-        ] = None,
-        format: FormatField = None,
-        prepared: PreparedField = None,
-        northing: Annotated[float | None, Form()] = None,
-        easting: Annotated[float | None, Form()] = None,
-        lat: Annotated[float | None, Form()] = None,
-        lon: Annotated[float | None, Form()] = None,
-        run: Annotated[str | None, Form(max_length=256)] = None,
-        timestamp: Annotated[str | None, Form(max_length=64)] = None,
-        tags: Annotated[
-            str | None, Form(description='JSON object, e.g. {"source": "fleet"}')
-        ] = None,
-    ) -> IngestAnswer:
-        """Embed the cloud and store it with its metadata; 409 if the id exists."""
-        check_id(id)
-        meta = _meta(id, northing, easting, lat, lon, run, timestamp, tags, map_name)
-        answer = await _create(request, pipeline, file, format, prepared, meta, upsert=False)
-        response.headers["Location"] = f"{base}/{answer.submap.id}".replace("{map_name}", map_name)
-        return answer
-
-    @router.put(
-        "/{submap_id}",
-        operation_id="put_submap" + suffix,
-        response_model=IngestAnswer,
-        responses=_ERR,
-        dependencies=[WriteAuth],
-        summary="Create or replace the submap with this id",
-    )
-    async def put_submap(
-        request: Request,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
-        file: FileField,
-        format: FormatField = None,
-        prepared: PreparedField = None,
-        northing: Annotated[float | None, Form()] = None,
-        easting: Annotated[float | None, Form()] = None,
-        lat: Annotated[float | None, Form()] = None,
-        lon: Annotated[float | None, Form()] = None,
-        run: Annotated[str | None, Form(max_length=256)] = None,
-        timestamp: Annotated[str | None, Form(max_length=64)] = None,
-        tags: Annotated[str | None, Form()] = None,
-    ) -> IngestAnswer:
-        """Upsert: the old descriptor and metadata are replaced."""
-        meta = _meta(submap_id, northing, easting, lat, lon, run, timestamp, tags, map_name)
-        return await _create(request, pipeline, file, format, prepared, meta, upsert=True)
-
-    @router.get(
-        "/{submap_id}",
-        operation_id="get_submap" + suffix,
-        response_model=Submap,
-        responses={404: {"model": Problem, "description": "No such submap."}, 401: _ERR[401]},
-        dependencies=[ReadAuth],
-        summary="One submap's record",
-    )
-    def get_submap(
-        pipeline: PipelineDep,
-        map_name: MapName,
-        submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
-    ) -> Submap:
-        """The stored record (no descriptor)."""
-        return submap_out(pipeline.index.get(submap_id, map=map_name))
-
-    @router.post(
-        "/existing",
-        operation_id="existing_submaps" + suffix,
-        response_model=ExistingAnswer,
-        responses={
-            400: {"model": Problem, "description": "The JSON body cannot be parsed."},
-            401: _ERR[401],
-            404: {"model": Problem, "description": "No such map."},
-            422: _ERR[422],
+        404: {
+            "model": Problem,
+            "description": "No such submap, or no cloud of that frame is stored for it.",
         },
-        dependencies=[ReadAuth],
-        summary="Which of these ids are stored",
-    )
-    def existing_submaps(
-        pipeline: PipelineDep, map_name: MapName, body: ExistingQuery
-    ) -> ExistingAnswer:
-        """One query for up to 1000 ids: those stored (a resumed ingest checks its state so)."""
-        del map_name  # the map must exist (404 otherwise); ids are unique across maps
-        return ExistingAnswer(existing=sorted(pipeline.index.existing(body.ids)))
+        401: _ERR[401],
+        422: _ERR[422],
+    },
+    dependencies=[ReadAuth],
+    summary="One submap's stored point cloud",
+)
+def get_submap_cloud(
+    pipeline: PipelineDep,
+    map_name: MapName,
+    submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
+    frame: Annotated[
+        Literal["normalised", "metric", "auto"],
+        Query(
+            description="normalised: the prepared cloud the descriptor was made from (about "
+            "[-1, 1]^3); metric: its kept points in metres in the submap's own frame (what "
+            "verification aligns onto, and the frame of a match's pose); auto: metric when "
+            "stored, else normalised (the answer's `frame` says which)."
+        ),
+    ] = "normalised",
+    format: Annotated[
+        Literal["json", "npy"], Query(description="json (default) or npy (float32, exact).")
+    ] = "json",
+) -> SubmapCloud | Response:
+    """The stored cloud (N, 3); 404 when the submap has none of that frame (stored with
+    store_clouds off; no metric cloud for a pass-through prepared cloud or a submap stored
+    before schema 2)."""
+    record = pipeline.index.get(submap_id, map=map_name)
+    points = None
+    if frame in ("metric", "auto"):
+        points = pipeline.index.metric_clouds_for([record.int_id]).get(record.int_id)
+        if points is not None:
+            frame = "metric"
+    if points is None and frame in ("normalised", "auto"):
+        points = pipeline.index.get_cloud(submap_id)
+        frame = "normalised"
+    if points is None:
+        raise NotFound(f"submap {submap_id!r} has no stored {frame} cloud", field="frame")
+    points = np.ascontiguousarray(points, dtype=np.float32)
+    if format == "npy":
+        buf = io.BytesIO()
+        np.save(buf, points, allow_pickle=False)
+        return Response(buf.getvalue(), media_type=NPY_MEDIA_TYPE)
+    return SubmapCloud(id=record.id, frame=frame, count=len(points), points=points.tolist())
 
-    NPY_MEDIA_TYPE = "application/x-npy"
 
-    @router.get(
-        "/{submap_id}/cloud",
-        operation_id="get_submap_cloud" + suffix,
-        response_model=SubmapCloud,
-        responses={
-            200: {
-                "content": {NPY_MEDIA_TYPE: {"schema": {"type": "string", "format": "binary"}}},
-                "description": "The points as JSON, or a float32 (N, 3) .npy with format=npy.",
-            },
-            404: {
-                "model": Problem,
-                "description": "No such submap, or no cloud of that frame is stored for it.",
-            },
-            401: _ERR[401],
-            422: _ERR[422],
-        },
-        dependencies=[ReadAuth],
-        summary="One submap's stored point cloud",
-    )
-    def get_submap_cloud(
-        pipeline: PipelineDep,
-        map_name: MapName,
-        submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
-        frame: Annotated[
-            Literal["normalised", "metric", "auto"],
-            Query(
-                description="normalised: the prepared cloud the descriptor was made from (about "
-                "[-1, 1]^3); metric: its kept points in metres in the submap's own frame (what "
-                "verification aligns onto, and the frame of a match's pose); auto: metric when "
-                "stored, else normalised (the answer's `frame` says which)."
-            ),
-        ] = "normalised",
-        format: Annotated[
-            Literal["json", "npy"], Query(description="json (default) or npy (float32, exact).")
-        ] = "json",
-    ) -> SubmapCloud | Response:
-        """The stored cloud (N, 3); 404 when the submap has none of that frame (stored with
-        store_clouds off; no metric cloud for a pass-through prepared cloud or a submap stored
-        before schema 2)."""
-        record = pipeline.index.get(submap_id, map=map_name)
-        points = None
-        if frame in ("metric", "auto"):
-            points = pipeline.index.metric_clouds_for([record.int_id]).get(record.int_id)
-            if points is not None:
-                frame = "metric"
-        if points is None and frame in ("normalised", "auto"):
-            points = pipeline.index.get_cloud(submap_id)
-            frame = "normalised"
-        if points is None:
-            raise NotFound(f"submap {submap_id!r} has no stored {frame} cloud", field="frame")
-        points = np.ascontiguousarray(points, dtype=np.float32)
-        if format == "npy":
-            buf = io.BytesIO()
-            np.save(buf, points, allow_pickle=False)
-            return Response(buf.getvalue(), media_type=NPY_MEDIA_TYPE)
-        return SubmapCloud(id=record.id, frame=frame, count=len(points), points=points.tolist())
+@routes.delete(
+    "/{submap_id}",
+    status_code=204,
+    responses={
+        404: {"model": Problem, "description": "No such submap."},
+        401: _ERR[401],
+        403: _ERR[403],
+    },
+    dependencies=[WriteAuth],
+    summary="Remove a submap from the map",
+)
+def delete_submap(
+    request: Request,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
+) -> Response:
+    """Gone from the catalog and the vector index."""
+    pipeline.index.delete(submap_id, map=map_name)
+    return Response(status_code=204)
 
-    @router.delete(
-        "/{submap_id}",
-        operation_id="delete_submap" + suffix,
-        status_code=204,
-        responses={
-            404: {"model": Problem, "description": "No such submap."},
-            401: _ERR[401],
-            403: _ERR[403],
-        },
-        dependencies=[WriteAuth],
-        summary="Remove a submap from the map",
-    )
-    def delete_submap(
-        request: Request,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        submap_id: Annotated[str, Path(pattern=ID_PATTERN)],
-    ) -> Response:
-        """Gone from the catalog and the vector index."""
-        pipeline.index.delete(submap_id, map=map_name)
-        return Response(status_code=204)
 
-    @router.get(
-        "",
-        operation_id="list_submaps" + suffix,
-        response_model=SubmapPage,
-        responses={401: _ERR[401], 422: _ERR[422]},
-        dependencies=[ReadAuth],
-        summary="List submaps, optionally near a position",
+@routes.get(
+    "",
+    response_model=SubmapPage,
+    responses={401: _ERR[401], 422: _ERR[422]},
+    dependencies=[ReadAuth],
+    summary="List submaps, optionally near a position",
+)
+def list_submaps(
+    pipeline: PipelineDep,
+    where: FiltersDep,
+    offset: Annotated[int, Query(ge=0, le=10**12)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> SubmapPage:
+    """Paged, ordered by insertion; filters: run, tag=key:value (repeatable), time range,
+    position."""
+    records, total = pipeline.index.list(offset=offset, limit=limit, where=where)
+    return SubmapPage(
+        items=[submap_out(r) for r in records], total=total, offset=offset, limit=limit
     )
-    def list_submaps(
-        pipeline: PipelineDep,
-        where: FiltersDep,
-        offset: Annotated[int, Query(ge=0, le=10**12)] = 0,
-        limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    ) -> SubmapPage:
-        """Paged, ordered by insertion; filters: run, tag=key:value (repeatable), time range,
-        position."""
-        records, total = pipeline.index.list(offset=offset, limit=limit, where=where)
-        return SubmapPage(
-            items=[submap_out(r) for r in records], total=total, offset=offset, limit=limit
+
+
+@routes.post(
+    "/bulk",
+    response_model=BulkAnswer,
+    responses=_BULK_ERR,
+    dependencies=[WriteAuth],
+    summary="Ingest a whole run: a tar/zip of a PointNetVLAD-format run folder",
+)
+async def bulk_ingest(
+    request: Request,
+    pipeline: PipelineDep,
+    map_name: MapName,
+    file: Annotated[
+        UploadFile,
+        File(
+            description="tar (plain, .gz, .bz2, .xz) or zip: a locations CSV "
+            f"(at most {MAX_BULK_ITEMS} rows) + one cloud file per row."
+        ),
+    ],
+    run: Annotated[
+        str | None, Form(max_length=200, description="Run name; ids become RUN_TIMESTAMP.")
+    ] = None,
+    format: Annotated[
+        str | None, Form(description="Format of the cloud files (default: from names).")
+    ] = None,
+    prepared: PreparedField = None,
+    upsert: Annotated[
+        bool, Form(description="Replace existing ids instead of reporting 409.")
+    ] = False,
+) -> BulkAnswer:
+    """Counts of every row, per-row results for the first failures; valid rows stored together.
+
+    The archive is read in pieces with its limits checked while reading (members, expanded
+    bytes per member and in total, CSV rows); links, absolute, `..` and duplicate member names
+    are refused.
+    """
+    settings = request.app.state.settings
+    pipeline.index.describe_map(map_name)  # 404 before the upload is read
+    done = await run_cpu(
+        request,
+        ingest_run,
+        pipeline,
+        file.file,  # the spooled upload, read in pieces (not copied into one bytes object)
+        run=run,
+        fmt=format or None,
+        prepared=prepared,
+        upsert=upsert,
+        store_cloud=settings.index.store_clouds,
+        limits=archive_limits(settings.api.max_body_bytes),
+        max_reported=MAX_BULK_REPORTED,
+        map=map_name,
+        kind="bulk",
+        deadline=False,
+    )
+    failed_by_status: dict[str, int] = {}
+    for (outcome, error), n in done.failed_by.items():
+        code = str(row_status(outcome, error))
+        failed_by_status[code] = failed_by_status.get(code, 0) + n
+    metrics = request.app.state.metrics
+    metrics.ingests.labels(result="stored").inc(done.created)
+    metrics.ingests.labels(result="rejected").inc(done.failed)
+    return BulkAnswer(
+        created=done.created,
+        failed=done.failed,
+        rows=done.rows,
+        csv=_clip(done.csv, 300),
+        failed_by_status=failed_by_status,
+        results=[_item(r) for r in done.failures + done.created_rows],
+        results_truncated=done.truncated,
+    )
+
+
+@routes.delete(
+    "",
+    response_model=DeletedAnswer,
+    responses={401: _ERR[401], 403: _ERR[403], 404: MAP_404, 422: _ERR[422]},
+    dependencies=[WriteAuth],
+    summary="Delete every submap matching the filters, in one transaction",
+)
+def delete_submaps_where(
+    pipeline: PipelineDep,
+    where: FiltersDep,
+    all: Annotated[
+        bool, Query(description="Needed to delete a whole map's submaps with no filter.")
+    ] = False,
+) -> DeletedAnswer:
+    """Atomic in the catalog: every matching submap goes, or none (on an error)."""
+    if not where.beyond_map() and not all:
+        raise InvalidInput(
+            "give a filter (run, tag, time_from, time_to, northing/easting/radius_m) "
+            "or all=true to delete every submap of the map",
+            field="all",
         )
-
-    @router.post(
-        "/bulk",
-        operation_id="bulk_ingest" + suffix,
-        response_model=BulkAnswer,
-        responses=_BULK_ERR,
-        dependencies=[WriteAuth],
-        summary="Ingest a whole run: a tar/zip of a PointNetVLAD-format run folder",
-    )
-    async def bulk_ingest(
-        request: Request,
-        pipeline: PipelineDep,
-        map_name: MapName,
-        file: Annotated[
-            UploadFile,
-            File(
-                description="tar (plain, .gz, .bz2, .xz) or zip: a locations CSV "
-                f"(at most {MAX_BULK_ITEMS} rows) + one cloud file per row."
-            ),
-        ],
-        run: Annotated[
-            str | None, Form(max_length=200, description="Run name; ids become RUN_TIMESTAMP.")
-        ] = None,
-        format: Annotated[
-            str | None, Form(description="Format of the cloud files (default: from names).")
-        ] = None,
-        prepared: PreparedField = None,
-        upsert: Annotated[
-            bool, Form(description="Replace existing ids instead of reporting 409.")
-        ] = False,
-    ) -> BulkAnswer:
-        """Counts of every row, per-row results for the first failures; valid rows stored together.
-
-        The archive is read in pieces with its limits checked while reading (members, expanded
-        bytes per member and in total, CSV rows); links, absolute, `..` and duplicate member names
-        are refused.
-        """
-        settings = request.app.state.settings
-        pipeline.index.describe_map(map_name)  # 404 before the upload is read
-        done = await run_cpu(
-            request,
-            ingest_run,
-            pipeline,
-            file.file,  # the spooled upload, read in pieces (not copied into one bytes object)
-            run=run,
-            fmt=format or None,
-            prepared=prepared,
-            upsert=upsert,
-            store_cloud=settings.index.store_clouds,
-            limits=archive_limits(settings.api.max_body_bytes),
-            max_reported=MAX_BULK_REPORTED,
-            map=map_name,
-            kind="bulk",
-            deadline=False,
-        )
-        failed_by_status: dict[str, int] = {}
-        for (outcome, error), n in done.failed_by.items():
-            code = str(row_status(outcome, error))
-            failed_by_status[code] = failed_by_status.get(code, 0) + n
-        metrics = request.app.state.metrics
-        metrics.ingests.labels(result="stored").inc(done.created)
-        metrics.ingests.labels(result="rejected").inc(done.failed)
-        return BulkAnswer(
-            created=done.created,
-            failed=done.failed,
-            rows=done.rows,
-            csv=_clip(done.csv, 300),
-            failed_by_status=failed_by_status,
-            results=[_item(r) for r in done.failures + done.created_rows],
-            results_truncated=done.truncated,
-        )
-
-    @router.delete(
-        "",
-        operation_id="delete_submaps_where" + suffix,
-        response_model=DeletedAnswer,
-        responses={401: _ERR[401], 403: _ERR[403], 404: MAP_404, 422: _ERR[422]},
-        dependencies=[WriteAuth],
-        summary="Delete every submap matching the filters, in one transaction",
-    )
-    def delete_submaps_where(
-        pipeline: PipelineDep,
-        where: FiltersDep,
-        all: Annotated[
-            bool, Query(description="Needed to delete a whole map's submaps with no filter.")
-        ] = False,
-    ) -> DeletedAnswer:
-        """Atomic in the catalog: every matching submap goes, or none (on an error)."""
-        if not where.beyond_map() and not all:
-            raise InvalidInput(
-                "give a filter (run, tag, time_from, time_to, northing/easting/radius_m) "
-                "or all=true to delete every submap of the map",
-                field="all",
-            )
-        return DeletedAnswer(deleted=pipeline.index.delete_where(where))
+    return DeletedAnswer(deleted=pipeline.index.delete_where(where))
 
 
-router = APIRouter(prefix="/v1/submaps", tags=["submaps"])
-add_routes(router, DefaultMap, DefaultMapFilters)
+router = routes.router("/v1/submaps", tags=["submaps"])
