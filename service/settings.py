@@ -18,7 +18,7 @@ DEMO_MODEL = Path(__file__).resolve().parent / "model" / "demo" / "model.onnx"
 class ModelSettings(BaseModel):
     path: Path = Field(DEMO_MODEL, description="ONNX model; manifest.json must sit beside it.")
     # POST /v1/admin/reindex loads only models under this folder, so an admin request cannot
-    # probe which files exist elsewhere on the server (issue 30, finding 14). None: the folder
+    # probe which files exist elsewhere on the server. None: the folder
     # that holds the serving model's folder (service/model for the demo).
     rollout_dir: Path | None = Field(
         None, description="Online rollouts load models from under this folder only."
@@ -151,7 +151,7 @@ MILVUS_URI_SCHEMES = ("http://", "https://", "tcp://")
 
 class IndexSettings(BaseModel):
     data_dir: Path = Field(Path("data/service"), description="SQLite catalog + faiss checkpoint.")
-    # 1000 maps made a 378 kB GET /v1/maps (issue 30, finding 12): a cap, and the list pages
+    # 1000 maps made a 378 kB GET /v1/maps: a cap, and the list pages
     max_maps: int = Field(1000, ge=1, le=1_000_000, description="Named maps at most (409 beyond).")
     backend: Literal["faiss", "milvus"] = Field(
         "faiss",
@@ -252,7 +252,7 @@ class ApiSettings(BaseModel):
         30.0, gt=0, description="A request running longer answers 504."
     )
     # X-Forwarded-For / X-Forwarded-Proto: uvicorn trusts them from 127.0.0.1 by default, so any
-    # local client could pick its address for the wrong-key limiter (issue 30, finding 8). Off
+    # local client could pick its address for the wrong-key limiter. Off
     # here: set it on behind a reverse proxy, with that proxy's address in forwarded_allow_ips.
     trust_forwarded: bool = Field(
         False, description="Take the client address from X-Forwarded-For (behind a proxy)."

@@ -544,7 +544,7 @@ def pointcloud2_arrays(msg: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
             offsets.append(f.offset)
     if not {"x", "y", "z"} <= set(names):
         raise InvalidInput(f"PointCloud2 without scalar x, y, z fields ({names})")
-    # a malformed message is one failed row, never an uncaught numpy error (issue 30, finding 6)
+    # a malformed message is one failed row, never an uncaught numpy error
     step = int(msg.point_step)
     if not 1 <= step <= MAX_POINT_STEP:
         raise InvalidInput(f"PointCloud2 point_step {step} is outside 1..{MAX_POINT_STEP}")

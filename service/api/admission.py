@@ -316,7 +316,7 @@ class AdmissionMiddleware:
             body = _problem(exc.status, exc.type, exc.title, exc.detail, scope)
             retry = str(max(1, math.ceil(exc.retry_after_s))).encode()
             # the body was never read and nothing ran: a create may be sent again (the client
-            # retries non-idempotent requests on this header only, issue 30 finding 7)
+            # retries non-idempotent requests on this header only)
             extra = [(b"retry-after", retry), (UNPROCESSED_HEADER.encode(), b"true")]
             await send_problem(send, exc.status, body, extra)
             return

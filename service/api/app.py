@@ -125,7 +125,7 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
                 owned.append(await anyio.to_thread.run_sync(get_pipeline, settings))
                 app.state.pipeline = owned[0]
             except StorageUnavailable as exc:
-                # the catalog's server is down at start (issue 30, finding 5): keep trying
+                # the catalog's server is down at start: keep trying
                 # in the background, not-ready meanwhile, instead of staying not-ready for good
                 log.warning("catalog unavailable at start, retrying: %s", exc.detail)
                 app.state.not_ready_reason = f"storage-unavailable: {exc.detail}; retrying"

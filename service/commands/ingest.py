@@ -109,7 +109,7 @@ def register(app: typer.Typer) -> None:
         counts = {"stored": 0, "skipped": 0, "failed": 0}
         if done:
             # the state is a hint: what the service no longer holds (deleted meanwhile) is sent
-            # again, so "already there" is always the service's word (issue 30, finding 13)
+            # again, so "already there" is always the service's word
             try:
                 with PcanClient(url, key=key, timeout=timeout, retries=retries) as probe:
                     there = probe.existing(sorted(done))

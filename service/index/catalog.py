@@ -1110,7 +1110,7 @@ def valid_map_name(name: str) -> str:
 def repair_map_names(catalog: Any) -> dict[str, str]:
     """Give every stored map whose name today's check refuses a valid one; old -> new.
 
-    Before issue 30 the check used ``re.match`` with ``$``, which matches before a final newline,
+    The check once used ``re.match`` with ``$``, which matches before a final newline,
     so ``"x\n"`` was stored, and then could be neither read nor deleted. Each such map moves, by
     the logged writes every index replays (create, move, delete), into ``valid_map_name(old)``.
     An interrupted repair resumes into the same map at the next start."""
@@ -1132,7 +1132,7 @@ def repair_map_names(catalog: Any) -> dict[str, str]:
 
 def check_near(northing: float, easting: float, radius_m: float) -> tuple[float, float, float]:
     """A position filter or prior, bounded: an unbounded one narrows nothing, and Milvus took
-    +-1e308 for an outage (issue 30, finding 4)."""
+    +-1e308 for an outage."""
     if not all(math.isfinite(v) for v in (northing, easting, radius_m)):
         raise InvalidInput("northing, easting and radius_m must be finite", field="radius_m")
     if not 0 < radius_m <= MAX_RADIUS_M:
@@ -1161,7 +1161,7 @@ class Filters:
 
     def __post_init__(self) -> None:
         # every backend alike: SQLite's expression tree overflows near 1000 tag clauses, and
-        # Milvus's filter near 50, where PostgreSQL took any number (issue 30, finding 3)
+        # Milvus's filter near 50, where PostgreSQL took any number
         if self.tags is not None and len(self.tags) > MAX_TAG_FILTERS:
             raise InvalidInput(
                 f"at most {MAX_TAG_FILTERS} tag filters, got {len(self.tags)}", field="tag"

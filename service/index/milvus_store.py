@@ -179,7 +179,7 @@ class MilvusStore:
             return fn(*args, timeout=self.timeout_s, **kwargs)
         except self._errors as exc:
             # Milvus's own text names its source paths and internals: the log has it, an answer
-            # says only what failed (issue 30, finding 4)
+            # says only what failed
             name = getattr(fn, "__name__", "call")
             log.warning("Milvus %s failed: %s", name, _reason(exc))
             raise VectorStoreUnavailable(

@@ -54,7 +54,7 @@ def readyz(request: Request) -> Response:
     writable, reason = pipeline.index.write_health()
     if not writable:
         # degraded serves reads; when the catalog cannot even be read (PostgreSQL down), no
-        # data route works, and a load balancer must stop routing here (issue 30, finding 5)
+        # data route works, and a load balancer must stop routing here
         unreadable = pipeline.index.read_problem()
         if unreadable is not None:
             body = Health(status="not-ready", detail=unreadable).model_dump()
