@@ -41,142 +41,158 @@ def _state_path(positions: Path, url: str, run: str | None, stride: int, every_m
     )
 
 
+def ingest(
+    folder: Path = typer.Argument(
+        ...,
+        help="A KITTI sequence folder (velodyne/ + poses), a PointNetVLAD run folder or CSV, "
+        "a folder of scans with one positions CSV, or a ROS bag (.bag, ROS 2 bag folder, "
+        ".mcap).",
+    ),
+    url: str = typer.Option("http://127.0.0.1:8000", help="Base URL of the service."),
+    key: str = typer.Option(None, envvar="PCAN_API_KEY", help="Write API key (or $PCAN_API_KEY)."),
+    run: str = typer.Option(
+        None, help="Run name (default: kitti-<sequence>, the folder name or the CSV's run)."
+    ),
+    split: str = typer.Option("eval", help="PointNetVLAD split: eval (pointcloud_20m) or train."),
+    fmt: str = typer.Option(
+        None, "--format", help="Cloud format of every file (default: inferred per file)."
+    ),
+    stride: int = typer.Option(1, help="Keep every Nth scan."),
+    every_m: float = typer.Option(
+        None, "--every-m", help="Keep a scan once it is this many metres from the last kept."
+    ),
+    topic: str = typer.Option(None, help="ROS bag: the PointCloud2 topic (if several)."),
+    pose_topic: str = typer.Option(
+        None, help="ROS bag: the pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry)."
+    ),
+    positions: Path = typer.Option(
+        None, help="ROS bag: positions CSV (timestamp in ns or s, northing/easting or y/x)."
+    ),
+    prepared: bool = typer.Option(
+        None, help="Files are prepared 4096-point submaps (default: detect)."
+    ),
+    upsert: bool = typer.Option(
+        False, help="Replace submaps that exist (PUT) instead of skipping."
+    ),
+    limit: int = typer.Option(None, help="Ingest at most this many rows."),
+    retries: int = typer.Option(5, help="Retries per submap on connection errors / 503."),
+    timeout: float = typer.Option(60.0, help="Seconds per request."),
+) -> None:
+    """Ingest every scan of a source, with a progress bar; re-run the same command to resume."""
+    import logging
+
+    from tqdm import tqdm
+
+    from service.client import PcanClient
+    from service.sources import open_source
+
+    logging.getLogger("httpx").setLevel(logging.WARNING)
+    try:
+        source = open_source(
+            folder, run=run, split=split, fmt=fmt, stride=stride, every_m=every_m,
+            topic=topic, pose_topic=pose_topic, positions=positions,
+        )  # fmt: skip
+    except (OSError, ValueError, PcanError) as exc:
+        typer.echo(f"error: {getattr(exc, 'detail', exc)}", err=True)
+        raise typer.Exit(2) from None
+    rows = source.rows[:limit] if limit is not None else source.rows
+    state_file = _state_path(source.positions, url, run, stride, every_m)
+    done = set() if upsert else _resume_state(state_file, url, key, timeout, retries)
+    counts = {"stored": 0, "skipped": 0, "failed": 0}
+    failures: list[str] = []
+    client = PcanClient(url, key=key, timeout=timeout, retries=retries)
+    with client, _closing(source):
+        bar = tqdm(rows, desc=f"ingest {source.kind} {source.positions.parent.name}", unit="scan")
+        for row in bar:
+            if row.id in done:
+                counts["skipped"] += 1
+                continue
+            outcome, failure = _send_row(client, row, prepared=prepared, upsert=upsert)
+            if outcome == "retry-later":
+                _save_state(state_file, done)
+                typer.echo(
+                    f"\nerror: the service at {url} is {failure}; re-run to resume", err=True
+                )
+                raise typer.Exit(3)
+            if outcome == "refused":
+                typer.echo(f"\nerror: {failure}", err=True)
+                raise typer.Exit(2)
+            counts[outcome] += 1
+            if outcome == "failed":
+                failures.append(failure)
+            else:
+                done.add(row.id)
+            bar.set_postfix(counts)
+            if len(done) % 20 == 0:
+                _save_state(state_file, done)
+    _save_state(state_file, done)
+    c = counts
+    typer.echo(f"stored {c['stored']}, already there {c['skipped']}, failed {c['failed']}")
+    for line in failures[:20]:
+        typer.echo(f"  {line}")
+    if counts["failed"]:
+        raise typer.Exit(1)
+
+
+def _resume_state(state_file: Path, url: str, key, timeout: float, retries: int) -> set[str]:
+    """The ids a previous run of this command stored, as far as the service still holds them:
+    the state file is a hint (what was deleted meanwhile is sent again), so "already there" is
+    always the service's word; one ``existing`` query."""
+    from service.client import PcanClient, PcanClientError
+
+    if not state_file.is_file():
+        return set()
+    done = set(json.loads(state_file.read_text()))
+    if not done:
+        return done
+    try:
+        with PcanClient(url, key=key, timeout=timeout, retries=retries) as probe:
+            there = probe.existing(sorted(done))
+    except PcanClientError as exc:
+        typer.echo(f"error: cannot check the resume state at {url}: {exc}", err=True)
+        raise typer.Exit(3 if exc.status in (None, 429, 503) else 2) from None
+    if len(there) < len(done):
+        typer.echo(f"resume: {len(done) - len(there)} of {len(done)} submaps recorded "
+                   f"as stored are not on the service; sending them again")  # fmt: skip
+    return there
+
+
+def _send_row(client, row, *, prepared, upsert) -> tuple[str, str]:
+    """Upload one row -> (outcome, why): ``stored``, ``skipped`` (409: already there),
+    ``failed`` (this row only), ``retry-later`` (unreachable or overloaded: stop, resumable) or
+    ``refused`` (a wrong key: stop)."""
+    from service.client import PcanClientError
+
+    try:
+        name = row.path.name if row.read is None else f"{row.id}.{row.format}"
+        client.ingest(
+            (name, row.data()),
+            id=row.id,
+            format=row.format,
+            northing=row.northing,
+            easting=row.easting,
+            run=row.run,
+            timestamp=row.timestamp,
+            prepared=prepared,
+            upsert=upsert,
+        )
+        return "stored", ""
+    except PcanClientError as exc:
+        if exc.status == 409:
+            return "skipped", ""
+        if exc.status is None or exc.status in (429, 503):
+            return "retry-later", f"unreachable or overloaded ({exc.detail})"
+        if exc.status in (401, 403):
+            return "refused", f"{exc.status} {exc.detail}"
+        return "failed", f"{row.id}: {exc.status} {exc.detail}"
+    except (OSError, PcanError) as exc:
+        why = getattr(exc, "detail", None) or getattr(exc, "strerror", None) or exc
+        return "failed", f"{row.id}: {row.path}: {why}"
+
+
 def register(app: typer.Typer) -> None:
-    @app.command("ingest")
-    def ingest(
-        folder: Path = typer.Argument(
-            ...,
-            help="A KITTI sequence folder (velodyne/ + poses), a PointNetVLAD run folder or CSV, "
-            "a folder of scans with one positions CSV, or a ROS bag (.bag, ROS 2 bag folder, "
-            ".mcap).",
-        ),
-        url: str = typer.Option("http://127.0.0.1:8000", help="Base URL of the service."),
-        key: str = typer.Option(
-            None, envvar="PCAN_API_KEY", help="Write API key (or $PCAN_API_KEY)."
-        ),
-        run: str = typer.Option(
-            None, help="Run name (default: kitti-<sequence>, the folder name or the CSV's run)."
-        ),
-        split: str = typer.Option(
-            "eval", help="PointNetVLAD split: eval (pointcloud_20m) or train."
-        ),
-        fmt: str = typer.Option(
-            None, "--format", help="Cloud format of every file (default: inferred per file)."
-        ),
-        stride: int = typer.Option(1, help="Keep every Nth scan."),
-        every_m: float = typer.Option(
-            None, "--every-m", help="Keep a scan once it is this many metres from the last kept."
-        ),
-        topic: str = typer.Option(None, help="ROS bag: the PointCloud2 topic (if several)."),
-        pose_topic: str = typer.Option(
-            None, help="ROS bag: the pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry)."
-        ),
-        positions: Path = typer.Option(
-            None, help="ROS bag: positions CSV (timestamp in ns or s, northing/easting or y/x)."
-        ),
-        prepared: bool = typer.Option(
-            None, help="Files are prepared 4096-point submaps (default: detect)."
-        ),
-        upsert: bool = typer.Option(
-            False, help="Replace submaps that exist (PUT) instead of skipping."
-        ),
-        limit: int = typer.Option(None, help="Ingest at most this many rows."),
-        retries: int = typer.Option(5, help="Retries per submap on connection errors / 503."),
-        timeout: float = typer.Option(60.0, help="Seconds per request."),
-    ) -> None:
-        """Ingest every scan of a source, with a progress bar; re-run the same command to resume."""
-        import logging
-
-        from tqdm import tqdm
-
-        from service.client import PcanClient, PcanClientError
-        from service.sources import open_source
-
-        logging.getLogger("httpx").setLevel(logging.WARNING)
-        try:
-            source = open_source(
-                folder, run=run, split=split, fmt=fmt, stride=stride, every_m=every_m,
-                topic=topic, pose_topic=pose_topic, positions=positions,
-            )  # fmt: skip
-        except (OSError, ValueError, PcanError) as exc:
-            typer.echo(f"error: {getattr(exc, 'detail', exc)}", err=True)
-            raise typer.Exit(2) from None
-        rows = source.rows[:limit] if limit is not None else source.rows
-        state_file = _state_path(source.positions, url, run, stride, every_m)
-        done: set[str] = set()
-        if state_file.is_file() and not upsert:
-            done = set(json.loads(state_file.read_text()))
-        counts = {"stored": 0, "skipped": 0, "failed": 0}
-        if done:
-            # the state is a hint: what the service no longer holds (deleted meanwhile) is sent
-            # again, so "already there" is always the service's word
-            try:
-                with PcanClient(url, key=key, timeout=timeout, retries=retries) as probe:
-                    there = probe.existing(sorted(done))
-            except PcanClientError as exc:
-                typer.echo(f"error: cannot check the resume state at {url}: {exc}", err=True)
-                raise typer.Exit(3 if exc.status in (None, 429, 503) else 2) from None
-            if len(there) < len(done):
-                typer.echo(f"resume: {len(done) - len(there)} of {len(done)} submaps recorded "
-                           f"as stored are not on the service; sending them again")  # fmt: skip
-            done = there
-        failures: list[str] = []
-        client = PcanClient(url, key=key, timeout=timeout, retries=retries)
-        with client, _closing(source):
-            bar = tqdm(
-                rows, desc=f"ingest {source.kind} {source.positions.parent.name}", unit="scan"
-            )
-            for row in bar:
-                if row.id in done:
-                    counts["skipped"] += 1
-                    continue
-                try:
-                    name = row.path.name if row.read is None else f"{row.id}.{row.format}"
-                    client.ingest(
-                        (name, row.data()),
-                        id=row.id,
-                        format=row.format,
-                        northing=row.northing,
-                        easting=row.easting,
-                        run=row.run,
-                        timestamp=row.timestamp,
-                        prepared=prepared,
-                        upsert=upsert,
-                    )
-                    counts["stored"] += 1
-                    done.add(row.id)
-                except PcanClientError as exc:
-                    if exc.status == 409:
-                        counts["skipped"] += 1
-                        done.add(row.id)
-                    elif exc.status is None or exc.status in (429, 503):
-                        _save_state(state_file, done)
-                        typer.echo(
-                            f"\nerror: the service at {url} is unreachable or overloaded "
-                            f"({exc.detail}); re-run to resume",
-                            err=True,
-                        )
-                        raise typer.Exit(3) from None
-                    elif exc.status in (401, 403):
-                        typer.echo(f"\nerror: {exc.status} {exc.detail}", err=True)
-                        raise typer.Exit(2) from None
-                    else:
-                        counts["failed"] += 1
-                        failures.append(f"{row.id}: {exc.status} {exc.detail}")
-                except (OSError, PcanError) as exc:
-                    counts["failed"] += 1
-                    why = getattr(exc, "detail", None) or getattr(exc, "strerror", None) or exc
-                    failures.append(f"{row.id}: {row.path}: {why}")
-                bar.set_postfix(counts)
-                if len(done) % 20 == 0:
-                    _save_state(state_file, done)
-        _save_state(state_file, done)
-        c = counts
-        typer.echo(f"stored {c['stored']}, already there {c['skipped']}, failed {c['failed']}")
-        for line in failures[:20]:
-            typer.echo(f"  {line}")
-        if counts["failed"]:
-            raise typer.Exit(1)
+    """Add these commands to ``pcan``."""
+    app.command("ingest")(ingest)
 
 
 @contextmanager

@@ -185,126 +185,127 @@ def _source_vectors(source: Any, int_ids: list[int]) -> dict[int, np.ndarray]:
     return {i: v.astype(np.float64) for i, v in zip(keep, vecs, strict=True)}
 
 
-def register(app: typer.Typer) -> None:
-    @app.command("migrate")
-    def migrate_cmd(
-        source_dir: Path = typer.Option(
-            ..., "--from", help="Source data dir: catalog.sqlite3 + the faiss checkpoint."
-        ),
-        to_milvus: str = typer.Option(
-            ..., "--to-milvus", help="Target Milvus: http://host:19530, or a Milvus Lite .db file."
-        ),
-        to_catalog: str = typer.Option(
-            "",
-            "--to-catalog",
-            help="Target catalog: postgresql://... (empty: SQLite in --to-dir).",
-        ),
-        to_dir: Path = typer.Option(
-            Path("data/migrated"), "--to-dir", help="Target data dir (SQLite catalog, lock)."
-        ),
-        prefix: str | None = typer.Option(None, help="Milvus collection prefix (settings')."),
-        milvus_index: str | None = typer.Option(None, help="Milvus index type (settings')."),
-        index_params: str | None = typer.Option(None, help="Index build parameters, JSON."),
-        search_params: str | None = typer.Option(None, help="Search parameters, JSON."),
-        batch: int = typer.Option(BATCH, min=1, help="Submaps per target transaction."),
-        sample: int = typer.Option(100, min=1, help="Submaps whose descriptors are compared."),
-    ) -> None:
-        """Copy a local map into PostgreSQL (or SQLite) + Milvus and verify it; safe to re-run."""
-        from tqdm import tqdm
+def migrate_cmd(
+    source_dir: Path = typer.Option(
+        ..., "--from", help="Source data dir: catalog.sqlite3 + the faiss checkpoint."
+    ),
+    to_milvus: str = typer.Option(
+        ..., "--to-milvus", help="Target Milvus: http://host:19530, or a Milvus Lite .db file."
+    ),
+    to_catalog: str = typer.Option(
+        "",
+        "--to-catalog",
+        help="Target catalog: postgresql://... (empty: SQLite in --to-dir).",
+    ),
+    to_dir: Path = typer.Option(
+        Path("data/migrated"), "--to-dir", help="Target data dir (SQLite catalog, lock)."
+    ),
+    prefix: str | None = typer.Option(None, help="Milvus collection prefix (settings')."),
+    milvus_index: str | None = typer.Option(None, help="Milvus index type (settings')."),
+    index_params: str | None = typer.Option(None, help="Index build parameters, JSON."),
+    search_params: str | None = typer.Option(None, help="Search parameters, JSON."),
+    batch: int = typer.Option(BATCH, min=1, help="Submaps per target transaction."),
+    sample: int = typer.Option(100, min=1, help="Submaps whose descriptors are compared."),
+) -> None:
+    """Copy a local map into PostgreSQL (or SQLite) + Milvus and verify it; safe to re-run."""
+    from tqdm import tqdm
 
-        from service.errors import PcanError
-        from service.factory import get_index
-        from service.index.lock import DataDirLock
-        from service.index.map_index import CATALOG_FILE, MapIndex
-        from service.settings import IndexSettings, Settings
+    from service.errors import PcanError
+    from service.factory import get_index
+    from service.index.lock import DataDirLock
+    from service.index.map_index import CATALOG_FILE, MapIndex
+    from service.settings import IndexSettings, Settings
 
-        def fail(msg: str, code: int = 2) -> None:
-            typer.echo(f"pcan migrate: {msg}", err=True)
-            raise typer.Exit(code)
+    def fail(msg: str, code: int = 2) -> None:
+        typer.echo(f"pcan migrate: {msg}", err=True)
+        raise typer.Exit(code)
 
-        settings = Settings()
-        catalog_path = source_dir / CATALOG_FILE
-        if not catalog_path.is_file():
-            fail(f"{source_dir} holds no {CATALOG_FILE}: not a map data dir")
-        if to_catalog and not to_catalog.startswith(("postgresql://", "postgres://")):
-            fail(f"--to-catalog must be a postgresql:// URL or empty, got {to_catalog!r}")
-        if not to_catalog and to_dir.resolve() == source_dir.resolve():
-            fail("--to-dir must differ from --from when the target catalog is SQLite")
-        try:
-            target_settings = IndexSettings(
-                **{
-                    **settings.index.model_dump(),
-                    "milvus_uri": to_milvus,
-                    **({"milvus_collection_prefix": prefix} if prefix else {}),
-                    **({"milvus_index": milvus_index} if milvus_index else {}),
-                    **({"milvus_index_params": json.loads(index_params)} if index_params else {}),
-                    **(
-                        {"milvus_search_params": json.loads(search_params)} if search_params else {}
-                    ),
-                }
-            )
-        except ValueError as exc:  # pydantic's ValidationError and json's JSONDecodeError
-            fail(f"bad Milvus option: {exc}")
-        locks = []
-        source = target = None
-        try:
-            locks.append(DataDirLock(source_dir, "pcan migrate").acquire())
-            locks.append(DataDirLock(to_dir, "pcan migrate").acquire())
-            dim = source_dim(catalog_path, default=256)
-            probe = MapIndex(source_dir, model_sha="probe", dim=dim)
-            shas = probe.model_shas()
-            probe.close()
-            if len(shas) > 1:
-                shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
-                fail(f"the source mixes descriptors of several models ({shown}): reindex first")
-            sha = next(iter(shas), "empty-map")
-            # both through the factory: the source as a local faiss map, the target as Milvus
-            # (and PostgreSQL when --to-catalog), one process writing it (no polling)
-            source_cfg = settings.model_copy(
-                update={
-                    "index": settings.index.model_copy(
-                        update={"data_dir": source_dir, "backend": "faiss"}
-                    ),
-                    "catalog": settings.catalog.model_copy(update={"url": ""}),
-                }
-            )
-            source = get_index(source_cfg, model_sha=sha, dim=dim)
-            target_cfg = settings.model_copy(
-                update={
-                    "index": target_settings.model_copy(
-                        update={"data_dir": to_dir, "backend": "milvus"}
-                    ),
-                    "catalog": settings.catalog.model_copy(
-                        update={"url": to_catalog or "", "poll_s": 0}
-                    ),
-                }
-            )
-            target = get_index(target_cfg, model_sha=sha, dim=dim)
-            bar = tqdm(desc="migrate", unit="submap")
-
-            def progress(done: int, total: int) -> None:
-                bar.total = total
-                bar.n = done
-                bar.refresh()
-
-            report = migrate(source, target, batch=batch, sample=sample, progress=progress)
-            bar.close()
-        except PcanError as exc:
-            fail(f"{exc.title}: {exc.detail}")
-        finally:
-            for idx in (target, source):
-                if idx is not None:
-                    idx.close()
-            for lock in reversed(locks):
-                lock.release()
-        total = sum(report.maps.values())
-        typer.echo(
-            f"migrated {total} submaps in {len(report.maps)} maps: {report.copied} copied, "
-            f"{report.skipped} already there; target catalog {report.target_count}, Milvus "
-            f"{report.milvus_count}; {report.sampled} sampled descriptors: exact bytes, "
-            f"cosine min {report.cosine_min:.7f}"
+    settings = Settings()
+    catalog_path = source_dir / CATALOG_FILE
+    if not catalog_path.is_file():
+        fail(f"{source_dir} holds no {CATALOG_FILE}: not a map data dir")
+    if to_catalog and not to_catalog.startswith(("postgresql://", "postgres://")):
+        fail(f"--to-catalog must be a postgresql:// URL or empty, got {to_catalog!r}")
+    if not to_catalog and to_dir.resolve() == source_dir.resolve():
+        fail("--to-dir must differ from --from when the target catalog is SQLite")
+    try:
+        target_settings = IndexSettings(
+            **{
+                **settings.index.model_dump(),
+                "milvus_uri": to_milvus,
+                **({"milvus_collection_prefix": prefix} if prefix else {}),
+                **({"milvus_index": milvus_index} if milvus_index else {}),
+                **({"milvus_index_params": json.loads(index_params)} if index_params else {}),
+                **({"milvus_search_params": json.loads(search_params)} if search_params else {}),
+            }
         )
-        if not report.ok:
-            for problem in report.problems[:20]:
-                typer.echo(f"verification: {problem}", err=True)
-            fail(f"verification failed ({len(report.problems)} problems)", code=1)
+    except ValueError as exc:  # pydantic's ValidationError and json's JSONDecodeError
+        fail(f"bad Milvus option: {exc}")
+    locks = []
+    source = target = None
+    try:
+        locks.append(DataDirLock(source_dir, "pcan migrate").acquire())
+        locks.append(DataDirLock(to_dir, "pcan migrate").acquire())
+        dim = source_dim(catalog_path, default=256)
+        probe = MapIndex(source_dir, model_sha="probe", dim=dim)
+        shas = probe.model_shas()
+        probe.close()
+        if len(shas) > 1:
+            shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
+            fail(f"the source mixes descriptors of several models ({shown}): reindex first")
+        sha = next(iter(shas), "empty-map")
+        # both through the factory: the source as a local faiss map, the target as Milvus
+        # (and PostgreSQL when --to-catalog), one process writing it (no polling)
+        source_cfg = settings.model_copy(
+            update={
+                "index": settings.index.model_copy(
+                    update={"data_dir": source_dir, "backend": "faiss"}
+                ),
+                "catalog": settings.catalog.model_copy(update={"url": ""}),
+            }
+        )
+        source = get_index(source_cfg, model_sha=sha, dim=dim)
+        target_cfg = settings.model_copy(
+            update={
+                "index": target_settings.model_copy(
+                    update={"data_dir": to_dir, "backend": "milvus"}
+                ),
+                "catalog": settings.catalog.model_copy(
+                    update={"url": to_catalog or "", "poll_s": 0}
+                ),
+            }
+        )
+        target = get_index(target_cfg, model_sha=sha, dim=dim)
+        bar = tqdm(desc="migrate", unit="submap")
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        report = migrate(source, target, batch=batch, sample=sample, progress=progress)
+        bar.close()
+    except PcanError as exc:
+        fail(f"{exc.title}: {exc.detail}")
+    finally:
+        for idx in (target, source):
+            if idx is not None:
+                idx.close()
+        for lock in reversed(locks):
+            lock.release()
+    total = sum(report.maps.values())
+    typer.echo(
+        f"migrated {total} submaps in {len(report.maps)} maps: {report.copied} copied, "
+        f"{report.skipped} already there; target catalog {report.target_count}, Milvus "
+        f"{report.milvus_count}; {report.sampled} sampled descriptors: exact bytes, "
+        f"cosine min {report.cosine_min:.7f}"
+    )
+    if not report.ok:
+        for problem in report.problems[:20]:
+            typer.echo(f"verification: {problem}", err=True)
+        fail(f"verification failed ({len(report.problems)} problems)", code=1)
+
+
+def register(app: typer.Typer) -> None:
+    """Add these commands to ``pcan``."""
+    app.command("migrate")(migrate_cmd)

@@ -142,145 +142,146 @@ def uvicorn_options(api, metrics=None) -> dict:
     }
 
 
-def register(app: typer.Typer) -> None:
-    @app.command("serve")
-    def serve(
-        demo: bool = typer.Option(
-            False, "--demo", help="Serve the shipped demo model; build the demo map at first start."
-        ),
-        host: str | None = typer.Option(None, help="Bind address (default from settings)."),
-        port: int | None = typer.Option(None, help="Port (default from settings)."),
-        data_dir: Path | None = typer.Option(
-            None, help="SQLite catalog + faiss checkpoint folder."
-        ),
-        model: Path | None = typer.Option(None, help="ONNX model (manifest.json beside it)."),
-        json_logs: bool = typer.Option(True, help="One JSON object per log line."),
-    ) -> None:
-        """Start the retrieval service (uvicorn, one process, a thread pool for requests)."""
-        import uvicorn
+def serve(
+    demo: bool = typer.Option(
+        False, "--demo", help="Serve the shipped demo model; build the demo map at first start."
+    ),
+    host: str | None = typer.Option(None, help="Bind address (default from settings)."),
+    port: int | None = typer.Option(None, help="Port (default from settings)."),
+    data_dir: Path | None = typer.Option(None, help="SQLite catalog + faiss checkpoint folder."),
+    model: Path | None = typer.Option(None, help="ONNX model (manifest.json beside it)."),
+    json_logs: bool = typer.Option(True, help="One JSON object per log line."),
+) -> None:
+    """Start the retrieval service (uvicorn, one process, a thread pool for requests)."""
+    import uvicorn
 
-        from service.api.app import create_app
-        from service.logs import configure
-        from service.settings import Settings
+    from service.api.app import create_app
+    from service.logs import configure
+    from service.settings import Settings
 
-        settings = Settings()
-        configure(settings.log_level, json_logs=json_logs)
-        if demo and data_dir is None:
-            data_dir = DEMO_DATA_DIR
-        if data_dir is not None:
-            settings.index.data_dir = data_dir
-        if model is not None:
-            settings.model.path = model
-        if host is not None:
-            settings.api.host = host
-        if port is not None:
-            settings.api.port = port
-        if demo:
-            from pydantic import SecretStr
+    settings = Settings()
+    configure(settings.log_level, json_logs=json_logs)
+    if demo and data_dir is None:
+        data_dir = DEMO_DATA_DIR
+    if data_dir is not None:
+        settings.index.data_dir = data_dir
+    if model is not None:
+        settings.model.path = model
+    if host is not None:
+        settings.api.host = host
+    if port is not None:
+        settings.api.port = port
+    if demo:
+        from pydantic import SecretStr
 
-            from service.demo import DEMO_DEFAULT_MAP, build_demo_map
+        from service.demo import DEMO_DEFAULT_MAP, build_demo_map
 
-            if "default_map" not in settings.api.model_fields_set:
-                settings.api.default_map = DEMO_DEFAULT_MAP
-            if not settings.auth.write_keys:
-                key = _demo_key(settings.index.data_dir)
-                settings.auth.write_keys = [SecretStr(key)]
-                typer.echo(
-                    f"demo write key (kept in {settings.index.data_dir}/demo_write_key.txt): {key}"
-                )
-        pipeline = None
-        demo_lock = None
-        if demo:
-            from service.errors import PcanError
-            from service.factory import get_pipeline
-            from service.index.lock import DataDirLock
-
-            try:
-                # held for the life of the process, as the lifespan holds it without --demo
-                demo_lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
-                pipeline = get_pipeline(settings)
-            except PcanError as exc:
-                typer.echo(f"error: {exc.title}: {exc.detail}", err=True)
-                raise typer.Exit(2) from None
-            counts = build_demo_map(pipeline)
-            if counts:
-                typer.echo(f"demo maps built: {counts}")
-            maps = ", ".join(f"{m['name']} ({m['count']})" for m in pipeline.index.maps())
+        if "default_map" not in settings.api.model_fields_set:
+            settings.api.default_map = DEMO_DEFAULT_MAP
+        if not settings.auth.write_keys:
+            key = _demo_key(settings.index.data_dir)
+            settings.auth.write_keys = [SecretStr(key)]
             typer.echo(
-                f"demo maps in {settings.index.data_dir}: {maps}; the routes without "
-                f"/v1/maps/{{map}} serve {settings.api.default_map!r}"
+                f"demo write key (kept in {settings.index.data_dir}/demo_write_key.txt): {key}"
             )
-        typer.echo(f"serving on http://{settings.api.host}:{settings.api.port}  (docs at /docs)")
-        app = create_app(settings, pipeline=pipeline)
-        api = settings.api
-        uvicorn.run(
-            app,
-            host=api.host,
-            port=api.port,
-            log_level=settings.log_level.lower(),
-            log_config=None,
-            timeout_graceful_shutdown=5,
-            **uvicorn_options(api, app.state.metrics),
+    pipeline = None
+    demo_lock = None
+    if demo:
+        from service.errors import PcanError
+        from service.factory import get_pipeline
+        from service.index.lock import DataDirLock
+
+        try:
+            # held for the life of the process, as the lifespan holds it without --demo
+            demo_lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
+            pipeline = get_pipeline(settings)
+        except PcanError as exc:
+            typer.echo(f"error: {exc.title}: {exc.detail}", err=True)
+            raise typer.Exit(2) from None
+        counts = build_demo_map(pipeline)
+        if counts:
+            typer.echo(f"demo maps built: {counts}")
+        maps = ", ".join(f"{m['name']} ({m['count']})" for m in pipeline.index.maps())
+        typer.echo(
+            f"demo maps in {settings.index.data_dir}: {maps}; the routes without "
+            f"/v1/maps/{{map}} serve {settings.api.default_map!r}"
         )
-        if pipeline is not None:
-            pipeline.index.close()  # a checkpoint of what changed (the lifespan owns no pipeline)
-        if demo_lock is not None:
-            demo_lock.release()
+    typer.echo(f"serving on http://{settings.api.host}:{settings.api.port}  (docs at /docs)")
+    app = create_app(settings, pipeline=pipeline)
+    api = settings.api
+    uvicorn.run(
+        app,
+        host=api.host,
+        port=api.port,
+        log_level=settings.log_level.lower(),
+        log_config=None,
+        timeout_graceful_shutdown=5,
+        **uvicorn_options(api, app.state.metrics),
+    )
+    if pipeline is not None:
+        pipeline.index.close()  # a checkpoint of what changed (the lifespan owns no pipeline)
+    if demo_lock is not None:
+        demo_lock.release()
 
-    @app.command("settings")
-    def settings_cmd(
-        markdown: bool = typer.Option(
-            False,
-            "--markdown",
-            help="The reference of every setting (service/docs/configuration.md).",
-        ),
-        out: Path | None = typer.Option(None, help="Write the Markdown here instead of stdout."),
-        check: bool = typer.Option(
-            False,
-            "--check",
-            help="With --markdown: exit 1 if --out (service/docs/configuration.md) is stale.",
-        ),
-    ) -> None:
-        """Print the effective settings (from PCAN_* and .env; secrets counted, not shown), or
-        with --markdown the reference of every setting."""
-        from service.settings import Settings, settings_markdown
 
-        if not markdown:
-            if check or out is not None:
-                raise typer.BadParameter("--out and --check go with --markdown")
-            typer.echo(json.dumps(Settings().public_dict(), indent=2, sort_keys=True))
-            return
-        text = settings_markdown()
-        if check:
-            path = out or Path("service/docs/configuration.md")
-            if not path.is_file() or path.read_text() != text:
-                typer.echo(
-                    f"{path} is stale: run `pcan settings --markdown --out {path}`", err=True
-                )
-                raise typer.Exit(1)
-            typer.echo(f"{path} is up to date")
-        elif out is not None:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(text)
-            typer.echo(f"wrote {out}")
-        else:
-            typer.echo(text, nl=False)
+def settings_cmd(
+    markdown: bool = typer.Option(
+        False,
+        "--markdown",
+        help="The reference of every setting (service/docs/configuration.md).",
+    ),
+    out: Path | None = typer.Option(None, help="Write the Markdown here instead of stdout."),
+    check: bool = typer.Option(
+        False,
+        "--check",
+        help="With --markdown: exit 1 if --out (service/docs/configuration.md) is stale.",
+    ),
+) -> None:
+    """Print the effective settings (from PCAN_* and .env; secrets counted, not shown), or
+    with --markdown the reference of every setting."""
+    from service.settings import Settings, settings_markdown
 
-    @app.command("openapi")
-    def openapi(
-        out: Path = typer.Option(Path("openapi/openapi.json"), help="Where to write the document."),
-        check: bool = typer.Option(False, "--check", help="Exit 1 if the file is stale."),
-    ) -> None:
-        """Write (or check) the OpenAPI document generated from the app."""
-        from service.api.app import create_app
-
-        text = json.dumps(create_app().openapi(), indent=2, sort_keys=True) + "\n"
-        if check:
-            if not out.is_file() or out.read_text() != text:
-                typer.echo(f"{out} is stale: run `pcan openapi`", err=True)
-                raise typer.Exit(1)
-            typer.echo(f"{out} is up to date")
-            return
+    if not markdown:
+        if check or out is not None:
+            raise typer.BadParameter("--out and --check go with --markdown")
+        typer.echo(json.dumps(Settings().public_dict(), indent=2, sort_keys=True))
+        return
+    text = settings_markdown()
+    if check:
+        path = out or Path("service/docs/configuration.md")
+        if not path.is_file() or path.read_text() != text:
+            typer.echo(f"{path} is stale: run `pcan settings --markdown --out {path}`", err=True)
+            raise typer.Exit(1)
+        typer.echo(f"{path} is up to date")
+    elif out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
         typer.echo(f"wrote {out}")
+    else:
+        typer.echo(text, nl=False)
+
+
+def openapi(
+    out: Path = typer.Option(Path("openapi/openapi.json"), help="Where to write the document."),
+    check: bool = typer.Option(False, "--check", help="Exit 1 if the file is stale."),
+) -> None:
+    """Write (or check) the OpenAPI document generated from the app."""
+    from service.api.app import create_app
+
+    text = json.dumps(create_app().openapi(), indent=2, sort_keys=True) + "\n"
+    if check:
+        if not out.is_file() or out.read_text() != text:
+            typer.echo(f"{out} is stale: run `pcan openapi`", err=True)
+            raise typer.Exit(1)
+        typer.echo(f"{out} is up to date")
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    typer.echo(f"wrote {out}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add these commands to ``pcan``."""
+    app.command("serve")(serve)
+    app.command("settings")(settings_cmd)
+    app.command("openapi")(openapi)
