@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.grouping import cpu_model
-from service.model.engine import Engine, _gate_clouds, openvino_precisions
+from service.model.engine import Engine, gate_clouds, openvino_precisions
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
 
@@ -65,7 +65,7 @@ def model_gflop(engine: Engine) -> float:
 
     config = NetworkConfig.from_dict(engine.manifest.network)
     model = build_network(config).eval()
-    inputs = grouped_inputs(_gate_clouds(engine.num_points)[:1], config)
+    inputs = grouped_inputs(gate_clouds(engine.num_points)[:1], config)
     with FlopCounterMode(display=False) as counter, torch.inference_mode():
         model(*inputs)
     return counter.get_total_flops() / 1e9
@@ -209,9 +209,9 @@ def main() -> None:
     gflop = model_gflop(ref)
     gemms = gemm_calls(args.threads)
     bf16_gemms = bf16_gemm_calls(args.threads)
-    feeds = [group_batch(c[None], ref.grouping) for c in _gate_clouds(ref.num_points)]
+    feeds = [group_batch(c[None], ref.grouping) for c in gate_clouds(ref.num_points)]
     calls: dict[str, Callable[[int], object]] = {
-        name: (lambda r, e=e: e._run(feeds[r % len(feeds)])) for name, e in engines.items()
+        name: (lambda r, e=e: e.run_feeds(feeds[r % len(feeds)])) for name, e in engines.items()
     }
     calls.update({name: (lambda r, g=g: g()) for name, g in {**gemms, **bf16_gemms}.items()})
     for call in calls.values():  # warm-up

@@ -28,7 +28,7 @@ import numpy as np
 
 from bench.engines import cpu_flags
 from bench.grouping import cpu_model
-from service.model.engine import _gate_clouds, openvino_precisions, parity
+from service.model.engine import gate_clouds, openvino_precisions, parity
 
 # the service's own recipe steps (service/model/quantise.py), so the bench measures what it runs
 from service.model.quantise import fold_to_fp32, matmul_flops, quantise_static
@@ -93,7 +93,7 @@ def main() -> None:
     grouping = GroupingParams()
     calib_clouds = np.load(DEMO_MAP)["clouds"].astype(np.float32)[:: args.calib_step]
     calib = [group_batch(c[None], grouping) for c in calib_clouds]
-    gate = [group_batch(c[None], grouping) for c in _gate_clouds(4096)]
+    gate = [group_batch(c[None], grouping) for c in gate_clouds(4096)]
     tmp = Path(tempfile.mkdtemp(prefix="pcan-int8-"))
     fp32 = tmp / "fp32.onnx"
     fold_to_fp32(DEMO_MODEL, fp32)

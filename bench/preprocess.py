@@ -87,7 +87,10 @@ def versus_model(raw: np.ndarray, engine_name: str, rounds: int) -> None:
     engine = service_engine(DEMO_MODEL, engine_name)  # the service's default graph rewrites
     prepared = compiled.preprocess(raw)
     feeds = group_batch(prepared.points[None], engine.grouping)
-    calls = {"preprocess": lambda: compiled.preprocess(raw), "model": lambda: engine._run(feeds)}
+    calls = {
+        "preprocess": lambda: compiled.preprocess(raw),
+        "model": lambda: engine.run_feeds(feeds),
+    }
     wall: dict[str, list[float]] = {k: [] for k in calls}
     cpu: dict[str, list[float]] = {k: [] for k in calls}
     for _ in range(rounds + 1):

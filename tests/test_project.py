@@ -90,7 +90,8 @@ def test_storage_has_one_door_map_index() -> None:
 
 def test_no_module_of_the_service_uses_anothers_private_names() -> None:
     """``from service.x import _name`` and ``obj._name`` on another object (not self / cls) are
-    refused in ``service/``: what one module needs of another is public."""
+    refused in ``service/``, and ``from service.x import _name`` in the tests and benchmarks:
+    what one module needs of another is public."""
     import ast
 
     root = REPO / "service"
@@ -108,4 +109,9 @@ def test_no_module_of_the_service_uses_anothers_private_names() -> None:
             # namedtuple's public API is underscored; a store's own helpers reach their peers
             bad = [n for n in bad if n != "_replace" and path.name != "store.py"]
             found += [f"{path.relative_to(REPO)}:{node.lineno}: {n}" for n in bad]
+    for path in sorted([*(REPO / "tests").rglob("*.py"), *(REPO / "bench").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("service"):
+                bad = [a.name for a in node.names if a.name.startswith("_")]
+                found += [f"{path.relative_to(REPO)}:{node.lineno}: {n}" for n in bad]
     assert not found, found

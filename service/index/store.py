@@ -42,8 +42,8 @@ IVF_LISTS_PER_SQRT = 4.0  # nlist = 4 sqrt(n): bench.index_scale, recall@1 1.000
 IVF_MIN_PER_LIST = 39  # faiss k-means wants at least this many training points per list
 IVF_RETRAIN_GROWTH = 2.0  # retrain once the map holds this many times the training set
 IVF_TRAIN_PER_LIST = 64  # k-means on at most this many sampled vectors per list
-_MAGIC = b"PCANVS\x00\x01"
-_PREFIX = struct.Struct("<8sQQI")  # magic, header length, payload length, payload crc32
+CHECKPOINT_MAGIC = b"PCANVS\x00\x01"
+CHECKPOINT_PREFIX = struct.Struct("<8sQQI")  # magic, header length, payload length, payload crc32
 FORMAT_VERSION = 1
 # Bounds a checkpoint's header must respect before anything it claims is believed or allocated.
 MAX_HEADER_BYTES = 256 << 20  # tombstones of a ~10^8-vector HNSW graph fit
@@ -449,13 +449,13 @@ class VectorStore:
                 raw = json.dumps(header).encode()
                 if len(raw) > MAX_HEADER_BYTES:  # load would refuse it: fail here, not at start-up
                     raise ValueError(f"checkpoint header of {len(raw)} bytes is too large")
-                f.write(_PREFIX.pack(_MAGIC, len(raw), 0, 0) + raw)
+                f.write(CHECKPOINT_PREFIX.pack(CHECKPOINT_MAGIC, len(raw), 0, 0) + raw)
                 sink = _CrcWriter(f)
                 writer = faiss.PyCallbackIOWriter(sink.write)
                 faiss.write_index(self._index, writer)
                 del writer  # flushes its buffer into sink
                 f.seek(0)
-                f.write(_PREFIX.pack(_MAGIC, len(raw), sink.length, sink.crc))
+                f.write(CHECKPOINT_PREFIX.pack(CHECKPOINT_MAGIC, len(raw), sink.length, sink.crc))
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, path)
@@ -489,10 +489,12 @@ class VectorStore:
     def _load(cls, path: Path, threads: int, overrides: dict[str, Any]) -> tuple[VectorStore, int]:
         with _open_regular(path) as f:
             size = os.fstat(f.fileno()).st_size
-            magic, hlen, plen, crc = _PREFIX.unpack(_read_exact(f, _PREFIX.size))
-            if magic != _MAGIC:
+            magic, hlen, plen, crc = CHECKPOINT_PREFIX.unpack(
+                _read_exact(f, CHECKPOINT_PREFIX.size)
+            )
+            if magic != CHECKPOINT_MAGIC:
                 raise CheckpointError(f"{path}: not a vector store checkpoint")
-            if hlen > MAX_HEADER_BYTES or _PREFIX.size + hlen + plen != size:
+            if hlen > MAX_HEADER_BYTES or CHECKPOINT_PREFIX.size + hlen + plen != size:
                 raise CheckpointError(
                     f"{path}: header ({hlen}) and payload ({plen}) lengths do not add up to the "
                     f"file size ({size})"

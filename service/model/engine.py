@@ -259,7 +259,7 @@ class _OpenVinoRunner:
         return [np.asarray(result[o]) for o in self.outputs]
 
 
-def _gate_clouds(num_points: int) -> NDArray[np.float32]:
+def gate_clouds(num_points: int) -> NDArray[np.float32]:
     """The shipped example clouds (prepared submaps) of the right size, else the warm-up cloud."""
     from service.pointcloud.formats import read_path
 
@@ -433,7 +433,7 @@ class Engine:
         self._graphs[engine] = model.SerializeToString()
         return "+".join(tags)
 
-    def _run(self, feeds: dict[str, NDArray]) -> list[NDArray]:
+    def run_feeds(self, feeds: dict[str, NDArray]) -> list[NDArray]:
         if self._runner is None:
             return self.session.run(list(OUTPUT_NAMES), feeds)
         return self._runner.run(list(OUTPUT_NAMES), feeds)
@@ -449,7 +449,7 @@ class Engine:
         if engine in ("auto", "openvino"):
             for p in ("fp32", "bf16") if precision == "auto" else (precision,):
                 wanted.append(("openvino", p))
-        clouds = _gate_clouds(self.num_points)
+        clouds = gate_clouds(self.num_points)
         feeds = [group_batch(c[None], self.grouping) for c in clouds]
         # the reference is always ORT on the file as stored, whatever graph the others run
         plain = self._ort_session() if self._ort_rewrite else self.session
@@ -632,7 +632,7 @@ class Engine:
             t1 = time.perf_counter()
             if check is not None:
                 check("model")
-            desc, att = self._run(feeds)
+            desc, att = self.run_feeds(feeds)
             t2 = time.perf_counter()
             t_group += t1 - t0
             t_model += t2 - t1

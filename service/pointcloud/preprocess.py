@@ -511,7 +511,7 @@ def _voxel_ids(xyz: NDArray[np.float64], leaf_m: float) -> tuple[NDArray[np.int6
     return inverse.reshape(-1).astype(np.int64), len(uniq)
 
 
-def _count_voxels(xyz: NDArray[np.float64], leaf_m: float) -> int:
+def count_voxels(xyz: NDArray[np.float64], leaf_m: float) -> int:
     """Number of occupied voxels of (M, 3) at leaf size ``leaf_m``."""
     ijk, dims, n_cells = _cells(xyz, float(leaf_m), 3)
     keys = _voxel_keys(ijk, dims)
@@ -553,7 +553,7 @@ def search_leaf_size(
 
     def count(k: int) -> int:
         if k not in cache:
-            cache[k] = _count_voxels(xyz, leaf(k))
+            cache[k] = count_voxels(xyz, leaf(k))
         return cache[k]
 
     # Bracket the crossing: lo has >= target voxels, hi has fewer.

@@ -315,6 +315,9 @@ class CandidateCache:
                     out[key] = self._items[key]
             return out
 
+    def __len__(self) -> int:
+        return len(self._items)
+
     def put(self, key: tuple[int, float], cand: PreparedCloud) -> None:
         with self._lock:
             self._items[key] = cand

@@ -178,7 +178,7 @@ def test_a_schema_1_catalog_is_migrated_and_old_rows_verify_as_unknown(
 def test_prepared_candidates_are_reused_with_the_same_answer(kitti_map: TestClient) -> None:
     pipeline = kitti_map.app.state.pipeline
     first = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
-    assert len(pipeline._prepared) == 5  # every candidate prepared once, kept
+    assert len(pipeline.candidates) == 5  # every candidate prepared once, kept
     again = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
     assert [(m["submap"]["id"], m["score"], m["pose"]) for m in again["matches"]] == [
         (m["submap"]["id"], m["score"], m["pose"]) for m in first["matches"]
@@ -192,7 +192,7 @@ def test_prepared_candidates_are_reused_with_the_same_answer(kitti_map: TestClie
     body = _query(kitti_map, _kitti("000003"), "kitti-bin", top_k=5).json()
     m = {x["submap"]["id"]: x for x in body["matches"]}["kitti-000002"]
     assert m["pose"]["translation"][0] < 0  # now frame 5, ahead of the query: negative x
-    assert len(pipeline._prepared) == 6
+    assert len(pipeline.candidates) == 6
 
 
 def test_two_far_apart_verified_candidates_are_ambiguous(client: TestClient) -> None:

@@ -32,13 +32,13 @@ def demo_batch() -> dict:
     """The contract inputs of the shipped example clouds for the demo model (a batch of all)."""
     import numpy as np
 
-    from service.model.engine import _gate_clouds, grouping_params_from
+    from service.model.engine import gate_clouds, grouping_params_from
     from service.model.manifest import load_manifest
     from service.pointcloud.grouping import group_batch
     from service.settings import DEMO_MODEL
 
     manifest = load_manifest(DEMO_MODEL)
-    clouds = _gate_clouds(manifest.num_points)
+    clouds = gate_clouds(manifest.num_points)
     return group_batch(np.ascontiguousarray(clouds), grouping_params_from(manifest))
 
 

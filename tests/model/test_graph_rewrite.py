@@ -13,7 +13,7 @@ import pytest
 from onnx import TensorProto, helper, numpy_helper
 
 from service.model import compiled_cache, graph_rewrite
-from service.model.engine import FOLD_BN_ENGINES, Engine, _gate_clouds, openvino_precisions
+from service.model.engine import FOLD_BN_ENGINES, Engine, gate_clouds, openvino_precisions
 from service.model.graph_rewrite import FOLD_BN_TAG, fold_batchnorm
 from service.pointcloud.grouping import group_batch
 from service.settings import DEMO_MODEL
@@ -286,7 +286,7 @@ def demo_feeds() -> list[dict[str, np.ndarray]]:
     from service.model.manifest import load_manifest
 
     manifest = load_manifest(DEMO_MODEL)
-    clouds = _gate_clouds(manifest.num_points)
+    clouds = gate_clouds(manifest.num_points)
     assert len(clouds) >= 4
     return [group_batch(c[None], grouping_params_from(manifest)) for c in clouds]
 
@@ -357,14 +357,14 @@ def test_engine_serves_the_folded_graph_after_the_gate(folded_engine: Engine) ->
         "tile_max": [],
         "applied": "",
     }
-    clouds = _gate_clouds(e.num_points)[:4]
+    clouds = gate_clouds(e.num_points)[:4]
     np.testing.assert_allclose(
         e.embed(clouds).descriptors, plain.embed(clouds).descriptors, atol=3e-5
     )
 
 
 def test_folded_engine_is_batch_invariant(folded_engine: Engine) -> None:
-    clouds = _gate_clouds(folded_engine.num_points)[:4]
+    clouds = gate_clouds(folded_engine.num_points)[:4]
     batched = folded_engine.embed(clouds)
     for i in range(len(clouds)):
         one = folded_engine.embed(clouds[i : i + 1])
@@ -427,7 +427,7 @@ def test_openvino_runs_the_folded_graph_from_its_own_cache_entry(tmp_path: Path)
     assert (Path(f.cache["folder"]) / "key.json").read_text().count(FOLD_BN_TAG) == 1
     again = ov(True)
     assert again.candidates[0].cache["hit"] is True
-    clouds = _gate_clouds(plain.num_points)[:2]
+    clouds = gate_clouds(plain.num_points)[:2]
     np.testing.assert_allclose(
         again.embed(clouds).descriptors, folded.embed(clouds).descriptors, atol=1e-6
     )

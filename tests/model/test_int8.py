@@ -12,7 +12,7 @@ import pytest
 
 from service.errors import ManifestError
 from service.model import quantise
-from service.model.engine import PARITY_COSINE, Engine, _gate_clouds, openvino_precisions
+from service.model.engine import PARITY_COSINE, Engine, gate_clouds, openvino_precisions
 from service.settings import DEMO_MODEL
 
 pytestmark = pytest.mark.skipif(not DEMO_MODEL.is_file(), reason="no demo model")
@@ -27,7 +27,7 @@ def _int8(cache: Path | None) -> Engine:
 def _clouds() -> np.ndarray:
     """Real prepared clouds: the demo map's that calibration skipped, and the shipped examples."""
     with np.load(quantise.CALIB_CLOUDS) as z:
-        return np.concatenate([z["clouds"][1:3], _gate_clouds(4096)[:2]]).astype(np.float32)
+        return np.concatenate([z["clouds"][1:3], gate_clouds(4096)[:2]]).astype(np.float32)
 
 
 @pytest.fixture(scope="module")

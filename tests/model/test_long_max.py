@@ -14,7 +14,7 @@ from service.model.engine import (
     EXACT_TAGS,
     LONG_MAX_ENGINES,
     Engine,
-    _gate_clouds,
+    gate_clouds,
 )
 from service.model.graph_rewrite import FOLD_BN_TAG, LONG_MAX_TAG, fold_batchnorm, split_long_max
 from service.pointcloud.grouping import group_batch
@@ -189,7 +189,7 @@ def test_engine_serves_the_rewritten_graph_after_the_gate() -> None:
     assert "folded" not in info  # OpenVINO's fold is not built on an ORT-only start
     plain = Engine(DEMO_MODEL, threads=1)
     assert plain.rewrite == "" and plain.candidates == []
-    clouds = _gate_clouds(e.num_points)
+    clouds = gate_clouds(e.num_points)
     a, b = e.embed(clouds), plain.embed(clouds)
     np.testing.assert_array_equal(a.descriptors, b.descriptors)
     np.testing.assert_array_equal(a.attention, b.attention)
@@ -223,7 +223,7 @@ def test_a_wrong_rewrite_falls_back_to_the_file(monkeypatch) -> None:
     assert ort_rows == [(LONG_MAX_TAG, False), ("", True)]
     assert e.rewrite != LONG_MAX_TAG and e.engine_info()["rewrite"]["applied"] != LONG_MAX_TAG
     assert not any(n.op_type == "ReduceMin" for n in onnx.load(str(DEMO_MODEL)).graph.node)
-    clouds = _gate_clouds(e.num_points)[:1]
+    clouds = gate_clouds(e.num_points)[:1]
     plain = Engine(DEMO_MODEL, threads=1)
     # engine.session (what int8 / ORT fallbacks use) is never the graph that failed
     got = e.session.run(["descriptor"], group_batch(clouds, e.grouping))[0]

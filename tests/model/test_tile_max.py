@@ -10,7 +10,7 @@ import onnxruntime as ort
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from service.model.engine import TILE_MAX_ENGINES, Engine, _gate_clouds
+from service.model.engine import TILE_MAX_ENGINES, Engine, gate_clouds
 from service.model.graph_rewrite import (
     FOLD_BN_TAG,
     LONG_MAX_TAG,
@@ -299,7 +299,7 @@ def test_openvino_serves_the_tiled_graph_after_the_gate() -> None:
     assert e.session is not None  # ORT (long_max only) stays the fallback and the reference
     plain = Engine(DEMO_MODEL, threads=1, engine="openvino", precision="fp32", fold_bn=True)
     assert plain.rewrite == FOLD_BN_TAG
-    clouds = _gate_clouds(e.num_points)[:4]
+    clouds = gate_clouds(e.num_points)[:4]
     a, b = e.embed(clouds), plain.embed(clouds)
     np.testing.assert_allclose(a.descriptors, b.descriptors, rtol=0, atol=1e-5)
     np.testing.assert_allclose(a.attention, b.attention, rtol=0, atol=1e-5)

@@ -346,7 +346,7 @@ def _voxel_ids(xyz: NDArray[np.float64], leaf_m: float) -> tuple[NDArray[np.int6
     return inverse.reshape(-1).astype(np.int64), len(uniq)
 
 
-def _count_voxels(xyz: NDArray[np.float64], leaf_m: float) -> int:
+def count_voxels(xyz: NDArray[np.float64], leaf_m: float) -> int:
     """Number of occupied voxels of (M, 3) at leaf size ``leaf_m``."""
     ijk = np.floor(xyz / leaf_m).astype(np.int64)
     ijk -= ijk.min(axis=0)
@@ -394,7 +394,7 @@ def search_leaf_size(
 
     def count(k: int) -> int:
         if k not in cache:
-            cache[k] = _count_voxels(xyz, leaf(k))
+            cache[k] = count_voxels(xyz, leaf(k))
         return cache[k]
 
     # Bracket the crossing: lo has >= target voxels, hi has fewer.

@@ -14,7 +14,7 @@ from service.paths import SHARED_DATA
 from service.pointcloud.preprocess import (
     Prepared,
     PreprocessParams,
-    _count_voxels,
+    count_voxels,
     denormalise,
     fit_ground_plane,
     fit_ground_tiles,
@@ -343,11 +343,11 @@ def test_leaf_search_equals_a_linear_scan():
     leaf, n = search_leaf_size(xyz, 4096, 1.0, 0.025)
     # the benchmark's walk: from 1 m in 0.025 m steps to the crossing of 4096
     k = 0
-    while _count_voxels(xyz, 1.0 + k * 0.025) < 4096:
+    while count_voxels(xyz, 1.0 + k * 0.025) < 4096:
         k -= 1
     assert leaf == pytest.approx(1.0 + k * 0.025)
-    assert n == _count_voxels(xyz, leaf) >= 4096
-    assert _count_voxels(xyz, leaf + 0.025) < 4096
+    assert n == count_voxels(xyz, leaf) >= 4096
+    assert count_voxels(xyz, leaf + 0.025) < 4096
 
 
 def test_normalise_and_denormalise_round_trip():

@@ -109,7 +109,7 @@ def cloud(draw):
 @settings(max_examples=80, deadline=None, derandomize=True)
 @given(cloud(), st.sampled_from([0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 3.3]))
 def test_voxel_steps_equal_the_old_path(xyz, leaf):
-    assert new._count_voxels(xyz, leaf) == old._count_voxels(xyz, leaf)
+    assert new.count_voxels(xyz, leaf) == old.count_voxels(xyz, leaf)
     ids_new, v_new = new._voxel_ids(xyz, leaf)
     ids_old, v_old = old._voxel_ids(xyz, leaf)
     assert v_new == v_old
@@ -151,7 +151,7 @@ def test_dense_and_sparse_grids_agree():
     """The same cloud counted on a dense grid and, with the limit lowered, by the sort."""
     xyz = street_scene(5)[0].astype(np.float64)
     dense = (
-        new._count_voxels(xyz, 0.3),
+        new.count_voxels(xyz, 0.3),
         new.voxel_downsample(xyz, 0.3),
         new._lowest_per_cell(xyz, 2.0),
     )
@@ -159,7 +159,7 @@ def test_dense_and_sparse_grids_agree():
     try:
         new._DENSE_CELLS = 0
         sparse = (
-            new._count_voxels(xyz, 0.3),
+            new.count_voxels(xyz, 0.3),
             new.voxel_downsample(xyz, 0.3),
             new._lowest_per_cell(xyz, 2.0),
         )

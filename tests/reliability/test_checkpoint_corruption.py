@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from service.index.map_index import CHECKPOINT_FILE, MapIndex
-from service.index.store import _MAGIC, _PREFIX, CheckpointError, VectorStore
+from service.index.store import CHECKPOINT_MAGIC, CHECKPOINT_PREFIX, CheckpointError, VectorStore
 
 D = 32
 SHA = "d" * 64
@@ -50,16 +50,16 @@ def build_map(data_dir: Path, kind: str) -> None:
 
 def split(raw: bytes) -> tuple[dict, bytes, int, int]:
     """A checkpoint's (header, payload, payload length, payload crc)."""
-    _magic, hlen, plen, crc = _PREFIX.unpack(raw[: _PREFIX.size])
-    header = json.loads(raw[_PREFIX.size : _PREFIX.size + hlen])
-    return header, raw[_PREFIX.size + hlen :], plen, crc
+    _magic, hlen, plen, crc = CHECKPOINT_PREFIX.unpack(raw[: CHECKPOINT_PREFIX.size])
+    header = json.loads(raw[CHECKPOINT_PREFIX.size : CHECKPOINT_PREFIX.size + hlen])
+    return header, raw[CHECKPOINT_PREFIX.size + hlen :], plen, crc
 
 
 def with_header(raw: bytes, edit: Callable[[dict], object]) -> bytes:
     """The checkpoint with its header replaced by ``edit(header)``, lengths and crc still right."""
     header, payload, plen, crc = split(raw)
     new = json.dumps(edit(header)).encode()
-    return _PREFIX.pack(_MAGIC, len(new), plen, crc) + new + payload
+    return CHECKPOINT_PREFIX.pack(CHECKPOINT_MAGIC, len(new), plen, crc) + new + payload
 
 
 def _without(key: str) -> Callable[[dict], dict]:
@@ -71,13 +71,17 @@ def _setting(key: str, value: object) -> Callable[[dict], dict]:
 
 
 def _huge_header_length(raw: bytes) -> bytes:
-    _magic, _hlen, plen, crc = _PREFIX.unpack(raw[: _PREFIX.size])
-    return _PREFIX.pack(_MAGIC, 2**62, plen, crc) + raw[_PREFIX.size :]
+    _magic, _hlen, plen, crc = CHECKPOINT_PREFIX.unpack(raw[: CHECKPOINT_PREFIX.size])
+    return (
+        CHECKPOINT_PREFIX.pack(CHECKPOINT_MAGIC, 2**62, plen, crc) + raw[CHECKPOINT_PREFIX.size :]
+    )
 
 
 def _huge_payload_length(raw: bytes) -> bytes:
-    _magic, hlen, _plen, crc = _PREFIX.unpack(raw[: _PREFIX.size])
-    return _PREFIX.pack(_MAGIC, hlen, 2**62, crc) + raw[_PREFIX.size :]
+    _magic, hlen, _plen, crc = CHECKPOINT_PREFIX.unpack(raw[: CHECKPOINT_PREFIX.size])
+    return (
+        CHECKPOINT_PREFIX.pack(CHECKPOINT_MAGIC, hlen, 2**62, crc) + raw[CHECKPOINT_PREFIX.size :]
+    )
 
 
 BYTE_CASES: dict[str, Callable[[bytes], bytes]] = {
@@ -101,7 +105,7 @@ BYTE_CASES: dict[str, Callable[[bytes], bytes]] = {
         lambda h: {**h, "tombstones": [10**9], "ntotal": h["ntotal"] + len(h["tombstones"]) - 1},
     ),
     "random garbage": lambda raw: np.random.default_rng(5).bytes(len(raw)),
-    "magic then garbage": lambda raw: _MAGIC + np.random.default_rng(6).bytes(len(raw)),
+    "magic then garbage": lambda raw: CHECKPOINT_MAGIC + np.random.default_rng(6).bytes(len(raw)),
     "truncated": lambda raw: raw[: len(raw) // 2],
     "payload bit flipped": lambda raw: raw[:-40] + bytes([raw[-40] ^ 0x10]) + raw[-39:],
     "empty file": lambda raw: b"",
