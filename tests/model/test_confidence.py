@@ -95,8 +95,12 @@ def test_pcan_calibrate_rebuilds_the_shipped_calibration(tmp_path) -> None:
     for name in GROUPS:
         g, w = got["groups"][name], want["groups"][name]
         assert g["features"] == w["features"]
+        # 2e-3: the fit moved by up to 2e-4 between sessions on the same CPU kind, back and forth
+        # (-0.0448216, -0.0448129, -0.0448216; not isolated: likely the versions of the unpinned
+        # numeric stack a fresh install brings); a changed feature, query set or gate moves it
+        # by orders of magnitude more
         for key in ("mean", "std", "weights"):
-            assert np.allclose(g[key], w[key], rtol=1e-4, atol=1e-6), (name, key)
-        assert math.isclose(g["bias"], w["bias"], rel_tol=1e-4, abs_tol=1e-6)
+            assert np.allclose(g[key], w[key], rtol=2e-3, atol=1e-5), (name, key)
+        assert math.isclose(g["bias"], w["bias"], rel_tol=2e-3, abs_tol=1e-5)
     report = json.loads((tmp_path / "report" / "report.json").read_text())
     assert report["n_oxford"] == 69 and report["n_town"] == 40 and report["n_garbage"] >= 20
