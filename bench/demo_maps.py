@@ -1,4 +1,4 @@
-"""The demo's Oxford figures through the HTTP API (issue 15): the other traversal's queries against
+"""The demo's Oxford figures through the HTTP API: the other traversal's queries against
 the demo maps, both maps searched as one (how the one-map demo answered) vs the ``oxford`` map.
 
     .venv/bin/python -m bench.demo_maps [--threads 1] [--radius 1500]

@@ -104,7 +104,7 @@ def gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], object]]
 
 def bf16_gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], object]]:
     """A bf16 n x n x n matmul (torch: oneDNN on AVX512-BF16 / AMX), where the CPU has bf16
-    units; issue 16's AMX target is against this rate. Empty elsewhere (it would be emulated)."""
+    units; the AMX target is against this rate. Empty elsewhere (it would be emulated)."""
     from service.model.compiled_cache import cpu_flags
 
     if not {"avx512_bf16", "amx_bf16"} & cpu_flags():

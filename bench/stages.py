@@ -143,7 +143,7 @@ def main() -> None:
             verdict = "meets" if ratio <= 0.10 else "misses"
             print(
                 f"\n(grouping+preprocess)/model, p50, prepared submap: {ratio:.3f} "
-                f"({verdict} issue 16's goal <= 0.10)"
+                f"({verdict} the goal <= 0.10)"
             )
         print()
 

@@ -1,4 +1,4 @@
-"""Issue 28 in one run: the verifier as it was (no query gates, no tight inliers, 15 GICP
+"""Trust in one run: the verifier as it was (no query gates, no tight inliers, 15 GICP
 iterations) against the verifier now, paired on the same queries: real Oxford RobotCar answers by
 offset band, the hostile corpus (``model_export/hostile.py``, the tests' seed 2), and the time
 verification adds next to the model's own.

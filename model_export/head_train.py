@@ -1,4 +1,4 @@
-"""Head-only training on cached backbone features: issue 12's fast experiment loop.
+"""Head-only training on cached backbone features: the fast experiment loop.
 
 A full PCAN step forwards and backwards ~8 GFLOP per cloud; on 2 CPU cores that is 10-30 s per
 8-cloud step, so a learning curve of a few hundred steps takes hours. Here the frozen part of the
@@ -15,7 +15,7 @@ trains:
   frozen, so its features come from the bank and the attention is recomputed from them and the
   cloud's cached grouping every step: exact again, two to four times the cost of ``vlad``.
   ``--attention-lr`` gives the branch its own rate. Every curve point also tracks mean attention
-  on stable minus unstable classes (issue 12's attention claim).
+  on stable minus unstable classes (the attention claim).
 
 ``--init CKPT`` starts from a trained network instead of a fresh one (e.g. the shipped demo's
 ``model_export.graft`` of a PointNetVLAD, whose attention is 0.5 everywhere): with ``--trainable

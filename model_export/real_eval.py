@@ -203,7 +203,7 @@ def onnx_embed(model_path: Path | str, threads: int = 1) -> EmbedFn:
 def handcrafted_embed(name: str) -> EmbedFn:
     """A handcrafted descriptor of normalised clouds (``height-hist`` or the benchmark ones)."""
     if name == "height-hist":
-        # 120 bins of normalised height: the simple baseline issue 12 measured at 64 %.
+        # 120 bins of normalised height: the simple baseline measured at 64 %.
         def embed(clouds: NDArray[np.float32]) -> NDArray[np.float32]:
             h = [np.histogram(c[:, 2], bins=120, range=(-1, 1))[0] for c in clouds]
             x = np.asarray(h, np.float32)

@@ -125,7 +125,7 @@ class TrainConfig(BaseModel):
     device: str = "auto"  # auto | cpu | cuda[:i]
     checkpoint_every: int = Field(500, ge=0)  # steps; 0 = only at epoch end
     eval_every: int = Field(1, ge=0)  # epochs; 0 = only at the end
-    # Learning curves (issue 12): every N global steps (and once before the first step), log
+    # Learning curves: every N global steps (and once before the first step), log
     # the loss, recall@1 on training places, on the held-out eval runs and on the real Oxford
     # submaps. 0 = off. Each point costs a few hundred embeddings.
     curve_every_steps: int = Field(0, ge=0)

@@ -1,4 +1,4 @@
-"""Real-data evaluation of geometric verification (issue 14), shared by ``pcan evaluate --verify``
+"""Real-data evaluation of geometric verification, shared by ``pcan evaluate --verify``
 and ``bench/verify.py``.
 
 Oxford RobotCar (DH3D, CC BY-NC-SA 4.0): each run in turn is the map and the other the queries; a
@@ -68,7 +68,7 @@ def answer(
 ) -> dict:
     """One query answered as ``Pipeline.query`` answers it (the same gate, alignment, decision
     and confidence features), from its candidates in descriptor order. ``consistency=False``
-    leaves out the check between verified candidates (the verifier before issue 28)."""
+    leaves out the check between verified candidates (the verifier before the trust gates)."""
     from service.confidence import feature_row
     from service.pipeline import decide
     from service.pointcloud.quality import gate

@@ -53,7 +53,7 @@ def pnv_bytes(seed: int) -> bytes:
     return to_bytes(prepared_cloud(seed), "pnv-bin")
 
 
-# --- hostile metadata (issue 11: one write must never break later reads) ---------------------
+# --- hostile metadata (one write must never break later reads) ---------------------
 HOSTILE_TAGS = {
     "lone surrogate": '{"a": "\\ud800"}',
     "lone low surrogate key": '{"\\udfff": "v"}',

@@ -293,7 +293,7 @@ def test_ros_bag_topics_csv_positions_and_thinning(tmp_path: Path) -> None:
     ],
 )
 def test_a_malformed_pointcloud2_is_invalid_input_not_a_crash(change: dict, match: str) -> None:
-    """Issue 30 finding 6: point_step 0, an offset past point_step or a point_step near 2^32
+    """Regression: point_step 0, an offset past point_step or a point_step near 2^32
     raised an uncaught ValueError, and a resumed ingest hit the same message again. As an
     InvalidInput the ingest loop counts the row as failed and goes on."""
     from rosbags.typesys import Stores, get_typestore

@@ -7,7 +7,7 @@ run's step-0 point (the untrained network, same preprocessing) is a dashed line 
 ``python -m bench.learning.curves out/pcan/results.json out/pnv/results.json --out s.png`` draws the
 issue's targets themselves from ``device_train run`` results (``--score-every``): AR@1 and AR@5 on
 the fresh-seed town and real Oxford recall@1 against steps, from the untrained network (step 0,
-also a dashed line) through every mid-run score to the trained network, with issue 12's target
+also a dashed line) through every mid-run score to the trained network, with the target
 (dotted, from the first file's untrained value).
 """
 
@@ -40,7 +40,7 @@ SCORE_PANELS = (
 
 
 def target(group: str, key: str, untrained: float) -> float | None:
-    """Issue 12's target for a panel, from the untrained value (in the panel's units)."""
+    """The target for a panel, from the untrained value (in the panel's units)."""
     if (group, key) == ("fresh_town", "ar1"):
         return untrained + 15.0
     if (group, key) == ("oxford", "recall@1"):

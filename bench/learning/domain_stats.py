@@ -1,4 +1,4 @@
-"""How far a synthetic town's submaps are from the real Oxford ones (issue 12, "look first").
+"""How far a synthetic town's submaps are from the real Oxford ones ("look first").
 
 Per prepared cloud (N, 3) in the network's normalised frame: height spread, radial spread,
 nearest-neighbour spacing, and the share of points on vertical surfaces (walls: the 8-NN plane's

@@ -1,4 +1,4 @@
-"""Issue 29's grid: models x (sensor x town style x seasons) on fresh-seed towns, one run.
+"""The sensor grid: models x (sensor x town style x seasons) on fresh-seed towns, one run.
 
 Every cell is the PointNetVLAD protocol's AR@1 / AR@5 (``pcan evaluate``) on a town generated
 here from a seed no recipe was tuned on; every model is scored on the same towns in the same run,

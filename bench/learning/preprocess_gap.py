@@ -1,4 +1,4 @@
-"""Does the service prepare a single scan the way training saw it? (issue 29)
+"""Does the service prepare a single scan the way training saw it?
 
 A synthetic spinning sweep is prepared twice: as the town generator prepares its submaps
 (centred on the vehicle's position, ground height as z = 0, a 25 m crop radius, 150 RANSAC

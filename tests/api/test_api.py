@@ -146,7 +146,7 @@ def test_raw_scan_attention_per_input_point(client: TestClient) -> None:
 
 @pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")
 def test_raw_scan_attention_points_index_the_kept_input_points(client: TestClient) -> None:
-    """A blind spot of issue 30: the page and API tests used prepared clouds, where the kept
+    """Blind spot: the page and API tests used prepared clouds, where the kept
     index is arange(4096), so an index from the wrong array passed. On a raw metric upload each
     attention point must be its input point, normalised: one affine map of x, y fits
     all 4096 (to a voxel). Mutation killed: input_index built from another index array."""
@@ -220,7 +220,7 @@ def test_bulk_ingest_a_run_archive(client: TestClient) -> None:
 
 
 def test_bulk_upsert_replaces_the_rows_of_a_run_uploaded_again(client: TestClient) -> None:
-    """A blind spot of issue 30: a bulk upsert=true that never replaced survived every test.
+    """Blind spot: a bulk upsert=true that never replaced survived every test.
     Mutation killed: ingest_run treating upsert as false (409 per row, data unchanged)."""
     files = {"file": ("run7.tar.gz", _run_archive(3), "application/gzip")}
     assert (
@@ -517,7 +517,7 @@ def test_unparseable_multipart_is_a_documented_400(client: TestClient) -> None:
 
 @pytest.mark.skipif(not OXFORD.is_dir(), reason="shared Oxford RobotCar data not present")
 def test_a_pcd_with_nan_holes_is_answered_and_says_how_many_were_dropped(client) -> None:
-    """Issue 30 finding 14: an organised cloud's NaN points were refused outright (422)."""
+    """Regression: an organised cloud's NaN points were refused outright (422)."""
     xyz = np.fromfile(OXFORD / "2015-03-10-14-18-10" / "22.bin", "<f4").reshape(-1, 3)
     holes = np.full((500, 3), np.nan, "<f4")
     pts = np.concatenate([xyz, holes]).astype("<f4")

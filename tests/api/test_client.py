@@ -166,7 +166,7 @@ def test_extra_form_fields_pass_through_and_unknown_answer_fields_stay(server) -
     with _client(base) as c:
         c._http.event_hooks["request"] = [lambda req: sent.append(req.read())]
         c.ingest(("v.bin", pnv_bytes(9)), id="cl-v", format="pnv-bin")
-        # fields of the query route's verification (issue 17's other part): sent as they are
+        # fields of the query route's verification: sent as they are
         res = c.query(("q.bin", pnv_bytes(9)), format="pnv-bin", verify="off", verify_top=3)
         c.query(("q.bin", pnv_bytes(9)), format="pnv-bin", flag=True)
     assert b'name="flag"\r\n\r\ntrue' in sent[-1]  # booleans as true/false
@@ -187,7 +187,7 @@ def test_429_with_retry_after_is_waited_out(server) -> None:
         httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": "wrong"})
     r = httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": "wrong"})
     assert r.status_code == 429 and int(r.headers["retry-after"]) >= 1
-    # issue 30 finding 8: the right key is never locked out by someone else's wrong ones
+    # regression: the right key is never locked out by someone else's wrong ones
     right = httpx.delete(f"{base}/v1/submaps/nope", headers={"X-API-Key": WRITE_KEY})
     assert right.status_code == 404
     wrong = PcanClient(base, key="wrong", retries=0)
@@ -204,7 +204,7 @@ def test_429_with_retry_after_is_waited_out(server) -> None:
 
 
 def test_forwarded_addresses_are_not_trusted_unless_configured(server) -> None:
-    """Issue 30 finding 8: 40 wrong keys with rotating X-Forwarded-For never got a 429, because
+    """Regression: 40 wrong keys with rotating X-Forwarded-For never got a 429, because
     uvicorn trusted the header from any loopback peer."""
     base, _env, _early = server
     codes = []
@@ -239,7 +239,7 @@ def test_pcan_ingest_kitti_sequence_then_pcan_query(server, tmp_path: Path) -> N
     assert "stored 6, already there 0, failed 0" in first.stdout
     again = _pcan(env, "ingest", str(KITTI_SEQ), "--url", base, "--key", WRITE_KEY)
     assert "stored 0, already there 6, failed 0" in again.stdout
-    # issue 30 finding 13: the resume state is checked against the service; a submap deleted
+    # regression: the resume state is checked against the service; a submap deleted
     # there is sent again (it said "already there 6" and exited 0), and a wrong key shows
     with _client(base) as c:
         c.delete("kitti-00_000003")
@@ -331,7 +331,7 @@ def _problem_body(status: int, type_: str) -> bytes:
 
 @pytest.mark.parametrize("status", [301, 302, 307, 308])
 def test_a_redirect_is_a_client_error_never_followed(status: int) -> None:
-    """Issue 30 finding 11: a 3xx became a raw AttributeError, TypeError or JSONDecodeError."""
+    """Regression: a 3xx became a raw AttributeError, TypeError or JSONDecodeError."""
     srv = _Scripted(status, {"location": "http://127.0.0.1:9/elsewhere"}, b"<html>moved</html>")
     try:
         with PcanClient(srv.url, retries=2, backoff_s=0.01) as c:
@@ -346,7 +346,7 @@ def test_a_redirect_is_a_client_error_never_followed(status: int) -> None:
 
 
 def test_a_create_is_sent_once_after_a_503_that_read_the_body() -> None:
-    """Issue 30 finding 7: one ingest() against a 503 made 4 POSTs. A lost COMMIT answers 503
+    """Regression: one ingest() against a 503 made 4 POSTs. A lost COMMIT answers 503
     storage-unavailable, so the retry stored the submap twice. Now: once."""
     srv = _Scripted(503, {"content-type": "application/problem+json", "retry-after": "1"},
                     _problem_body(503, "storage-unavailable"))  # fmt: skip
@@ -380,7 +380,7 @@ def test_a_create_the_service_never_read_is_retried() -> None:
 
 
 def test_reindex_online_exits_1_when_the_service_forgets_the_rollout(monkeypatch) -> None:
-    """Issue 30 finding 10: after a restart mid-rollout the service answers ``idle``, and
+    """Regression: after a restart mid-rollout the service answers ``idle``, and
     ``pcan reindex --online`` polled for ever. Now exit 1 after a short grace."""
     from typer.testing import CliRunner
 

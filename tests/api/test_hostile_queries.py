@@ -1,4 +1,4 @@
-"""Issue 28: answers a vehicle can trust on any input. A generated hostile-but-plausible corpus
+"""Answers a vehicle can trust on any input. A generated hostile-but-plausible corpus
 (``model_export/hostile.py``, seed 2; the calibration was fitted on seed 1) is queried through
 the HTTP API with the shipped demo model and its calibrated confidence:
 

@@ -1,4 +1,4 @@
-"""Named maps (issue 15): create / list / describe / delete, map-scoped ingest, get, list, query
+"""Named maps: create / list / describe / delete, map-scoped ingest, get, list, query
 and delete by filter, ids unique across maps, the default map behind the old routes.
 
 Oxford RobotCar submaps (DH3D) from ../shared/data, CC BY-NC-SA 4.0."""
@@ -148,7 +148,7 @@ def test_a_schema_2_catalog_is_migrated_into_the_default_map(tiny_model, tmp_pat
 
 
 def test_a_map_name_with_a_final_newline_is_refused_and_nothing_is_stored(client) -> None:
-    """Issue 30 finding 2: ``re.match`` with ``$`` took "x\\n"; the map was committed, then the
+    """Regression: ``re.match`` with ``$`` took "x\\n"; the map was committed, then the
     response died on the newline in Location, and the map could be neither read nor deleted."""
     for name in ("x\n", "x\r\n", "x\t", " x", "x "):
         r = client.post("/v1/maps", json={"name": name}, headers=W)
@@ -192,7 +192,7 @@ def test_a_stored_map_name_the_service_refuses_is_renamed_at_start(tiny_model, t
 
 
 def test_empty_or_unbounded_filters_never_pass_the_delete_all_guard(two_maps) -> None:
-    """Issue 30 finding 9: ``time_from=`` (empty) deleted 4 of 5 submaps without all=true, and
+    """Regression: ``time_from=`` (empty) deleted 4 of 5 submaps without all=true, and
     ``radius_m=1e308`` did the same."""
     c = two_maps
     for q in ("time_from=", "time_to=", "run=", "time_from=&time_to="):
@@ -212,7 +212,7 @@ def test_empty_or_unbounded_filters_never_pass_the_delete_all_guard(two_maps) ->
 
 
 def test_tag_filters_are_capped_alike_on_every_route(two_maps) -> None:
-    """Issue 30 finding 3: 1000 tag filters answered 500 on SQLite ("Expression tree is too
+    """Regression: 1000 tag filters answered 500 on SQLite ("Expression tree is too
     large") where PostgreSQL answered 200; now a documented cap, 422 everywhere."""
     from service.index.catalog import MAX_TAG_FILTERS
 
@@ -235,7 +235,7 @@ def test_tag_filters_are_capped_alike_on_every_route(two_maps) -> None:
 
 
 def test_a_tag_key_with_a_colon_is_refused(client) -> None:
-    """Issue 30 finding 14: a key with ':' could never be filtered (filters split key:value at
+    """Regression: a key with ':' could never be filtered (filters split key:value at
     the first colon), so it is refused at the write; a colon in a value still filters."""
     file = ("a.bin", pnv_bytes(1), "application/octet-stream")
     r = _put(client, "default", "a", file, "pnv-bin", tags='{"ns:key": "v"}')
@@ -248,7 +248,7 @@ def test_a_tag_key_with_a_colon_is_refused(client) -> None:
 
 
 def test_the_map_list_pages(two_maps) -> None:
-    """Issue 30 finding 12: 1000 maps made one 378 kB answer; the list now pages."""
+    """Regression: 1000 maps made one 378 kB answer; the list now pages."""
     c = two_maps
     for i in range(5):
         assert c.post("/v1/maps", json={"name": f"m{i}"}, headers=W).status_code == 201

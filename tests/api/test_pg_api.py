@@ -33,7 +33,7 @@ def test_api_on_postgres_outage_and_recovery(tiny_model: Path, tmp_path: Path, p
             assert r.status_code == 503 and r.json()["type"] == "storage-unavailable", r.text
             r = c.get("/v1/submaps/a")
             assert r.status_code == 503 and r.json()["type"] == "storage-unavailable", r.text
-            # issue 30 finding 5: no data route can work, so readiness fails (it said degraded)
+            # regression: no data route can work, so readiness fails (it said degraded)
             ready = c.get("/readyz")
             assert ready.status_code == 503 and ready.json()["status"] == "not-ready", ready.text
             assert "catalog cannot be read" in ready.json()["detail"]
@@ -54,7 +54,7 @@ def test_api_on_postgres_outage_and_recovery(tiny_model: Path, tmp_path: Path, p
 def test_a_replica_started_while_postgres_is_down_becomes_ready_when_it_is_back(
     tiny_model: Path, tmp_path: Path, pg_url: str
 ) -> None:
-    """Issue 30 finding 5: started during an outage, the replica stayed not-ready for good."""
+    """Regression: started during an outage, the replica stayed not-ready for good."""
     import service.api.app as app_module
 
     s = make_settings(tiny_model, tmp_path / "data")

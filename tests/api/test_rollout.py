@@ -188,7 +188,7 @@ def test_rollout_refusals_are_4xx_and_change_nothing(tiny_model, new_model, tmp_
         assert post({"model_path": str(new_model)}, headers={}).status_code == 401
         r = post({"model_path": str(tmp_path / "nope.onnx")})
         assert r.status_code == 422 and "no model file" in r.json()["detail"]
-        # issue 30 finding 14: outside the models folder the answer is the same whether a file
+        # regression: outside the models folder the answer is the same whether a file
         # exists there or not, so an admin key cannot probe the server's files
         outside = [post({"model_path": p}) for p in ("/etc/hostname", "/nonexistent/m.onnx")]
         assert all(r.status_code == 422 for r in outside)

@@ -1,4 +1,4 @@
-"""The routes behind the web page (issue 17): a submap's stored cloud, the page and its settings,
+"""The routes behind the web page: a submap's stored cloud, the page and its settings,
 the example clouds, and /docs + /redoc from local assets. The page itself runs in Chromium in
 tests/ui/.
 

@@ -1,4 +1,4 @@
-"""Geometric verification through the HTTP API (issue 14): re-ranking, pose, confidence,
+"""Geometric verification through the HTTP API: re-ranking, pose, confidence,
 "not in the map", unknown candidates, bad parameters, and the schema-1 catalog migration.
 
 Real data from ../shared/data: KITTI odometry 00 and Oxford RobotCar (DH3D), CC BY-NC-SA.

@@ -375,7 +375,7 @@ def test_bad_milvus_settings_are_refused(field, value) -> None:
 
 
 def test_a_failing_milvus_call_names_no_milvus_internals(caplog) -> None:
-    """Issue 30 finding 4: Milvus's own message (its source paths) reached the answer's detail.
+    """Regression: Milvus's own message (its source paths) reached the answer's detail.
     The log keeps it; the answer says which call failed."""
     from types import SimpleNamespace
 

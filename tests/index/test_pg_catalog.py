@@ -139,7 +139,7 @@ def test_the_password_never_reaches_info(monkeypatch: pytest.MonkeyPatch) -> Non
 @pytest.mark.parametrize(
     ("url", "shown"),
     [
-        # issue 30 finding 1: a password in the query string reached /v1/info and the logs
+        # regression: a password in the query string reached /v1/info and the logs
         ("postgresql://u@h/db?password=s3cret", "postgresql://u@h/db?password=***"),
         ("postgresql://u@h/db?sslmode=require&sslpassword=s3cret",
          "postgresql://u@h/db?sslmode=require&sslpassword=***"),

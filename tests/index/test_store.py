@@ -179,7 +179,7 @@ def test_configured_ef_search_applies_to_a_stored_hnsw_map(tmp_path: Path, data)
     """A map checkpointed under the old default breadth (128) searches with the configured one
     after a restart: efSearch is a search-time setting, not part of the stored graph."""
     ids, base, q = data
-    # the default since issue 16, in the settings and in the store
+    # the default, in the settings and in the store
     assert IndexSettings().ef_search == VectorStore(D, "hnsw").ef_search == 256
     store = make("hnsw", ef_search=128)
     store.add(ids, base)

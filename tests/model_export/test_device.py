@@ -1,4 +1,4 @@
-"""The GPU-machine path of issue 12 on the CPU: a packed town travels and unpacks to the same
+"""The GPU-machine path on the CPU: a packed town travels and unpacks to the same
 layout, and ``device_train run`` trains within its budget, scores before and after, and returns
 a checkpoint in parts that join back into a loadable float32 network."""
 

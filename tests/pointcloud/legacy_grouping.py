@@ -1,4 +1,4 @@
-"""The NumPy grouping as it was before the compiled kernels (issue 16): a second, fast reference.
+"""The NumPy grouping as it was before the compiled kernels: a second, fast reference.
 
 A verbatim copy of ``service/pointcloud/grouping.py`` at commit f779b5a, kept so the compiled
 kernels can be compared bit for bit against the old path on clouds too large for the loop

@@ -1,4 +1,4 @@
-"""Preprocessing as it was before the compiled kernels (issue 16): the old path, a reference.
+"""Preprocessing as it was before the compiled kernels: the old path, a reference.
 
 A verbatim copy of ``service/pointcloud/preprocess.py`` at commit f779b5a, so the compiled ground
 removal, voxel search and nearest-kept lookup can be compared with it bit for bit.

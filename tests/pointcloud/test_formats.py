@@ -148,7 +148,7 @@ def test_pnv_bin_is_float64_and_npy_float64_is_read() -> None:
     np.testing.assert_array_equal(read_cloud(f64.getvalue(), filename="a.npy").xyz, xyz)
 
 
-# --- PCD and LAS/LAZ (issue 17) -------------------------------------------------------------------
+# --- PCD and LAS/LAZ -------------------------------------------------------------------
 def _chain_cloud(n: int = 300) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Coordinates with |v| >= 0.5 (exact in LAS for a span under 256 m) and typed fields."""
     xyz = _points(n, seed=3)
@@ -700,7 +700,7 @@ def _raw_cloud(xyz: np.ndarray, fmt: str) -> bytes:
 
 @pytest.mark.parametrize("fmt", ["pcd", "ply"])
 def test_nan_points_of_an_organised_cloud_are_dropped_and_counted(fmt: str) -> None:
-    """Issue 30 finding 14: NaN points (missing returns) were refused outright."""
+    """Regression: NaN points (missing returns) were refused outright."""
     xyz = _points(50)
     xyz[[3, 7, 11]] = np.nan
     xyz[20, 2] = np.nan  # one coordinate is enough

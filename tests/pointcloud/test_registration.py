@@ -160,7 +160,7 @@ def test_overlap_is_measured_on_the_candidates_footprint(place) -> None:
 
 
 def test_the_score_is_the_share_of_points_within_the_inlier_radius(place: np.ndarray) -> None:
-    """A blind spot of issue 30: with the inlier radius doubled the tests still passed (they
+    """Blind spot: with the inlier radius doubled the tests still passed (they
     checked verified / not verified). A quarter of the query moved 0.7 m: the score must be the
     share of query points with a map point within inlier_m (0.5 m), counted here by a k-d tree
     of its own, and the RMSE of the inliers <= inlier_m. Mutation killed: inlier_m * 2."""

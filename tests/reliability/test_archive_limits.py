@@ -1,4 +1,4 @@
-"""Bulk archives (issue 11): limits checked while reading, hostile names refused, bounded answers.
+"""Bulk archives: limits checked while reading, hostile names refused, bounded answers.
 
 The red team's inputs are rebuilt here, small: a tar.xz holding a CSV of 2 M rows, a zip whose
 bzip2 member's headers claim 1,200 bytes but inflate to 200 MiB, duplicate / ``..`` / absolute /
@@ -435,7 +435,7 @@ def _one_zip(members: dict[str, bytes]) -> bytes:
 
 @pytest.mark.parametrize("pack", [_one_tar, _one_zip], ids=["tar", "zip"])
 def test_a_member_of_exactly_the_limit_passes_and_one_byte_more_does_not(pack) -> None:
-    """A blind spot of issue 30: the declared-size check off by one (>= for >) survived.
+    """Blind spot: the declared-size check off by one (>= for >) survived.
     Mutations killed: ``declared >= max_member_bytes``, ``size >= limit``."""
     limits = ArchiveLimits(max_member_bytes=4096, max_total_bytes=1 << 20)
     ok = read_archive(pack({"run/a.bin": bytes(4096)}), limits)
@@ -446,7 +446,7 @@ def test_a_member_of_exactly_the_limit_passes_and_one_byte_more_does_not(pack) -
 
 @pytest.mark.parametrize("pack", [_one_tar, _one_zip], ids=["tar", "zip"])
 def test_a_csv_over_its_byte_limit_is_refused_even_with_few_rows(pack) -> None:
-    """A blind spot of issue 30: the CSV byte limit ignored (only the row limit was tested)."""
+    """Blind spot: the CSV byte limit ignored (only the row limit was tested)."""
     limits = ArchiveLimits(max_csv_bytes=1000, max_member_bytes=1 << 20)
     row = "1," + "9" * 290 + ",0\n"  # 5 rows of ~295 bytes: under every row limit, over 1000 B
     csv = ("timestamp,northing,easting\n" + row * 5).encode()

@@ -167,7 +167,7 @@ HOSTILE_ARCHIVES = (
 
 
 def with_hostile_field(case, hostile: str | bytes | None) -> None:
-    """Swap a generated ``tags`` field or bulk ``file`` for a hostile one (issue 11's shapes)."""
+    """Swap a generated ``tags`` field or bulk ``file`` for a hostile one (red-team shapes)."""
     if hostile is None or not isinstance(case.body, dict) or case.method not in ("POST", "PUT"):
         return
     path = case.operation.path
@@ -260,7 +260,7 @@ def test_huge_offset_is_a_client_error(fuzz: Fuzz) -> None:
     assert r.status_code == 422, r.text
 
 
-# Issue 30's shapes the document's schema cannot generate: tag filter counts 0-2000, names with
+# Shapes the document's schema cannot generate: tag filter counts 0-2000, names with
 # control characters, empty and unbounded filter values. Each on the routes that take them,
 # with the right key: never a 5xx, and a refused request changes nothing.
 FILTER_ROUTES = [

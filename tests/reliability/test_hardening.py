@@ -1,4 +1,4 @@
-"""Issue 11's smaller findings: metrics cardinality, telemetry, reason codes, a lying manifest,
+"""Smaller hardening findings: metrics cardinality, telemetry, reason codes, a lying manifest,
 client disconnects and wrong-key rate limiting. Each reproduces what the red team did."""
 
 from __future__ import annotations
@@ -172,7 +172,7 @@ def test_wrong_keys_are_rate_limited_per_client_address(tiny_model, tmp_path) ->
         assert blocked.status_code == 429 and int(blocked.headers["retry-after"]) >= 1
         assert blocked.json()["type"] == "too-many-requests"
         # the block is per address and stops wrong keys only: a right key from the same
-        # address still passes (issue 30 finding 8: no lock-out of another client's key) ...
+        # address still passes (no lock-out of another client's key) ...
         assert client.delete("/v1/submaps/x", headers=W).status_code == 404
         # ... while open routes and other addresses are unaffected
         assert client.get("/healthz").status_code == 200

@@ -1,4 +1,4 @@
-"""Overload and slow clients against a live uvicorn server on 127.0.0.1 (issue 11, items 6-7).
+"""Overload and slow clients against a live uvicorn server on 127.0.0.1.
 
 The server runs in a thread of this process (``uvicorn.Server`` with the options of ``pcan
 serve``), so a test can hold work at a gate (a ``threading.Event``) and know for sure what is

@@ -1,4 +1,4 @@
-"""Map poisoning: no accepted write may make a later read fail (issue 11, item 1).
+"""Map poisoning: no accepted write may make a later read fail.
 
 The red team stored ``tags={"a": "\\ud800"}`` (a lone surrogate, valid JSON): the POST answered 500
 but the record was written, and every later read that rendered it failed. Each hostile metadata

@@ -1,4 +1,4 @@
-"""The page at / in headless Chromium (issue 17), against ``pcan serve --demo`` on 127.0.0.1: it
+"""The page at / in headless Chromium, against ``pcan serve --demo`` on 127.0.0.1: it
 loads with no console error and no request leaving the loopback, draws the demo map and a
 submap's cloud, queries shipped examples (the expected top id, the verification fields, the
 overlay by pose), gates reads on a read key kept in the tab, and /docs + /redoc render offline.
@@ -184,7 +184,7 @@ def test_upload_a_file_and_see_a_refusal_explained(demo_server, watched) -> None
 
 
 def test_a_scan_in_the_wrong_format_is_unverifiable_and_says_why(demo_server, watched) -> None:
-    """Issue 28's case: a KITTI scan sent as pnv-bin decodes as garbage; the page shows the
+    """The wrong-format case: a KITTI scan sent as pnv-bin decodes as garbage; the page shows the
     refusal, the reason, the query's quality and a confidence near 0 (KITTI odometry 00,
     CC BY-NC-SA 3.0)."""
     from service.paths import KITTI_ODOMETRY

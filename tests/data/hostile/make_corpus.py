@@ -147,7 +147,7 @@ def main() -> None:
         "truncated.npy": (
             _npy(np.zeros((4, 3), "<f4"))[:-5], None, "CorruptFile", "body 5 bytes short",
         ),
-        # --- PCD (issue 17) ---
+        # --- PCD ---
         "truncated.pcd": (
             _pcd_xyz(100, "binary", pts.tobytes()),
             None, "CorruptFile", "binary PCD claiming 100 points, 48 body bytes",
@@ -217,7 +217,7 @@ def main() -> None:
             bytes(rng.integers(0, 256, 200, dtype=np.uint8)),
             None, "CorruptFile", "random bytes named .pcd",
         ),
-        # --- LAS / LAZ (issue 17); offsets are the LAS 1.4 public header's ---
+        # --- LAS / LAZ; offsets are the LAS 1.4 public header's ---
         "truncated.las": (
             _las(pts)[:-40], None, "CorruptFile", "LAS whose last 40 point bytes are cut",
         ),
