@@ -186,12 +186,46 @@ def ingest_run(
 ) -> RunIngested:
     """Store the valid rows of a run archive in one transaction; every row counted."""
     contents = read_archive(source, limits or archive_limits(32 << 20))
+    csv, rows = _pnv_rows(contents, split)
+    report = RunIngested(rows=len(rows), csv=csv, max_reported=max_reported)
+    sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
+    catalog = pipeline.index
+    # ids already stored are "exists" before their clouds are decoded and embedded
+    stored = set() if upsert else catalog.existing([s for s in sids if valid_submap_id(s)])
+    ready, row_of = _decode_rows(
+        pipeline, rows, sids, contents.files, stored, report,
+        run=run, fmt=fmt, prepared=prepared, map=map,
+    )  # fmt: skip
+    if not ready:
+        return report
+    # Ids stored meanwhile are "exists" too (unless upsert); the rest is one transaction.
+    if not upsert:
+        existing = catalog.existing([meta.id for meta, _p, _m in ready])
+        for meta, _p, _m in ready:
+            if meta.id in existing:
+                report.fail(meta.id, EXISTS, row_of[meta.id], None)
+        ready = [r for r in ready if r[0].id not in existing]
+    if not ready:
+        return report
+
+    items = [
+        catalog_item(meta, points if store_cloud else None, metric)
+        for meta, points, metric in ready
+    ]
+    records, _t = pipeline.store_embedded(np.stack([r[1] for r in ready]), items, upsert=upsert)
+    for record in records:
+        report.stored(record.id, row_of[record.id])
+    return report
+
+
+def _pnv_rows(contents: Any, split: str) -> tuple[str | None, list[dict[str, Any]]]:
+    """(the CSV read, its rows) of a PointNetVLAD-layout archive; a CSV of another layout is
+    refused."""
     table = read_run(contents, split=split)
     if table.layout != "pnv":
         raise InvalidInput(
             f"{table.csv}: the CSV header must hold timestamp,northing,easting", field="file"
         )
-    files = contents.files
     rows = [
         {
             "timestamp": r.timestamp,
@@ -202,13 +236,27 @@ def ingest_run(
         }
         for r in table.rows
     ]
-    report = RunIngested(rows=len(rows), csv=table.csv, max_reported=max_reported)
-    sids = [f"{run}_{row['timestamp']}" if run else row["timestamp"] for row in rows]
-    catalog = pipeline.index
-    # ids already stored are "exists" before their clouds are decoded and embedded
-    stored = set() if upsert else catalog.existing([s for s in sids if valid_submap_id(s)])
+    return table.csv, rows
+
+
+def _decode_rows(
+    pipeline: Pipeline,
+    rows: list[dict[str, Any]],
+    sids: list[str],
+    files: dict[str, bytes],
+    stored: set[str],
+    report: RunIngested,
+    *,
+    run: str | None,
+    fmt: str | None,
+    prepared: bool | None,
+    map: str,
+) -> tuple[list[tuple[SubmapIn, NDArray[np.float32], NDArray | None]], dict[str, dict]]:
+    """Each row checked (id, duplicates, its cloud file, already ``stored``), its metadata
+    validated and its cloud decoded and prepared -> (ready rows, row of each id); every refused
+    row goes to ``report``."""
     row_of: dict[str, dict] = {}
-    ready: list[tuple[SubmapIn, NDArray[np.float32]]] = []
+    ready: list[tuple[SubmapIn, NDArray[np.float32], NDArray | None]] = []
     for sid, row in zip(sids, rows, strict=True):
         if not valid_submap_id(sid):
             report.fail(sid, f"id must match {ID_PATTERN}", row, InvalidInput)
@@ -241,23 +289,4 @@ def ingest_run(
             report.fail(sid, exc.detail, row, type(exc))
             continue
         ready.append((meta, prep.points, metric_points(cloud, prep)))
-    if not ready:
-        return report
-    # Ids stored meanwhile are "exists" too (unless upsert); the rest is one transaction.
-    if not upsert:
-        existing = catalog.existing([meta.id for meta, _p, _m in ready])
-        for meta, _p, _m in ready:
-            if meta.id in existing:
-                report.fail(meta.id, EXISTS, row_of[meta.id], None)
-        ready = [r for r in ready if r[0].id not in existing]
-    if not ready:
-        return report
-
-    items = [
-        catalog_item(meta, points if store_cloud else None, metric)
-        for meta, points, metric in ready
-    ]
-    records, _t = pipeline.store_embedded(np.stack([r[1] for r in ready]), items, upsert=upsert)
-    for record in records:
-        report.stored(record.id, row_of[record.id])
-    return report
+    return ready, row_of
