@@ -108,6 +108,9 @@ def ingest(
         upsert=upsert,
     )
     timings.update(t_model)
+    if pipeline.observer is not None:
+        pipeline.observer.stages(timings)
+        pipeline.observer.answered("ingest")
     return Ingested(record, prep, int(cloud.xyz.shape[0]), timings)
 
 

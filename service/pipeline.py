@@ -11,7 +11,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -193,6 +193,28 @@ class QueryResult:
     timings_ms: dict[str, float]
     verification: Verification = field(default_factory=lambda: Verification("off"))
     descriptor_ranks: list[int] = field(default_factory=list)  # 1-based, before re-ranking
+    # metres from the position prior to each match (None: no prior, or no stored position)
+    distances_m: list[float | None] = field(default_factory=list)
+
+
+class Observer(Protocol):
+    """What watches the data path (the service's Prometheus metrics; a bench or a CLI may pass
+    its own): each request's stage timings, and each answer."""
+
+    def stages(self, timings_ms: dict[str, float]) -> None: ...
+
+    def answered(self, kind: Literal["query", "ingest"]) -> None: ...
+
+
+def prior_distances(
+    matches: Sequence[tuple[SubmapRecord, float]], near: tuple[float, float, float] | None
+) -> list[float | None]:
+    """Metres from the prior's (northing, easting) to each match; None where not known."""
+    out: list[float | None] = []
+    for rec, _d in matches:
+        known = near is not None and rec.northing is not None and rec.easting is not None
+        out.append(math.hypot(rec.northing - near[0], rec.easting - near[1]) if known else None)
+    return out
 
 
 @dataclass(frozen=True)
@@ -234,6 +256,7 @@ class Pipeline:
         self.max_points = max_points
         self.seed = seed
         self.candidates = CandidateCache()  # candidates prepared for GICP, across queries
+        self.observer: Observer | None = None  # stage timings and answers (the metrics)
 
     # one attribute, swapped whole: these read (and, for tests and tools, replace) its parts
     @property
@@ -438,9 +461,13 @@ class Pipeline:
         ver.confidence = self.answer_confidence(distances, ver)
         ver.alignments = ver.alignments[:top_k]
         ver.unknown = ver.unknown[:top_k]
+        if self.observer is not None:
+            self.observer.stages(timings)
+            self.observer.answered("query")
         return QueryResult(
             embedded=emb,
             matches=matches[:top_k],
+            distances_m=prior_distances(matches[:top_k], near),
             timings_ms=timings,
             verification=ver,
             descriptor_ranks=ranks[:top_k],

@@ -75,11 +75,18 @@ def _open_later(app: FastAPI, settings: Settings, stop: threading.Event, owned: 
             pipeline.index.close()
             return
         owned.append(pipeline)
-        app.state.pipeline = pipeline
+        serve_pipeline(app, pipeline)
         set_blas_threads(settings.api.blas_threads)
         log.info("ready after %d retries: settings %s", attempt,
                  effective_settings(settings, pipeline))  # fmt: skip
         return
+
+
+def serve_pipeline(app: FastAPI, pipeline) -> None:
+    """Serve ``pipeline``: the routes use it, and its stage timings and answers reach
+    ``/metrics`` through the observer it is given."""
+    pipeline.observer = app.state.metrics
+    app.state.pipeline = pipeline
 
 
 def effective_settings(settings: Settings, pipeline) -> dict:
@@ -123,7 +130,7 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
                 # one process per data directory (pcan reindex takes the same lock)
                 lock = DataDirLock(settings.index.data_dir, "pcan serve").acquire()
                 owned.append(await anyio.to_thread.run_sync(get_pipeline, settings))
-                app.state.pipeline = owned[0]
+                serve_pipeline(app, owned[0])
             except StorageUnavailable as exc:
                 # the catalog's server is down at start: keep trying
                 # in the background, not-ready meanwhile, instead of staying not-ready for good
@@ -174,7 +181,9 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
     metrics.index_size.set_function(
         lambda: app.state.pipeline.index.size if app.state.pipeline is not None else 0
     )
-    app.state.pipeline = pipeline
+    app.state.pipeline = None
+    if pipeline is not None:
+        serve_pipeline(app, pipeline)
     app.state.rollout = None  # service.api.routes.admin makes it on first use
     app.state.not_ready_reason = "starting: model and index not loaded yet"
     install_error_handlers(app)

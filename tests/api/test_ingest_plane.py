@@ -92,3 +92,32 @@ def test_one_validator_for_submap_metadata(tiny_model, tmp_path) -> None:
             assert pipeline.index.count() == 0
         finally:
             pipeline.index.close()
+
+
+def test_the_pipeline_reports_to_its_observer_without_http(tiny_model, tmp_path) -> None:
+    """Stage timings and answers reach whatever observes the pipeline (the service's metrics,
+    or a CLI's or bench's own), and a query's answer carries the metres from its prior."""
+    from apihelpers import pnv_bytes as cloud
+
+    class Seen:  # an observer of the pipeline's own (service.pipeline.Observer)
+        def __init__(self) -> None:
+            self.timings: list[set[str]] = []
+            self.kinds: list[str] = []
+
+        def stages(self, timings_ms) -> None:
+            self.timings.append(set(timings_ms))
+
+        def answered(self, kind) -> None:
+            self.kinds.append(kind)
+
+    seen = Seen()
+    pipeline = get_pipeline(make_settings(tiny_model, tmp_path / "data"))
+    try:
+        pipeline.observer = seen
+        ingest(pipeline, cloud(0), SubmapIn(id="a", northing=3.0, easting=4.0), fmt="pnv-bin")
+        result = pipeline.query(cloud(0), "pnv-bin", near=(0.0, 0.0, 100.0), top_k=1)
+        assert seen.kinds == ["ingest", "query"]
+        assert {"model", "grouping"} <= seen.timings[0] and "search" in seen.timings[1]
+        assert result.distances_m == [5.0]
+    finally:
+        pipeline.index.close()

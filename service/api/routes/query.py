@@ -110,13 +110,11 @@ def _pose(a: Alignment) -> Pose:
     )
 
 
-def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline, near) -> QueryAnswer:
+def _answer(result: QueryResult, mode: AttentionMode, pipeline: Pipeline) -> QueryAnswer:
     matches = []
     ver = result.verification
     for rank, (rec, dist) in enumerate(result.matches, start=1):
-        dm = None
-        if near is not None and rec.northing is not None and rec.easting is not None:
-            dm = math.hypot(rec.northing - near[0], rec.easting - near[1])
+        dm = result.distances_m[rank - 1] if result.distances_m else None
         a = ver.alignments[rank - 1] if rank - 1 < len(ver.alignments) else None
         extra = {}
         if a is not None:
@@ -243,12 +241,9 @@ async def _query(
         kind="query",
         cancellable=True,
     )
-    metrics = request.app.state.metrics
-    metrics.observe_stages(result.timings_ms)
-    metrics.queries.inc()
     if body is None:
-        return _answer(result, attention, pipeline, near)
-    answer = _answer(result, "none", pipeline, near)
+        return _answer(result, attention, pipeline)
+    answer = _answer(result, "none", pipeline)
     count = result.embedded.attention.shape[0]
     if attention == "input":
         count = result.embedded.prepared.input_to_kept.shape[0]

@@ -101,7 +101,6 @@ async def _create(request, pipeline, file, fmt, prepared, meta, upsert) -> Inges
         metrics.ingests.labels(result="rejected").inc()
         raise
     metrics.ingests.labels(result="stored").inc()
-    metrics.observe_stages(done.timings_ms)
     return IngestAnswer(
         submap=submap_out(done.record),
         preprocess=preprocess_out(done.prepared, done.input_points),
