@@ -18,7 +18,7 @@ import sqlite3
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import typer
@@ -211,23 +211,18 @@ def migrate_cmd(
     from tqdm import tqdm
 
     from service.errors import PcanError
-    from service.factory import get_index
     from service.index.lock import DataDirLock
-    from service.index.map_index import CATALOG_FILE, MapIndex
+    from service.index.map_index import CATALOG_FILE
     from service.settings import IndexSettings, Settings
-
-    def fail(msg: str, code: int = 2) -> None:
-        typer.echo(f"pcan migrate: {msg}", err=True)
-        raise typer.Exit(code)
 
     settings = Settings()
     catalog_path = source_dir / CATALOG_FILE
     if not catalog_path.is_file():
-        fail(f"{source_dir} holds no {CATALOG_FILE}: not a map data dir")
+        _fail(f"{source_dir} holds no {CATALOG_FILE}: not a map data dir")
     if to_catalog and not to_catalog.startswith(("postgresql://", "postgres://")):
-        fail(f"--to-catalog must be a postgresql:// URL or empty, got {to_catalog!r}")
+        _fail(f"--to-catalog must be a postgresql:// URL or empty, got {to_catalog!r}")
     if not to_catalog and to_dir.resolve() == source_dir.resolve():
-        fail("--to-dir must differ from --from when the target catalog is SQLite")
+        _fail("--to-dir must differ from --from when the target catalog is SQLite")
     try:
         target_settings = IndexSettings(
             **{
@@ -240,42 +235,17 @@ def migrate_cmd(
             }
         )
     except ValueError as exc:  # pydantic's ValidationError and json's JSONDecodeError
-        fail(f"bad Milvus option: {exc}")
+        _fail(f"bad Milvus option: {exc}")
     locks = []
     source = target = None
     try:
         locks.append(DataDirLock(source_dir, "pcan migrate").acquire())
         locks.append(DataDirLock(to_dir, "pcan migrate").acquire())
         dim = source_dim(catalog_path, default=256)
-        probe = MapIndex(source_dir, model_sha="probe", dim=dim)
-        shas = probe.model_shas()
-        probe.close()
-        if len(shas) > 1:
-            shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
-            fail(f"the source mixes descriptors of several models ({shown}): reindex first")
-        sha = next(iter(shas), "empty-map")
-        # both through the factory: the source as a local faiss map, the target as Milvus
-        # (and PostgreSQL when --to-catalog), one process writing it (no polling)
-        source_cfg = settings.model_copy(
-            update={
-                "index": settings.index.model_copy(
-                    update={"data_dir": source_dir, "backend": "faiss"}
-                ),
-                "catalog": settings.catalog.model_copy(update={"url": ""}),
-            }
+        sha = _source_model(source_dir, dim)
+        source, target = _open_indexes(
+            settings, source_dir, to_dir, to_catalog, target_settings, sha, dim
         )
-        source = get_index(source_cfg, model_sha=sha, dim=dim)
-        target_cfg = settings.model_copy(
-            update={
-                "index": target_settings.model_copy(
-                    update={"data_dir": to_dir, "backend": "milvus"}
-                ),
-                "catalog": settings.catalog.model_copy(
-                    update={"url": to_catalog or "", "poll_s": 0}
-                ),
-            }
-        )
-        target = get_index(target_cfg, model_sha=sha, dim=dim)
         bar = tqdm(desc="migrate", unit="submap")
 
         def progress(done: int, total: int) -> None:
@@ -286,13 +256,61 @@ def migrate_cmd(
         report = migrate(source, target, batch=batch, sample=sample, progress=progress)
         bar.close()
     except PcanError as exc:
-        fail(f"{exc.title}: {exc.detail}")
+        _fail(f"{exc.title}: {exc.detail}")
     finally:
         for idx in (target, source):
             if idx is not None:
                 idx.close()
         for lock in reversed(locks):
             lock.release()
+    _print_report(report)
+
+
+def _fail(msg: str, code: int = 2) -> NoReturn:
+    typer.echo(f"pcan migrate: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def _source_model(source_dir: Path, dim: int) -> str:
+    """The one model sha the source's descriptors come from ("empty-map" when it holds none);
+    a source mixing models is refused (reindex it first)."""
+    from service.index.map_index import MapIndex
+
+    probe = MapIndex(source_dir, model_sha="probe", dim=dim)
+    shas = probe.model_shas()
+    probe.close()
+    if len(shas) > 1:
+        shown = ", ".join(f"{s[:12]} ({n})" for s, n in sorted(shas.items()))
+        _fail(f"the source mixes descriptors of several models ({shown}): reindex first")
+    return next(iter(shas), "empty-map")
+
+
+def _open_indexes(settings, source_dir, to_dir, to_catalog, target_index, sha, dim):
+    """(source, target), both through the factory: the source as a local faiss map, the target
+    as Milvus (and PostgreSQL with --to-catalog), one process writing it (no polling)."""
+    from service.factory import get_index
+
+    source_cfg = settings.model_copy(
+        update={
+            "index": settings.index.model_copy(update={"data_dir": source_dir, "backend": "faiss"}),
+            "catalog": settings.catalog.model_copy(update={"url": ""}),
+        }
+    )
+    source = get_index(source_cfg, model_sha=sha, dim=dim)
+    target_cfg = settings.model_copy(
+        update={
+            "index": target_index.model_copy(update={"data_dir": to_dir, "backend": "milvus"}),
+            "catalog": settings.catalog.model_copy(update={"url": to_catalog or "", "poll_s": 0}),
+        }
+    )
+    try:
+        return source, get_index(target_cfg, model_sha=sha, dim=dim)
+    except BaseException:
+        source.close()
+        raise
+
+
+def _print_report(report: MigrateReport) -> None:
     total = sum(report.maps.values())
     typer.echo(
         f"migrated {total} submaps in {len(report.maps)} maps: {report.copied} copied, "
@@ -303,7 +321,7 @@ def migrate_cmd(
     if not report.ok:
         for problem in report.problems[:20]:
             typer.echo(f"verification: {problem}", err=True)
-        fail(f"verification failed ({len(report.problems)} problems)", code=1)
+        _fail(f"verification failed ({len(report.problems)} problems)", code=1)
 
 
 def register(app: typer.Typer) -> None:
