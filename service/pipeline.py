@@ -428,34 +428,17 @@ class Pipeline:
         check = cancel.check if cancel is not None else _go_on
         timings = dict(emb.timings_ms)
         timings["search"] = t_search
-        ranks = list(range(1, len(matches) + 1))
         params = self.verify_params
         t_verify = time.perf_counter()  # the query's quality counts as verification time
         quality = measure(emb.prepared, query_metric, params.min_axis_m)
         distances = [d for _, d in matches]
         # 6. verify: align the query onto each candidate's metric cloud, re-rank
-        if verify == "off":
-            ver = Verification("off")
-        elif query_metric is None:
-            ver = Verification(
-                "unavailable",
-                top=verify_top,
-                min_score=params.min_score,
-                detail="the query was a pass-through cloud with no metric frame",
-            )
-        elif reason := gate(
-            quality,
-            distances[0] if distances else None,
-            params,
-        ):
-            ver = Verification(
-                "unverifiable", top=verify_top, min_score=params.min_score, detail=reason
-            )
-        else:
-            extent = quality.extent_m[0] if quality.extent_m else 0.0
-            order, ver = self._verify(query_metric, matches, verify_top, extent, check)
-            matches = [matches[i] for i in order]
-            ranks = [ranks[i] for i in order]
+        ver, order, aligned = self._verification(
+            query_metric, quality, matches, distances, verify, verify_top, check
+        )
+        matches = [matches[i] for i in order]
+        ranks = [i + 1 for i in order]
+        if aligned:
             timings["verify"] = (time.perf_counter() - t_verify) * 1e3
         ver.quality = quality
         ver.confidence = self.answer_confidence(distances, ver)
@@ -496,6 +479,44 @@ class Pipeline:
             return emb, matches, (time.perf_counter() - t0) * 1e3
 
         return self._with_serving(attempt, "query")
+
+    def _verification(
+        self,
+        query_metric: NDArray[np.float32] | None,
+        quality: QueryQuality,
+        matches: list[tuple[SubmapRecord, float]],
+        distances: list[float],
+        verify: VerifyMode,
+        verify_top: int,
+        check: Callable[[str], None],
+    ) -> tuple[Verification, list[int], bool]:
+        """(what verification found, the new order of the matches, whether candidates were
+        aligned): none asked, no metric frame, a query the gates refuse, or the top candidates
+        aligned and re-ranked."""
+        params = self.verify_params
+        keep = list(range(len(matches)))
+        if verify == "off":
+            return Verification("off"), keep, False
+        if query_metric is None:
+            detail = "the query was a pass-through cloud with no metric frame"
+            return (
+                Verification(
+                    "unavailable", top=verify_top, min_score=params.min_score, detail=detail
+                ),
+                keep,
+                False,
+            )
+        if reason := gate(quality, distances[0] if distances else None, params):
+            return (
+                Verification(
+                    "unverifiable", top=verify_top, min_score=params.min_score, detail=reason
+                ),
+                keep,
+                False,
+            )
+        extent = quality.extent_m[0] if quality.extent_m else 0.0
+        order, ver = self._verify(query_metric, matches, verify_top, extent, check)
+        return ver, order, True
 
     def _verify(
         self,
