@@ -112,10 +112,9 @@ def route_rules() -> AuthRules:
     return AuthRules.from_routes(route for router in ROUTERS for route in router.routes)
 
 
-def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
-    """The app; the lifespan loads model + index unless a ready ``pipeline`` is given."""
-    settings = settings or Settings()
-    metrics = Metrics()
+def make_lifespan(settings: Settings, metrics: Metrics):
+    """The app's lifespan: load model + index (unless a pipeline was given), retry a catalog
+    that is down at start, and close everything in order at the end."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -167,11 +166,19 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
             if lock is not None:
                 lock.release()
 
+    return lifespan
+
+
+def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
+    """The app; the lifespan loads model + index unless a ready ``pipeline`` is given."""
+    settings = settings or Settings()
+    metrics = Metrics()
+
     app = FastAPI(
         title="pcan-service",
         version=__version__,
         summary="LiDAR place recognition (PCAN): query a map of submaps with a point cloud.",
-        lifespan=lifespan,
+        lifespan=make_lifespan(settings, metrics),
         docs_url=None,  # /docs and /redoc from local assets: install_offline_docs below
         redoc_url=None,
     )
