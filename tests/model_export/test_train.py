@@ -392,7 +392,8 @@ def test_every_shipped_recipe_is_a_valid_train_config(recipe):
     if is_recipe(path):
         staged = Recipe.load(path)
         configs = [TrainConfig.from_dict(s.config) for s in (staged.pretrain, staged.head) if s]
-        assert configs and staged.export is not None
+        # a model recipe ends in an export; an experiment may stop at the pretrained backbone
+        assert configs and (staged.export is not None or staged.head is None)
     else:
         configs = [TrainConfig.load(path)]
         assert configs[0].data.startswith("data/")
