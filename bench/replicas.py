@@ -211,7 +211,7 @@ def main() -> None:
 
             # 0. the catalogs alone
             from service.index.catalog import Catalog
-            from service.index.pg_catalog import PgCatalog
+            from service.index.catalog.postgres import PgCatalog
 
             with Catalog(root / "alone.sqlite3") as cat:
                 c_lite = catalog_rate(cat, args.catalog_n)

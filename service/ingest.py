@@ -6,7 +6,7 @@ a whole PointNetVLAD-layout run from a tar/zip (its CSV chosen and read by
 with one catalog query, every valid cloud embedded in batches, one transaction). Both return
 dataclasses; the routes (``service/api/routes/submaps.py``) only parse forms and map answers.
 
-``SubmapIn`` (``service/index/catalog.py``) is the one typed metadata model of a submap: the
+``SubmapIn`` (``service/index/catalog/base.py``) is the one typed metadata model of a submap: the
 form, bulk rows and the catalog validate with it, once here before any work is done; ids follow
 ``ID_PATTERN``, the API's id grammar.
 """

@@ -126,7 +126,7 @@ class MapIndex:
             if self._catalog is None:
                 self.data_dir.mkdir(parents=True, exist_ok=True)
                 if self.catalog_url:
-                    from service.index.pg_catalog import PgCatalog
+                    from service.index.catalog.postgres import PgCatalog
 
                     self._catalog = PgCatalog(
                         self.catalog_url, descriptor_dim=self.dim, **self._catalog_args

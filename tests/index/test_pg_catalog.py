@@ -14,7 +14,7 @@ import pytest
 
 from pghelpers import outage
 from service.errors import ModelMismatch, StorageUnavailable
-from service.index.pg_catalog import SCHEMA_VERSION, PgCatalog
+from service.index.catalog.postgres import SCHEMA_VERSION, PgCatalog
 from service.redaction import redact_url
 from service.settings import Settings
 

@@ -1,9 +1,7 @@
-"""SQLite catalog of map submaps: the source of truth for ids, metadata, descriptors and clouds.
-
-Every mutation appends to a ``changes`` log (``seq`` is AUTOINCREMENT, so it never goes back). The
-highest ``seq`` handed out is the catalog *generation*; the derived vector store records the
-generation it reflects, and start-up replays the log after it.
-"""
+"""What every catalog backend shares: the submap record, the one validator of a submap's
+metadata (``SubmapIn``), the limits and checks of stored text, and ``CatalogBase`` (validation,
+records, and the calls built on others). ``sqlite.Catalog`` and ``postgres.PgCatalog`` implement
+the storage calls."""
 
 from __future__ import annotations
 
@@ -13,15 +11,10 @@ import logging
 import math
 import re
 import secrets
-import sqlite3
-import threading
 import time
 import unicodedata
-import uuid
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,90 +24,43 @@ from pydantic import BaseModel, ConfigDict, model_validator
 from service.errors import (
     AlreadyExists,
     InvalidInput,
-    ModelMismatch,
     NotFound,
-    StorageUnavailable,
 )
+from service.index.filters import Filters, has_nul, page_filters
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 3  # 2: clouds.metric (verification); 3: named maps. Older ones migrate on open
+
 DEFAULT_MAP = "default"
+
+
 MAP_NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
+
+
 _MAP_NAME = re.compile(MAP_NAME_PATTERN)
+
+
 # One set of limits for every write path (the HTTP routes check the same ones).
 MAX_ID_LEN = 128
+
+
 MAX_TAGS = 64
+
+
 MAX_TAG_KEY_LEN = 128
+
+
 MAX_TAG_LEN = 1024
+
+
 MAX_TEXT_LEN = 256  # run and timestamp
-_IN_CHUNK = 500  # ids per "IN (...)" query, well under SQLite's variable limit
 
-# SQLite result codes that mean the storage failed, not the request or the code: the API answers
-# 503 storage-unavailable for them. The reasons are short and name no path (the log has those).
-_STORAGE_FAILURES = {
-    sqlite3.SQLITE_READONLY: "the database is read-only",
-    sqlite3.SQLITE_FULL: "the disk is full",
-    sqlite3.SQLITE_IOERR: "disk I/O error",
-    sqlite3.SQLITE_BUSY: "the database stayed locked by another writer",
-    sqlite3.SQLITE_LOCKED: "the database is locked",
-    sqlite3.SQLITE_CANTOPEN: "the database file cannot be opened",
-    sqlite3.SQLITE_PERM: "permission denied",
-    sqlite3.SQLITE_CORRUPT: "the database file is corrupt",
-    sqlite3.SQLITE_NOTADB: "the database file is not a database",
-    sqlite3.SQLITE_PROTOCOL: "database locking failed",
-}
-_BUSY_TIMEOUT_MS = 30_000
-_PROBE_BUSY_TIMEOUT_MS = 200  # a readiness probe must not wait out another writer
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (
-    key   TEXT PRIMARY KEY,
-    value TEXT NOT NULL
-);
-CREATE TABLE IF NOT EXISTS submaps (
-    int_id     INTEGER PRIMARY KEY AUTOINCREMENT,
-    id         TEXT NOT NULL UNIQUE,
-    northing   REAL,
-    easting    REAL,
-    lat        REAL,
-    lon        REAL,
-    run        TEXT,
-    timestamp  TEXT,
-    tags       TEXT NOT NULL DEFAULT '{}',
-    model_sha  TEXT NOT NULL,
-    created_at REAL NOT NULL,
-    updated_at REAL NOT NULL,
-    has_cloud  INTEGER NOT NULL DEFAULT 0,
-    descriptor BLOB NOT NULL,
-    map        TEXT NOT NULL DEFAULT 'default'
-);
-CREATE TABLE IF NOT EXISTS maps (
-    name        TEXT PRIMARY KEY,
-    description TEXT NOT NULL DEFAULT '',
-    created_at  REAL NOT NULL
-);
-CREATE INDEX IF NOT EXISTS submaps_position ON submaps (northing, easting);
-CREATE INDEX IF NOT EXISTS submaps_run ON submaps (run);
-CREATE INDEX IF NOT EXISTS submaps_model ON submaps (model_sha);
-CREATE INDEX IF NOT EXISTS submaps_map_run ON submaps (map, run);
-CREATE TABLE IF NOT EXISTS clouds (
-    int_id   INTEGER PRIMARY KEY REFERENCES submaps (int_id) ON DELETE CASCADE,
-    n_points INTEGER NOT NULL,
-    cloud    BLOB NOT NULL,
-    metric   BLOB
-);
-CREATE TABLE IF NOT EXISTS changes (
-    seq    INTEGER PRIMARY KEY AUTOINCREMENT,
-    op     TEXT NOT NULL CHECK (op IN ('add', 'remove')),
-    int_id INTEGER NOT NULL
-);
-"""
 
 RECORD_COLS = (
     "int_id, id, northing, easting, lat, lon, run, timestamp, tags, model_sha, "
     "created_at, updated_at, has_cloud, map"
 )
+
 
 _PUT_KEYS = frozenset(
     {
@@ -222,7 +168,7 @@ class SubmapIn(BaseModel):
 class CatalogBase:
     """What every catalog backend shares: validation, records, and the calls built on others.
 
-    A backend (``Catalog`` on SQLite, ``service.index.pg_catalog.PgCatalog`` on PostgreSQL)
+    A backend (``Catalog`` on SQLite, ``service.index.catalog.postgres.PgCatalog`` on PostgreSQL)
     implements the storage calls with the same semantics and the same ``service.errors`` types.
     """
 
@@ -436,7 +382,7 @@ class CatalogBase:
     ) -> tuple[list[SubmapRecord], int]:
         """A page of records ordered by int id, and the total matching the filters
         (``where``, or the ``run`` / ``near`` shorthands over every map)."""
-        where, params = _page_filters(offset, limit, run, near, where).sql(self.dialect)
+        where, params = page_filters(offset, limit, run, near, where).sql(self.dialect)
         with self._read() as cur:
             total = self._x(cur, f"SELECT COUNT(*) FROM submaps{where}", params).fetchone()[0]
             rows = self._x(
@@ -745,346 +691,6 @@ class CatalogBase:
         return r
 
 
-class Catalog(CatalogBase):
-    """Thread-safe SQLite catalog (one connection, WAL, synchronous=FULL, guarded by an RLock)."""
-
-    def __init__(self, path: str | Path, *, descriptor_dim: int = 256) -> None:
-        if descriptor_dim <= 0:
-            raise ValueError(f"descriptor_dim must be positive, got {descriptor_dim}")
-        self.path = Path(path)
-        self.dim = int(descriptor_dim)
-        self._lock = threading.RLock()  # guards the writer connection
-        self._local = threading.local()
-        self._readers: list[sqlite3.Connection] = []
-        # why the last write transaction failed for a storage reason; None once one commits again
-        self.write_error: str | None = None
-        self.write_error_at = 0.0  # time.monotonic() of that failure
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._conn: sqlite3.Connection | None = sqlite3.connect(
-            str(self.path),
-            isolation_level=None,
-            check_same_thread=False,
-            timeout=_BUSY_TIMEOUT_MS / 1000,
-        )
-        self._conn.execute("PRAGMA journal_mode=WAL")
-        self._conn.execute("PRAGMA synchronous=FULL")
-        self._conn.execute("PRAGMA foreign_keys=ON")
-        with self._write() as cur:
-            self._migrate(cur)
-            for stmt in _SCHEMA.split(";"):
-                if stmt.strip():
-                    cur.execute(stmt)
-            self._init_meta(cur)
-            cur.execute(
-                "INSERT OR IGNORE INTO maps (name, description, created_at) VALUES (?, ?, ?)",
-                (DEFAULT_MAP, "the map of the routes without /maps/{map}", time.time()),
-            )
-
-    # --- lifecycle --------------------------------------------------------------------------------
-    def close(self) -> None:
-        """Close the connection (idempotent)."""
-        with self._lock:
-            for conn in self._readers:
-                conn.close()
-            self._readers.clear()
-            if self._conn is not None:
-                self._conn.close()
-                self._conn = None
-
-    @staticmethod
-    def _migrate(cur: sqlite3.Cursor) -> None:
-        """Columns added by later schemas, on a catalog written by an earlier one (idempotent;
-        the version row is set by _init_meta)."""
-        tables = {r[0] for r in cur.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if "submaps" not in tables:
-            return  # a new catalog
-        clouds = {r[1] for r in cur.execute("PRAGMA table_info(clouds)")}
-        if "metric" not in clouds:  # schema 1 -> 2: rows keep NULL ("unknown" to verification)
-            cur.execute("ALTER TABLE clouds ADD COLUMN metric BLOB")
-        submaps = {r[1] for r in cur.execute("PRAGMA table_info(submaps)")}
-        if "map" not in submaps:  # schema 2 -> 3: every existing submap is in the default map
-            cur.execute("ALTER TABLE submaps ADD COLUMN map TEXT NOT NULL DEFAULT 'default'")
-
-    def _init_meta(self, cur: sqlite3.Cursor) -> None:
-        row = cur.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
-        if row is None:
-            cur.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-            cur.execute("INSERT INTO meta VALUES ('catalog_uuid', ?)", (uuid.uuid4().hex,))
-        elif int(row[0]) < SCHEMA_VERSION:  # columns added by _migrate
-            cur.execute(
-                "UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),)
-            )
-        elif int(row[0]) != SCHEMA_VERSION:
-            raise RuntimeError(
-                f"{self.path}: catalog schema version {row[0]}, this code reads {SCHEMA_VERSION}"
-            )
-        row = cur.execute("SELECT value FROM meta WHERE key = 'descriptor_dim'").fetchone()
-        if row is not None and int(row[0]) != self.dim:
-            n = cur.execute("SELECT COUNT(*) FROM submaps").fetchone()[0]
-            if n:
-                raise ModelMismatch(
-                    f"{self.path} holds {n} descriptors of dim {row[0]}, but dim {self.dim} "
-                    "was configured; configure the matching model or run `pcan reindex`",
-                    field="descriptor_dim",
-                )
-        cur.execute("INSERT OR REPLACE INTO meta VALUES ('descriptor_dim', ?)", (str(self.dim),))
-
-    def _reader(self) -> sqlite3.Connection:
-        """This thread's read-only connection (WAL readers never wait for the writer)."""
-        conn: sqlite3.Connection | None = getattr(self._local, "conn", None)
-        if conn is None:
-            with self._lock:
-                if self._conn is None:
-                    raise RuntimeError(f"catalog {self.path} is closed")
-                conn = sqlite3.connect(
-                    str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
-                )
-                conn.execute("PRAGMA query_only=ON")
-                self._readers.append(conn)
-            self._local.conn = conn
-        return conn
-
-    @contextmanager
-    def _read(self) -> Iterator[sqlite3.Cursor]:
-        if self._conn is None:
-            raise RuntimeError(f"catalog {self.path} is closed")
-        try:
-            yield self._reader().cursor()
-        except sqlite3.Error as exc:
-            reason = self._storage_reason(exc, "read")
-            if reason is None:
-                raise
-            raise StorageUnavailable(f"the map catalog cannot be read: {reason}") from exc
-
-    @contextmanager
-    def _write(self) -> Iterator[sqlite3.Cursor]:
-        """One IMMEDIATE transaction: committed on success, rolled back on any exception.
-
-        Storage failures (read-only, disk full, I/O error, lock timeout), at BEGIN, in a statement
-        or at COMMIT, raise StorageUnavailable; nothing of the transaction is then stored.
-        """
-        with self._lock:
-            conn = self._conn
-            if conn is None:
-                raise RuntimeError(f"catalog {self.path} is closed")
-            try:
-                cur = conn.cursor()
-                cur.execute("BEGIN IMMEDIATE")
-                try:
-                    yield cur
-                    cur.execute("COMMIT")  # inside the try: a failed COMMIT is rolled back too
-                except BaseException:
-                    self._rollback(conn)
-                    raise
-            except sqlite3.Error as exc:
-                reason = self._storage_reason(exc, "write")
-                if reason is None:
-                    raise
-                self.write_error, self.write_error_at = reason, time.monotonic()
-                raise StorageUnavailable(
-                    f"the map catalog cannot be written: {reason}; reads still work, "
-                    "retry the write later"
-                ) from exc
-            self.write_error = None
-
-    @staticmethod
-    def _rollback(conn: sqlite3.Connection) -> None:
-        """Roll back what is still open, keeping the original error in flight."""
-        # SQLite rolls back by itself after some failures (disk full, I/O error): a second
-        # ROLLBACK would then raise "no transaction is active" and hide the real cause.
-        if not conn.in_transaction:
-            return
-        try:
-            conn.execute("ROLLBACK")
-        except sqlite3.Error:
-            log.exception("rollback failed")
-
-    def _storage_reason(self, exc: sqlite3.Error, what: str) -> str | None:
-        """Short reason of an SQLite storage failure (logged with the path), None for others."""
-        code = getattr(exc, "sqlite_errorcode", None)
-        reason = None if code is None else _STORAGE_FAILURES.get(code & 0xFF)
-        if reason is not None:
-            name = getattr(exc, "sqlite_errorname", code)
-            log.error("catalog %s failed on %s: %s (%s)", what, self.path, exc, name)
-        return reason
-
-    def probe_write(self) -> bool:
-        """Try a tiny write transaction; True (and ``write_error`` cleared) if writes work again.
-
-        Meant for readiness checks: it neither waits for a writer of this process nor long for
-        another process's, and changes only a meta row (no change-log entry).
-        """
-        conn = self._conn
-        if conn is None or not self._lock.acquire(blocking=False):
-            return self.write_error is None
-        try:
-            conn.execute(f"PRAGMA busy_timeout={_PROBE_BUSY_TIMEOUT_MS}")
-            try:
-                with self._write() as cur:
-                    now = repr(time.time())
-                    cur.execute("INSERT OR REPLACE INTO meta VALUES ('write_probe', ?)", (now,))
-            finally:
-                conn.execute(f"PRAGMA busy_timeout={_BUSY_TIMEOUT_MS}")
-        except StorageUnavailable:
-            return False
-        finally:
-            self._lock.release()
-        return True
-
-    # --- writes -----------------------------------------------------------------------------------
-    def _tags_param(self, tags: dict[str, str]) -> Any:
-        return json.dumps(tags, sort_keys=True)  # JSON text (PostgreSQL: jsonb)
-
-    def _insert_submap(self, cur: Any, params: tuple) -> int:
-        cur.execute(INSERT_SUBMAP, params)
-        return int(cur.lastrowid)
-
-    def delete_where(self, where: Filters) -> int:
-        """Delete every submap matching ``where`` in one transaction; how many."""
-        sql, params = where.sql()
-        with self._write() as cur:
-            ids = [int(r[0]) for r in cur.execute(f"SELECT int_id FROM submaps{sql}", params)]
-            for int_id in ids:
-                self._delete_row(cur, int_id)
-        return len(ids)
-
-    # --- maps -------------------------------------------------------------------------------------
-    def delete_map(self, name: str) -> int:
-        """Delete a map and all its submaps in one transaction; how many submaps went."""
-        self._check_deletable_map(name)
-        with self._write() as cur:
-            self._require_map(cur, name)
-            ids = [
-                int(r[0]) for r in cur.execute("SELECT int_id FROM submaps WHERE map = ?", (name,))
-            ]
-            for int_id in ids:
-                self._delete_row(cur, int_id)
-            cur.execute("DELETE FROM maps WHERE name = ?", (name,))
-        return len(ids)
-
-    def move_to_map(self, where: Filters, dest: str, *, drop_tag: str | None = None) -> int:
-        """Move every submap matching ``where`` into map ``dest`` (and drop tag ``drop_tag``) in
-        one transaction; how many. Each moved row is logged as remove + add, so a vector index
-        that keeps the map beside the vector re-reads it from the change log."""
-        sql, params = where.sql()
-        with self._write() as cur:
-            self._require_map(cur, dest)
-            ids = [int(r[0]) for r in cur.execute(f"SELECT int_id FROM submaps{sql}", params)]
-            for int_id in ids:
-                cur.execute("UPDATE submaps SET map = ? WHERE int_id = ?", (dest, int_id))
-                if drop_tag is not None:
-                    cur.execute(
-                        "UPDATE submaps SET tags = json_remove(tags, ?) WHERE int_id = ?",
-                        ("$." + json.dumps(drop_tag), int_id),
-                    )
-                cur.executemany(
-                    "INSERT INTO changes (op, int_id) VALUES (?, ?)",
-                    [("remove", int_id), ("add", int_id)],
-                )
-        return len(ids)
-
-    def prune_changes(self, through: int) -> int:
-        """Drop change-log entries with ``seq <= through`` (a checkpoint covers them)."""
-        with self._write() as cur:
-            cur.execute("DELETE FROM changes WHERE seq <= ?", (int(through),))
-            n = cur.rowcount
-            prev = self._meta(cur, "changes_pruned_through")
-            if prev is None or int(prev) < through:
-                cur.execute(
-                    "INSERT OR REPLACE INTO meta VALUES ('changes_pruned_through', ?)",
-                    (str(int(through)),),
-                )
-        return n
-
-    # --- reads ------------------------------------------------------------------------------------
-    def existing(self, ids: Sequence[str]) -> set[str]:
-        """Which of ``ids`` are stored: one query for the whole set (SQLite's json_each)."""
-        wanted = sorted({str(i) for i in ids})
-        if not wanted:
-            return set()
-        with self._read() as cur:
-            sql = "SELECT id FROM submaps WHERE id IN (SELECT value FROM json_each(?))"
-            return {row[0] for row in cur.execute(sql, (json.dumps(wanted),))}
-
-    def get_by_int_ids(
-        self, int_ids: Sequence[int] | NDArray[np.int64], *, with_descriptor: bool = False
-    ) -> dict[int, SubmapRecord]:
-        """Records keyed by int id; ids that do not exist are left out."""
-        wanted = sorted({int(i) for i in int_ids if int(i) >= 0})
-        cols = RECORD_COLS + (", descriptor" if with_descriptor else "")
-        out: dict[int, SubmapRecord] = {}
-        with self._read() as cur:
-            for start in range(0, len(wanted), _IN_CHUNK):
-                chunk = wanted[start : start + _IN_CHUNK]
-                marks = ",".join("?" * len(chunk))
-                sql = f"SELECT {cols} FROM submaps WHERE int_id IN ({marks})"
-                for row in cur.execute(sql, chunk):
-                    rec = self._record(row)
-                    out[rec.int_id] = rec
-        return out
-
-    def snapshot(self) -> tuple[int, NDArray[np.int64], NDArray[np.float32]]:
-        """(generation, int ids (n,), descriptors (n, D)) read in one consistent transaction."""
-        with self._read() as cur:
-            cur.execute("BEGIN")
-            try:
-                row = cur.execute(
-                    "SELECT seq FROM sqlite_sequence WHERE name = 'changes'"
-                ).fetchone()
-                rows = cur.execute(
-                    "SELECT int_id, descriptor FROM submaps ORDER BY int_id"
-                ).fetchall()
-            finally:
-                cur.execute("COMMIT")
-        generation = int(row[0]) if row else 0
-        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-        blob = b"".join(r[1] for r in rows)
-        desc = np.frombuffer(blob, dtype=np.float32).reshape(len(rows), self.dim)
-        return generation, ids, desc
-
-    def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
-        """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
-        wanted = [int(i) for i in int_ids]
-        out: dict[int, NDArray[np.float32]] = {}
-        with self._read() as cur:
-            for start in range(0, len(wanted), _IN_CHUNK):
-                chunk = wanted[start : start + _IN_CHUNK]
-                marks = ",".join("?" * len(chunk))
-                sql = f"SELECT int_id, n_points, cloud FROM clouds WHERE int_id IN ({marks})"
-                for int_id, n, blob in cur.execute(sql, chunk):
-                    out[int(int_id)] = np.frombuffer(blob, dtype=np.float32).reshape(n, 3).copy()
-        return out
-
-    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
-        """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
-        one (no cloud stored, a pass-through cloud, or written before schema 2) are left out."""
-        wanted = [int(i) for i in int_ids]
-        out: dict[int, NDArray[np.float32]] = {}
-        with self._read() as cur:
-            for start in range(0, len(wanted), _IN_CHUNK):
-                chunk = wanted[start : start + _IN_CHUNK]
-                marks = ",".join("?" * len(chunk))
-                sql = (
-                    f"SELECT int_id, n_points, metric FROM clouds WHERE int_id IN ({marks})"
-                    " AND metric IS NOT NULL"
-                )
-                for int_id, n, blob in cur.execute(sql, chunk):
-                    if len(blob) == n * 12:  # anything else was not written by this code
-                        out[int(int_id)] = np.frombuffer(blob, np.float32).reshape(n, 3).copy()
-        return out
-
-    def generation(self) -> int:
-        """Highest change sequence number ever handed out (0 for a fresh catalog)."""
-        with self._read() as cur:
-            row = cur.execute("SELECT seq FROM sqlite_sequence WHERE name = 'changes'").fetchone()
-        return int(row[0]) if row else 0
-
-    def set_meta(self, key: str, value: str) -> None:
-        """Store one string setting in the meta table."""
-        with self._write() as cur:
-            cur.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, str(value)))
-
-
 def check_map_name(value: Any) -> str:
     """A map name: 1-64 of a-z 0-9 _ -, starting with a letter or digit."""
     if not isinstance(value, str) or not _MAP_NAME.fullmatch(value):
@@ -1096,9 +702,6 @@ def check_map_name(value: Any) -> str:
 
 
 RENAMED_SUFFIX = "-renamed"
-MAX_TAG_FILTERS = 32  # tag equalities in one filter (list, delete, query), on every backend
-MAX_RADIUS_M = 1e7  # a position filter or prior covers at most this (a quarter of the Earth)
-MAX_COORDINATE_M = 1e8  # |northing|, |easting| of a filter or prior (UTM northings are < 1e7)
 
 
 def valid_map_name(name: str) -> str:
@@ -1130,135 +733,15 @@ def repair_map_names(catalog: Any) -> dict[str, str]:
     return renamed
 
 
-def check_near(northing: float, easting: float, radius_m: float) -> tuple[float, float, float]:
-    """A position filter or prior, bounded: an unbounded one narrows nothing, and Milvus took
-    +-1e308 for an outage."""
-    if not all(math.isfinite(v) for v in (northing, easting, radius_m)):
-        raise InvalidInput("northing, easting and radius_m must be finite", field="radius_m")
-    if not 0 < radius_m <= MAX_RADIUS_M:
-        raise InvalidInput(f"radius_m must be > 0 and <= {MAX_RADIUS_M:g}", field="radius_m")
-    if max(abs(northing), abs(easting)) > MAX_COORDINATE_M:
-        raise InvalidInput(
-            f"|northing| and |easting| must be <= {MAX_COORDINATE_M:g}", field="northing"
-        )
-    return (float(northing), float(easting), float(radius_m))
-
-
-@dataclass(frozen=True)
-class Filters:
-    """Which submaps a list, search or delete covers; every given field must match.
-
-    ``tags``: equality of each key; ``time_from`` / ``time_to``: the submap's timestamp, compared
-    as text, both inclusive (use one fixed-width format in a map: ISO 8601 or fixed-digit epoch).
-    """
-
-    map: str | None = None
-    run: str | None = None
-    near: tuple[float, float, float] | None = None
-    tags: dict[str, str] | None = None
-    time_from: str | None = None
-    time_to: str | None = None
-
-    def __post_init__(self) -> None:
-        # every backend alike: SQLite's expression tree overflows near 1000 tag clauses, and
-        # Milvus's filter near 50, where PostgreSQL took any number
-        if self.tags is not None and len(self.tags) > MAX_TAG_FILTERS:
-            raise InvalidInput(
-                f"at most {MAX_TAG_FILTERS} tag filters, got {len(self.tags)}", field="tag"
-            )
-        if self.near is not None:
-            check_near(*self.near)
-
-    def beyond_map(self) -> bool:
-        """Whether anything narrows the set below one whole map."""
-        return any(
-            v is not None and v != {}
-            for v in (self.run, self.near, self.tags, self.time_from, self.time_to)
-        )
-
-    def sql(self, dialect: str = "sqlite") -> tuple[str, list[Any]]:
-        """(" WHERE ..." or "", parameters) for ``dialect`` "sqlite" (``?`` placeholders) or
-        "postgres" (``%s`` placeholders, tags in a jsonb column).
-
-        No stored text holds a NUL (writes refuse control characters, ``check_text``), and
-        PostgreSQL cannot take one as a parameter, so a value with a NUL is rewritten, alike on
-        both: an equality with it matches nothing, and a time bound ``p + NUL + ...`` is the
-        bound at ``p`` (``t >= v`` is ``t > p``, ``t <= v`` is ``t <= p`` for NUL-free ``t``)."""
-        clauses: list[str] = []
-        params: list[Any] = []
-        tags = sorted((self.tags or {}).items())
-        equal = [("map", self.map), ("run", self.run)]
-        if any(has_nul(v) for v in (self.map, self.run, *tags)):
-            clauses.append("1 = 0")  # an equality with a NUL-holding value: nothing matches
-            equal, tags = [], []  # nor need the other equalities be asked
-        for column, value in equal:
-            if value is not None:
-                clauses.append(f"{column} = ?")
-                params.append(value)
-        for key, value in tags:
-            if dialect == "postgres":
-                clauses.append("(tags ->> ?) = ?")
-            else:
-                clauses.append(
-                    "EXISTS (SELECT 1 FROM json_each(submaps.tags) WHERE key = ? AND value = ?)"
-                )
-            params += [key, value]
-        if self.time_from is not None:
-            head, nul, _ = str(self.time_from).partition("\x00")
-            clauses.append("timestamp > ?" if nul else "timestamp >= ?")
-            params.append(head if nul else self.time_from)
-        if self.time_to is not None:
-            head, nul, _ = str(self.time_to).partition("\x00")
-            clauses.append("timestamp <= ?")
-            params.append(head if nul else self.time_to)
-        if self.near is not None:
-            try:
-                n, e, r = (float(v) for v in self.near)
-            except (TypeError, ValueError):
-                raise InvalidInput(
-                    "near must be (northing, easting, radius_m)", field="near"
-                ) from None
-            if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(r)) or r < 0:
-                raise InvalidInput("near needs finite coordinates and a radius >= 0", field="near")
-            # bounding box first (uses the (northing, easting) index), then the exact circle
-            clauses.append(
-                "northing BETWEEN ? AND ? AND easting BETWEEN ? AND ?"
-                " AND (northing - ?) * (northing - ?) + (easting - ?) * (easting - ?) <= ?"
-            )
-            params += [n - r, n + r, e - r, e + r, n, n, e, e, r * r]
-        sql = (" WHERE " + " AND ".join(clauses)) if clauses else ""
-        if dialect == "postgres":  # no clause above holds a literal "?" or "%"
-            sql = sql.replace("?", "%s")
-        return sql, params
-
-
-def has_nul(value: Any) -> bool:
-    """Whether a filter value (a string, or a tag's (key, value)) holds a NUL."""
-    if isinstance(value, tuple):
-        return any(has_nul(v) for v in value)
-    return isinstance(value, str) and "\x00" in value
-
-
 def _check_model_sha(value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise InvalidInput("model_sha must be a non-empty string", field="model_sha")
     return check_text(value, "model_sha", MAX_TEXT_LEN, min_len=1)
 
 
-def _page_filters(
-    offset: int,
-    limit: int,
-    run: str | None,
-    near: tuple[float, float, float] | None,
-    where: Filters | None,
-) -> Filters:
-    """The filters of a ``list`` call (``where``, or the run / near shorthands)."""
-    if offset < 0 or limit < 0:
-        raise InvalidInput("offset and limit must be >= 0", field="offset")
-    return Filters(run=run, near=near) if where is None else where
-
-
 ID_PATTERN = rf"^[A-Za-z0-9._:-]{{1,{MAX_ID_LEN}}}$"
+
+
 _ID_RE = re.compile(ID_PATTERN)
 
 

@@ -1,0 +1,78 @@
+"""The catalog, the truth of a map: ids, metadata, descriptors, clouds and the change log.
+
+``base`` (what every backend shares: ``SubmapRecord``, ``SubmapIn``, the checks,
+``CatalogBase``), ``sqlite`` (``Catalog``, the embedded default) and ``postgres`` (``PgCatalog``,
+for replicas; imported where used, as it needs psycopg); the filters are ``service.index.filters``.
+Everything public of ``base``, ``sqlite`` and the filters is importable from here.
+"""
+
+from service.index.catalog.base import (
+    DEFAULT_MAP,
+    ID_PATTERN,
+    INSERT_SUBMAP,
+    MAP_NAME_PATTERN,
+    MAX_ID_LEN,
+    MAX_TAG_KEY_LEN,
+    MAX_TAG_LEN,
+    MAX_TAGS,
+    MAX_TEXT_LEN,
+    META_FIELDS,
+    RECORD_COLS,
+    RENAMED_SUFFIX,
+    CatalogBase,
+    SubmapIn,
+    SubmapRecord,
+    check_map_name,
+    check_submap_id,
+    check_tags,
+    check_text,
+    new_submap_id,
+    renderable,
+    repair_map_names,
+    valid_map_name,
+    valid_submap_id,
+)
+from service.index.catalog.sqlite import SCHEMA_VERSION, Catalog
+from service.index.filters import (
+    MAX_COORDINATE_M,
+    MAX_RADIUS_M,
+    MAX_TAG_FILTERS,
+    Filters,
+    check_near,
+    has_nul,
+)
+
+__all__ = [
+    "Catalog",
+    "CatalogBase",
+    "DEFAULT_MAP",
+    "Filters",
+    "ID_PATTERN",
+    "INSERT_SUBMAP",
+    "MAP_NAME_PATTERN",
+    "MAX_COORDINATE_M",
+    "MAX_ID_LEN",
+    "MAX_RADIUS_M",
+    "MAX_TAGS",
+    "MAX_TAG_FILTERS",
+    "MAX_TAG_KEY_LEN",
+    "MAX_TAG_LEN",
+    "MAX_TEXT_LEN",
+    "META_FIELDS",
+    "RECORD_COLS",
+    "RENAMED_SUFFIX",
+    "SCHEMA_VERSION",
+    "SubmapIn",
+    "SubmapRecord",
+    "check_map_name",
+    "check_near",
+    "check_submap_id",
+    "check_tags",
+    "check_text",
+    "has_nul",
+    "new_submap_id",
+    "renderable",
+    "repair_map_names",
+    "valid_map_name",
+    "valid_submap_id",
+]
