@@ -563,8 +563,10 @@ def pointcloud2_arrays(msg: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         raise InvalidInput(f"PointCloud2 of {width} x {height} points holds {data.size} bytes")
     rows = data[: height * row].reshape(height, row)[:, : width * step]
     points = np.ascontiguousarray(rows).view(dtype).reshape(-1)
-    xyz = np.stack([points["x"], points["y"], points["z"]], axis=1).astype(np.float64)
-    keep = np.isfinite(xyz).all(axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # garbage bytes: dropped just below
+        xyz = np.stack([points["x"], points["y"], points["z"]], axis=1).astype(np.float64)
+        # finite, and within float32 (a float64 field past 3.4e38 would be inf once cast)
+        keep = (np.abs(xyz) <= np.finfo(np.float32).max).all(axis=1)
     fields = {
         n: np.ascontiguousarray(points[n][keep]).astype(points[n].dtype.newbyteorder("="))
         for n in names

@@ -531,3 +531,72 @@ def test_preprocess_result_or_domain_error(xyz: np.ndarray, p: PreprocessParams,
     assert ((out.kept_index >= 0) & (out.kept_index < m)).all()
     assert out.input_to_kept.shape == (m,)
     assert ((out.input_to_kept >= 0) & (out.input_to_kept < p.num_points)).all()
+
+
+@cache
+def _ros_types():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_HUMBLE).types
+
+
+@st.composite
+def pointcloud2(draw):
+    """A well-formed PointCloud2 (x, y, z float32 and an intensity) with at most one thing off:
+    the step, a field's offset, datatype or count, the row step, the dimensions, the payload's
+    length or the byte order (what a bag of a misconfigured driver holds)."""
+    types = _ros_types()
+    field = types["sensor_msgs/msg/PointField"]
+    width, height = draw(st.integers(1, 64)), draw(st.integers(1, 3))
+    step = draw(st.sampled_from([16, 20, 32]))
+    spec = [["x", 0, 7, 1], ["y", 4, 7, 1], ["z", 8, 7, 1], ["intensity", 12, 7, 1]]
+    payload = draw(st.binary(min_size=step * width * height, max_size=step * width * height))
+    row_step, bigendian = step * width, False
+    change = draw(st.sampled_from(
+        ["none", "step", "offset", "datatype", "count", "row_step", "size", "width", "endian"]
+    ))  # fmt: skip
+    if change == "step":
+        step = draw(st.one_of(st.integers(0, 15), st.sampled_from([2**31, 2**32 - 1])))
+    elif change in ("offset", "datatype", "count"):
+        k = draw(st.integers(0, 3))
+        col = {"offset": 1, "datatype": 2, "count": 3}[change]
+        spec[k][col] = draw(st.integers(0, 2**16) if col == 1 else st.integers(0, 12))
+    elif change == "row_step":
+        row_step = draw(st.integers(0, 4096))
+    elif change == "size":
+        payload = payload[: draw(st.integers(0, len(payload)))]
+    elif change == "width":
+        width = draw(st.sampled_from([0, width + 1, 10**9]))
+    elif change == "endian":
+        bigendian = True
+    fields = [field(name=n, offset=o, datatype=d, count=c) for n, o, d, c in spec]
+    stamp = types["builtin_interfaces/msg/Time"](sec=0, nanosec=0)
+    header = types["std_msgs/msg/Header"](stamp=stamp, frame_id="lidar")
+    COUNTS[f"pointcloud2 change {change}"] += 1
+    return types["sensor_msgs/msg/PointCloud2"](
+        header=header, height=height, width=width, fields=fields, is_bigendian=bigendian,
+        point_step=step, row_step=row_step, data=np.frombuffer(payload, np.uint8),
+        is_dense=False,
+    )  # fmt: skip
+
+
+@settings(PROPS)
+@given(msg=pointcloud2())
+def test_a_malformed_pointcloud2_decodes_or_is_a_domain_error(msg) -> None:
+    """Malformed PointCloud2 messages: (N, 3) finite float32 points (NaN and values past float32
+    dropped), or a PcanError (the ingest counts that row as failed and goes on); never another
+    exception. Found by it: a float64 field past 3.4e38 became inf in the float32 cloud."""
+    from service.sources import pointcloud2_arrays
+
+    COUNTS["pointcloud2 messages"] += 1
+    try:
+        xyz, extra = pointcloud2_arrays(msg)
+    except PcanError as exc:
+        assert exc.detail
+        COUNTS["pointcloud2 refused"] += 1
+        return
+    COUNTS["pointcloud2 decoded"] += 1
+    assert xyz.ndim == 2 and xyz.shape[1] == 3 and xyz.dtype == np.float32
+    assert np.isfinite(xyz).all()  # missing returns (NaN) and overflowing values are dropped
+    assert xyz.shape[0] <= msg.width * msg.height
+    assert all(len(v) == len(xyz) for v in extra.values())
