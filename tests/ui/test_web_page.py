@@ -293,7 +293,7 @@ def test_the_map_picker_pages_through_many_maps(watched, tmp_path) -> None:
         options = page.locator("#map-pick option")
         values = [options.nth(i).get_attribute("value") for i in range(options.count())]
         assert values == [*names[:100], "m104", " more"]
-        assert "6 more of 6 maps" in options.last.inner_text()
+        assert "next 6 of 6 more" in options.last.inner_text()
         page.select_option("#map-pick", " more")  # the next page, and the picked map stays
         expect(page.locator("#map-pick option")).to_have_count(106)
         values = page.eval_on_selector_all("#map-pick option", "os => os.map(o => o.value)")

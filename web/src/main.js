@@ -479,7 +479,7 @@ function renderMapPicker() {
   const rest = state.mapsTotal - state.mapsPaged;
   if (rest > 0) {
     const next = Math.min(MAP_PAGE, rest);
-    options.push(el("option", { value: MORE_MAPS }, `… ${next} more of ${rest} maps not listed`));
+    options.push(el("option", { value: MORE_MAPS }, `… next ${next} of ${rest} more, by name`));
   }
   sel.replaceChildren(...options);
   if (state.map) sel.value = state.map;
