@@ -67,16 +67,13 @@ class Metrics:
         )
 
     # the data path's observer (service.pipeline.Observer): the pipeline reports to it
-    def stages(self, timings_ms: dict[str, float]) -> None:
-        self.observe_stages(timings_ms)
-
     def answered(self, kind: str) -> None:
         """One answer of the pipeline; ingests are counted by outcome where the request ends
         (``ingests``: a refused upload never reaches the pipeline)."""
         if kind == "query":
             self.queries.inc()
 
-    def observe_stages(self, timings_ms: dict[str, float]) -> None:
+    def stages(self, timings_ms: dict[str, float]) -> None:
         """Record one request's stage timings."""
         for stage, ms in timings_ms.items():
             self.stage.labels(stage=stage).observe(ms / 1e3)

@@ -58,19 +58,10 @@ def source_dim(catalog_path: Path, default: int) -> int:
 
 
 def _item(rec: Any, cloud: Any, metric: Any) -> dict[str, Any]:
-    item = {
-        "id": rec.id,
-        "descriptor": rec.descriptor,
-        "model_sha": rec.model_sha,
-        "northing": rec.northing,
-        "easting": rec.easting,
-        "lat": rec.lat,
-        "lon": rec.lon,
-        "run": rec.run,
-        "timestamp": rec.timestamp,
-        "tags": rec.tags,
-        "map": rec.map,
-    }
+    from service.index.catalog import META_FIELDS
+
+    item = {name: getattr(rec, name) for name in META_FIELDS}
+    item.update(descriptor=rec.descriptor, model_sha=rec.model_sha)
     if cloud is not None:
         item["cloud"] = cloud
         if metric is not None:

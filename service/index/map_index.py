@@ -477,7 +477,7 @@ class MapIndex:
     ) -> SubmapRecord:
         """Ingest one submap; durable in SQLite and searchable when this returns.
 
-        ``meta``: the fields of ``service.ingest.SubmapIn`` (id, northing, easting, lat, lon,
+        ``meta``: the fields of ``service.index.catalog.SubmapIn`` (id, northing, easting, lat, lon,
         run, timestamp, tags).
         """
         item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}

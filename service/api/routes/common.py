@@ -248,8 +248,6 @@ class RouteTable:
         return router
 
 
-DefaultMap = Annotated[str, Depends(default_map)]
-PathMap = Annotated[str, Depends(path_map)]
 MapName = Annotated[str, Depends(map_scope)]
 
 
@@ -290,26 +288,24 @@ def filters(
     )
 
 
-def _filters_dep(map_dep: Callable[..., str]) -> Callable[..., Filters]:
-    def dep(
-        map_name: str = Depends(map_dep),
-        run: Annotated[str | None, Query(max_length=256)] = None,
-        tag: Annotated[
-            list[str] | None, Query(description="key:value tag equality (repeatable).")
-        ] = None,
-        time_from: Annotated[
-            str | None, Query(max_length=256, description="timestamp >= this (as text).")
-        ] = None,
-        time_to: Annotated[
-            str | None, Query(max_length=256, description="timestamp <= this (as text).")
-        ] = None,
-        northing: Annotated[float | None, Query()] = None,
-        easting: Annotated[float | None, Query()] = None,
-        radius_m: Annotated[float | None, Query(gt=0)] = None,
-    ) -> Filters:
-        return filters(map_name, run, tag, time_from, time_to, northing, easting, radius_m)
-
-    return dep
+def request_filters(
+    map_name: MapName,
+    run: Annotated[str | None, Query(max_length=256)] = None,
+    tag: Annotated[
+        list[str] | None, Query(description="key:value tag equality (repeatable).")
+    ] = None,
+    time_from: Annotated[
+        str | None, Query(max_length=256, description="timestamp >= this (as text).")
+    ] = None,
+    time_to: Annotated[
+        str | None, Query(max_length=256, description="timestamp <= this (as text).")
+    ] = None,
+    northing: Annotated[float | None, Query()] = None,
+    easting: Annotated[float | None, Query()] = None,
+    radius_m: Annotated[float | None, Query(gt=0)] = None,
+) -> Filters:
+    """The filters of a list or delete, on the map the route works on."""
+    return filters(map_name, run, tag, time_from, time_to, northing, easting, radius_m)
 
 
-FiltersDep = Annotated[Filters, Depends(_filters_dep(map_scope))]
+FiltersDep = Annotated[Filters, Depends(request_filters)]

@@ -496,7 +496,7 @@ class CatalogBase:
     ) -> SubmapRecord:
         """Insert one submap (or replace it when ``upsert``); committed when this returns.
 
-        ``meta``: the fields of ``service.ingest.SubmapIn`` (id, northing, easting, lat, lon,
+        ``meta``: the fields of ``service.index.catalog.SubmapIn`` (id, northing, easting, lat, lon,
         run, timestamp, tags).
         """
         item = {**meta, "descriptor": descriptor, "model_sha": model_sha, "cloud": cloud}
