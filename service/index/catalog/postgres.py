@@ -109,6 +109,19 @@ _MIGRATIONS: list[tuple[int, str]] = [
         ALTER TABLE maps ADD COLUMN frame TEXT COLLATE "C" NOT NULL DEFAULT 'unspecified'
         """,
     ),
+    (
+        3,
+        # an online rollout across replicas: the new model's descriptors, staged by the leading
+        # replica until the switch copies them into submaps (service/rollout.py)
+        """
+        CREATE TABLE rollout_descriptors (
+            model_sha  TEXT COLLATE "C" NOT NULL,
+            int_id     BIGINT NOT NULL,
+            descriptor BYTEA NOT NULL,
+            PRIMARY KEY (model_sha, int_id)
+        )
+        """,
+    ),
 ]
 SCHEMA_VERSION = _MIGRATIONS[-1][0]
 
