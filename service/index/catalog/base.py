@@ -24,6 +24,7 @@ from pydantic import BaseModel, ConfigDict, model_validator
 from service.errors import (
     AlreadyExists,
     InvalidInput,
+    ModelMismatch,
     NotFound,
 )
 from service.index.filters import Filters, has_nul, page_filters
@@ -33,6 +34,12 @@ log = logging.getLogger(__name__)
 
 
 DEFAULT_MAP = "default"
+
+
+# meta key: the model whose descriptors a shared catalog takes (set by an online rollout across
+# replicas, service/rollout.py); a write of another model's descriptors is refused in its own
+# transaction, so a replica that has not switched yet cannot store the old model's after the switch
+SERVING_MODEL_KEY = "serving_model_sha"
 
 
 MAP_NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
@@ -293,6 +300,14 @@ class CatalogBase:
         now = time.time()
         out: list[SubmapRecord] = []
         with self._write() as cur:
+            serving = self._meta(cur, SERVING_MODEL_KEY)
+            stale = [r["model_sha"] for r in rows if r["model_sha"] != serving]
+            if serving is not None and stale:
+                raise ModelMismatch(
+                    f"descriptor computed with model {stale[0][:12]}, the catalog serves model "
+                    f"{serving[:12]} (an online rollout switched it)",
+                    field="model_sha",
+                )
             for m in sorted({r["map"] for r in rows}):
                 self._require_map(cur, m)
             for r in rows:

@@ -24,7 +24,7 @@ import logging
 import threading
 import time
 import uuid
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from psycopg.types.json import Jsonb
 from psycopg_pool import ConnectionPool, PoolTimeout
 
-from service.errors import InvalidInput, ModelMismatch, StorageUnavailable
+from service.errors import AlreadyExists, InvalidInput, ModelMismatch, StorageUnavailable
 from service.index.catalog import (
     DEFAULT_MAP,
     INSERT_SUBMAP,
@@ -44,6 +44,7 @@ from service.index.catalog import (
     SubmapRecord,
     has_nul,
 )
+from service.index.catalog.base import SERVING_MODEL_KEY
 from service.redaction import redact_url
 
 log = logging.getLogger(__name__)
@@ -472,3 +473,123 @@ class PgCatalog(CatalogBase):
             " ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value",
             (key, value),
         )
+
+    # --- an online rollout across replicas (service/rollout.py) -----------------------------------
+    def get_metas(self, keys: Sequence[str]) -> dict[str, str]:
+        """The meta settings among ``keys`` that are set (one query)."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT key, value FROM meta WHERE key = ANY(%s)", (list(keys),)
+            ).fetchall()
+        return {str(k): str(v) for k, v in rows}
+
+    def try_session_lock(self, key: int) -> psycopg.Connection | None:
+        """A connection of its own holding the session advisory lock ``key``, or None when
+        another session holds it. Closing the connection, or the process dying, releases it."""
+        try:
+            conn = psycopg.connect(
+                self.url,
+                autocommit=True,
+                connect_timeout=max(1, round(self.timeout_s)),
+                application_name="pcan-rollout",
+            )
+        except psycopg.Error as exc:
+            raise StorageUnavailable(
+                f"the map catalog cannot be reached: {_storage_reason(exc) or exc}"
+            ) from exc
+        try:
+            got = conn.execute("SELECT pg_try_advisory_lock(%s)", (int(key),)).fetchone()[0]
+        except psycopg.Error:
+            conn.close()
+            raise
+        if not got:
+            conn.close()
+            return None
+        return conn
+
+    def unstaged(self, model_sha: str) -> tuple[list[int], list[str]]:
+        """Submaps not embedded by ``model_sha`` and without a descriptor of it staged: (int ids
+        with a stored cloud, ids without one)."""
+        with self._read() as cur:
+            rows = cur.execute(
+                "SELECT s.int_id, s.id, s.has_cloud FROM submaps s WHERE s.model_sha != %s"
+                " AND NOT EXISTS (SELECT 1 FROM rollout_descriptors r"
+                " WHERE r.model_sha = %s AND r.int_id = s.int_id) ORDER BY s.int_id",
+                (model_sha, model_sha),
+            ).fetchall()
+        return [int(i) for i, _, c in rows if c], [str(s) for _, s, c in rows if not c]
+
+    def stage_descriptors(
+        self, model_sha: str, int_ids: Sequence[int], descriptors: NDArray[np.float32]
+    ) -> None:
+        """Stage ``model_sha``'s descriptors (n, D) of submaps ``int_ids`` (n,) for its switch."""
+        desc = self._validate_descriptors(descriptors, n=len(int_ids))
+        with self._write() as cur:
+            self._stage(cur, model_sha, int_ids, desc)
+
+    @staticmethod
+    def _stage(cur: psycopg.Cursor, model_sha: str, int_ids: Sequence[int], desc: NDArray) -> None:
+        cur.executemany(
+            "INSERT INTO rollout_descriptors (model_sha, int_id, descriptor) VALUES (%s, %s, %s)"
+            " ON CONFLICT (model_sha, int_id) DO UPDATE SET descriptor = EXCLUDED.descriptor",
+            [(model_sha, int(i), v.tobytes()) for i, v in zip(int_ids, desc, strict=True)],
+        )
+
+    def drop_staged(self, model_sha: str | None = None) -> None:
+        """Forget the staged descriptors of ``model_sha`` (of every model when None)."""
+        with self._write() as cur:
+            if model_sha is None:
+                cur.execute("DELETE FROM rollout_descriptors")
+            else:
+                cur.execute("DELETE FROM rollout_descriptors WHERE model_sha = %s", (model_sha,))
+
+    def switch_model(
+        self,
+        model_sha: str,
+        embed: Callable[[list[int]], tuple[list[int], NDArray[np.float32]]],
+        *,
+        meta: dict[str, str],
+        unless_meta: tuple[str, str] | None = None,
+    ) -> int:
+        """The switch of a rollout across replicas, in one write transaction (every write of
+        every replica waits for it): the submaps written since the last staging are embedded
+        (``embed(int_ids)`` -> (int ids that still have a cloud, descriptors)) and staged, every
+        descriptor is replaced by its staged one, ``SERVING_MODEL_KEY`` becomes ``model_sha``
+        (from then on the old model's writes are refused), ``meta`` is stored and the staging
+        is emptied. Refused (nothing changes) when ``unless_meta`` (key, value) holds, when a
+        submap has no cloud, or when any descriptor is left of another model. The generation
+        at the switch."""
+        with self._write() as cur:
+            if unless_meta is not None and self._meta(cur, unless_meta[0]) == unless_meta[1]:
+                raise AlreadyExists(f"the rollout is {unless_meta[1]}", field="model_path")
+            rows = cur.execute(
+                "SELECT s.int_id, s.id, s.has_cloud FROM submaps s WHERE s.model_sha != %s"
+                " AND NOT EXISTS (SELECT 1 FROM rollout_descriptors r"
+                " WHERE r.model_sha = %s AND r.int_id = s.int_id) ORDER BY s.int_id",
+                (model_sha, model_sha),
+            ).fetchall()
+            without = [str(s) for _, s, c in rows if not c]
+            if without:
+                raise InvalidInput(
+                    f"submaps written without a stored cloud meanwhile: {', '.join(without[:3])}"
+                )
+            missing = [int(i) for i, _, _ in rows]
+            if missing:
+                ids, desc = embed(missing)
+                self._stage(cur, model_sha, ids, self._validate_descriptors(desc, n=len(ids)))
+            cur.execute(
+                "UPDATE submaps s SET descriptor = r.descriptor, model_sha = r.model_sha,"
+                " updated_at = %s FROM rollout_descriptors r"
+                " WHERE r.model_sha = %s AND r.int_id = s.int_id AND s.model_sha != %s",
+                (time.time(), model_sha, model_sha),
+            )
+            left = cur.execute(
+                "SELECT COUNT(*) FROM submaps WHERE model_sha != %s", (model_sha,)
+            ).fetchone()[0]
+            if left:
+                raise RuntimeError(f"{left} descriptors of another model left at the switch")
+            self._put_meta(cur, SERVING_MODEL_KEY, model_sha)
+            for key, value in meta.items():
+                self._put_meta(cur, key, value)
+            cur.execute("DELETE FROM rollout_descriptors")
+            return int(cur.execute("SELECT COALESCE(MAX(seq), 0) FROM changes").fetchone()[0])
