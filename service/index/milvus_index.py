@@ -5,11 +5,27 @@ store); only the store differs. Where the faiss index writes a checkpoint file, 
 in Milvus (``MilvusStore.set_state``) the catalog generation its collections reflect, after a
 flush; a start replays the log after it. Replaying is idempotent (upserts and deletes by int
 id), so a crash between a Milvus write and the recorded generation only replays more.
+
+Replicas on one Milvus server (PostgreSQL catalog): the vectors are shared, so a write
+acknowledged by one replica is searchable on every other at once (collections are ``Strong``).
+Each replica still tails the change log and applies it (idempotent upserts and deletes by int
+id), so a submap committed by a replica killed before its Milvus write reaches Milvus anyway.
+- Starts are serialised through a PostgreSQL advisory lock (per collection prefix), so two
+  replicas starting at once never both build the collections.
+- A replica that read a row to upsert it while another deleted it (and its vector) removes the
+  vector again after its upsert when the row is gone: no orphan from that race.
+- At start, when Milvus and the catalog disagree on the count after the replay, ``reconcile``
+  compares the id sets: vectors whose row is gone are removed (re-checked against the catalog
+  first, so a write committed meanwhile is never taken out), rows without a vector are
+  re-inserted from their stored descriptor. Nothing is dropped while other replicas serve.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import zlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +41,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_LITE_FILE = "vectors.milvus.db"
 _REBUILD_CHUNK = 2000
+# Session advisory lock of a start on a shared catalog ("pcao"; the second key: the prefix's crc)
+START_LOCK_KEY = 0x7063616F
 
 
 class MilvusMapIndex(MapIndex):
@@ -84,9 +102,34 @@ class MilvusMapIndex(MapIndex):
     # --- lifecycle --------------------------------------------------------------------------------
     def open(self) -> None:
         """Connect to Milvus (a clear error before anything is created), then open as MapIndex."""
-        with self._lock:
+        with self._lock, self._start_lock():
             self._connect()
             super().open()
+
+    @contextlib.contextmanager
+    def _start_lock(self) -> Iterator[None]:
+        """On a shared (PostgreSQL) catalog: one replica of this prefix starts at a time."""
+        if not self.catalog_url or self._store is not None:
+            yield
+            return
+        import psycopg
+
+        prefix = str(self._milvus_args["prefix"])
+        key = zlib.crc32(prefix.encode("utf-8")) - 2**31  # a signed int4
+        try:
+            conn = psycopg.connect(self.catalog_url, autocommit=True, connect_timeout=10)
+        except psycopg.Error as exc:
+            raise StorageUnavailable(
+                f"the catalog at {redact(self.catalog_url)} cannot be reached to start: "
+                f"{type(exc).__name__}"
+            ) from exc
+        try:
+            conn.execute("SELECT pg_advisory_lock(%s, %s)", (START_LOCK_KEY, key))
+            yield
+        finally:
+            with contextlib.suppress(psycopg.Error):
+                conn.execute("SELECT pg_advisory_unlock(%s, %s)", (START_LOCK_KEY, key))
+            conn.close()
 
     def _load_checkpoint(self, catalog: CatalogBase) -> bool:
         """Adopt Milvus's collections when they mirror this catalog up to a replayable point."""
@@ -120,13 +163,15 @@ class MilvusMapIndex(MapIndex):
         replayed = self._sync_locked()
         count = store.refresh_count()
         if count != catalog.count():
+            # e.g. a replica killed between its catalog commit and its Milvus write, with no
+            # other replica to replay it: compare the ids (never drop what others serve)
             log.warning(
-                "Milvus + replay holds %d vectors but the catalog has %d: rebuilding",
+                "Milvus + replay holds %d vectors but the catalog has %d: reconciling",
                 count,
                 catalog.count(),
             )
-            self._store = None
-            return False
+            added, removed = self.reconcile()
+            log.warning("reconciled Milvus: %d vectors re-added, %d removed", added, removed)
         self.opened_from = "milvus+replay" if replayed else "milvus"
         log.info("Milvus at generation %d, replayed %d changes", gen, replayed)
         return True
@@ -146,6 +191,15 @@ class MilvusMapIndex(MapIndex):
         self._applied_gen = generation
         self._since_checkpoint = 0
         store.refresh_count()
+        if not len(ids):  # MapIndex checkpoints a non-empty rebuild; record an empty one too,
+            # or the next replica to start finds no state and rebuilds (drops) it again
+            store.set_state(
+                generation=generation,
+                catalog_uuid=catalog.uuid,
+                model_sha=self.model_sha,
+                **store.signature,
+            )
+            self._checkpoint_gen = generation
         log.info("loaded %d descriptors into Milvus (%s)", len(ids), store.kind)
 
     def close(self) -> None:
@@ -164,11 +218,40 @@ class MilvusMapIndex(MapIndex):
             store.remove(np.asarray(removed, dtype=np.int64))
         if added:
             # rows deleted since are left out (their remove follows in the log)
-            store.upsert(catalog.get_by_int_ids(added, with_descriptor=True).values())
+            recs = catalog.get_by_int_ids(added, with_descriptor=True)
+            store.upsert(recs.values())
+            if recs and catalog.shared:
+                # another replica may have deleted some (and removed their vectors) between
+                # the read and the upsert: take those out again (int ids are never reused)
+                gone = set(recs) - set(catalog.get_by_int_ids(list(recs)))
+                if gone:
+                    store.remove(np.asarray(sorted(gone), dtype=np.int64))
         if removed:  # a deleted map leaves an empty collection: drop it
             store.drop_maps([m for m in store.maps() if not catalog.has_map(m)])
         if removed or added:
             store.refresh_count()
+
+    def reconcile(self) -> tuple[int, int]:
+        """Make Milvus hold exactly the catalog's int ids: re-insert the rows without a vector
+        (from their stored descriptors), remove the vectors without a row; (added, removed).
+        Safe while other replicas write: a vector is only in Milvus after its row committed and
+        int ids are never reused, so one whose row is absent at the re-check is gone for good."""
+        with self._lock:
+            store = self._require_store()
+            catalog = self.catalog
+            in_catalog = set(catalog.int_ids_where(Filters()).tolist())  # before Milvus's ids
+            in_milvus = set(store.int_ids().tolist())
+            missing = sorted(in_catalog - in_milvus)
+            extra = sorted(in_milvus - in_catalog)
+            if extra:
+                still = catalog.get_by_int_ids(extra)  # committed after the listing
+                extra = [i for i in extra if i not in still]
+            if extra:
+                store.remove(np.asarray(extra, dtype=np.int64))
+            if missing:
+                self._apply(store, catalog, [], missing)
+            store.refresh_count()
+            return len(missing), len(extra)
 
     def checkpoint(self) -> None:
         """Flush Milvus and record the generation it reflects; prune the log up to it."""

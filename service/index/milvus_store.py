@@ -245,14 +245,22 @@ class MilvusStore:
             index.add_index(
                 "vector", index_type=self.kind, metric_type="IP", params=self.index_params
             )
-            self._call(
-                self._client.create_collection,
-                name,
-                schema=schema,
-                index_params=index,
-                consistency_level="Strong",
-            )
-            log.info("created Milvus collection %s (%s, %s)", name, self.kind, self.index_params)
+            try:
+                self._call(
+                    self._client.create_collection,
+                    name,
+                    schema=schema,
+                    index_params=index,
+                    consistency_level="Strong",
+                )
+                log.info(
+                    "created Milvus collection %s (%s, %s)", name, self.kind, self.index_params
+                )
+            except VectorStoreUnavailable:
+                # a replica sharing this Milvus created it at the same moment: use theirs
+                if not self._call(self._client.has_collection, name):
+                    raise
+                self._call(self._client.load_collection, name)
         else:
             self._call(self._client.load_collection, name)
         self._known.add(name)
@@ -362,6 +370,32 @@ class MilvusStore:
             total += int(rows[0]["count(*)"]) if rows else 0
         self._ntotal = total
         return total
+
+    def int_ids(self, map_name: str | None = None) -> NDArray[np.int64]:
+        """Every int id stored (of one map, or of all), ascending (I/O: a full scan of the ids,
+        for reconciling with the catalog)."""
+        names = [map_name] if map_name is not None else self.maps()
+        out: list[int] = []
+        for m in names:
+            if not self._has_map(m):
+                continue
+            it = self._call(
+                self._client.query_iterator,
+                self.collection(m),
+                batch_size=_INSERT_BATCH * 4,
+                filter="",
+                output_fields=["int_id"],
+            )
+            try:
+                while batch := it.next():
+                    out.extend(int(row["int_id"]) for row in batch)
+            except self._errors as exc:
+                raise VectorStoreUnavailable(
+                    f"a Milvus query_iterator call failed: {_public_reason(exc)}"
+                ) from exc
+            finally:
+                it.close()
+        return np.unique(np.asarray(out, dtype=np.int64))
 
     @property
     def ntotal(self) -> int:
