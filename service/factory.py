@@ -149,10 +149,10 @@ def get_engine_at(settings: Settings, path) -> Engine:
 def rolled_out_model(settings: Settings, engine: Engine):
     """The model an online rollout switched this data dir to, when the configured one is not
     the catalog's and that file still has the catalog's sha; else None."""
-    from service.index.map_index import MapIndex
     from service.rollout import META_PATH, META_SHA
 
-    index = MapIndex(settings.index.data_dir, model_sha=engine.sha, dim=engine.descriptor_dim)
+    # the configured catalog: the data dir's SQLite, or the PostgreSQL one replicas share
+    index = get_index(settings, model_sha=engine.sha, dim=engine.descriptor_dim, open=False)
     try:
         path, sha = index.get_meta(META_PATH), index.get_meta(META_SHA)
         if not path or set(index.model_shas()) != {sha}:

@@ -347,7 +347,13 @@ class Pipeline:
                 pass
             except ModelMismatch:
                 if self.serving is serving:
-                    raise
+                    # a shared catalog that another replica's rollout switched refuses the old
+                    # model's descriptors: follow the switch here, then embed again
+                    coordinator = getattr(self.index, "coordinator", None)
+                    if coordinator is not None:
+                        coordinator.follow()
+                    if self.serving is serving:
+                        raise
             log.info("the model switched during a %s: embedding it again", what)
         raise ModelMismatch(f"the model switched three times during one {what}", field="model_sha")
 

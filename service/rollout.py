@@ -17,6 +17,38 @@ background, one atomic switch.
 
 A failed or stopped rollout leaves the old model serving, untouched. The change log is not
 pruned past the rollout's cursor while it runs (``MapIndex.prune_floor``).
+
+Across replicas (a PostgreSQL catalog, faiss per replica), the catalog coordinates:
+
+1. ``start`` on any replica loads and checks the model, takes the rollout's session advisory
+   lock (``pg_try_advisory_lock``: that replica leads; a second start anywhere is 409) and
+   records the target (``rollout_target_sha`` / ``_path``, ``rollout_state=embedding``) in the
+   catalog's meta table.
+2. Every replica's change-log tail polls those keys (``poll``): a follower loads the target
+   model from its own models folder in the background, so it holds it before the switch.
+3. The leader embeds every submap not yet staged with the new model into the catalog's
+   ``rollout_descriptors`` table (so the work survives the leader), re-reads what was written
+   meanwhile until little is left, then switches in one write transaction
+   (``PgCatalog.switch_model``): the last few are embedded, every descriptor is replaced by its
+   staged one, ``serving_model_sha`` becomes the new sha. Every replica's writes wait for that
+   transaction (the catalog's write lock); from then on a write of the old model's descriptors is
+   refused in its own transaction (``CatalogBase.put_many``), so a replica that has not switched
+   yet cannot store them: ``Pipeline`` follows the switch at once (``follow``) and embeds it
+   again with the new model. No write is lost.
+4. The leader, then each follower at its next poll (``follow``), builds a new faiss store from
+   the catalog's snapshot (new descriptors only), replays the changes after it and swaps store
+   and model together under its mutation lock. Until then it answers queries with the old model
+   and the old store, consistently; its tail never mixes new descriptors into the old store
+   (``MapIndex`` raises ``ModelSwitchPending`` instead).
+
+The leader dying (kill -9, a stop, a restart) releases its lock with its connection: the target
+stays pending, and the next replica to poll takes the lock and resumes from the staged
+descriptors (or a restarted replica does). ``DELETE /v1/admin/reindex`` aborts: the target is
+marked ``aborted`` under the write lock (so it cannot race the switch), the leader stops and the
+staging is emptied; the old model keeps serving everywhere. A switch that committed is final: a
+replica restarted with the old ``PCAN_MODEL__PATH`` serves the rolled-out model (``factory``).
+Milvus is refused: its vectors are one shared collection per map, so the new generation would
+be new collections every replica must switch to together, which is not built yet.
 """
 
 from __future__ import annotations
@@ -32,7 +64,8 @@ from typing import Any
 import numpy as np
 
 from service.confidence import ConfidenceModel, descriptor_gate
-from service.errors import AlreadyExists, InvalidInput, ManifestError, PcanError
+from service.errors import AlreadyExists, InvalidInput, ManifestError, PcanError, StorageUnavailable
+from service.index.catalog.base import SERVING_MODEL_KEY
 from service.pipeline import Serving
 
 log = logging.getLogger(__name__)
@@ -40,6 +73,12 @@ log = logging.getLogger(__name__)
 CATCH_UP_ROUNDS = 20  # unlocked catch-up passes before the locked switch
 SMALL_DELTA = 32  # changes left at which the switch takes the lock
 META_PATH, META_SHA = "rollout_model_path", "rollout_model_sha"
+# a rollout across replicas: the catalog's meta keys and the leader's session advisory lock
+TARGET_SHA, TARGET_PATH, TARGET_STATE = "rollout_target_sha", "rollout_target_path", "rollout_state"
+SHARED_KEYS = (SERVING_MODEL_KEY, TARGET_SHA, TARGET_PATH, TARGET_STATE, META_PATH, META_SHA)
+ROLLOUT_LOCK_KEY = 0x70636172  # "pcar"; the catalog's write lock is "pcan"
+LEAD_RETRY_S = 2.0  # a follower tries to take over a pending rollout's lead at most this often
+LOAD_RETRY_S = 30.0  # a follower that could not load the target model retries this often
 
 
 class RolloutBusy(AlreadyExists):
@@ -66,6 +105,7 @@ class RolloutStatus:
     started_at: float | None = None
     finished_at: float | None = None
     error: str | None = None
+    role: str | None = None  # across replicas: "leader" (re-embeds, switches) or "follower"
 
     def public(self) -> dict[str, Any]:
         return asdict(self)
@@ -95,6 +135,18 @@ class Rollout:
         self._busy = False  # a rollout is loading its model or running
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        # across replicas (a shared PostgreSQL catalog, faiss per replica): the target models
+        # loaded ahead of the switch, and who follows it
+        self._engines: dict[str, Any] = {}
+        self._loading = False
+        self._load_retry_at = 0.0  # time.monotonic() before which a failed load is not retried
+        self._lead_retry_at = 0.0
+        self._follow_lock = threading.Lock()  # one switch at a time (the tail's, a write's)
+        self._follow_error: str | None = None
+        index = pipeline.index
+        self.shared = bool(index.is_shared) and getattr(index, "backend", "faiss") == "faiss"
+        if self.shared:
+            index.coordinator = self  # polled by the index's change-log tail
 
     # --- control ------------------------------------------------------------------------------
     def status(self) -> dict[str, Any]:
@@ -118,25 +170,93 @@ class Rollout:
             self._busy = True  # taken before the (slow) model load: a second start is refused
         try:
             engine = self._load_checked(Path(model_path), expect_sha)
+            lock = self._claim(engine, str(model_path)) if self.shared else None
         except BaseException:
             with self._lock:
                 self._busy = False
             raise
+        return self._begin(engine, str(model_path), lock)
+
+    def _begin(self, engine, path: str, lock) -> dict[str, Any]:
+        """Run the rebuild in the background (``_busy`` is held); the status."""
         index = self.pipeline.index
         with self._lock:
             self._stop.clear()
             self._status = RolloutStatus(
                 state="embedding",
-                model_path=str(model_path),
+                model_path=path,
                 from_sha=index.model_sha,
                 to_sha=engine.sha,
                 started_at=time.time(),
+                role=None if lock is None else "leader",
             )
             self._thread = threading.Thread(
-                target=self._run, args=(engine,), name="pcan-rollout", daemon=True
+                target=self._run, args=(engine, lock), name="pcan-rollout", daemon=True
             )
             self._thread.start()
             return self._status.public()
+
+    def _claim(self, engine, path: str):
+        """Lead a rollout across replicas: the session lock, the target in the catalog."""
+        catalog = self.pipeline.index.catalog
+        meta = catalog.get_metas(SHARED_KEYS)
+        pending = meta.get(TARGET_SHA) if meta.get(TARGET_STATE) == "embedding" else None
+        if pending and pending != engine.sha:
+            raise RolloutBusy(
+                f"a rollout to model {pending[:12]} is pending on this catalog: wait for it or "
+                "abort it (DELETE /v1/admin/reindex)",
+                field="model_path",
+            )
+        lock = catalog.try_session_lock(ROLLOUT_LOCK_KEY)
+        if lock is None:
+            raise RolloutBusy(
+                "another replica leads a rollout on this catalog (GET /v1/admin/reindex there "
+                "shows it; every replica switches when it is done)",
+                field="model_path",
+            )
+        try:  # the state last: a follower reads a pending target only once sha and path are set
+            for key, value in ((TARGET_SHA, engine.sha), (TARGET_PATH, path)):
+                catalog.set_meta(key, value)
+            catalog.set_meta(TARGET_STATE, "embedding")
+        except BaseException:
+            lock.close()
+            raise
+        self._engines = {engine.sha: engine}
+        return lock
+
+    def abort(self) -> dict[str, Any]:
+        """Stop the running rollout; across replicas also the one another replica leads (the
+        target is marked aborted, the leader stops, the staging is emptied). 409 when there is
+        none, or when it switched already."""
+        if not self.shared:
+            if not self.running:
+                raise AlreadyExists("no rollout is running", field="model_path")
+            self._stop.set()
+            self.stop()
+            self._set(error="aborted")
+            return self.status()
+        catalog = self.pipeline.index.catalog
+        meta = catalog.get_metas(SHARED_KEYS)
+        target = meta.get(TARGET_SHA)
+        if not target or meta.get(TARGET_STATE) != "embedding":
+            raise AlreadyExists("no rollout is pending on this catalog", field="model_path")
+        # compare-and-set under the catalog's write lock: it cannot race the switch
+        if not catalog.set_meta_if(TARGET_STATE, "aborted", expect="embedding"):
+            raise AlreadyExists("the rollout switched already", field="model_path")
+        self._stop.set()
+        self.stop()
+        lock = catalog.try_session_lock(ROLLOUT_LOCK_KEY)
+        if lock is not None:  # no leader left (or it stopped): empty the staging here
+            try:
+                catalog.drop_staged()
+            finally:
+                lock.close()
+        self._engines = {}
+        with self._lock:
+            if self._status.to_sha == target:
+                self._status.state, self._status.error = "failed", "aborted"
+                self._status.finished_at = time.time()
+        return self.status()
 
     def stop(self, timeout_s: float = 30.0) -> None:
         """Ask a running rollout to stop (the old model keeps serving) and wait for it."""
@@ -155,15 +275,10 @@ class Rollout:
             )
         if getattr(index, "backend", "faiss") != "faiss":
             raise AlreadyExists(
-                f"an online rollout builds the new generation in faiss; this index runs on "
-                f"{index.backend}: run `pcan reindex` with the service stopped instead",
-                field="model_path",
-            )
-        if index.is_shared:
-            raise AlreadyExists(
-                "an online rollout switches one process; on a catalog shared by replicas "
-                "(PostgreSQL) the others would read the new model's descriptors with the old "
-                "model: stop the replicas and run `pcan reindex` instead",
+                f"an online rollout builds the new generation in faiss, one per replica; on "
+                f"{index.backend} the vectors are collections shared by every replica, and a "
+                "rollout into new collections that all replicas switch to together is not "
+                "built yet: stop the replicas and run `pcan reindex` instead",
                 field="model_path",
             )
         if self.models_dir is not None and not path.resolve().is_relative_to(self.models_dir):
@@ -222,7 +337,7 @@ class Rollout:
             for k, v in changes.items():
                 setattr(self._status, k, v)
 
-    def _run(self, engine) -> None:
+    def _run(self, engine, lock=None) -> None:
         index = self.pipeline.index
         if self.nice > 0:
             try:
@@ -232,7 +347,10 @@ class Rollout:
             except (AttributeError, OSError):  # not Linux: same priority
                 pass
         try:
-            self._rebuild_and_switch(engine)
+            if lock is not None:
+                self._rebuild_shared(engine)
+            else:
+                self._rebuild_and_switch(engine)
         except _Stopped:
             self._set(state="failed", error="stopped", finished_at=time.time())
             log.warning("model rollout to %s stopped; the old model keeps serving", engine.sha[:12])
@@ -243,6 +361,8 @@ class Rollout:
                 "model rollout to %s failed; the old model keeps serving", engine.sha[:12]
             )
         finally:
+            if lock is not None:
+                self._release(engine, lock)
             index.prune_floor = None
             with self._lock:
                 self._busy = False
@@ -348,15 +468,271 @@ class Rollout:
                 else np.zeros((0, index.dim), np.float32)
             )
             index.adopt_generation(engine.sha, store, ids, desc)
-            # the new model's calibrated confidence (its own confidence.json), or none: the old
-            # model's calibration does not describe the new model's distances
-            confidence = ConfidenceModel.beside(engine.model_path)
-            params = pipeline.verify_params
-            if pipeline.gate_follows_model:
-                params = replace(params, max_descriptor_distance=descriptor_gate(confidence))
             # one swap, under the lock: a waiting write sees the index and the model switched
-            pipeline.switch(Serving(engine, confidence, params))
+            pipeline.switch(self._serving_for(engine))
             catalog.set_meta(META_PATH, str(self._status.model_path))
             catalog.set_meta(META_SHA, engine.sha)
         self._set(state="done", finished_at=time.time())
         log.info("model rollout done: model %s serves %d submaps", engine.sha[:12], len(ids))
+
+    def _serving_for(self, engine) -> Serving:
+        """What serves with ``engine``: the new model's calibrated confidence (its own
+        confidence.json), or none (the old model's calibration does not describe the new
+        model's distances), and the descriptor gate that follows it when the settings leave the
+        gate to the model."""
+        pipeline = self.pipeline
+        confidence = ConfidenceModel.beside(engine.model_path)
+        params = pipeline.verify_params
+        if pipeline.gate_follows_model:
+            params = replace(params, max_descriptor_distance=descriptor_gate(confidence))
+        return Serving(engine, confidence, params)
+
+    # --- across replicas: the leader --------------------------------------------------------------
+    def _check_aborted(self, catalog) -> None:
+        if self._stop.is_set() or catalog.get_meta(TARGET_STATE) == "aborted":
+            raise _Stopped
+
+    def _rebuild_shared(self, engine) -> None:
+        """Stage the new model's descriptor of every submap in the catalog, then switch every
+        replica in one catalog transaction (the module docstring)."""
+        index = self.pipeline.index
+        catalog = index.catalog
+        sha, step = engine.sha, self.batch_size * 4
+
+        def unstaged() -> list[int]:
+            todo, without = catalog.unstaged(sha)
+            if without:
+                raise InvalidInput(
+                    f"{len(without)} submaps have no stored cloud (e.g. {without[0]!r}) and "
+                    "cannot be re-embedded"
+                )
+            return todo
+
+        todo = unstaged()
+        total = catalog.count()
+        self._set(total=total, done=max(0, total - len(todo)))
+        log.info("model rollout across replicas %s -> %s: %d submaps to re-embed (leading)",
+                 index.model_sha[:12], sha[:12], len(todo))  # fmt: skip
+        for _round in range(CATCH_UP_ROUNDS):
+            for start in range(0, len(todo), step):
+                self._check_aborted(catalog)
+                vecs = self._embed(engine, todo[start : start + step])
+                if vecs:
+                    ids = sorted(vecs)
+                    catalog.stage_descriptors(sha, ids, np.stack([vecs[i] for i in ids]))
+                if _round == 0:
+                    self._set(done=min(total, self._status.done + len(todo[start : start + step])))
+            todo = unstaged()  # written (or replaced) meanwhile
+            if len(todo) <= SMALL_DELTA:
+                break
+            self._set(state="catching-up", replayed=self._status.replayed + len(todo))
+        self._check_aborted(catalog)
+        self._set(state="switching", replayed=self._status.replayed + len(todo))
+
+        def embed(int_ids: list[int]) -> tuple[list[int], np.ndarray]:
+            vecs = self._embed(engine, int_ids)
+            got = sorted(vecs)
+            if not got:
+                return got, np.zeros((0, index.dim), np.float32)
+            return got, np.stack([vecs[i] for i in got])
+
+        # this replica's writes wait on its lock, every replica's on the catalog's write lock
+        with self._follow_lock, index.lock:
+            catalog.switch_model(
+                sha,
+                embed,
+                meta={
+                    META_PATH: str(self._status.model_path),
+                    META_SHA: sha,
+                    TARGET_STATE: "done",
+                },
+                unless_meta=(TARGET_STATE, "aborted"),
+            )
+            generation, store = index.snapshot_store()
+            self._adopt(engine, generation, store)
+        self._set(state="done", finished_at=time.time())
+        log.info("model rollout across replicas done: model %s serves %d submaps here",
+                 sha[:12], store.ntotal)  # fmt: skip
+
+    def _release(self, engine, lock) -> None:
+        """After leading: an aborted rollout's staging goes; the lead is given up."""
+        try:
+            catalog = self.pipeline.index.catalog
+            if catalog.get_meta(TARGET_STATE) == "aborted":
+                catalog.drop_staged(engine.sha)
+        except Exception:
+            log.warning("could not empty an aborted rollout's staging", exc_info=True)
+        finally:
+            try:
+                lock.close()
+            except Exception:
+                log.debug("closing the rollout lock's connection failed", exc_info=True)
+
+    def _adopt(self, engine, generation: int, store) -> None:
+        """This replica serves ``engine`` from ``store`` (the catalog's new descriptors at
+        ``generation``), model and index swapped together under the index's lock."""
+        index = self.pipeline.index
+        with index.lock:
+            index.adopt_store(engine.sha, store, generation, checkpoint=False)
+            self.pipeline.switch(self._serving_for(engine))
+            index.checkpoint_or_warn()
+        self._engines = {}
+
+    # --- across replicas: every replica, from the index's change-log tail -------------------------
+    def poll(self) -> None:
+        """Called by the index's tail every ``poll_s``: follow a switch the catalog made, load
+        a pending rollout's model ahead of it, and take over a pending rollout whose leader is
+        gone."""
+        if not self.shared:
+            return
+        index = self.pipeline.index
+        meta = index.catalog.get_metas(SHARED_KEYS)
+        serving = meta.get(SERVING_MODEL_KEY)
+        if serving and serving != index.model_sha:
+            self.follow()
+            return
+        target, path = meta.get(TARGET_SHA), meta.get(TARGET_PATH) or ""
+        if not target or meta.get(TARGET_STATE) != "embedding" or target == index.model_sha:
+            if self._engines and not self.running:
+                self._engines = {}  # done or aborted: the preloaded model goes
+            return
+        if self.running:
+            return
+        with self._lock:
+            st = self._status
+            if st.role != "follower" or st.to_sha != target or st.state != "following":
+                self._status = RolloutStatus(
+                    state="following",
+                    model_path=path,
+                    from_sha=index.model_sha,
+                    to_sha=target,
+                    started_at=time.time(),
+                    role="follower",
+                )
+        engine = self._prepare(target, path)
+        now = time.monotonic()
+        if engine is None or now < self._lead_retry_at:
+            return
+        self._lead_retry_at = now + LEAD_RETRY_S
+        self._try_lead(engine, path)
+
+    def _prepare(self, sha: str, path: str):
+        """The target model when loaded; else starts loading it in the background (None)."""
+        engine = self._engines.get(sha)
+        if engine is not None:
+            return engine
+        with self._lock:
+            if self._loading or time.monotonic() < self._load_retry_at:
+                return None
+            self._loading = True
+        threading.Thread(
+            target=self._load_target, args=(sha, path), name="pcan-rollout-load", daemon=True
+        ).start()
+        return None
+
+    def _load_target(self, sha: str, path: str) -> None:
+        try:
+            self._engines = {sha: self._load_for(sha, path)}
+            log.info("loaded model %s ahead of the rollout across replicas", sha[:12])
+        except Exception as exc:
+            detail = exc.detail if isinstance(exc, PcanError) else f"{type(exc).__name__}: {exc}"
+            self._load_retry_at = time.monotonic() + LOAD_RETRY_S
+            self._set(error=f"this replica cannot load the rollout's model: {detail}")
+            log.error("cannot load the rollout's model %s (%s): %s", sha[:12], path, detail)
+        finally:
+            with self._lock:
+                self._loading = False
+
+    def _load_for(self, sha: str, path_s: str):
+        """The engine of the model file ``path_s`` (under this replica's models folder), which
+        must have the sha the catalog names."""
+        path = Path(path_s)
+        if self.models_dir is not None and not path.resolve().is_relative_to(self.models_dir):
+            raise InvalidInput(
+                f"the rollout's model {path} is not under this replica's models folder "
+                f"{self.models_dir} (PCAN_MODEL__ROLLOUT_DIR)"
+            )
+        if not path.is_file():
+            raise InvalidInput(f"no model file at {path} on this replica")
+        engine = self.load_engine(path)
+        if engine.sha != sha:
+            raise InvalidInput(
+                f"the model file {path} here has sha256 {engine.sha[:12]}, the rollout's is "
+                f"{sha[:12]}"
+            )
+        return engine
+
+    def _try_lead(self, engine, path: str) -> None:
+        """Take over a pending rollout when no replica holds its lock (its leader is gone)."""
+        with self._lock:
+            if self._busy:
+                return
+            self._busy = True
+        catalog = self.pipeline.index.catalog
+        lock = None
+        try:
+            lock = catalog.try_session_lock(ROLLOUT_LOCK_KEY)
+            if lock is not None:
+                meta = catalog.get_metas(SHARED_KEYS)
+                if (
+                    meta.get(TARGET_SHA) == engine.sha
+                    and meta.get(TARGET_STATE) == "embedding"
+                    and meta.get(SERVING_MODEL_KEY) != engine.sha
+                ):
+                    log.warning("resuming the rollout to model %s: no replica leads it",
+                                engine.sha[:12])  # fmt: skip
+                    self._begin(engine, path, lock)
+                    return
+        except Exception:
+            log.warning("could not take over the pending rollout", exc_info=True)
+        if lock is not None:
+            lock.close()
+        with self._lock:
+            self._busy = False
+
+    def follow(self) -> None:
+        """Follow the shared catalog's switch to another model, if it made one and this replica
+        has not followed yet: a new faiss store from the catalog's snapshot, swapped with the new
+        model. ``StorageUnavailable`` when this replica cannot load that model (it then refuses
+        writes and says why on /readyz, rather than store the old model's descriptors)."""
+        if not self.shared:
+            return
+        index = self.pipeline.index
+        with self._follow_lock:
+            meta = index.catalog.get_metas(SHARED_KEYS)
+            sha = meta.get(SERVING_MODEL_KEY)
+            if not sha or sha == index.model_sha:
+                return
+            old, t0 = index.model_sha, time.time()
+            engine = self._engines.get(sha)
+            if engine is None:
+                if time.monotonic() < self._load_retry_at:  # failed a moment ago: not again yet
+                    raise StorageUnavailable(self._follow_error or "the model cannot be loaded")
+                try:
+                    engine = self._load_for(sha, meta.get(META_PATH) or "")
+                except Exception as exc:
+                    detail = exc.detail if isinstance(exc, PcanError) else str(exc)
+                    self._set(state="failed", error=detail, role="follower", to_sha=sha)
+                    self._load_retry_at = time.monotonic() + LOAD_RETRY_S
+                    self._follow_error = (
+                        f"the catalog switched to model {sha[:12]}, which this replica cannot "
+                        f"load: {detail}"
+                    )
+                    raise StorageUnavailable(self._follow_error) from exc
+            generation, store = index.snapshot_store()  # outside the lock: queries go on
+            self._adopt(engine, generation, store)
+            with self._lock:
+                started = self._status.started_at if self._status.to_sha == sha else None
+                self._status = RolloutStatus(
+                    state="done",
+                    model_path=meta.get(META_PATH),
+                    from_sha=old,
+                    to_sha=sha,
+                    total=store.ntotal,
+                    done=store.ntotal,
+                    started_at=started or t0,
+                    finished_at=time.time(),
+                    role="follower",
+                )
+        log.info("followed the catalog's switch to model %s in %.2f s (%d submaps)", sha[:12],
+                 time.time() - t0, store.ntotal)  # fmt: skip

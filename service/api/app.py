@@ -87,6 +87,12 @@ def serve_pipeline(app: FastAPI, pipeline) -> None:
     ``/metrics`` through the observer it is given."""
     pipeline.observer = app.state.metrics
     app.state.pipeline = pipeline
+    index = pipeline.index
+    if getattr(index, "is_shared", False) and getattr(index, "backend", "faiss") == "faiss":
+        # replicas follow a rollout another replica leads from the start (service/rollout.py)
+        from service.factory import get_rollout
+
+        app.state.rollout = get_rollout(app.state.settings, pipeline)
 
 
 def effective_settings(settings: Settings, pipeline) -> dict:
@@ -189,9 +195,9 @@ def create_app(settings: Settings | None = None, *, pipeline=None) -> FastAPI:
         lambda: app.state.pipeline.index.size if app.state.pipeline is not None else 0
     )
     app.state.pipeline = None
+    app.state.rollout = None  # service.api.routes.admin makes it on first use (shared: at once)
     if pipeline is not None:
         serve_pipeline(app, pipeline)
-    app.state.rollout = None  # service.api.routes.admin makes it on first use
     app.state.not_ready_reason = "starting: model and index not loaded yet"
     install_error_handlers(app)
     for router in ROUTERS:

@@ -38,6 +38,7 @@ from service.index.catalog import (
     SubmapWrite,
     repair_map_names,
 )
+from service.index.catalog.base import SERVING_MODEL_KEY
 from service.index.store import CheckpointError, VectorStore, fsync_dir
 
 log = logging.getLogger(__name__)
@@ -54,6 +55,12 @@ Match = tuple[SubmapRecord, float]
 class ModelSwitched(Exception):
     """A search with a descriptor of a model the index no longer serves (an online rollout
     switched meanwhile): embed again with the pipeline's current model."""
+
+
+class ModelSwitchPending(Exception):
+    """The shared catalog holds descriptors of another model than this replica's store: an
+    online rollout across replicas switched the catalog, and this replica must follow
+    (``service/rollout.py``) before it replays more of the change log."""
 
 
 class MapIndex:
@@ -117,6 +124,9 @@ class MapIndex:
         self._last_probe = 0.0
         # an online rollout reads the change log from here on: checkpoints must not prune it
         self.prune_floor: int | None = None
+        # on a shared catalog: follows rollouts across replicas (service/rollout.py), polled by
+        # the tail thread before each replay
+        self.coordinator: Any = None
 
     @property
     def catalog_path(self) -> Path:
@@ -345,6 +355,13 @@ class MapIndex:
         """Mirror removed, then added int ids into the store (the vector backend's hook)."""
         if removed:
             store.remove(np.asarray(removed, dtype=np.int64))
+        if added and catalog.shared:
+            # another replica's rollout may have switched the catalog to another model: never
+            # mix its descriptors into this store (the coordinator follows the switch first)
+            recs = catalog.get_by_int_ids(added, with_descriptor=True)
+            other = {r.model_sha for r in recs.values()} - {self.model_sha}
+            if other:
+                raise ModelSwitchPending(sorted(other)[0])
         if added:
             ids, desc = catalog.descriptors_for(added)  # rows deleted since are left out
             store.add(ids, desc)
@@ -353,6 +370,9 @@ class MapIndex:
         """Bring the store up to date after a commit; checkpoint when enough has changed."""
         try:
             self._sync_locked()
+        except ModelSwitchPending:
+            log.info("the catalog switched model: the rollout coordinator follows it")
+            return
         except Exception:
             # the write is committed; the next mutation, checkpoint or start-up replays it
             log.exception("vector store update failed after commit (will be replayed)")
@@ -382,11 +402,16 @@ class MapIndex:
         """Every ``poll_s``: replay the changes other replicas committed, checkpoint when due."""
         while not self._tail_stop.wait(self.poll_s):
             try:
+                coordinator = self.coordinator
+                if coordinator is not None:
+                    coordinator.poll()  # a rollout across replicas: lead, follow or switch
                 with self._lock:
                     if self._store is None:  # closing, or a reindex rebuilds it
                         continue
                     if self._sync_locked():
                         self._maybe_checkpoint()
+            except ModelSwitchPending:
+                continue  # the next poll's coordinator follows the switch
             except StorageUnavailable as exc:
                 if self.tail_error is None:
                     log.warning("cannot tail the catalog's change log: %s", exc.detail)
@@ -746,6 +771,40 @@ class MapIndex:
         """An empty vector store configured like the serving one."""
         return VectorStore(self.dim, self.kind, **self._store_args)
 
+    def snapshot_store(self) -> tuple[int, VectorStore]:
+        """(generation, a new store of every descriptor in the catalog at that generation)."""
+        generation, ids, desc = self.catalog.snapshot()
+        store = self.new_store()
+        store.add(ids, desc)
+        return generation, store
+
+    def adopt_store(
+        self, model_sha: str, store: VectorStore, generation: int, *, checkpoint: bool = True
+    ) -> None:
+        """Serve ``model_sha`` from ``store``, which holds the catalog's descriptors at
+        ``generation`` (another replica's rollout switched the shared catalog): the changes after
+        it are replayed into it. Call with ``lock`` held."""
+        with self._lock:
+            self._require_store()
+            old = self.model_sha
+            self.model_sha = model_sha  # before the store: see search()
+            self._store = store
+            self._applied_gen = generation
+            self._checkpoint_gen = None
+            self._since_checkpoint = 0
+            self._sync_locked()
+            log.info("switched from model %s to %s (%d submaps)", old[:12], model_sha[:12],
+                     store.ntotal)  # fmt: skip
+            if checkpoint:
+                self.checkpoint_or_warn()
+
+    def checkpoint_or_warn(self) -> None:
+        """``checkpoint``, logging instead of raising when the data dir refuses it."""
+        try:
+            self.checkpoint()
+        except StorageUnavailable as exc:  # serve anyway: the next start rebuilds
+            log.warning("no checkpoint after the switch: %s", exc.detail)
+
     def adopt_generation(
         self, model_sha: str, store: VectorStore, int_ids: NDArray[np.int64], desc: NDArray
     ) -> None:
@@ -812,6 +871,8 @@ class MapIndex:
                 if progress is not None:
                     progress(done, len(todo))
             self.reindex_skipped = skipped
+            if catalog.get_meta(SERVING_MODEL_KEY) is not None:  # set by a rollout across replicas
+                catalog.set_meta(SERVING_MODEL_KEY, new_model_sha)
             if skipped:
                 log.warning(
                     "%d submaps have no stored cloud and keep descriptors from another model "

@@ -3,7 +3,8 @@
 ``POST /v1/admin/reindex`` loads a model file on the server beside the serving one and re-embeds
 every stored cloud into a new index generation in the background; queries keep being answered
 by the old model until the atomic switch. ``GET /v1/admin/reindex`` (and ``/v1/info``'s
-``rollout``) shows the progress.
+``rollout``) shows the progress; ``DELETE /v1/admin/reindex`` aborts it. On a PostgreSQL
+catalog shared by replicas the replica asked leads and every replica switches with it.
 """
 
 from __future__ import annotations
@@ -41,7 +42,10 @@ class ReindexRequest(BaseModel):
 
 
 class RolloutState(BaseModel):
-    state: str = Field(description="idle, embedding, catching-up, switching, done or failed.")
+    state: str = Field(
+        description="idle, embedding, catching-up, switching, done or failed; on a follower "
+        "replica also following (another replica leads)."
+    )
     model_path: str | None = None
     from_sha: str | None = None
     to_sha: str | None = None
@@ -51,6 +55,11 @@ class RolloutState(BaseModel):
     started_at: float | None = None
     finished_at: float | None = None
     error: str | None = None
+    role: str | None = Field(
+        None,
+        description="Across replicas (PostgreSQL catalog): leader (re-embeds and switches "
+        "the catalog) or follower (switches when the catalog says so); null on one process.",
+    )
 
 
 def get_rollout(request: Request):
@@ -113,3 +122,24 @@ async def start_reindex(request: Request, body: ReindexRequest, response: Respon
 )
 def reindex_status(request: Request) -> RolloutState:
     return RolloutState(**get_rollout(request).status())
+
+
+@router.delete(
+    "/reindex",
+    operation_id="abort_reindex",
+    response_model=RolloutState,
+    responses={
+        **_AUTH,
+        409: {
+            "model": Problem,
+            "description": "No rollout is running (or pending on the shared catalog), or it "
+            "switched already.",
+        },
+    },
+    dependencies=[AdminAuth],
+    summary="Abort the running online rollout (across replicas: the one pending on the catalog)",
+)
+async def abort_reindex(request: Request) -> RolloutState:
+    """The old model keeps serving everywhere; the staged work is dropped."""
+    rollout = get_rollout(request)
+    return RolloutState(**await anyio.to_thread.run_sync(rollout.abort))

@@ -483,6 +483,15 @@ class PgCatalog(CatalogBase):
             ).fetchall()
         return {str(k): str(v) for k, v in rows}
 
+    def set_meta_if(self, key: str, value: str, *, expect: str | None) -> bool:
+        """Set meta ``key`` to ``value`` if it holds ``expect`` now (one write transaction, so
+        under the write lock); whether it did."""
+        with self._write() as cur:
+            if self._meta(cur, key) != expect:
+                return False
+            self._put_meta(cur, key, value)
+        return True
+
     def try_session_lock(self, key: int) -> psycopg.Connection | None:
         """A connection of its own holding the session advisory lock ``key``, or None when
         another session holds it. Closing the connection, or the process dying, releases it."""
@@ -575,8 +584,10 @@ class PgCatalog(CatalogBase):
                 )
             missing = [int(i) for i, _, _ in rows]
             if missing:
-                ids, desc = embed(missing)
-                self._stage(cur, model_sha, ids, self._validate_descriptors(desc, n=len(ids)))
+                ids, desc = embed(missing)  # those deleted since are left out
+                if ids:
+                    desc = self._validate_descriptors(desc, n=len(ids))
+                    self._stage(cur, model_sha, ids, desc)
             cur.execute(
                 "UPDATE submaps s SET descriptor = r.descriptor, model_sha = r.model_sha,"
                 " updated_at = %s FROM rollout_descriptors r"
