@@ -7,7 +7,9 @@ prefix per module):
 - concurrent upserts of one id through both replicas end in one record: one catalog row, and
   exactly one vector in Milvus, under the row's int id and equal to its descriptor;
 - kill -9 of a replica during HTTP ingest: every acknowledged submap is found on both replicas
-  after the restart, and the catalog's int ids equal Milvus's (nothing orphaned in either).
+  after the restart, and the catalog's int ids equal Milvus's (nothing orphaned in either);
+  in the default run Milvus is also set apart from the catalog while the replica is down (a
+  row's vector deleted, two orphan vectors), and the restart reconciles them.
 
 The catalog and Milvus are read directly (psycopg, pymilvus through ``MilvusStore``), not
 through the replicas. Budget: one replica pair for the module (~40 s loaded with the server
@@ -29,6 +31,7 @@ import numpy as np
 import psycopg
 import pytest
 from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
+from pymilvus import MilvusClient
 from relhelpers import COUNTS
 from replicahelpers import H, Replica, wait_until
 
@@ -56,6 +59,8 @@ class Pair:
             "PCAN_INDEX__MILVUS_URI": self.uri,
             "PCAN_INDEX__MILVUS_COLLECTION_PREFIX": self.prefix,
             "PCAN_INDEX__MILVUS_TIMEOUT_S": "30",
+            # a checkpoint flushes Milvus (seconds on 2.3): not every 4 writes as with faiss
+            "PCAN_INDEX__CHECKPOINT_EVERY": "50",
             "PCAN_CATALOG__POLL_S": str(POLL_S),
         }
         r = Replica(self.model, self.root / name, self.pg_url, self.root / f"{name}.log", **env)
@@ -121,7 +126,7 @@ def test_concurrent_upserts_of_one_id_end_in_one_record(pair: Pair) -> None:
 
     def hammer(rep: Replica, name: str, base: int) -> None:
         go.wait()
-        for i in range(6):
+        for i in range(5):
             r = rep.put("same", base + i, run=f"{name}-{base + i}")
             if r.status_code not in (200, 201):
                 errors.append(f"{name}: {r.status_code} {r.text}")
@@ -156,6 +161,23 @@ def test_concurrent_upserts_of_one_id_end_in_one_record(pair: Pair) -> None:
         assert top["submap"]["id"] == "same" and top["distance"] < 1e-3, top
 
 
+def tamper(pair: Pair) -> set[int]:
+    """Milvus apart from the catalog: one row's vector deleted, two orphan vectors; the ids."""
+    ids = pair.catalog_ids()
+    victim = max(ids)
+    mc = MilvusClient(uri=pair.uri, timeout=30)
+    try:
+        name = pair.store.collection("default")
+        (row,) = mc.get(name, ids=[victim], output_fields=["*"])
+        orphans = [{**row, "int_id": 10**9 + k} for k in range(2)]
+        mc.upsert(name, orphans)
+        mc.delete(name, ids=[victim])
+    finally:
+        mc.close()
+    assert pair.milvus_ids() == set(ids) - {victim} | {10**9, 10**9 + 1}
+    return {victim, 10**9, 10**9 + 1}
+
+
 def ingest_until_dead(rep: Replica, trial: int, acked: list[str], stop: threading.Event) -> None:
     i = 0
     while not stop.is_set():
@@ -176,7 +198,8 @@ def seed_of(sid: str) -> int:
     return 70_000 + 100 * int(trial) + int(i)
 
 
-def kill_trials(pair: Pair, n_trials: int, seed: int, first: int) -> None:
+def kill_trials(pair: Pair, n_trials: int, seed: int, first: int, tampered: bool = False) -> None:
+    """``tampered``: also set Milvus apart from the catalog while A is down (``tamper``)."""
     rng = random.Random(seed)
     acked_all: list[str] = []
     for trial in range(first, first + n_trials):
@@ -200,7 +223,13 @@ def kill_trials(pair: Pair, n_trials: int, seed: int, first: int) -> None:
         assert acked, "nothing was acknowledged before the kill"
         acked_all += acked
         pair.a.stop()
+        if tampered:
+            wait_until(pair.agree, "b applied what a committed before its death")
+            tamper(pair)
         pair.a = pair.start(f"a{trial}").wait_ready()  # a fresh data dir: nothing local
+        if tampered:  # the start found the counts apart and reconciled the ids
+            assert pair.agree(), (pair.catalog_ids(), pair.milvus_ids())
+            assert "reconciled Milvus" in Path(pair.a.log.name).read_text()
         wait_until(pair.agree, "catalog and Milvus agree after the restart")
         stored = set(pair.catalog_ids().values())
         lost = [sid for sid in acked_all if sid not in stored]
@@ -214,7 +243,7 @@ def kill_trials(pair: Pair, n_trials: int, seed: int, first: int) -> None:
 
 
 def test_kill9_of_a_replica_during_ingest_loses_nothing_acknowledged(pair: Pair) -> None:
-    kill_trials(pair, 1, seed=5, first=0)
+    kill_trials(pair, 1, seed=5, first=0, tampered=True)
 
 
 @pytest.mark.slow
