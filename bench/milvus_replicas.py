@@ -233,6 +233,7 @@ def main() -> None:
     ap.add_argument("--checkpoint-every", type=int, default=200)
     ap.add_argument("--server-defaults", action="store_true", help="Milvus's own time tick")
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop every server on the way out
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
     print(f"CPU: {cpu_name()}; {os.cpu_count()} logical CPUs")
@@ -275,6 +276,10 @@ def main() -> None:
                 "PCAN_API__WORKER_THREADS": "2",
                 "PCAN_API__INGEST_QUEUE": "16",
                 "PCAN_VERIFY__MODE": "off",
+                # the engine pinned: auto's first-start measurement is paid by every fresh
+                # replica here (a data dir each), and it is not what this bench measures
+                "PCAN_MODEL__ENGINE": "onnxruntime",
+                "PCAN_MODEL__PRECISION": "fp32",
             }
 
             def start(rname: str) -> Replica:

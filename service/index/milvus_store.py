@@ -170,6 +170,8 @@ class MilvusStore:
         """Maps that have a collection here, sorted."""
         head = f"{self.prefix}_map_"
         names = self._call(self._client.list_collections)
+        # a collection another replica dropped (its map deleted) is no longer known here
+        self._known.intersection_update({*names, self.meta_collection})
         return sorted(map_from_suffix(n[len(head) :]) for n in names if n.startswith(head))
 
     def _has_map(self, map_name: str) -> bool:

@@ -62,6 +62,9 @@ class Pair:
             # a checkpoint flushes Milvus (seconds on 2.3): not every 4 writes as with faiss
             "PCAN_INDEX__CHECKPOINT_EVERY": "50",
             "PCAN_CATALOG__POLL_S": str(POLL_S),
+            # auto's first-start measurement would be paid by every fresh replica here
+            "PCAN_MODEL__ENGINE": "onnxruntime",
+            "PCAN_MODEL__PRECISION": "fp32",
         }
         r = Replica(self.model, self.root / name, self.pg_url, self.root / f"{name}.log", **env)
         self.started.append(r)
