@@ -124,43 +124,81 @@ def bf16_gemm_calls(threads: int, n: int = GEMM_N) -> dict[str, Callable[[], obj
 
 
 _START = """
-import json, sys, time
+import json, os, sys, time
 t0 = time.perf_counter()
-from service.model.engine import Engine
+from service.factory import get_engine
+from service.settings import Settings
 t1 = time.perf_counter()
-e = Engine(sys.argv[1], threads=1, engine=sys.argv[2], cache_dir=sys.argv[3] or None,
-           fold_bn=True, long_max=True, tile_max=True)
+e = get_engine(Settings())  # as `pcan serve` builds it, from PCAN_* in the environment
 t2 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1,
+print(json.dumps({"import_s": t1 - t0, "engine_s": t2 - t1, "engine": e.engine_name,
+                  "precision": e.precision, "rewrite": e.rewrite, "choice": e.choice,
                   "cache": [c.cache for c in e.candidates if c.cache]}))
 """
 
 
-def start_times(model: Path, repeats: int) -> None:
-    """Engine start as the service builds it (a fresh process each time; its default rewrites):
-    no cache, cold cache, warm cache."""
+def _start_once(model: Path, engine: str, cache: str) -> dict:
+    """One engine start in a fresh process, built from settings as the service builds it (its
+    defaults; ``cache``: the compiled-model cache folder, "" for none)."""
     import json
+    import os
     import subprocess
     import sys
+
+    env = {**os.environ, "PCAN_MODEL__PATH": str(model), "PCAN_MODEL__ENGINE": engine}
+    env["PCAN_MODEL__COMPILE_CACHE"] = "true" if cache else "false"
+    if cache:
+        env["PCAN_MODEL__CACHE_DIR"] = cache
+    out = subprocess.run(
+        [sys.executable, "-c", _START], capture_output=True, text=True, check=True, env=env
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def start_times(model: Path, repeats: int) -> None:
+    """Start-up of the service's engine (``get_engine(Settings())`` in a fresh process, the
+    settings' defaults, imports the engine makes included): ONNX Runtime alone, then ``auto``
+    with an empty cache folder (cold: every candidate built, gated and timed, the choice
+    recorded) and with the same folder again (warm: the recorded choice, gated alone). ORT and
+    the warm starts alternate, ``repeats`` of each; medians, and each as a ratio to ORT's."""
     import tempfile
 
-    print("| engine | compiled-model cache | start s (Engine(), incl. warm-up) | compile s |")
-    print("|---|---|---:|---:|")
-    for engine in ("onnxruntime", "openvino", "auto"):
-        cache = tempfile.mkdtemp(prefix="pcan-cache-")
-        runs = [("none", "")] * (engine != "onnxruntime") + [("cold", cache)]
-        runs += [("warm", cache)] * repeats
-        for what, folder in runs if engine != "onnxruntime" else [("none", "")] * repeats:
-            out = subprocess.run(
-                [sys.executable, "-c", _START, str(model), engine, folder],
-                capture_output=True,
-                text=True,
-                check=True,
+    cache = tempfile.mkdtemp(prefix="pcan-cache-")
+    ort_s, warm_s = [], []
+    ort_s.append(_start_once(model, "onnxruntime", "")["engine_s"])
+    cold = _start_once(model, "auto", cache)
+    warm = []
+    for _ in range(repeats):
+        warm.append(_start_once(model, "auto", cache))
+        warm_s.append(warm[-1]["engine_s"])
+        ort_s.append(_start_once(model, "onnxruntime", "")["engine_s"])
+    ort = float(np.median(ort_s))
+    print(f"engine start, {model.name}: {repeats} warm starts between {len(ort_s)} ORT starts")
+    print("| start | s (median) | range s | vs ORT | engine kept | choice |")
+    print("|---|---:|---:|---:|---|---|")
+
+    def row(name: str, times: list[float], r: dict | None) -> None:
+        kept = "onnxruntime fp32" if r is None else f"{r['engine']} {r['precision']}"
+        choice = (
+            "-"
+            if r is None
+            else (
+                "read from the record"
+                if r["choice"].get("cached")
+                else f"measured ({r['choice'].get('measure_s', 0):.1f} s)"
             )
-            r = json.loads(out.stdout.strip().splitlines()[-1])
-            comp = "/".join(f"{c['compile_s']:.2f}" + ("*" * c.get("hit", 0)) for c in r["cache"])
-            print(f"| {engine} | {what} | {r['engine_s']:.2f} | {comp or '-'} |")
-    print("(* = imported from the cache)")
+        )
+        med = float(np.median(times))
+        print(
+            f"| {name} | {med:.2f} | {min(times):.2f}-{max(times):.2f} | {med / ort:.2f}x "
+            f"| {kept} | {choice} |"
+        )
+
+    row("onnxruntime (no choice)", ort_s, None)
+    row("auto, cold (empty cache folder)", [cold["engine_s"]], cold)
+    row("auto, warm (same folder)", warm_s, warm[-1])
+    check = [w["choice"].get("check_s") for w in warm]
+    print(f"warm: the chosen engine's parity gate took {check} s; record {cold['choice']}")
 
 
 def main() -> None:
@@ -180,7 +218,7 @@ def main() -> None:
         type=int,
         default=0,
         metavar="N",
-        help="only time engine start-up: no cache, cold cache, N warm starts",
+        help="only time engine start-up: ORT, auto cold (empty cache), N auto warm starts",
     )
     args = ap.parse_args()
     if args.start:

@@ -31,9 +31,11 @@ class ModelSettings(BaseModel):
     )
     max_batch: int = Field(8, ge=1, le=256, description="Largest batch sent to the model.")
     engine: Literal["auto", "onnxruntime", "openvino"] = Field(
-        "onnxruntime",
-        description="auto: time every engine / precision this CPU offers at start and keep the "
-        "fastest that passes the parity gate (cosine >= 0.999 to ONNX Runtime, same top-1).",
+        "auto",
+        description="auto: time every engine / precision this CPU offers at the first start and "
+        "keep the fastest that passes the parity gate (cosine >= 0.999 to ONNX Runtime, same "
+        "top-1); the choice is recorded in the compiled-model cache, and a later start with the "
+        "same model, CPU, runtimes and settings serves it after the gate on it alone (no timing).",
     )
     precision: Literal["auto", "fp32", "bf16", "int8"] = Field(
         "auto", description="auto: every precision the engine runs natively here."
@@ -41,7 +43,8 @@ class ModelSettings(BaseModel):
     compile_cache: bool = Field(
         True,
         description="Keep OpenVINO's compiled models (one folder per model sha + engine + "
-        "precision + CPU) and import them at the next start instead of compiling again.",
+        "precision + CPU), the int8 graph and auto's engine choice, and read them at the next "
+        "start instead of compiling, quantising and measuring again.",
     )
     cache_dir: Path | None = Field(
         None, description="Folder of the compiled-model cache (null: <index.data_dir>/compiled)."

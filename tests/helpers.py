@@ -26,6 +26,8 @@ def make_settings(
     s = Settings()
     s.model.path = model
     s.model.threads = 1
+    # not the default auto, whose first start measures every engine (tests/model tests that)
+    s.model.engine = "onnxruntime"
     s.index.data_dir = data_dir
     s.auth.write_keys = [SecretStr(write_key)]
     s.auth.read_keys = [SecretStr(read_key)] if read_key else []

@@ -167,12 +167,19 @@ from service.settings import DEMO_MODEL, Settings
 s = Settings()
 s.model.path = DEMO_MODEL
 s.model.threads = 1
+# the default engine=auto, which meets no openvino here; fp32: the int8 quantisation is not paid
+s.model.precision = "fp32"
 s.index.data_dir = Path(tempfile.mkdtemp())
 with TestClient(create_app(s)) as c:
     assert c.get("/healthz").status_code == 200
     r = c.get("/readyz")
     assert r.status_code == 200 and r.json()["status"] == "ready", r.text
-    assert c.get("/v1/info").status_code == 200
+    info = c.get("/v1/info")
+    assert info.status_code == 200
+    engine = info.json()["engine"]
+    assert engine["requested"]["engine"] == "auto" and engine["engine"] == "onnxruntime", engine
+    notes = dict((x["engine"], x["note"]) for x in engine["candidates"])
+    assert notes["openvino"] == "openvino is not installed", engine
 loaded = sorted(n for n in sys.modules if n.split(".")[0] in BLOCKED)
 assert not loaded, loaded
 """

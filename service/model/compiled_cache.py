@@ -116,3 +116,52 @@ def clear(folder: Path) -> None:
     """Delete a cache folder (a corrupt entry); the next compile writes a new one."""
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
+
+
+# --- the engine choice (engine="auto"): measured once per key, read back at the next start ------
+
+CHOICE_FORMAT = 1  # bump when the record's meaning changes: it is part of the key
+
+
+def choice_path(root: Path, key: dict) -> Path:
+    """The record of ``key`` (a dict of what the choice depends on, ``model_sha256`` in it):
+    ``choice-<sha 16>-<digest of the whole key 12>.json`` directly under ``root``."""
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+    return Path(root) / f"choice-{str(key.get('model_sha256', ''))[:16]}-{digest[:12]}.json"
+
+
+def read_choice(root: Path, key: dict) -> dict | None:
+    """The record written for ``key``; None where there is none (quietly) or where it cannot be
+    read or is not one for this key (with a warning): the caller measures again."""
+    path = choice_path(root, key)
+    try:
+        if not path.is_file():
+            return None
+        record = json.loads(path.read_text())
+        if not isinstance(record, dict) or record.get("key") != key:
+            raise ValueError("not a record of this key")
+        chosen = record["chosen"]
+        if not isinstance(chosen, dict) or not isinstance(record["candidates"], list):
+            raise ValueError("no chosen engine or candidates")
+        for name in ("engine", "precision", "rewrite"):
+            if not isinstance(chosen.get(name), str):
+                raise ValueError(f"chosen {name} is not a string")
+        return record
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        log.warning("engine choice record %s unusable (%s); measuring again", path, exc)
+        return None
+
+
+def write_choice(root: Path, key: dict, record: dict) -> Path | None:
+    """Write ``record`` (with ``key``) for the next start; None where the disk refuses (the
+    choice is then measured again next time, the start goes on)."""
+    path = choice_path(root, key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(json.dumps({**record, "key": key}, indent=1) + "\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        log.warning("engine choice record %s not writable (%s)", path, exc)
+        return None
+    return path

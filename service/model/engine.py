@@ -333,18 +333,32 @@ class Engine:
         self.tile_max_engines = _engines("tile_max", tile_max, TILE_MAX_ENGINES)
         self.fold_bn, self.long_max = bool(self.fold_engines), bool(self.long_max_engines)
         self.tile_max = bool(self.tile_max_engines)
-        self._build_graphs(engine)
         self.requested_engine, self.requested_precision = engine, precision  # the settings
+        # the choice measured at an earlier start with the same key (None: measure it now)
+        may_choose = engine != "onnxruntime" or precision not in ("auto", "fp32")
+        may_choose = may_choose or "onnxruntime" in (*self.fold_engines, *self.tile_max_engines)
+        key = record = None
+        if may_choose and self.cache_dir is not None:
+            key = self.choice_key(engine, precision)
+            record = compiled_cache.read_choice(self.cache_dir, key)
+        # a cached choice of ONNX Runtime pays nothing for OpenVINO's rewritten graph
+        self._build_graphs(
+            engine in ("auto", "openvino")
+            and (record is None or record["chosen"]["engine"] == "openvino")
+        )
         # None: ONNX Runtime on self.session; else OpenVINO, or the ORT int8 session
         self._runner: _OpenVinoRunner | None = None
         self.engine_name, self.precision = "onnxruntime", "fp32"
         self.candidates: list[Candidate] = []
         self.int8_report: dict = {}  # the quantised graph's build / cache, where one was made
+        # where the choice came from: measured at this start, or read from its record
+        self.choice: dict = {"cached": False}
         # a bit-identical rewrite (graph_rewrite.EXACT_TAGS) alone needs no gate, as ONNX
         # Runtime's own graph optimisations have none: it is checked bit for bit in the tests
-        ort_gated = bool(set(self._ort_rewrite.split("+")) - EXACT_TAGS - {""})
-        if engine != "onnxruntime" or precision not in ("auto", "fp32") or ort_gated:
-            self._choose(engine, precision)
+        if engine != "onnxruntime" or precision not in ("auto", "fp32") or self._ort_gated():
+            stale = "" if record is None else self._reuse_choice(record, engine, precision)
+            if record is None or stale:
+                self._measure_choice(engine, precision, key, stale)
         self._graphs = {}
         if warmup:
             self._warm_up()
@@ -371,15 +385,16 @@ class Engine:
         self.grouping = grouping_params_from(self.manifest)
         self._sha_checked = check_sha
 
-    def _build_graphs(self, engine: str) -> None:
+    def _build_graphs(self, openvino: bool) -> None:
         """The rewritten graphs this start may serve, and the ONNX Runtime session on its own."""
         self.rewrite_report: dict = {}
         # the rewritten graph of each engine, while sessions are built; only for an engine this
-        # start may build, so an ORT-only start pays nothing for OpenVINO's fold
+        # start may build (``openvino``), so an ORT-only start pays nothing for OpenVINO's fold
         self._graphs: dict[str, bytes] = {}
         self._parsed: dict[str, object] = {}  # the parsed file and its fold, shared by both
         self._ort_rewrite = self._rewrite("onnxruntime")
-        self._ov_rewrite = self._rewrite("openvino") if engine in ("auto", "openvino") else ""
+        self._ov_built = openvino
+        self._ov_rewrite = self._rewrite("openvino") if openvino else ""
         self._parsed = {}
         self.rewrite = self._ort_rewrite  # of the graph being served ("": the file as stored)
         self.session = self._ort_session(self._graphs.get("onnxruntime"))
@@ -474,6 +489,7 @@ class Engine:
         # the reference is always ORT on the file as stored, whatever graph the others run
         plain = self._ort_session() if self._ort_rewrite else self.session
         reference = np.concatenate([plain.run(["descriptor"], f)[0] for f in feeds])
+        self._reference = (_digest(clouds), reference)  # kept in the choice's record
         sessions = {"": plain, self._ort_rewrite: self.session}  # ORT by rewrite tag
         runners = self._gate(_wanted(engine, precision), feeds, reference)
         self._time_passing(feeds, runners, sessions)
@@ -496,7 +512,7 @@ class Engine:
         self.rewrite = best.rewrite
         if self._runner is None:
             self.session = sessions[best.rewrite]
-        elif any(c.rewrite and not c.passed for c in self.candidates if c.engine == "onnxruntime"):
+        elif self._ort_rewrite_failed(self.candidates):
             self.session = plain  # engine.session is never a graph that failed the gate
         log.info(
             "engine %s %s chosen of %s",
@@ -508,13 +524,166 @@ class Engine:
             ],
         )
 
+    def _ort_gated(self) -> bool:
+        """Whether ONNX Runtime's graph carries a rewrite that is not bit-identical (gated)."""
+        return bool(set(self._ort_rewrite.split("+")) - EXACT_TAGS - {""})
+
+    def _ort_rewrite_failed(self, candidates: Sequence[Candidate]) -> bool:
+        """Whether ONNX Runtime's rewritten fp32 graph failed the gate among ``candidates``."""
+        return any(
+            c.rewrite and not c.passed
+            for c in candidates
+            if (c.engine, c.precision) == ("onnxruntime", "fp32")
+        )
+
+    def choice_key(self, engine: str, precision: str) -> dict:
+        """What the engine choice depends on, the key of its record (``compiled_cache``): the
+        model's bytes, the CPU, the runtimes' versions, the int8 recipe and the settings."""
+        from importlib import metadata
+
+        import onnxruntime as ort
+
+        from service.model import quantise
+
+        def version(dist: str) -> str:
+            try:
+                return metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                return ""
+
+        sha = self.sha if self._sha_checked else compiled_cache.file_sha256(self.model_path)
+        return {
+            "format": compiled_cache.CHOICE_FORMAT,
+            "model_sha256": sha,
+            "cpu": compiled_cache.cpu_identity(),
+            "onnxruntime": ort.__version__,
+            "openvino": version("openvino"),
+            "onnx": version("onnx"),  # the rewrites and int8 need it
+            "int8_recipe": quantise.recipe_for_cpu().tag(),
+            "engine": engine,
+            "precision": precision,
+            "threads": self.threads,
+            "streams": self.streams,
+            "fold_bn": sorted(self.fold_engines),
+            "long_max": sorted(self.long_max_engines),
+            "tile_max": sorted(self.tile_max_engines),
+        }
+
+    def _measure_choice(self, engine: str, precision: str, key: dict | None, stale: str) -> None:
+        """``_choose`` (every candidate gated and timed), its record written where ``key``."""
+        if engine in ("auto", "openvino") and not self._ov_built:  # skipped for a cached choice
+            self._ov_rewrite = self._rewrite("openvino")
+            self._ov_built, self._parsed = True, {}
+        t0 = time.perf_counter()
+        self._choose(engine, precision)
+        measured_at = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        self.choice = {"cached": False, "measured_at": measured_at}
+        self.choice["measure_s"] = round(time.perf_counter() - t0, 3)
+        if stale:
+            self.choice["stale"] = stale  # why the record was not used
+        if key is None:  # no compiled-model cache: measured at every start
+            self.choice["record"] = None
+            return
+        record = {
+            "chosen": {
+                "engine": self.engine_name,
+                "precision": self.precision,
+                "rewrite": self.rewrite,
+            },
+            "candidates": [dataclasses.asdict(c) for c in self.candidates],
+            "measured_at": measured_at,
+            "measure_s": self.choice["measure_s"],
+            # ORT's descriptors of the gate clouds: a warm start gates the chosen one against
+            # them (the key holds what they depend on: model bytes, ORT version, CPU, threads)
+            "reference": {
+                "clouds_sha256": self._reference[0],
+                "sha256": _digest(self._reference[1]),
+                "descriptors": self._reference[1].tolist(),
+            },
+        }
+        path = compiled_cache.write_choice(self.cache_dir, key, record)
+        self.choice["record"] = None if path is None else str(path)
+
+    def _reuse_choice(self, record: dict, engine: str, precision: str) -> str:
+        """Serve the engine ``record`` chose, after the parity gate on it alone (no timing):
+        "" where it is served, else why not (the caller measures every candidate again)."""
+        chosen = record["chosen"]
+        eng, prec, rewrite = chosen["engine"], chosen["precision"], chosen["rewrite"]
+        wanted = [w for w in _wanted(engine, precision) if precision == "auto" or w[1] == precision]
+        if (eng, prec) not in wanted:
+            return (
+                f"the record chose {eng} {prec}, not one of engine={engine} precision={precision}"
+            )
+        try:
+            candidates = [Candidate(**c) for c in record["candidates"]]
+        except TypeError as exc:
+            return f"the record's candidates are unreadable ({exc})"
+        t0 = time.perf_counter()
+        ort_exact = not self._ort_gated()
+        runner, check = None, None
+        plain = None  # ONNX Runtime on the file as stored, where this start builds one
+        if (eng, prec) == ("onnxruntime", "fp32") and rewrite == "":
+            plain = self._ort_session() if self._ort_rewrite else self.session
+            check = Candidate(eng, prec, None, 1.0, True, True)  # the reference itself
+        elif (eng, prec, rewrite) == ("onnxruntime", "fp32", self._ort_rewrite) and ort_exact:
+            check = Candidate(eng, prec, None, 1.0, True, True, rewrite=rewrite)  # bit-identical
+        else:
+            clouds = gate_clouds(self.num_points)
+            feeds = [group_batch(c[None], self.grouping) for c in clouds]
+            reference = _stored_reference(record, clouds, self.descriptor_dim)
+            if reference is None:  # an older or damaged record: ORT's own, as at a cold start
+                plain = self.session if ort_exact else self._ort_session()
+                reference = np.concatenate([plain.run(["descriptor"], f)[0] for f in feeds])
+            before = len(self.candidates)
+            runners = self._gate([(eng, prec)], feeds, reference)
+            check, self.candidates = self.candidates[before], self.candidates[:before]
+            runner = runners.get((eng, prec))
+            if not check.passed:
+                why = check.note or f"cosine {check.cosine_min:.5f}, same top-1 {check.same_top1}"
+                log.warning("cached engine choice %s %s fails the gate now (%s)", eng, prec, why)
+                self.int8_report = {}
+                return f"{eng} {prec} fails the gate now: {why}"
+            if check.rewrite != rewrite:
+                self.int8_report = {}
+                return f"{eng} {prec} now runs graph {check.rewrite!r}, the record's {rewrite!r}"
+        self.engine_name, self.precision, self.rewrite = eng, prec, rewrite
+        self._runner = runner
+        if runner is None and rewrite != self._ort_rewrite:
+            self.session = plain
+        elif runner is not None and self._ort_rewrite_failed(candidates):
+            self.session = self._ort_session()
+        # the candidates as measured then; the chosen one with this start's gate and cache
+        self.candidates = [
+            dataclasses.replace(
+                c,
+                cosine_min=check.cosine_min,
+                same_top1=check.same_top1,
+                passed=check.passed,
+                cache=check.cache,
+            )
+            if (c.engine, c.precision, c.rewrite) == (eng, prec, rewrite) and c.passed
+            else c
+            for c in candidates
+        ]
+        path = compiled_cache.choice_path(self.cache_dir, record["key"])
+        self.choice = {
+            "cached": True,
+            "measured_at": record.get("measured_at"),
+            "measure_s": record.get("measure_s"),
+            "record": str(path),
+            "check_s": round(time.perf_counter() - t0, 3),
+        }
+        log.info("engine %s %s from the cached choice %s (gated again)", eng, prec, path)
+        return ""
+
     def _gate(
         self, wanted: list[tuple[str, str]], feeds: list[dict], reference: NDArray
     ) -> dict[tuple[str, str], _OpenVinoRunner | None]:
         """Each wanted (engine, precision) built and sent through the parity gate against
         ``reference`` (``self.candidates``, refusals with the reason); the runners built (None:
         ONNX Runtime on ``self.session``)."""
-        ov_precisions = openvino_precisions()
+        # openvino is imported only where one of its candidates is wanted (a cached int8 choice)
+        ov_precisions = openvino_precisions() if any(e == "openvino" for e, _ in wanted) else []
         runners: dict[tuple[str, str], _OpenVinoRunner | None] = {}
         for eng, prec in wanted:
             if (eng, prec) == ("onnxruntime", "int8"):
@@ -633,6 +802,9 @@ class Engine:
             "threads": self.threads,
             "streams": self.streams,
             "candidates": [dataclasses.asdict(c) for c in self.candidates],
+            # measured at this start (cached false) or read from the record of an earlier one
+            # (cached true: its candidates, the chosen one gated again, nothing timed)
+            "choice": dict(self.choice),
             "rewrite": {
                 "fold_bn": list(self.fold_engines),
                 "long_max": list(self.long_max_engines),
@@ -673,6 +845,27 @@ class Engine:
             attention=np.concatenate(atts).astype(np.float32, copy=False),
             timings_ms=t,
         )
+
+
+def _digest(array: NDArray) -> str:
+    """sha256 of an array's float32 bytes (hex)."""
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(array, dtype=np.float32).tobytes()).hexdigest()
+
+
+def _stored_reference(record: dict, clouds: NDArray, dim: int) -> NDArray[np.float32] | None:
+    """ORT's descriptors of ``clouds`` kept in a choice record, where they are whole and of
+    these very clouds (else None)."""
+    stored = record.get("reference")
+    try:
+        reference = np.asarray(stored["descriptors"], dtype=np.float32)
+        whole = stored["clouds_sha256"] == _digest(clouds) and stored["sha256"] == _digest(
+            reference
+        )
+    except (TypeError, KeyError, ValueError):
+        return None
+    return reference if whole and reference.shape == (len(clouds), dim) else None
 
 
 def _warmup_cloud(n: int) -> NDArray[np.float32]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import tarfile
 from pathlib import Path
 
@@ -17,6 +18,9 @@ from service.api.app import create_app
 from service.pointcloud.formats import to_bytes
 
 HOSTILE = Path(__file__).resolve().parents[1] / "data" / "hostile"
+
+# `pcan reindex` as these tests run it: ONNX Runtime, not the default auto (tests/model)
+ONNXRUNTIME_ENV = {**os.environ, "PCAN_MODEL__ENGINE": "onnxruntime"}
 
 
 def _ingest(client, sid: str, seed: int, northing: float = 0.0, easting: float = 0.0, **extra):
@@ -477,6 +481,7 @@ def test_reindex_switches_the_map_to_a_new_model(tiny_model, tmp_path) -> None:
         ],
         capture_output=True,
         text=True,
+        env=ONNXRUNTIME_ENV,
     )
     assert out.returncode == 0, out.stderr
     assert "reindexed 3 submaps" in out.stdout
@@ -496,14 +501,15 @@ def test_reindex_refuses_a_data_dir_that_a_live_service_holds(tiny_model, tmp_pa
         assert _ingest(c, "r0", 0).status_code == 201
         cmd = [sys.executable, "-m", "service.cli", "reindex", "--data-dir", str(tmp_path / "d"),
                "--model", str(tiny_model)]  # fmt: skip
-        out = subprocess.run(cmd, capture_output=True, text=True)
+        out = subprocess.run(cmd, capture_output=True, text=True, env=ONNXRUNTIME_ENV)
         assert out.returncode == 2 and "in use by pcan serve" in out.stderr, out.stderr
         # a second service on the same directory does not start serving it either
         with TestClient(create_app(s)) as c2:
             r = c2.get("/readyz")
             assert r.status_code == 503 and "data-dir-busy" in r.text
         assert c.get("/v1/submaps/r0").status_code == 200  # the first one is unaffected
-    out = subprocess.run(cmd, capture_output=True, text=True)  # released at shutdown
+    # released at shutdown
+    out = subprocess.run(cmd, capture_output=True, text=True, env=ONNXRUNTIME_ENV)
     assert out.returncode == 0, out.stderr
 
 

@@ -50,6 +50,7 @@ def server(tiny_model: Path, tmp_path_factory: pytest.TempPathFactory):
         **os.environ,
         "PCAN_MODEL__PATH": str(tiny_model),
         "PCAN_MODEL__THREADS": "1",
+        "PCAN_MODEL__ENGINE": "onnxruntime",  # not auto: its choice is tests/model's
         "PCAN_INDEX__DATA_DIR": str(tmp / "data"),
         "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
         "PCAN_VERIFY__MAX_DESCRIPTOR_DISTANCE": "2",  # the tiny model's descriptors lie far apart

@@ -28,6 +28,7 @@ def _server_env(model: Path, tmp_path: Path) -> dict[str, str]:
         **os.environ,
         "PCAN_MODEL__PATH": str(model),
         "PCAN_MODEL__THREADS": "1",
+        "PCAN_MODEL__ENGINE": "onnxruntime",  # not auto: its choice is tests/model's
         "PCAN_INDEX__DATA_DIR": str(tmp_path / "data"),
         "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),
         "HOME": str(tmp_path),  # the ingest state file lives under ~/.cache

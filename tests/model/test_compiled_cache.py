@@ -81,9 +81,10 @@ def test_a_changed_key_does_not_reuse_the_old_entry(
     assert info["hit"] is False and Path(info["folder"]) != first
     assert compiled_cache.snapshot(Path(info["folder"]))  # its own blob
     assert compiled_cache.snapshot(first) == before  # the old entry untouched
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_dir()) == sorted(
         [first.name, Path(info["folder"]).name]
     )
+    assert len(list(tmp_path.glob("choice-*.json"))) == 2  # the engine choice per CPU too
 
 
 @needs_openvino

@@ -55,6 +55,7 @@ class Server:
             "PYTHONPATH": str(ROOT),
             "PCAN_MODEL__PATH": str(model),
             "PCAN_MODEL__THREADS": "1",
+            "PCAN_MODEL__ENGINE": "onnxruntime",  # not auto: its choice is tests/model's
             "PCAN_INDEX__DATA_DIR": str(data_dir),
             "PCAN_INDEX__CHECKPOINT_EVERY": "3",
             "PCAN_AUTH__WRITE_KEYS": json.dumps([WRITE_KEY]),

@@ -63,6 +63,7 @@ def start_server(tmp: Path, *, demo: bool, env: dict[str, str] | None = None) ->
     full_env = {
         **os.environ,
         "PCAN_MODEL__THREADS": "1",
+        "PCAN_MODEL__ENGINE": "onnxruntime",  # not auto: its choice is tests/model's
         "PCAN_INDEX__DATA_DIR": str(tmp / "data"),
         "HOME": str(tmp),
         **(env or {}),
