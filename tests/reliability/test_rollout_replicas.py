@@ -8,6 +8,8 @@ catalog in one transaction), the other follows from its change-log tail.
 - the leader killed (kill -9) mid-rollout: the other replica takes the lead over and finishes,
   and the killed one, restarted with the old model configured, serves the rolled-out model;
 - an abort asked of the follower stops the leader; the old model keeps serving everywhere.
+
+The last two are slow (-m slow): over a minute each on 2 loaded cores.
 """
 
 from __future__ import annotations
@@ -202,6 +204,7 @@ def test_rollout_across_two_replicas_serves_throughout_and_keeps_writes(replicas
     check_served_by(new_sha, load.acked, a, b)
 
 
+@pytest.mark.slow
 def test_the_leader_killed_mid_rollout_another_replica_finishes_it(replicas, new_model):
     a, b = replicas("a"), replicas("b")
     a.wait_ready()
@@ -220,6 +223,7 @@ def test_the_leader_killed_mid_rollout_another_replica_finishes_it(replicas, new
     assert a.index()["count"] == N_MAP
 
 
+@pytest.mark.slow
 def test_an_abort_on_the_follower_stops_the_rollout_everywhere(replicas, new_model):
     a, b = replicas("a"), replicas("b")
     a.wait_ready()
