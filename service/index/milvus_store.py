@@ -247,22 +247,16 @@ class MilvusStore:
             index.add_index(
                 "vector", index_type=self.kind, metric_type="IP", params=self.index_params
             )
-            try:
-                self._call(
-                    self._client.create_collection,
-                    name,
-                    schema=schema,
-                    index_params=index,
-                    consistency_level="Strong",
-                )
-                log.info(
-                    "created Milvus collection %s (%s, %s)", name, self.kind, self.index_params
-                )
-            except VectorStoreUnavailable:
-                # a replica sharing this Milvus created it at the same moment: use theirs
-                if not self._call(self._client.has_collection, name):
-                    raise
-                self._call(self._client.load_collection, name)
+            # a replica sharing this Milvus may create it at the same moment: Milvus takes a
+            # second identical create as a success (2.3.5 measured)
+            self._call(
+                self._client.create_collection,
+                name,
+                schema=schema,
+                index_params=index,
+                consistency_level="Strong",
+            )
+            log.info("created Milvus collection %s (%s, %s)", name, self.kind, self.index_params)
         else:
             self._call(self._client.load_collection, name)
         self._known.add(name)
