@@ -120,10 +120,11 @@ def pct(d: list[float], q: float) -> float:
     return d[min(len(d) - 1, int(q * (len(d) - 1) + 0.5))]
 
 
-def visible_delays(a: Replica, b: Replica, writes: int, poll_s: float) -> tuple[list, list]:
-    """(ack -> first query on b that finds it, ack -> b's tail applied it), seconds."""
+def visible_delays(a: Replica, b: Replica, writes: int, poll_s: float) -> dict[str, list]:
+    """Seconds from the ack on a until: the start of the first query on b that finds it, that
+    query's answer, b's tail applied it; and how many queries it took."""
     rng = random.Random(0)
-    to_query, to_tail = [], []
+    out: dict[str, list] = {"start": [], "answer": [], "tail": [], "queries": []}
     for i in range(writes):
         time.sleep(rng.uniform(0, poll_s))
         sid, seed = f"v{i:04d}", 90_000 + i
@@ -131,15 +132,22 @@ def visible_delays(a: Replica, b: Replica, writes: int, poll_s: float) -> tuple[
         if r.status_code != 201:
             raise SystemExit(f"ingest {sid}: {r.status_code} {r.text[:200]}")
         acked = time.perf_counter()
-        gen = a.index()["generation"]
-        while b.top_id(seed) != sid:
-            if time.perf_counter() - acked > 30:
+        n = 0
+        while True:  # queries back to back, the first right after the ack
+            started = time.perf_counter()
+            n += 1
+            if b.top_id(seed) == sid:
+                break
+            if started - acked > 30:
                 raise SystemExit(f"{sid} not found on b after 30 s")
-        to_query.append(time.perf_counter() - acked)
+        out["start"].append(started - acked)
+        out["answer"].append(time.perf_counter() - acked)
+        out["queries"].append(n)
+        gen = a.index()["generation"]
         while b.index()["applied_generation"] < gen:
             time.sleep(0.005)
-        to_tail.append(time.perf_counter() - acked)
-    return to_query, to_tail
+        out["tail"].append(time.perf_counter() - acked)
+    return out
 
 
 def catalog_rows(pg_url: str) -> dict[int, str]:
@@ -227,7 +235,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pg", default="postgresql://postgres@127.0.0.1:5432/postgres")
     ap.add_argument("--writes", type=int, default=60)
-    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument("--trials", type=int, default=10, help="0: write-to-visible only")
     ap.add_argument("--poll-s", type=float, default=0.5)
     ap.add_argument("--max-kill-s", type=float, default=4.0)
     ap.add_argument("--checkpoint-every", type=int, default=200)
@@ -289,18 +297,20 @@ def main() -> None:
 
             # 1. write-to-visible
             a, b = start("a"), start("b")
-            q, tail = visible_delays(a, b, args.writes, args.poll_s)
+            vis = visible_delays(a, b, args.writes, args.poll_s)
             args.n_visible = args.writes
             a.stop()
             print(
                 f"\nwrite-to-visible, 2 replicas on one Milvus server, poll_s {args.poll_s:g}, "
-                f"n {len(q)}"
+                f"n {args.writes}; queries on B until found: max {max(vis['queries'])}, "
+                f"{sum(q == 1 for q in vis['queries'])}/{args.writes} found by the first query"
             )
             print("| from the ack on A until | p50 ms | p99 ms | max ms | mean ms |")
             print("|---|---|---|---|---|")
             for label, d in (
-                ("a query on B finds it first", q),
-                ("B's change-log tail applied it", tail),
+                ("the start of the first query on B that finds it first", vis["start"]),
+                ("that query's answer (includes embedding the query)", vis["answer"]),
+                ("B's change-log tail applied it (B's counts)", vis["tail"]),
             ):
                 print(
                     f"| {label} | {1e3 * pct(d, 0.5):.0f} | {1e3 * pct(d, 0.99):.0f} | "
@@ -308,7 +318,9 @@ def main() -> None:
                 )
 
             # 2. kill -9 during ingest
-            rows = kill_trials(args, start, pg_url, store, b)
+            rows = kill_trials(args, start, pg_url, store, b) if args.trials else []
+            if not rows:
+                return
             print(f"\nkill -9 of replica A during ingest, {len(rows)} trials (B keeps serving)")
             print(
                 "| trial | acked this trial | acked in all | in catalog | in Milvus | "
