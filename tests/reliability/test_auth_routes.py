@@ -80,7 +80,7 @@ def test_every_route_is_classified() -> None:
         assert (route_kind(method, path) == "open") == (path in OPEN), (method, path)
     assert {route_kind(m, p) for m, p in ROUTES} == {"open", "read", "write", "admin"}
     admins = {(m, p) for m, p in ROUTES if route_kind(m, p) == "admin"}
-    assert admins == {("POST", "/v1/admin/reindex"), ("GET", "/v1/admin/reindex")}
+    assert admins == {(m, "/v1/admin/reindex") for m in ("POST", "GET", "DELETE")}
     assert route_kind("DELETE", "/v1/admin/reindex") == "admin"
     assert route_kind("GET", "/v1/admin/other") == "admin"
     # the table comes from the routes' dependencies; what it must say, written out once here
