@@ -360,6 +360,10 @@ class Rollout:
             log.exception(
                 "model rollout to %s failed; the old model keeps serving", engine.sha[:12]
             )
+            if lock is not None and not isinstance(exc, StorageUnavailable):
+                # what failed here fails on every replica: no other one resumes it (a stop, or a
+                # lost catalog, leaves it pending for the next leader)
+                self._mark_failed()
         finally:
             if lock is not None:
                 self._release(engine, lock)
@@ -554,11 +558,17 @@ class Rollout:
         log.info("model rollout across replicas done: model %s serves %d submaps here",
                  sha[:12], store.ntotal)  # fmt: skip
 
+    def _mark_failed(self) -> None:
+        try:
+            self.pipeline.index.catalog.set_meta_if(TARGET_STATE, "failed", expect="embedding")
+        except Exception:
+            log.warning("could not mark the rollout failed in the catalog", exc_info=True)
+
     def _release(self, engine, lock) -> None:
-        """After leading: an aborted rollout's staging goes; the lead is given up."""
+        """After leading: an aborted or failed rollout's staging goes; the lead is given up."""
         try:
             catalog = self.pipeline.index.catalog
-            if catalog.get_meta(TARGET_STATE) == "aborted":
+            if catalog.get_meta(TARGET_STATE) in ("aborted", "failed"):
                 catalog.drop_staged(engine.sha)
         except Exception:
             log.warning("could not empty an aborted rollout's staging", exc_info=True)
