@@ -121,6 +121,14 @@ class StorageUnavailable(PcanError):
     status = 503
 
 
+class CorruptCloud(PcanError):
+    """A stored cloud blob cannot be decoded (truncated, damaged, or of an unknown format)."""
+
+    type = "corrupt-cloud"
+    title = "Stored cloud unreadable"
+    status = 409
+
+
 class VectorStoreUnavailable(PcanError):
     """The vector engine (a Milvus server or Milvus Lite file) cannot be reached or refused."""
 

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from service.cli import app as cli
 from service.index.catalog import Filters
+from service.index.catalog.clouds import PREPARED_STEP
 from service.index.map_index import MapIndex
 from service.index.milvus_index import MilvusMapIndex
 
@@ -84,7 +85,8 @@ def check_target(target: MilvusMapIndex, items: list[dict]) -> None:
         got = target.search(it["descriptor"], 1, where=Filters(map=it["map"]))[0]
         assert got[0][0].id == it["id"] and got[0][1] < 1e-3
         if "cloud" in it:
-            np.testing.assert_array_equal(target.get_cloud(it["id"]), it["cloud"])
+            got = target.get_cloud(it["id"])  # within the stored grid (clouds.PREPARED_STEP)
+            np.testing.assert_allclose(got, it["cloud"], rtol=0, atol=PREPARED_STEP / 2)
             assert target.metric_clouds_for([rec.int_id])[rec.int_id].shape == (64, 3)
     assert target.catalog.describe_map("oxford")["description"] == "the second city"
 

@@ -18,6 +18,7 @@ from pydantic import SecretStr
 
 from service.api.app import create_app
 from service.factory import get_engine_at
+from service.index.catalog.clouds import PREPARED_STEP
 from service.model.engine import Engine
 from service.rollout import Rollout
 
@@ -161,7 +162,7 @@ def test_online_rollout_serves_throughout_and_keeps_writes(tiny_model, new_model
             assert rec.int_id == i and dist < 1e-3
         assert index.get("s05").int_id > index.get("s23").int_id  # re-stored during the rebuild
         np.testing.assert_allclose(
-            index.catalog.get_cloud("s05"), prepared_cloud(105), atol=1e-6
+            index.catalog.get_cloud("s05"), prepared_cloud(105), atol=PREPARED_STEP / 2
         )  # the upsert's cloud, embedded by the new model above
         # a write after the switch is embedded by the new model
         _put(c, "after", 200)

@@ -22,6 +22,7 @@ from milvus_server import milvus_server  # noqa: F401 (the session's Milvus serv
 
 from service.errors import AlreadyExists, InvalidInput, NotFound
 from service.index.catalog import Filters
+from service.index.catalog.clouds import METRIC_STEP_M, PREPARED_STEP
 from service.index.map_index import CHECKPOINT_FILE, MapIndex
 from service.index.milvus_index import MilvusMapIndex
 from service.index.milvus_store import MilvusStore
@@ -377,10 +378,11 @@ def test_clouds_and_metric_clouds_round_trip(pair: Pair) -> None:
     )
     idx.add(**make_items(1, prefix="nocloud")[0])
     idx.sync()
-    np.testing.assert_array_equal(idx.get_cloud("c1"), cloud)
+    np.testing.assert_allclose(idx.get_cloud("c1"), cloud, rtol=0, atol=PREPARED_STEP / 2)
     assert idx.get_cloud("nocloud0000") is None
     int_id = idx.get("c1").int_id
-    np.testing.assert_array_equal(idx.metric_clouds_for([int_id])[int_id], metric)
+    got = idx.metric_clouds_for([int_id])[int_id]
+    np.testing.assert_allclose(got, metric, rtol=0, atol=METRIC_STEP_M / 2 + 1e-5)
     assert set(idx.catalog.clouds_for([int_id, int_id + 1])) == {int_id}
     with pytest.raises(NotFound):
         idx.get_cloud("nope")

@@ -10,6 +10,7 @@ import pytest
 
 from service.errors import AlreadyExists, InvalidInput, ModelMismatch, NotFound
 from service.index.catalog import Catalog, new_submap_id
+from service.index.catalog.clouds import PREPARED_STEP
 
 D = 32
 SHA = "a" * 64
@@ -50,7 +51,7 @@ def test_put_get_round_trip(cat: Catalog) -> None:
     assert (got.northing, got.easting, got.lat, got.lon) == (10.5, -3.0, 52.1, -1.2)
     np.testing.assert_array_equal(got.descriptor, desc)
     assert cat.get("s1").descriptor is None
-    np.testing.assert_array_equal(cat.get_cloud("s1"), cloud)
+    np.testing.assert_allclose(cat.get_cloud("s1"), cloud, rtol=0, atol=PREPARED_STEP / 2)
     assert cat.count() == 1 and cat.model_shas() == {SHA: 1}
 
 

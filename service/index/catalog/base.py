@@ -23,10 +23,13 @@ from pydantic import BaseModel, ConfigDict, model_validator
 
 from service.errors import (
     AlreadyExists,
+    CorruptCloud,
     InvalidInput,
     ModelMismatch,
     NotFound,
 )
+from service.index.catalog.clouds import decode_cloud, decode_metric, encode_cloud, encode_metric
+from service.index.catalog.clouds import is_encoded as cloud_is_encoded
 from service.index.filters import Filters, has_nul, page_filters
 from service.index.pose import UNSPECIFIED, SubmapPose, check_frame, parse_pose
 
@@ -340,16 +343,10 @@ class CatalogBase:
                     ),
                 )
                 if r["cloud"] is not None:
-                    metric = r["metric_cloud"]
                     self._x(
                         cur,
                         "INSERT INTO clouds (int_id, n_points, cloud, metric) VALUES (?, ?, ?, ?)",
-                        (
-                            int_id,
-                            r["cloud"].shape[0],
-                            r["cloud"].tobytes(),
-                            None if metric is None else metric.tobytes(),
-                        ),
+                        (int_id, r["cloud"].shape[0], r["cloud_blob"], r["metric_blob"]),
                     )
                 self._x(cur, "INSERT INTO changes (op, int_id) VALUES ('add', ?)", (int_id,))
                 out.append(self._new_record(r, int_id, created, now))
@@ -532,7 +529,80 @@ class CatalogBase:
         _, n_points, blob = row
         if blob is None:
             return None
-        return np.frombuffer(blob, dtype=np.float32).reshape(n_points, 3).copy()
+        try:
+            return decode_cloud(blob, int(n_points), what=f"cloud of submap {id!r}")
+        except CorruptCloud as exc:
+            raise CorruptCloud(
+                f"{exc.detail}; delete the submap or ingest it again", field="id"
+            ) from None
+
+    @staticmethod
+    def _decoded_clouds(rows: Sequence[Any]) -> dict[int, NDArray[np.float32]]:
+        """(int_id, n_points, cloud blob) rows decoded, keyed by int id; a blob that cannot be
+        decoded raises ``CorruptCloud`` naming the submap (a reindex cannot skip it silently)."""
+        out: dict[int, NDArray[np.float32]] = {}
+        for int_id, n, blob in rows:
+            try:
+                out[int(int_id)] = decode_cloud(blob, int(n), what=f"cloud of int_id {int_id}")
+            except CorruptCloud as exc:
+                raise CorruptCloud(
+                    f"{exc.detail}; delete that submap or ingest it again", field="cloud"
+                ) from None
+        return out
+
+    @staticmethod
+    def _decoded_metric(rows: Sequence[Any]) -> dict[int, NDArray[np.float32]]:
+        """(int_id, n_points, metric blob, cloud blob) rows decoded, keyed by int id. A blob that
+        cannot be decoded is left out and logged: verification then counts that candidate as
+        unknown, as one without a metric cloud (a read never fails on it)."""
+        out: dict[int, NDArray[np.float32]] = {}
+        for int_id, n, metric, cloud in rows:
+            try:
+                out[int(int_id)] = decode_metric(
+                    metric, int(n), cloud, what=f"metric cloud of int_id {int_id}"
+                )
+            except CorruptCloud as exc:
+                log.warning("%s: left out of verification", exc.detail)
+        return out
+
+    def recode_clouds(self, *, batch: int = 200) -> int:
+        """Rewrite the clouds stored as raw float32 (rows written before the cloud format, see
+        ``service.index.catalog.clouds``) in the current format, ``batch`` rows per transaction;
+        how many were rewritten. Descriptors, records and the change log are left as they are;
+        a blob that cannot be decoded is left as it is (and logged). Safe to interrupt and rerun.
+        """
+        done, after = 0, -1
+        while True:
+            with self._read() as cur:
+                rows = self._x(
+                    cur,
+                    "SELECT int_id, n_points, cloud, metric FROM clouds WHERE int_id > ?"
+                    " ORDER BY int_id LIMIT ?",
+                    (after, int(batch)),
+                ).fetchall()
+            if not rows:
+                return done
+            after = int(rows[-1][0])
+            todo = []
+            for int_id, n, cloud, metric in rows:
+                cloud, metric = bytes(cloud), None if metric is None else bytes(metric)
+                if cloud_is_encoded(cloud) and (metric is None or cloud_is_encoded(metric)):
+                    continue
+                try:
+                    c = decode_cloud(cloud, int(n), what=f"cloud of int_id {int_id}")
+                    m = None if metric is None else decode_metric(metric, int(n), cloud)
+                except CorruptCloud as exc:
+                    log.warning("%s: not recoded", exc.detail)
+                    continue
+                blob_c = encode_cloud(c)
+                todo.append((blob_c, None if m is None else encode_metric(m, c), int(int_id)))
+            if todo:
+                with self._write() as cur:
+                    for params in todo:  # a row deleted meanwhile matches nothing
+                        self._x(
+                            cur, "UPDATE clouds SET cloud = ?, metric = ? WHERE int_id = ?", params
+                        )
+                done += len(todo)
 
     def int_ids_not_of_model(self, model_sha: str) -> tuple[list[int], list[str]]:
         """Submaps not embedded by ``model_sha``: (int ids with a cloud, ids without one)."""
@@ -799,6 +869,11 @@ class CatalogBase:
             r["cloud"] is None or r["metric_cloud"].shape != r["cloud"].shape
         ):
             raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
+        # the stored blobs (service/index/catalog/clouds.py), made before the transaction
+        r["cloud_blob"] = None if r["cloud"] is None else encode_cloud(r["cloud"])
+        r["metric_blob"] = (
+            None if r["metric_cloud"] is None else encode_metric(r["metric_cloud"], r["cloud"])
+        )
         return r
 
 

@@ -123,6 +123,13 @@ _MIGRATIONS: list[tuple[int, str]] = [
         )
         """,
     ),
+    (
+        4,
+        # clouds quantised and compressed (service/index/catalog/clouds.py). No DDL: the raw
+        # float32 rows of before still read; the version keeps code that reads only float32
+        # from misreading the new blobs (it refuses a catalog newer than it knows)
+        "SELECT 1",
+    ),
 ]
 SCHEMA_VERSION = _MIGRATIONS[-1][0]
 
@@ -435,10 +442,7 @@ class PgCatalog(CatalogBase):
                 "SELECT int_id, n_points, cloud FROM clouds WHERE int_id = ANY(%s::bigint[])",
                 (wanted,),
             ).fetchall()
-        return {
-            int(i): np.frombuffer(blob, dtype=np.float32).reshape(n, 3).copy()
-            for i, n, blob in rows
-        }
+        return self._decoded_clouds(rows)
 
     def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
@@ -446,15 +450,11 @@ class PgCatalog(CatalogBase):
         wanted = sorted({int(i) for i in int_ids})
         with self._read() as cur:
             rows = cur.execute(
-                "SELECT int_id, n_points, metric FROM clouds WHERE int_id = ANY(%s::bigint[])"
-                " AND metric IS NOT NULL",
+                "SELECT int_id, n_points, metric, cloud FROM clouds"
+                " WHERE int_id = ANY(%s::bigint[]) AND metric IS NOT NULL",
                 (wanted,),
             ).fetchall()
-        return {
-            int(i): np.frombuffer(blob, np.float32).reshape(n, 3).copy()
-            for i, n, blob in rows
-            if len(blob) == n * 12
-        }
+        return self._decoded_metric(rows)
 
     def generation(self) -> int:
         """Highest committed change sequence number (0 for a fresh catalog)."""

@@ -36,9 +36,10 @@ from service.index.filters import Filters
 
 log = logging.getLogger(__name__)
 
-# 2: clouds.metric (verification); 3: named maps; 4: submap poses and map frames. Older ones
-# migrate on open
-SCHEMA_VERSION = 4
+# 2: clouds.metric (verification); 3: named maps; 4: submap poses and map frames; 5: clouds
+# quantised and compressed (service/index/catalog/clouds.py; no DDL: raw float32 rows still read,
+# and code that reads only float32 refuses the catalog). Older ones migrate on open
+SCHEMA_VERSION = 5
 
 
 _IN_CHUNK = 500  # ids per "IN (...)" query, well under SQLite's variable limit
@@ -418,33 +419,30 @@ class Catalog(CatalogBase):
     def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
         wanted = [int(i) for i in int_ids]
-        out: dict[int, NDArray[np.float32]] = {}
+        rows: list[Any] = []
         with self._read() as cur:
             for start in range(0, len(wanted), _IN_CHUNK):
                 chunk = wanted[start : start + _IN_CHUNK]
                 marks = ",".join("?" * len(chunk))
                 sql = f"SELECT int_id, n_points, cloud FROM clouds WHERE int_id IN ({marks})"
-                for int_id, n, blob in cur.execute(sql, chunk):
-                    out[int(int_id)] = np.frombuffer(blob, dtype=np.float32).reshape(n, 3).copy()
-        return out
+                rows.extend(cur.execute(sql, chunk))
+        return self._decoded_clouds(rows)
 
     def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
         one (no cloud stored, a pass-through cloud, or written before schema 2) are left out."""
         wanted = [int(i) for i in int_ids]
-        out: dict[int, NDArray[np.float32]] = {}
+        rows: list[Any] = []
         with self._read() as cur:
             for start in range(0, len(wanted), _IN_CHUNK):
                 chunk = wanted[start : start + _IN_CHUNK]
                 marks = ",".join("?" * len(chunk))
                 sql = (
-                    f"SELECT int_id, n_points, metric FROM clouds WHERE int_id IN ({marks})"
+                    f"SELECT int_id, n_points, metric, cloud FROM clouds WHERE int_id IN ({marks})"
                     " AND metric IS NOT NULL"
                 )
-                for int_id, n, blob in cur.execute(sql, chunk):
-                    if len(blob) == n * 12:  # anything else was not written by this code
-                        out[int(int_id)] = np.frombuffer(blob, np.float32).reshape(n, 3).copy()
-        return out
+                rows.extend(cur.execute(sql, chunk))
+        return self._decoded_metric(rows)
 
     def generation(self) -> int:
         """Highest change sequence number ever handed out (0 for a fresh catalog)."""
