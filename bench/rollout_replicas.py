@@ -54,7 +54,8 @@ def make_models(root: Path) -> tuple[Path, Path]:
     for d in (old, new):
         shutil.copytree(DEMO_MODEL.parent, d)
     model = onnx.load(new / "model.onnx")
-    init = max(model.graph.initializer, key=lambda t: int(np.prod(t.dims)))
+    floats = [t for t in model.graph.initializer if t.data_type == onnx.TensorProto.FLOAT]
+    init = max(floats, key=lambda t: int(np.prod(t.dims)))
     arr = numpy_helper.to_array(init) * np.float32(1.001)
     init.CopyFrom(numpy_helper.from_array(arr.astype(np.float32), init.name))
     onnx.save(model, new / "model.onnx")
@@ -209,7 +210,8 @@ def main() -> None:
             t0 = time.time()
             r = a.client.post("/v1/admin/reindex", json={"model_path": str(new)}, headers=A)
             if r.status_code != 202:
-                raise SystemExit(f"rollout: {r.status_code} {r.text}")
+                log = Path(a.log.name).read_text(errors="replace")[-3000:]
+                raise SystemExit(f"rollout: {r.status_code} {r.text}\n{log}")
             new_sha = r.json()["to_sha"]
             switched: dict[str, float] = {}
             while len(switched) < 2 and time.time() - t0 < args.timeout:

@@ -296,6 +296,11 @@ class Rollout:
             raise InvalidInput(
                 f"the model cannot be loaded: {exc.detail}", field="model_path"
             ) from None
+        except Exception as exc:  # e.g. ONNX Runtime refusing the graph: the file's fault
+            log.warning("the model %s cannot be loaded", path, exc_info=True)
+            raise InvalidInput(
+                f"the model cannot be loaded: {type(exc).__name__}", field="model_path"
+            ) from None
         if expect_sha is not None and engine.sha != expect_sha:
             raise InvalidInput(
                 f"the model's sha256 is {engine.sha}, not the expected {expect_sha}",
