@@ -10,7 +10,7 @@ import importlib
 
 import typer
 
-MODULES = ("cloud", "serve", "ingest", "query", "maps", "reindex", "migrate")
+MODULES = ("cloud", "serve", "ingest", "query", "maps", "reindex", "migrate", "recode")
 
 
 def register(app: typer.Typer) -> None:

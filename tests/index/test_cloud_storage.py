@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from service.errors import CorruptCloud, InvalidInput
-from service.index.catalog import Catalog
+from service.index.catalog import Catalog, Filters
 from service.index.catalog.clouds import (
     METRIC_STEP_M,
     PREPARED_STEP,
@@ -210,3 +210,32 @@ def test_a_damaged_metric_blob_is_left_out_of_verification(tmp_path: Path, real_
     with Catalog(path, descriptor_dim=D) as cat:
         assert cat.metric_clouds_for([int_id]) == {}
         np.testing.assert_allclose(cat.get_cloud("m"), cloud, atol=PREPARED_STEP / 2)
+
+
+def test_pcan_recode_clouds_rewrites_an_existing_store(tmp_path: Path, real_clouds) -> None:
+    from typer.testing import CliRunner
+
+    from service.cli import app as cli
+
+    cloud, metric = real_clouds[2]
+    path = tmp_path / "catalog.sqlite3"  # a data dir's catalog (map_index.CATALOG_FILE)
+    with Catalog(path, descriptor_dim=D) as cat:
+        for i in range(3):
+            cat.put(id=f"k{i}", descriptor=_desc(7 + i), model_sha=SHA, cloud=cloud,
+                    metric_cloud=metric)  # fmt: skip
+    _legacy_rows_sqlite(path, cloud, metric)
+    args = ["recode-clouds", "--data-dir", str(tmp_path), "--batch", "2"]
+    out = CliRunner().invoke(cli, args, catch_exceptions=False)
+    assert out.exit_code == 0 and "recoded the clouds of 3 submaps" in out.output, out.output
+    out = CliRunner().invoke(cli, args, catch_exceptions=False)
+    assert "recoded the clouds of 0 submaps" in out.output
+    with Catalog(path, descriptor_dim=D) as cat:
+        ids = cat.int_ids_where(Filters())
+        got = cat.metric_clouds_for(ids.tolist())
+        assert len(got) == 3
+        for m in got.values():
+            np.testing.assert_allclose(m, metric, rtol=0, atol=METRIC_STEP_M / 2 + 1e-5)
+    conn = sqlite3.connect(path)
+    sizes = [r[0] for r in conn.execute("SELECT length(cloud) + length(metric) FROM clouds")]
+    conn.close()
+    assert max(sizes) < TARGET_BYTES - D * 4
