@@ -24,10 +24,12 @@ tests' 50 ms (a Strong read waits for the next tick). A throw-away database
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import os
 import random
 import secrets
+import shutil
 import signal
 import statistics
 import sys
@@ -165,8 +167,8 @@ def kill_trials(args, start, pg_url: str, store, b: Replica) -> list[dict]:
         stop = threading.Event()
         errors: list[str] = []
 
-        def client(a=a, trial=trial, acked=acked, stop=stop, errors=errors) -> None:
-            i = 0
+        def client(c: int, a=a, trial=trial, acked=acked, stop=stop, errors=errors) -> None:
+            i = c  # client c posts ids c, c + clients, ...
             while not stop.is_set():
                 sid = f"t{trial:02d}-{i:04d}"
                 try:
@@ -177,14 +179,18 @@ def kill_trials(args, start, pg_url: str, store, b: Replica) -> list[dict]:
                     errors.append(f"{sid}: {r.status_code} {r.text[:200]}")
                     return
                 acked.append(sid)
-                i += 1
+                i += args.clients
 
-        worker = threading.Thread(target=client, daemon=True)
-        worker.start()
+        workers = [
+            threading.Thread(target=client, args=(c,), daemon=True) for c in range(args.clients)
+        ]
+        for w in workers:
+            w.start()
         time.sleep(rng.uniform(1.0, args.max_kill_s))
         a.kill9()
         stop.set()
-        worker.join(timeout=60)
+        for w in workers:
+            w.join(timeout=60)
         if errors:
             raise SystemExit(f"trial {trial}: {errors[0]}")
         acked_all.update({sid: 200_000 + 1000 * trial + int(sid[4:]) for sid in acked})
@@ -238,6 +244,7 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=10, help="0: write-to-visible only")
     ap.add_argument("--poll-s", type=float, default=0.5)
     ap.add_argument("--max-kill-s", type=float, default=4.0)
+    ap.add_argument("--clients", type=int, default=1, help="concurrent ingest clients on A")
     ap.add_argument("--checkpoint-every", type=int, default=200)
     ap.add_argument("--server-defaults", action="store_true", help="Milvus's own time tick")
     args = ap.parse_args()
@@ -257,8 +264,9 @@ def main() -> None:
     replicas: list[Replica] = []
     server = None
     store = None
+    tmp = tempfile.mkdtemp(prefix="pcan-bench-milvus-replicas-")  # removed after the stops
     try:
-        with tempfile.TemporaryDirectory(prefix="pcan-bench-milvus-replicas-") as tmp:
+        with contextlib.nullcontext():
             root = Path(tmp)
             server = ms.MilvusServer(root / "milvus")
             t0 = time.perf_counter()
@@ -297,31 +305,39 @@ def main() -> None:
 
             # 1. write-to-visible
             a, b = start("a"), start("b")
-            vis = visible_delays(a, b, args.writes, args.poll_s)
             args.n_visible = args.writes
-            a.stop()
-            print(
-                f"\nwrite-to-visible, 2 replicas on one Milvus server, poll_s {args.poll_s:g}, "
-                f"n {args.writes}; queries on B until found: max {max(vis['queries'])}, "
-                f"{sum(q == 1 for q in vis['queries'])}/{args.writes} found by the first query"
-            )
-            print("| from the ack on A until | p50 ms | p99 ms | max ms | mean ms |")
-            print("|---|---|---|---|---|")
-            for label, d in (
-                ("the start of the first query on B that finds it first", vis["start"]),
-                ("that query's answer (includes embedding the query)", vis["answer"]),
-                ("B's change-log tail applied it (B's counts)", vis["tail"]),
-            ):
+            if not args.writes:  # kill trials only
+                a.stop()
+                vis = None
+            else:
+                vis = visible_delays(a, b, args.writes, args.poll_s)
+                a.stop()
+            if vis is not None:
                 print(
-                    f"| {label} | {1e3 * pct(d, 0.5):.0f} | {1e3 * pct(d, 0.99):.0f} | "
-                    f"{1e3 * max(d):.0f} | {1e3 * statistics.mean(d):.0f} |"
+                    f"\nwrite-to-visible, 2 replicas on one Milvus server, poll_s {args.poll_s:g}, "
+                    f"n {args.writes}; queries on B until found: max {max(vis['queries'])}, "
+                    f"{sum(q == 1 for q in vis['queries'])}/{args.writes} found by the first query"
                 )
+                print("| from the ack on A until | p50 ms | p99 ms | max ms | mean ms |")
+                print("|---|---|---|---|---|")
+                for label, d in (
+                    ("the start of the first query on B that finds it first", vis["start"]),
+                    ("that query's answer (includes embedding the query)", vis["answer"]),
+                    ("B's change-log tail applied it (B's counts)", vis["tail"]),
+                ):
+                    print(
+                        f"| {label} | {1e3 * pct(d, 0.5):.0f} | {1e3 * pct(d, 0.99):.0f} | "
+                        f"{1e3 * max(d):.0f} | {1e3 * statistics.mean(d):.0f} |"
+                    )
 
             # 2. kill -9 during ingest
             rows = kill_trials(args, start, pg_url, store, b) if args.trials else []
             if not rows:
                 return
-            print(f"\nkill -9 of replica A during ingest, {len(rows)} trials (B keeps serving)")
+            print(
+                f"\nkill -9 of replica A during ingest, {len(rows)} trials, {args.clients} "
+                "ingest client(s), B keeps serving"
+            )
             print(
                 "| trial | acked this trial | acked in all | in catalog | in Milvus | "
                 "rows without vector | vectors without row | found first on A+B | restart s |"
@@ -350,6 +366,7 @@ def main() -> None:
             store.close()
         if server is not None:
             server.stop()
+        shutil.rmtree(tmp, ignore_errors=True)
         admin.execute(
             sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(sql.Identifier(name))
         )
