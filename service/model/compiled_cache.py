@@ -6,7 +6,9 @@ of its own per key, so an entry is never offered to another model file, engine, 
 engine version, CPU or in-memory graph rewrite (a copied data directory on another machine
 starts a new entry), and a folder can be deleted at any time. ``key.json`` in each folder says
 what the key is made of. The int8 graph ONNX Runtime runs (``quantise``) is kept the same way,
-its recipe in the key's ``rewrite``.
+its recipe in the key's ``rewrite``, and so is OpenVINO's rewritten graph (``read_graph``).
+``engine="auto"``'s choice is a small JSON record beside the folders (``read_choice``), keyed by
+everything the choice depends on.
 """
 
 from __future__ import annotations
@@ -165,3 +167,40 @@ def write_choice(root: Path, key: dict, record: dict) -> Path | None:
         log.warning("engine choice record %s not writable (%s)", path, exc)
         return None
     return path
+
+
+# --- a rewritten graph (graph_rewrite) kept whole, so that it is not made again at each start ---
+
+_GRAPH, _GRAPH_META = "graph.onnx", "graph.json"
+
+
+def read_graph(folder: Path) -> tuple[bytes, str, dict] | None:
+    """(graph bytes, rewrite tag, rewrite report) kept in ``folder``; None where there is none
+    or it does not match its sha (then it is made again)."""
+    try:
+        meta = folder / _GRAPH_META
+        if not meta.is_file():
+            return None
+        info = json.loads(meta.read_text())
+        data = (folder / _GRAPH).read_bytes() if info["tag"] else b""
+        if hashlib.sha256(data).hexdigest() != info["sha256"]:
+            raise ValueError("the graph does not match its sha")
+        return data, str(info["tag"]), dict(info["report"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        log.warning("rewritten graph %s unusable (%s); rewriting", folder, exc)
+        return None
+
+
+def write_graph(folder: Path, data: bytes, tag: str, report: dict) -> None:
+    """Keep a rewritten graph (``data``: b"" where nothing was rewritten) for the next start:
+    the graph first, its sha last, so that a torn write is made again."""
+    meta = {"tag": tag, "report": report, "sha256": hashlib.sha256(data).hexdigest()}
+    try:
+        for name, payload in ((_GRAPH, data), (_GRAPH_META, json.dumps(meta).encode())):
+            if name == _GRAPH and not tag:
+                continue
+            tmp = folder / f".{name}.{os.getpid()}"
+            tmp.write_bytes(payload)
+            os.replace(tmp, folder / name)
+    except OSError as exc:
+        log.warning("rewritten graph %s not writable (%s)", folder, exc)

@@ -3,10 +3,10 @@
 ONNX Runtime always loads the model (explicit intra-op threads: ORT does not see container CPU
 limits; ``InferenceSession.run`` is thread-safe). ``engine="openvino"`` runs the same file on
 OpenVINO's CPU plugin instead (``precision`` fp32, or bf16 where the CPU has bf16 units), after a
-parity gate against ORT; ``engine="auto"`` times every candidate this CPU offers at warm-up and
-keeps the fastest one that passes the gate (ORT fp32 is always a candidate, so auto is never
-slower than ORT by its own measurement). The gate: descriptor cosine >= 0.999 to ORT on the
-shipped example clouds and the same nearest other cloud for each of them.
+parity gate against ORT; ``engine="auto"`` (the settings' default) times every candidate this
+CPU offers at start and keeps the fastest one that passes the gate (ORT fp32 is always a
+candidate, so auto is never slower than ORT by its own measurement). The gate: descriptor cosine
+>= 0.999 to ORT on the shipped example clouds and the same nearest other cloud for each of them.
 
 ``fold_bn`` names the engines whose sessions run the model with its BatchNormalizations folded
 into the MatMul weights in memory (``graph_rewrite``; the file and its sha stay as they are);
@@ -28,6 +28,16 @@ static-int8 graph of the model, quantised at load (``quantise``: QDQ, calibrated
 map's clouds; the 3 largest MatMuls with VNNI / AMX int8, the 8 largest with 7-bit weights
 without), cached beside the compiled models, gated like the rest. OpenVINO int8 is refused
 (``INT8_REFUSAL``).
+
+The choice is measured once per key and recorded (``cache_dir``; ``compiled_cache.read_choice``):
+the model's bytes, the CPU, the runtimes' versions, the int8 recipe, and the settings that shape
+it (requested engine / precision, threads, streams, the rewrites). A later start with the same
+key builds the engine the record chose, alone (its compiled model, int8 graph or rewritten graph
+read from the cache too), and sends it through the gate again against ORT's descriptors of the
+gate clouds kept in the record (nothing is timed). A record that cannot be read, names an engine
+this start cannot build, or whose engine fails the gate now is measured again and rewritten: a
+stale record costs the measurement, never a wrong graph or the start. ``engine_info()["choice"]``
+says which happened. Without ``cache_dir`` every start measures.
 """
 
 from __future__ import annotations
@@ -341,10 +351,14 @@ class Engine:
         if may_choose and self.cache_dir is not None:
             key = self.choice_key(engine, precision)
             record = compiled_cache.read_choice(self.cache_dir, key)
-        # a cached choice of ONNX Runtime pays nothing for OpenVINO's rewritten graph
+        # a cached choice pays nothing for the other engine's rewritten graph (ONNX Runtime's
+        # session then runs the file as stored: it is never served, and it is the reference)
+        chosen = None if record is None else record["chosen"]
         self._build_graphs(
-            engine in ("auto", "openvino")
-            and (record is None or record["chosen"]["engine"] == "openvino")
+            openvino=engine in ("auto", "openvino")
+            and (chosen is None or chosen["engine"] == "openvino"),
+            onnxruntime=chosen is None
+            or (chosen["engine"], chosen["precision"]) == ("onnxruntime", "fp32"),
         )
         # None: ONNX Runtime on self.session; else OpenVINO, or the ORT int8 session
         self._runner: _OpenVinoRunner | None = None
@@ -385,15 +399,15 @@ class Engine:
         self.grouping = grouping_params_from(self.manifest)
         self._sha_checked = check_sha
 
-    def _build_graphs(self, openvino: bool) -> None:
+    def _build_graphs(self, openvino: bool, onnxruntime: bool = True) -> None:
         """The rewritten graphs this start may serve, and the ONNX Runtime session on its own."""
         self.rewrite_report: dict = {}
         # the rewritten graph of each engine, while sessions are built; only for an engine this
-        # start may build (``openvino``), so an ORT-only start pays nothing for OpenVINO's fold
+        # start may serve, so an ORT-only start pays nothing for OpenVINO's fold
         self._graphs: dict[str, bytes] = {}
         self._parsed: dict[str, object] = {}  # the parsed file and its fold, shared by both
-        self._ort_rewrite = self._rewrite("onnxruntime")
-        self._ov_built = openvino
+        self._ort_rewrite = self._rewrite("onnxruntime") if onnxruntime else ""
+        self._ort_built, self._ov_built = onnxruntime, openvino
         self._ov_rewrite = self._rewrite("openvino") if openvino else ""
         self._parsed = {}
         self.rewrite = self._ort_rewrite  # of the graph being served ("": the file as stored)
@@ -430,11 +444,79 @@ class Engine:
 
     def _rewrite(self, engine: str) -> str:
         """Build ``engine``'s graph with the rewrites configured for it (``self._graphs``); its
-        rewrite tag ("" where nothing was rewritten: the engine runs the file as stored)."""
+        rewrite tag ("" where nothing was rewritten: the engine runs the file as stored).
+        OpenVINO's is kept in the compiled-model cache: its fold and tiling (about a second of
+        every start that builds it) are made once per model, read back after."""
         fold, long_max = engine in self.fold_engines, engine in self.long_max_engines
         tile = engine in self.tile_max_engines
         if not (fold or long_max or tile):
             return ""
+        if engine != "openvino" or self.cache_dir is None:
+            return self._rewrite_now(engine)
+        sha = self.sha if self._sha_checked else compiled_cache.file_sha256(self.model_path)
+
+        def make() -> tuple[bytes, str]:
+            tag = self._rewrite_now(engine)
+            return (self._graphs.get(engine, b"") if tag else b""), tag
+
+        data, tag = self._cached_graph(
+            f"{engine}:fold={fold},tile={tile},long_max={long_max}",
+            sha,
+            "fp32",
+            make,
+            engine,
+            self.rewrite_report,
+        )
+        if data:
+            self._graphs[engine] = data
+        return tag
+
+    def _cached_graph(
+        self, what: str, source_sha: str, precision: str, make, name: str, report: dict
+    ) -> tuple[bytes, str]:
+        """A rewritten graph -> (bytes, rewrite tag) from its compiled-model cache folder, else
+        ``make()`` (kept there for the next start). The key: ``what`` (the rewrites asked), the
+        sha of the graph they rewrite, the onnx version and the rewriting code itself, so that a
+        warm start need not import onnx (about a second) to learn the rewrites' version tags.
+        ``report`` gets what ``make`` reported into it, and ``<name>_s`` / ``<name>_cached``."""
+        from importlib import metadata
+
+        try:
+            onnx_version = metadata.version("onnx")
+        except metadata.PackageNotFoundError:
+            onnx_version = ""
+        code = compiled_cache.file_sha256(Path(__file__).with_name("graph_rewrite.py"))[:16]
+        key = compiled_cache.CacheKey(
+            source_sha,
+            "graph",
+            onnx_version,
+            precision,
+            compiled_cache.cpu_identity(),
+            f"{what},code={code}",
+        )
+        t0 = time.perf_counter()
+        try:
+            folder = compiled_cache.entry_folder(self.cache_dir, key)
+        except OSError as exc:
+            log.warning("compiled-model cache %s not usable (%s)", self.cache_dir, exc)
+            return make()
+        got = compiled_cache.read_graph(folder)
+        if got is not None:
+            data, tag, made = got
+            report.update(made)
+            report[f"{name}_s"] = round(time.perf_counter() - t0, 3)
+            report[f"{name}_cached"] = True
+            return data, tag
+        before = dict(report)
+        data, tag = make()
+        made = {k: v for k, v in report.items() if before.get(k) != v and k != f"{name}_s"}
+        compiled_cache.write_graph(folder, data, tag, made)
+        return data, tag
+
+    def _rewrite_now(self, engine: str) -> str:
+        """``_rewrite``'s graph, made from the file now."""
+        fold, long_max = engine in self.fold_engines, engine in self.long_max_engines
+        tile = engine in self.tile_max_engines
         try:
             import onnx
         except ImportError:  # a runtime-only install (no train extra): serve the file as stored
@@ -571,9 +653,14 @@ class Engine:
 
     def _measure_choice(self, engine: str, precision: str, key: dict | None, stale: str) -> None:
         """``_choose`` (every candidate gated and timed), its record written where ``key``."""
-        if engine in ("auto", "openvino") and not self._ov_built:  # skipped for a cached choice
+        if not self._ort_built:  # skipped for a cached choice of another engine
+            self._ort_rewrite = self.rewrite = self._rewrite("onnxruntime")
+            self.session = self._ort_session(self._graphs.get("onnxruntime"))
+            self._ort_built = True
+        if engine in ("auto", "openvino") and not self._ov_built:  # likewise
             self._ov_rewrite = self._rewrite("openvino")
-            self._ov_built, self._parsed = True, {}
+            self._ov_built = True
+        self._parsed = {}
         t0 = time.perf_counter()
         self._choose(engine, precision)
         measured_at = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -650,7 +737,7 @@ class Engine:
         self._runner = runner
         if runner is None and rewrite != self._ort_rewrite:
             self.session = plain
-        elif runner is not None and self._ort_rewrite_failed(candidates):
+        elif runner is not None and self._ort_rewrite and self._ort_rewrite_failed(candidates):
             self.session = self._ort_session()
         # the candidates as measured then; the chosen one with this start's gate and cache
         self.candidates = [
@@ -780,7 +867,30 @@ class Engine:
 
     def _int8_long_max(self, data: bytes, tag: str) -> tuple[bytes, str]:
         """The int8 graph with ONNX Runtime's long max-pools split (as its fp32 graph), applied
-        after the cache (the cached blob stays the quantiser's) -> (graph bytes, rewrite tag)."""
+        after the cache (the cached blob stays the quantiser's) -> (graph bytes, rewrite tag);
+        kept in the compiled-model cache (keyed by the quantised graph's sha) where there is
+        one."""
+        if self.cache_dir is None:
+            return self._int8_long_max_now(data, tag)
+        import hashlib
+
+        split, suffix = self._cached_graph(
+            "onnxruntime-int8:long_max",
+            hashlib.sha256(data).hexdigest(),
+            "int8",
+            lambda: self._int8_split(data),
+            "long_max",
+            self.int8_report,
+        )
+        return (split, f"{tag}+{suffix}") if suffix else (data, tag)
+
+    def _int8_split(self, data: bytes) -> tuple[bytes, str]:
+        """(the split graph, the long_max tag), or (b"", "") where nothing was split."""
+        split, tag = self._int8_long_max_now(data, "")
+        return (split, tag.lstrip("+")) if tag else (b"", "")
+
+    def _int8_long_max_now(self, data: bytes, tag: str) -> tuple[bytes, str]:
+        """``_int8_long_max``, made now."""
         import onnx
 
         from service.model import graph_rewrite as gr

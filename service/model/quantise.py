@@ -74,18 +74,42 @@ def recipe_for_cpu() -> Recipe:
 def int8_refusal(num_points: int) -> str:
     """Why int8 is not offered here ("" where it is). Offered with or without VNNI: the recipe
     differs (``recipe_for_cpu``); the engine's parity gate decides."""
-    try:
-        import onnx  # noqa: F401
-        import onnxruntime.quantization  # noqa: F401
-    except ImportError as exc:
-        return f"int8 is quantised at load and needs the onnx package ({exc})"
+    import importlib.util
+
+    # found, not imported: a start that reads the quantised graph from the cache never needs
+    # onnx (about a second to import); one that quantises imports it, and a broken install
+    # then costs int8 with the reason (the engine's candidate note), never the start
+    for name in ("onnx", "onnxruntime.quantization"):
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError) as exc:
+            return f"int8 is quantised at load and needs the onnx package ({exc})"
+        if not found:
+            return f"int8 is quantised at load and needs the onnx package (no module {name!r})"
     if not CALIB_CLOUDS.is_file():
         return f"int8 calibrates on {CALIB_CLOUDS}, which is missing"
-    with np.load(CALIB_CLOUDS) as z:
-        shape = z["clouds"].shape
+    shape = _clouds_shape()
     if shape[1] != num_points:
         return f"int8 calibrates on {shape[1]}-point clouds, the model takes {num_points}"
     return ""
+
+
+def _clouds_shape() -> tuple[int, ...]:
+    """The calibration clouds' shape, from the .npy header alone (the array is 6 MB)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(CALIB_CLOUDS) as zf, zf.open("clouds.npy") as f:
+            version = np.lib.format.read_magic(f)
+            read = (
+                np.lib.format.read_array_header_1_0
+                if version == (1, 0)
+                else np.lib.format.read_array_header_2_0
+            )
+            return tuple(read(f)[0])
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        with np.load(CALIB_CLOUDS) as z:
+            return z["clouds"].shape
 
 
 def calibration_clouds(recipe: Recipe) -> np.ndarray:

@@ -229,6 +229,9 @@ def test_every_settings_leaf_reaches_the_code(tiny_model, tmp_path, monkeypatch,
         assert engine.candidates and {c.precision for c in engine.candidates} == {"fp32"}
         info = c.get("/v1/info", headers={"X-API-Key": R}).json()["engine"]
         assert info["engine"] == engine.engine_name and info["requested"]["engine"] == "auto"
+        # measured at this first start and recorded in the cache folder for the next one
+        assert info["choice"]["cached"] is False
+        assert info["choice"]["record"].startswith(str(tmp_path / "reach-compiled"))
         assert f'pcan_model_engine_info{{engine="{engine.engine_name}"' in c.get("/metrics").text
         params = pipeline.preprocess_params
         for leaf in table:
