@@ -12,8 +12,10 @@ prefix per module):
   row's vector deleted, two orphan vectors), and the restart reconciles them.
 
 The catalog and Milvus are read directly (psycopg, pymilvus through ``MilvusStore``), not
-through the replicas. Budget: one replica pair for the module (~40 s loaded with the server
-start); the ten-trial kill run is ``slow`` (``bench/milvus_replicas.py`` reports the figures).
+through the replicas. Budget: one replica pair for the module, about 30 s of tests after its
+start (the file alone: 128 s at a load of 10 on 2 cores, the tiny model's export and the
+server's start included, which the suite shares); the ten-trial kill run is ``slow`` (280 s;
+``bench/milvus_replicas.py`` reports the figures).
 """
 
 from __future__ import annotations
