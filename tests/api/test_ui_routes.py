@@ -14,9 +14,11 @@ import pytest
 from apihelpers import OXFORD, READ_KEY, W, make_settings, pnv_bytes, prepared_cloud
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
+from scipy.spatial import cKDTree
 
 from service.api.app import create_app
 from service.demo import query_examples
+from service.index.catalog.clouds import METRIC_STEP_M, PREPARED_STEP
 from service.pointcloud.formats import FORMATS, read_path
 
 
@@ -31,12 +33,13 @@ def test_cloud_of_a_prepared_submap_is_the_stored_cloud(client: TestClient) -> N
     want = prepared_cloud(3)
     body = client.get("/v1/submaps/p1/cloud").json()
     assert body["id"] == "p1" and body["frame"] == "normalised" and body["count"] == len(want)
-    np.testing.assert_array_equal(np.asarray(body["points"], np.float32), want)
+    # stored on the format's grid (service/index/catalog/clouds.py), point by point
+    np.testing.assert_allclose(np.asarray(body["points"]), want, rtol=0, atol=PREPARED_STEP / 2)
     r = client.get("/v1/submaps/p1/cloud", params={"format": "npy"})
     assert r.status_code == 200 and r.headers["content-type"] == "application/x-npy"
     got = np.load(io.BytesIO(r.content), allow_pickle=False)
     assert got.dtype == np.float32 and got.shape == (4096, 3)
-    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got, np.asarray(body["points"], np.float32))
     # a pass-through prepared cloud has no metric frame: auto falls back, metric is a 404
     assert client.get("/v1/submaps/p1/cloud?frame=auto").json()["frame"] == "normalised"
     r = client.get("/v1/submaps/p1/cloud?frame=metric")
@@ -49,13 +52,37 @@ def test_cloud_of_a_raw_scan_in_metres(client: TestClient) -> None:
     metric = client.get("/v1/submaps/ox104/cloud?frame=metric").json()
     assert metric["frame"] == "metric" and metric["count"] > 0
     pts = np.asarray(metric["points"], np.float32)
-    # the kept points of the upload, in its own frame: every one is a point of the file
-    raw = read_path(path, "xyz32-bin").xyz.astype(np.float32)
-    assert {tuple(p) for p in pts} <= {tuple(p) for p in raw}
+    # the kept points of the upload, in its own frame: every one is a point of the file, on the
+    # stored 2 mm grid
+    raw = read_path(path, "xyz32-bin").xyz.astype(np.float64)
+    nearest, _ = cKDTree(raw).query(pts, k=1)
+    assert nearest.max() <= METRIC_STEP_M / 2 * np.sqrt(3) + 1e-5
     assert np.abs(pts).max() > 5  # metres, not the normalised [-1, 1] cloud
     assert client.get("/v1/submaps/ox104/cloud?frame=auto").json()["frame"] == "metric"
     normalised = client.get("/v1/submaps/ox104/cloud").json()
     assert normalised["frame"] == "normalised" and np.abs(normalised["points"]).max() <= 1.0
+
+
+def test_a_damaged_stored_cloud_is_a_clear_409_never_a_500(client: TestClient, settings) -> None:
+    import sqlite3
+
+    path = OXFORD / "2015-03-10-14-18-10" / "104.bin"
+    _ingest(client, "ox104", "104.bin", path.read_bytes(), "xyz32-bin")
+    db = sqlite3.connect(settings.index.data_dir / "catalog.sqlite3")
+    with db:  # damage both blobs on disk, as a bad sector would
+        db.execute("UPDATE clouds SET cloud = substr(cloud, 1, 100), metric = x'00'")
+    db.close()
+    for frame in ("normalised", "metric", "auto"):
+        r = client.get(f"/v1/submaps/ox104/cloud?frame={frame}")
+        assert r.status_code in (404, 409), r.text
+        if frame != "metric":  # metric: verification's read leaves it out, so none is found
+            assert r.status_code == 409 and r.json()["type"] == "corrupt-cloud", r.text
+            assert "ox104" in r.json()["detail"]
+    r = client.post(  # verification reads the damaged metric cloud: answered, not a 500
+        "/v1/query", files={"file": ("104.bin", path.read_bytes(), "application/octet-stream")},
+        data={"format": "xyz32-bin", "verify": "on"},
+    )  # fmt: skip
+    assert r.status_code == 200, r.text
 
 
 def test_cloud_errors(tiny_model, tmp_path) -> None:
