@@ -163,7 +163,11 @@ def start_times(model: Path, repeats: int) -> None:
     the warm starts alternate, ``repeats`` of each; medians, and each as a ratio to ORT's."""
     import tempfile
 
-    cache = tempfile.mkdtemp(prefix="pcan-cache-")
+    with tempfile.TemporaryDirectory(prefix="pcan-cache-") as cache:
+        _start_table(model, repeats, cache)
+
+
+def _start_table(model: Path, repeats: int, cache: str) -> None:
     ort_s, warm_s = [], []
     ort_s.append(_start_once(model, "onnxruntime", "")["engine_s"])
     cold = _start_once(model, "auto", cache)
@@ -198,7 +202,8 @@ def start_times(model: Path, repeats: int) -> None:
     row("auto, cold (empty cache folder)", [cold["engine_s"]], cold)
     row("auto, warm (same folder)", warm_s, warm[-1])
     check = [w["choice"].get("check_s") for w in warm]
-    print(f"warm: the chosen engine's parity gate took {check} s; record {cold['choice']}")
+    print(f"warm: the chosen engine's parity gate took {check} s")
+    print(f"the record: {cold['choice']}")
 
 
 def main() -> None:
@@ -222,7 +227,13 @@ def main() -> None:
     )
     args = ap.parse_args()
     if args.start:
-        print(f"CPU: {cpu_model()}; flags: {cpu_flags()}")
+        import os
+
+        ov = openvino_precisions()
+        print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; openvino precisions: {ov}")
+        load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+        when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        print(f"{os.cpu_count()} CPUs, load average {load}; {when}")
         start_times(args.model, args.start)
         return
     print(f"CPU: {cpu_model()}; flags: {cpu_flags()}; openvino precisions: {openvino_precisions()}")
