@@ -279,7 +279,9 @@ def test_reindex_switches_model(tmp_path: Path) -> None:
     assert seen[0] == (0, 40) and seen[-1] == (40, 40) and len(seen) == 4
     assert idx.is_open and idx.stats()["model_sha"] == NEW_SHA
     assert idx.catalog.model_shas() == {NEW_SHA: 40}
-    expected = [{**it, "descriptor": toy_embed(it["cloud"][None])[0]} for it in data]
+    # of the clouds as stored (on the grid of service/index/catalog/clouds.py)
+    stored = {it["id"]: idx.get_cloud(it["id"]) for it in data}
+    expected = [{**it, "descriptor": toy_embed(stored[it["id"]][None])[0]} for it in data]
     for it in expected:
         np.testing.assert_allclose(
             idx.get(it["id"], with_descriptor=True).descriptor, it["descriptor"], atol=1e-6

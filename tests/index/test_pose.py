@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from service.errors import InvalidInput
-from service.index.catalog import Catalog, SubmapIn
+from service.index.catalog import SCHEMA_VERSION, Catalog, SubmapIn
 from service.index.pose import SubmapPose, check_frame, parse_pose
 
 
@@ -100,7 +100,7 @@ def test_a_schema_3_catalog_migrates_with_poses_unknown_and_frames_unspecified(
         )
     cat = Catalog(path, descriptor_dim=4)
     try:
-        assert cat.get_meta("schema_version") == "4"
+        assert cat.get_meta("schema_version") == str(SCHEMA_VERSION)
         old = cat.get("old")
         assert old.pose is None and (old.northing, old.easting) == (1.0, 2.0)
         assert cat.map_frame("default") == "unspecified"
