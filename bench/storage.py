@@ -111,6 +111,11 @@ def _blob_sizes(path: Path) -> np.ndarray:
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument(
+        "--metric-step-mm", type=float, default=None,
+        help="verify against metric clouds encoded on this grid instead of the catalog's "
+        "(the format records its step; the catalog writes clouds.METRIC_STEP_M)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     from model_export.verify_eval import kitti_poses, load_oxford
     from service.factory import get_engine, get_preprocess, get_verify
@@ -202,7 +207,21 @@ def main(argv: list[str] | None = None) -> None:
             stored = cat.clouds_for(order)
             stored_metric = cat.metric_clouds_for(order)
     dec_clouds = [stored[i] for i in order]
+    prep_pts0 = [x.points for x in d["prepared"]]
     dec_metric = [stored_metric[i] for i in order]
+    if args.metric_step_mm is not None:
+        step = args.metric_step_mm / 1000
+        pairs_mc = list(zip(d["clouds"], prep_pts0, strict=True))
+        blobs = [encode_metric(m, c, step=step) for m, c in pairs_mc]
+        dec_metric = [
+            decode_metric(b, len(m), encode_cloud(c))
+            for b, (m, c) in zip(blobs, pairs_mc, strict=True)
+        ]
+        sizes = np.array([len(b) for b in blobs])
+        tot = new[:, 0] + sizes + dim * 4
+        print(f"metric clouds on a {args.metric_step_mm:g} mm grid instead: {sizes.mean():.0f} "
+              f"bytes mean, {sizes.max()} max (total per submap {tot.mean():.0f} mean, "
+              f"{tot.max()} max)")  # fmt: skip
     prep_pts = [x.points for x in d["prepared"]]
     err_c = max(float(np.abs(a - b).max()) for a, b in zip(dec_clouds, prep_pts, strict=True))
     err_m = max(float(np.abs(a - b).max()) for a, b in zip(dec_metric, d["clouds"], strict=True))

@@ -35,6 +35,7 @@ neither raises ``CorruptCloud``, naming what is wrong.
 from __future__ import annotations
 
 import lzma
+import math
 import struct
 import zlib
 
@@ -78,21 +79,26 @@ def encode_cloud(cloud: NDArray[np.floating]) -> bytes:
     return _pack(KIND_PREPARED, PREPARED_STEP, delta, b"")
 
 
-def encode_metric(metric: NDArray[np.floating], cloud: NDArray[np.floating]) -> bytes:
-    """A metric cloud (N, 3), metres, as a blob: its ``METRIC_STEP_M`` grid values, coded as the
-    residual to an affine prediction from ``cloud`` (the same submap's prepared cloud, as
-    ``decode_cloud`` will return it: the prediction is made from its grid values)."""
+def encode_metric(
+    metric: NDArray[np.floating], cloud: NDArray[np.floating], *, step: float = METRIC_STEP_M
+) -> bytes:
+    """A metric cloud (N, 3), metres, as a blob: its grid values (``step`` metres, recorded in
+    the header; the catalog writes ``METRIC_STEP_M``), coded as the residual to an affine
+    prediction from ``cloud`` (the same submap's prepared cloud, as ``decode_cloud`` will return
+    it: the prediction is made from its grid values)."""
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a positive number of metres, got {step!r}")
     m = np.asarray(metric, dtype=np.float64)
     _check_shape(m, "metric_cloud")
     if np.asarray(cloud).shape != m.shape:
         raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
-    if not np.isfinite(m).all() or float(np.abs(m).max()) / METRIC_STEP_M > _SAFE / 4:
+    if not np.isfinite(m).all() or float(np.abs(m).max()) / step > _SAFE / 4:
         raise InvalidInput("metric_cloud coordinates are out of range", field="metric_cloud")
-    qm = _grid(m, METRIC_STEP_M)
+    qm = _grid(m, step)
     qp = _grid(np.asarray(cloud, dtype=np.float64), PREPARED_STEP)
     mul, off = _fit_predictor(qp, qm)
     residual = qm - _predict(qp, mul, off)
-    return _pack(KIND_METRIC, METRIC_STEP_M, residual, _PREDICTOR.pack(*mul, *off))
+    return _pack(KIND_METRIC, step, residual, _PREDICTOR.pack(*mul, *off))
 
 
 def decode_cloud(blob: bytes, n_points: int, *, what: str = "cloud") -> NDArray[np.float32]:
