@@ -118,6 +118,8 @@ class Load:
             try:
                 r = s.client.post("/v1/query", data={"format": "pnv-bin", "top_k": 5}, files=files)
                 code = r.status_code
+            except RuntimeError:  # the client closed: the run ended
+                return
             except httpx.HTTPError as exc:
                 code = 0
                 self.errors.append(f"query on {s.name}: {exc!r}")
@@ -139,6 +141,8 @@ class Load:
                     "/v1/submaps", data={"id": sid, "format": "pnv-bin"}, files=files, headers=H
                 )
                 code = r.status_code
+            except RuntimeError:  # the client closed: the run ended
+                return
             except httpx.HTTPError as exc:
                 code = 0
                 self.errors.append(f"write {sid} on {s.name}: {exc!r}")
@@ -180,6 +184,7 @@ def main() -> None:
                 "PCAN_AUTH__ADMIN_KEYS": json.dumps([ADMIN]),
                 "PCAN_MODEL__ROLLOUT_DIR": str(root / "models"),
                 "PCAN_INDEX__THREADS": "1",
+                "PCAN_MODEL__ENGINE": "onnxruntime",  # the rollout, not the engine choice
                 "PCAN_API__WORKER_THREADS": "2",
                 "PCAN_API__QUERY_QUEUE": "64",
                 "PCAN_API__INGEST_QUEUE": "64",
@@ -208,7 +213,9 @@ def main() -> None:
             time.sleep(args.before)
             load.phase = "during"
             t0 = time.time()
-            r = a.client.post("/v1/admin/reindex", json={"model_path": str(new)}, headers=A)
+            r = a.client.post(  # loads and checks the model before it answers
+                "/v1/admin/reindex", json={"model_path": str(new)}, headers=A, timeout=600
+            )
             if r.status_code != 202:
                 log = Path(a.log.name).read_text(errors="replace")[-3000:]
                 raise SystemExit(f"rollout: {r.status_code} {r.text}\n{log}")

@@ -207,6 +207,9 @@ def test_rollout_refusals_are_4xx_and_change_nothing(tiny_model, new_model, tmp_
         assert post({"model_path": str(tiny_model)}).status_code == 409  # serving already
         assert post({"model_path": str(new_model), "extra": 1}).status_code == 422
         assert post({}).status_code == 422
+        abort = c.delete("/v1/admin/reindex", headers=ADMIN)  # nothing runs: nothing to abort
+        assert abort.status_code == 409 and "no rollout" in abort.json()["detail"], abort.text
+        assert c.delete("/v1/admin/reindex", headers=W).status_code == 403
         st = c.get("/v1/admin/reindex", headers=ADMIN).json()
         assert st["state"] == "idle"
         info = c.get("/v1/info").json()
