@@ -181,6 +181,17 @@ def openvino_precisions() -> list[str]:
     return ["fp32"] + (["bf16"] if "BF16" in caps else [])
 
 
+def _openvino_found() -> bool:
+    """Whether openvino can be imported (found, not imported): without it no OpenVINO graph is
+    rewritten for nothing (its candidates are refused with the reason)."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec("openvino") is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def _engines(name: str, value: bool | Sequence[str], default: tuple[str, ...]) -> tuple[str, ...]:
     """A rewrite's engines: True -> ``default`` (those it measured faster on), False -> none."""
     engines = (default if value else ()) if isinstance(value, bool) else tuple(value)
@@ -344,19 +355,14 @@ class Engine:
         self.fold_bn, self.long_max = bool(self.fold_engines), bool(self.long_max_engines)
         self.tile_max = bool(self.tile_max_engines)
         self.requested_engine, self.requested_precision = engine, precision  # the settings
-        # the choice measured at an earlier start with the same key (None: measure it now)
-        may_choose = engine != "onnxruntime" or precision not in ("auto", "fp32")
-        may_choose = may_choose or "onnxruntime" in (*self.fold_engines, *self.tile_max_engines)
-        key = record = None
-        if may_choose and self.cache_dir is not None:
-            key = self.choice_key(engine, precision)
-            record = compiled_cache.read_choice(self.cache_dir, key)
+        key, record = self._recorded_choice(engine, precision)
         # a cached choice pays nothing for the other engine's rewritten graph (ONNX Runtime's
         # session then runs the file as stored: it is never served, and it is the reference)
         chosen = None if record is None else record["chosen"]
         self._build_graphs(
             openvino=engine in ("auto", "openvino")
-            and (chosen is None or chosen["engine"] == "openvino"),
+            and (chosen is None or chosen["engine"] == "openvino")
+            and _openvino_found(),
             onnxruntime=chosen is None
             or (chosen["engine"], chosen["precision"]) == ("onnxruntime", "fp32"),
         )
@@ -618,6 +624,17 @@ class Engine:
             if (c.engine, c.precision) == ("onnxruntime", "fp32")
         )
 
+    def _recorded_choice(self, engine: str, precision: str) -> tuple[dict | None, dict | None]:
+        """(the choice's key, the record an earlier start wrote for it): (None, None) without a
+        cache or where these settings leave nothing to choose; the record None where there is
+        none (or it is unreadable: measured now)."""
+        may_choose = engine != "onnxruntime" or precision not in ("auto", "fp32")
+        may_choose = may_choose or "onnxruntime" in (*self.fold_engines, *self.tile_max_engines)
+        if not may_choose or self.cache_dir is None:
+            return None, None
+        key = self.choice_key(engine, precision)
+        return key, compiled_cache.read_choice(self.cache_dir, key)
+
     def choice_key(self, engine: str, precision: str) -> dict:
         """What the engine choice depends on, the key of its record (``compiled_cache``): the
         model's bytes, the CPU, the runtimes' versions, the int8 recipe and the settings."""
@@ -657,7 +674,7 @@ class Engine:
             self._ort_rewrite = self.rewrite = self._rewrite("onnxruntime")
             self.session = self._ort_session(self._graphs.get("onnxruntime"))
             self._ort_built = True
-        if engine in ("auto", "openvino") and not self._ov_built:  # likewise
+        if engine in ("auto", "openvino") and not self._ov_built and _openvino_found():  # likewise
             self._ov_rewrite = self._rewrite("openvino")
             self._ov_built = True
         self._parsed = {}
