@@ -13,7 +13,7 @@ non-2xx answers, writes made during the rollout and how many of them are missing
 ``/v1/info`` polled every 20 ms). At the end both replicas must serve the new sha with the
 catalog's descriptors all of it.
 
-    .venv/bin/python -m bench.rollout_replicas [--n 150] [--pace 0.05] [--after 5]
+    .venv/bin/python -m bench.rollout_replicas [--n 150] [--pace 0.05] [--after 5] [--nice 10]
 """
 
 from __future__ import annotations
@@ -163,6 +163,9 @@ def main() -> None:
     ap.add_argument("--before", type=float, default=3.0, help="s of load before the rollout")
     ap.add_argument("--after", type=float, default=5.0, help="s of load after both switched")
     ap.add_argument("--poll-s", type=float, default=0.5)
+    ap.add_argument(
+        "--nice", type=int, default=10, help="PCAN_API__BULK_NICE: the re-embedding's niceness"
+    )
     ap.add_argument("--timeout", type=float, default=900.0)
     args = ap.parse_args()
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -185,6 +188,7 @@ def main() -> None:
                 "PCAN_MODEL__ROLLOUT_DIR": str(root / "models"),
                 "PCAN_INDEX__THREADS": "1",
                 "PCAN_MODEL__ENGINE": "onnxruntime",  # the rollout, not the engine choice
+                "PCAN_API__BULK_NICE": str(args.nice),
                 "PCAN_API__WORKER_THREADS": "2",
                 "PCAN_API__QUERY_QUEUE": "64",
                 "PCAN_API__INGEST_QUEUE": "64",
@@ -261,15 +265,23 @@ def main() -> None:
         return table.get((server, phase), {})
 
     print(f"\nrollout {old_sha[:12]} -> {new_sha[:12]}: {args.n} submaps, poll_s {args.poll_s:g}, "
-          f"pace {args.pace:g} s per client, leader a")  # fmt: skip
+          f"pace {args.pace:g} s per client, nice {args.nice}, leader a")  # fmt: skip
     print(
         f"leader: state {lead['state']}, {lead['done']}/{lead['total']} re-embedded, "
         f"{lead['replayed']} written meanwhile re-embedded, "
         f"{lead['finished_at'] - lead['started_at']:.1f} s from start to its switch"
     )
     print(f"follower: state {follow['state']}, role {follow['role']}")
-    print("\n| replica | role | serves new sha after (s) | queries during | 5xx | other non-200 "
-          "| queries after | writes during (acked / sent) | lost |")  # fmt: skip
+    own = {"a": lead.get("finished_at"), "b": follow.get("finished_at")}  # each replica's clock
+    print(
+        "switched, by each replica's own status (finished_at - the POST): "
+        + ", ".join(f"{k} {v - t0:.2f} s" for k, v in own.items() if v is not None)
+        + f"; the follower {own['b'] - own['a']:+.2f} s after the leader"
+        if None not in own.values()
+        else "switch times: missing"
+    )
+    print("\n| replica | role | /v1/info shows the new sha after (s) | queries during | 5xx "
+          "| other non-200 | queries after | writes during (acked / sent) | lost |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
     for s, role in (("a", "leader"), ("b", "follower")):
         qd = codes(load.q, s, "during")
