@@ -669,6 +669,11 @@ class PcanClient(_MapRoutes):
         """GET /v1/admin/reindex: state, done/total, from/to sha of the current or last rollout."""
         return self._send("GET", "/v1/admin/reindex")
 
+    def abort_reindex(self) -> dict[str, Any]:
+        """DELETE /v1/admin/reindex: abort the running rollout (across replicas: the one pending
+        on the shared catalog); the old model keeps serving. Its status."""
+        return self._send("DELETE", "/v1/admin/reindex", idempotent=False)
+
     def ready(self) -> bool:
         """GET /readyz answered 200 (no retries)."""
         try:
