@@ -58,12 +58,21 @@ def reindex(
         bar.n = done
         bar.refresh()
 
-    done = index.reindex(
-        lambda clouds: engine.embed(clouds).descriptors,
-        engine.sha,
-        batch_size=batch_size,
-        progress=progress,
-    )
+    from service.errors import CorruptCloud
+
+    try:
+        done = index.reindex(
+            lambda clouds: engine.embed(clouds).descriptors,
+            engine.sha,
+            batch_size=batch_size,
+            progress=progress,
+        )
+    except CorruptCloud as exc:  # a damaged stored cloud: the batches before it are kept
+        bar.close()
+        index.close()
+        lock.release()
+        typer.echo(f"pcan reindex: {exc.detail}", err=True)
+        raise typer.Exit(1) from None
     bar.close()
     typer.echo(f"reindexed {done} submaps with model {engine.sha[:12]}")
     if index.reindex_skipped:
