@@ -23,6 +23,7 @@ ENV PCAN_INDEX__DATA_DIR=/data PCAN_API__HOST=0.0.0.0 PCAN_API__PORT=8000 \
     PCAN_MODEL__PATH=/app/service/model/demo/model.onnx
 EXPOSE 8000
 VOLUME ["/data"]
-HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
+# start-period: engine=auto measures every engine at a first start (20-50 s on 2 cores), then reads its choice from /data/compiled
+HEALTHCHECK --interval=15s --timeout=3s --start-period=120s --retries=3 \
     CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=2).status == 200 else 1)"
 CMD ["pcan", "serve"]

@@ -134,7 +134,7 @@ services:
         - "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=2).status == 200 else 1)"
       interval: 15s
       timeout: 3s
-      start_period: 60s
+      start_period: 120s
       retries: 3
     restart: unless-stopped
 
