@@ -198,7 +198,7 @@ class Rollout:
 
     def _claim(self, engine, path: str):
         """Lead a rollout across replicas: the session lock, the target in the catalog."""
-        catalog = self.pipeline.index.catalog
+        catalog = self.pipeline.index
         meta = catalog.get_metas(SHARED_KEYS)
         pending = meta.get(TARGET_SHA) if meta.get(TARGET_STATE) == "embedding" else None
         if pending and pending != engine.sha:
@@ -235,7 +235,7 @@ class Rollout:
             self.stop()
             self._set(error="aborted")
             return self.status()
-        catalog = self.pipeline.index.catalog
+        catalog = self.pipeline.index
         meta = catalog.get_metas(SHARED_KEYS)
         target = meta.get(TARGET_SHA)
         if not target or meta.get(TARGET_STATE) != "embedding":
@@ -505,7 +505,7 @@ class Rollout:
         """Stage the new model's descriptor of every submap in the catalog, then switch every
         replica in one catalog transaction (the module docstring)."""
         index = self.pipeline.index
-        catalog = index.catalog
+        catalog = index
         sha, step = engine.sha, self.batch_size * 4
 
         def unstaged() -> list[int]:
@@ -565,14 +565,14 @@ class Rollout:
 
     def _mark_failed(self) -> None:
         try:
-            self.pipeline.index.catalog.set_meta_if(TARGET_STATE, "failed", expect="embedding")
+            self.pipeline.index.set_meta_if(TARGET_STATE, "failed", expect="embedding")
         except Exception:
             log.warning("could not mark the rollout failed in the catalog", exc_info=True)
 
     def _release(self, engine, lock) -> None:
         """After leading: an aborted or failed rollout's staging goes; the lead is given up."""
         try:
-            catalog = self.pipeline.index.catalog
+            catalog = self.pipeline.index
             if catalog.get_meta(TARGET_STATE) in ("aborted", "failed"):
                 catalog.drop_staged(engine.sha)
         except Exception:
@@ -601,7 +601,7 @@ class Rollout:
         if not self.shared:
             return
         index = self.pipeline.index
-        meta = index.catalog.get_metas(SHARED_KEYS)
+        meta = index.get_metas(SHARED_KEYS)
         serving = meta.get(SERVING_MODEL_KEY)
         if serving and serving != index.model_sha:
             self.follow()
@@ -683,7 +683,7 @@ class Rollout:
             if self._busy:
                 return
             self._busy = True
-        catalog = self.pipeline.index.catalog
+        catalog = self.pipeline.index
         lock = None
         try:
             lock = catalog.try_session_lock(ROLLOUT_LOCK_KEY)
@@ -714,7 +714,7 @@ class Rollout:
             return
         index = self.pipeline.index
         with self._follow_lock:
-            meta = index.catalog.get_metas(SHARED_KEYS)
+            meta = index.get_metas(SHARED_KEYS)
             sha = meta.get(SERVING_MODEL_KEY)
             if not sha or sha == index.model_sha:
                 return

@@ -618,6 +618,39 @@ class MapIndex:
         """Stored prepared clouds (N, 3) keyed by int id; ids without one are left out."""
         return self.catalog.clouds_for(int_ids)
 
+    # --- a rollout across replicas: the shared catalog's part (PostgreSQL; service/rollout.py) ----
+    def get_metas(self, keys: Sequence[str]) -> dict[str, str]:
+        """The catalog's meta settings among ``keys`` that are set (one query)."""
+        return self.catalog.get_metas(keys)
+
+    def set_meta_if(self, key: str, value: str, *, expect: str | None) -> bool:
+        """Set meta ``key`` to ``value`` if it holds ``expect`` (one write transaction)."""
+        return self.catalog.set_meta_if(key, value, expect=expect)
+
+    def try_session_lock(self, key: int) -> Any:
+        """A connection holding the catalog's session advisory lock ``key``, or None."""
+        return self.catalog.try_session_lock(key)
+
+    def unstaged(self, model_sha: str) -> tuple[list[int], list[str]]:
+        """Submaps of another model without a staged ``model_sha`` descriptor: (int ids with a
+        cloud, ids without one)."""
+        return self.catalog.unstaged(model_sha)
+
+    def stage_descriptors(
+        self, model_sha: str, int_ids: Sequence[int], descriptors: NDArray[np.float32]
+    ) -> None:
+        """Stage ``model_sha``'s descriptors of ``int_ids`` for its switch."""
+        self.catalog.stage_descriptors(model_sha, int_ids, descriptors)
+
+    def drop_staged(self, model_sha: str | None = None) -> None:
+        """Forget the staged descriptors of ``model_sha`` (every model's when None)."""
+        self.catalog.drop_staged(model_sha)
+
+    def switch_model(self, model_sha: str, embed: Callable, **kw: Any) -> int:
+        """The catalog's switch to ``model_sha`` in one write transaction
+        (``PgCatalog.switch_model``); the generation at the switch."""
+        return self.catalog.switch_model(model_sha, embed, **kw)
+
     # --- reads: models and the change log (rollout, migrate) --------------------------------------
     @property
     def is_shared(self) -> bool:
