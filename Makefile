@@ -5,6 +5,9 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 PYTEST_ARGS ?=
+# Test processes (pytest-xdist, one test file per process at a time; 0 = in this process).
+# 2 = CI's two cores: the suite took 25 min in one process on a 2-core Zen 3.
+PYTEST_WORKERS ?= 2
 SERVE_ARGS ?=
 PIP_QUIET ?= -q
 
@@ -66,7 +69,7 @@ bench: $(STAMP)
 
 test: $(STAMP)
 	@# pytest exit code 5 = no tests collected: that is a failure here, not a pass.
-	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "ERROR: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 lint: $(STAMP)

@@ -80,6 +80,7 @@ def test_ece_and_brier() -> None:
     assert math.isclose(brier(np.full(4, 0.5), y), 0.25)
 
 
+@pytest.mark.slow  # 84 s on a quiet 2-core Zen 3; bench/RESULTS.md reports its runs
 @pytest.mark.skipif(not OXFORD_DH3D.is_dir(), reason="shared Oxford data not present")
 def test_pcan_calibrate_rebuilds_the_shipped_calibration(tmp_path) -> None:
     from service.cli import app

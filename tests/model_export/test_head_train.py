@@ -214,6 +214,7 @@ def test_init_starts_from_a_checkpoint_of_the_same_network(toy, tmp_path):
         HeadTrainer(config(toy, tmp_path / "c", network=other), init=ckpt)
 
 
+@pytest.mark.slow  # two attention trainings, over a minute on 2 cores; reported in RESULTS
 def test_supervised_attention_follows_the_labels(toy, tmp_path):
     runs = {}
     for weight in (0.0, 100.0):
