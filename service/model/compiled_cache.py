@@ -18,6 +18,7 @@ import json
 import logging
 import os
 import platform
+import secrets
 import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -98,7 +99,7 @@ def entry_folder(root: Path, key: CacheKey) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     marker = folder / "key.json"
     if not marker.is_file():
-        tmp = folder / f".key.json.{os.getpid()}"
+        tmp = folder / f".key.json.{os.getpid()}.{secrets.token_hex(4)}"
         tmp.write_text(json.dumps(asdict(key), indent=1) + "\n")
         os.replace(tmp, marker)
     return folder
@@ -160,7 +161,7 @@ def write_choice(root: Path, key: dict, record: dict) -> Path | None:
     path = choice_path(root, key)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
         tmp.write_text(json.dumps({**record, "key": key}, indent=1) + "\n")
         os.replace(tmp, path)
     except OSError as exc:
@@ -199,7 +200,7 @@ def write_graph(folder: Path, data: bytes, tag: str, report: dict) -> None:
         for name, payload in ((_GRAPH, data), (_GRAPH_META, json.dumps(meta).encode())):
             if name == _GRAPH and not tag:
                 continue
-            tmp = folder / f".{name}.{os.getpid()}"
+            tmp = folder / f".{name}.{os.getpid()}.{secrets.token_hex(4)}"
             tmp.write_bytes(payload)
             os.replace(tmp, folder / name)
     except OSError as exc:

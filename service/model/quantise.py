@@ -26,6 +26,7 @@ import hashlib
 import json
 import logging
 import os
+import secrets
 import tempfile
 import time
 from dataclasses import dataclass
@@ -241,7 +242,7 @@ def load_or_build(
         try:  # the blob first, its sha last: a crash in between leaves an entry that rebuilds
             meta = json.dumps({**report, "sha256": hashlib.sha256(data).hexdigest()})
             for name, payload in ((_BLOB, data), (_META, meta.encode())):
-                tmp = folder / f".{name}.{os.getpid()}"
+                tmp = folder / f".{name}.{os.getpid()}.{secrets.token_hex(4)}"
                 tmp.write_bytes(payload)
                 os.replace(tmp, folder / name)
             info["folder"] = str(folder)
