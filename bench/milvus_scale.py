@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -235,6 +236,25 @@ def ingest_rows(n: int, pg: str | None, threads: int, root: Path) -> list[dict]:
     return out
 
 
+@contextlib.contextmanager
+def _search_uri(root: Path, server: bool):
+    """-> a function map size -> Milvus URI: a Lite file each, or one real server for all."""
+    if not server:
+        yield lambda n: str(root / f"search{n}.db")
+        return
+    from bench.milvus_replicas import milvus_server_module
+
+    ms = milvus_server_module()
+    srv = ms.MilvusServer(root / "milvus")
+    t0 = time.perf_counter()
+    srv.start(Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pcan-tests")
+    print(f"Milvus {ms.VERSION} standalone at {srv.uri}, ready in {time.perf_counter() - t0:.1f} s")
+    try:
+        yield lambda n: srv.uri
+    finally:
+        srv.stop()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, nargs="+", default=[100_000], help="map sizes")
@@ -244,6 +264,12 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="ORT / faiss threads of the servers")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument(
+        "--server",
+        action="store_true",
+        help="search on a real Milvus standalone server (the tests' start: the milvus package's "
+        "2.3.5, 127.0.0.1 only) instead of a Milvus Lite file",
+    )
     args = ap.parse_args()
     from importlib.metadata import version
 
@@ -251,7 +277,10 @@ def main() -> None:
     print(f"pymilvus {version('pymilvus')}, milvus-lite {version('milvus-lite')}")
     print(f"load average before: {os.getloadavg()}\n")
     result: dict = {"cpu": cpu_model(), "search": [], "ingest": []}
-    with tempfile.TemporaryDirectory(prefix="pcan-bench-milvus-") as tmp:
+    with (
+        tempfile.TemporaryDirectory(prefix="pcan-bench-milvus-") as tmp,
+        _search_uri(Path(tmp), args.server) as uri_for,
+    ):
         root = Path(tmp)
         print(
             "| n | index | search param | build s | search p50 ms (1 query) | speed-up vs exact "
@@ -259,7 +288,7 @@ def main() -> None:
         )
         print("|---:|---|---|---:|---:|---:|---:|---:|---:|")
         for n in args.n:
-            for r in search_rows(n, args.queries, str(root / f"search{n}.db"), args.seed):
+            for r in search_rows(n, args.queries, uri_for(n), args.seed):
                 result["search"].append(r)
                 print(
                     f"| {r['n']:.0e} | {r['index']} | {r['param']} | {r['build_s']:.1f} "
