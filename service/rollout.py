@@ -168,14 +168,17 @@ class Rollout:
                     field="model_path",
                 )
             self._busy = True  # taken before the (slow) model load: a second start is refused
+        lock = None
         try:
             engine = self._load_checked(Path(model_path), expect_sha)
             lock = self._claim(engine, str(model_path)) if self.shared else None
+            return self._begin(engine, str(model_path), lock)
         except BaseException:
+            if lock is not None:  # claimed, but the rebuild never started: give up the lead
+                lock.close()
             with self._lock:
                 self._busy = False
             raise
-        return self._begin(engine, str(model_path), lock)
 
     def _begin(self, engine, path: str, lock) -> dict[str, Any]:
         """Run the rebuild in the background (``_busy`` is held); the status."""
@@ -365,9 +368,14 @@ class Rollout:
             log.exception(
                 "model rollout to %s failed; the old model keeps serving", engine.sha[:12]
             )
-            if lock is not None and not isinstance(exc, StorageUnavailable):
+            if (
+                lock is not None
+                and not isinstance(exc, StorageUnavailable)
+                and not self._stop.is_set()
+            ):
                 # what failed here fails on every replica: no other one resumes it (a stop, or a
-                # lost catalog, leaves it pending for the next leader)
+                # lost catalog, leaves it pending for the next leader: a shutdown that closed
+                # the index under a leader still at work fails it here, not everywhere)
                 self._mark_failed()
         finally:
             if lock is not None:
@@ -383,11 +391,24 @@ class Rollout:
         for start in range(0, len(int_ids), self.batch_size):
             if self._stop.is_set():
                 raise _Stopped
-            clouds = catalog.clouds_for(int_ids[start : start + self.batch_size])
-            by_shape: dict[tuple[int, ...], list[int]] = {}
-            for int_id, cloud in clouds.items():
-                by_shape.setdefault(cloud.shape, []).append(int_id)
-            for group in by_shape.values():
+            out.update(
+                self._embed_clouds(
+                    engine, catalog.clouds_for(int_ids[start : start + self.batch_size])
+                )
+            )
+        return out
+
+    def _embed_clouds(self, engine, clouds: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+        """New-model descriptors of these clouds (keyed by int id), ``batch_size`` at a time."""
+        out: dict[int, np.ndarray] = {}
+        by_shape: dict[tuple[int, ...], list[int]] = {}
+        for int_id, cloud in clouds.items():
+            by_shape.setdefault(cloud.shape, []).append(int_id)
+        for same in by_shape.values():
+            for start in range(0, len(same), self.batch_size):
+                if self._stop.is_set():
+                    raise _Stopped
+                group = same[start : start + self.batch_size]
                 desc = engine.embed(np.stack([clouds[i] for i in group])).descriptors
                 out.update(zip(group, np.asarray(desc, np.float32), strict=True))
         return out
@@ -538,8 +559,9 @@ class Rollout:
         self._check_aborted(catalog)
         self._set(state="switching", replayed=self._status.replayed + len(todo))
 
-        def embed(int_ids: list[int]) -> tuple[list[int], np.ndarray]:
-            vecs = self._embed(engine, int_ids)
+        def embed(clouds: dict[int, np.ndarray]) -> tuple[list[int], np.ndarray]:
+            # the clouds come through the switch's own transaction: no second pool connection
+            vecs = self._embed_clouds(engine, clouds)
             got = sorted(vecs)
             if not got:
                 return got, np.zeros((0, index.dim), np.float32)
@@ -603,13 +625,15 @@ class Rollout:
         index = self.pipeline.index
         meta = index.get_metas(SHARED_KEYS)
         serving = meta.get(SERVING_MODEL_KEY)
-        if serving and serving != index.model_sha:
+        if serving and not self._followed(serving):
             self.follow()
             return
         target, path = meta.get(TARGET_SHA), meta.get(TARGET_PATH) or ""
-        if not target or meta.get(TARGET_STATE) != "embedding" or target == index.model_sha:
+        state = meta.get(TARGET_STATE)
+        if not target or state != "embedding" or target == index.model_sha:
             if self._engines and not self.running:
                 self._engines = {}  # done or aborted: the preloaded model goes
+            self._follower_ended(target, state)
             return
         if self.running:
             return
@@ -630,6 +654,21 @@ class Rollout:
             return
         self._lead_retry_at = now + LEAD_RETRY_S
         self._try_lead(engine, path)
+
+    def _followed(self, sha: str) -> bool:
+        """Whether this replica serves ``sha``: its index and its pipeline both (a follow that
+        failed half-way is done again)."""
+        return sha == self.pipeline.index.model_sha and sha == self.pipeline.engine.sha
+
+    def _follower_ended(self, target: str | None, state: str | None) -> None:
+        """A followed rollout that the catalog says was aborted or failed: the status says so."""
+        if state not in ("aborted", "failed"):
+            return
+        with self._lock:
+            st = self._status
+            if st.role == "follower" and st.state == "following" and st.to_sha == target:
+                st.state, st.finished_at = "failed", time.time()
+                st.error = "aborted" if state == "aborted" else "failed on the leading replica"
 
     def _prepare(self, sha: str, path: str):
         """The target model when loaded; else starts loading it in the background (None)."""
@@ -716,7 +755,7 @@ class Rollout:
         with self._follow_lock:
             meta = index.get_metas(SHARED_KEYS)
             sha = meta.get(SERVING_MODEL_KEY)
-            if not sha or sha == index.model_sha:
+            if not sha or self._followed(sha):
                 return
             old, t0 = index.model_sha, time.time()
             engine = self._engines.get(sha)

@@ -338,32 +338,53 @@ class MapIndex:
             log.warning("change log was pruned past the store's generation: rebuilding")
             self._rebuild(catalog)
             return 0
-        changes = catalog.changes_since(self._applied_gen)
+        generation, n = self._replay(store, catalog, self._applied_gen, self._apply)
+        self._applied_gen = generation
+        self._since_checkpoint += n
+        return n
+
+    @staticmethod
+    def _replay(
+        store: Any, catalog: CatalogBase, since: int, apply: Callable[..., None]
+    ) -> tuple[int, int]:
+        """Apply the change log after ``since`` to ``store`` through ``apply(store, catalog,
+        removed, added)``; (the generation it reflects then, how many entries)."""
+        changes = catalog.changes_since(since)
         if not changes:
-            return 0
+            return since, 0
         removed = sorted({i for _, op, i in changes if op == "remove"})
         last_op: dict[int, str] = {}
         for _, op, int_id in changes:
             last_op[int_id] = op
         added = sorted(i for i, op in last_op.items() if op == "add")
-        self._apply(store, catalog, removed, added)
-        self._applied_gen = changes[-1][0]
-        self._since_checkpoint += len(changes)
-        return len(changes)
+        apply(store, catalog, removed, added)
+        return changes[-1][0], len(changes)
 
     def _apply(self, store: Any, catalog: Catalog, removed: list[int], added: list[int]) -> None:
         """Mirror removed, then added int ids into the store (the vector backend's hook)."""
+        self._mirror(store, catalog, removed, added, self.model_sha)
+
+    @staticmethod
+    def _mirror(
+        store: Any, catalog: CatalogBase, removed: list[int], added: list[int], model_sha: str
+    ) -> None:
+        """``_apply`` into a faiss store that holds ``model_sha``'s descriptors."""
         if removed:
             store.remove(np.asarray(removed, dtype=np.int64))
-        if added and catalog.shared:
+        if not added:
+            return
+        # one read, rows deleted since left out: the descriptors checked are the ones added (a
+        # second read could see a switch that committed in between)
+        recs = catalog.get_by_int_ids(added, with_descriptor=True)
+        if catalog.shared:
             # another replica's rollout may have switched the catalog to another model: never
             # mix its descriptors into this store (the coordinator follows the switch first)
-            recs = catalog.get_by_int_ids(added, with_descriptor=True)
-            other = {r.model_sha for r in recs.values()} - {self.model_sha}
+            other = {r.model_sha for r in recs.values()} - {model_sha}
             if other:
                 raise ModelSwitchPending(sorted(other)[0])
-        if added:
-            ids, desc = catalog.descriptors_for(added)  # rows deleted since are left out
+        if recs:
+            ids = np.array(sorted(recs), dtype=np.int64)
+            desc = np.stack([recs[int(i)].descriptor for i in ids]).astype(np.float32, copy=False)
             store.add(ids, desc)
 
     def _after_write(self) -> None:
@@ -709,9 +730,16 @@ class MapIndex:
         """The stored prepared cloud (N, 3) of a submap, or None."""
         return self.catalog.get_cloud(id)
 
-    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
-        """Metric clouds (N, 3) of these submaps (those without one are left out)."""
-        return self.catalog.metric_clouds_for(int_ids)
+    def get_metric_cloud(self, id: str) -> NDArray[np.float32] | None:
+        """The stored metric cloud (N, 3) of a submap, or None; ``CorruptCloud`` when damaged."""
+        return self.catalog.get_metric_cloud(id)
+
+    def metric_clouds_for(
+        self, int_ids: Sequence[int], *, damaged: list[int] | None = None
+    ) -> dict[int, NDArray[np.float32]]:
+        """Metric clouds (N, 3) of these submaps (those without one, or with a damaged one, are
+        left out; the damaged ones' int ids are appended to ``damaged``)."""
+        return self.catalog.metric_clouds_for(int_ids, damaged=damaged)
 
     def count(self) -> int:
         """Number of submaps in the catalog."""
@@ -816,16 +844,22 @@ class MapIndex:
     ) -> None:
         """Serve ``model_sha`` from ``store``, which holds the catalog's descriptors at
         ``generation`` (another replica's rollout switched the shared catalog): the changes after
-        it are replayed into it. Call with ``lock`` held."""
+        it are replayed into it. Call with ``lock`` held. Nothing changes when the replay fails
+        (e.g. the catalog unreachable a moment): the old model and store go on serving."""
         with self._lock:
             self._require_store()
+
+            def apply(store: Any, catalog: CatalogBase, removed: list[int], added: list[int]):
+                self._mirror(store, catalog, removed, added, model_sha)
+
+            # replayed into the new store before anything is swapped
+            applied, _n = self._replay(store, self.catalog, generation, apply)
             old = self.model_sha
             self.model_sha = model_sha  # before the store: see search()
             self._store = store
-            self._applied_gen = generation
+            self._applied_gen = applied
             self._checkpoint_gen = None
             self._since_checkpoint = 0
-            self._sync_locked()
             log.info("switched from model %s to %s (%d submaps)", old[:12], model_sha[:12],
                      store.ntotal)  # fmt: skip
             if checkpoint:

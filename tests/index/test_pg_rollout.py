@@ -54,8 +54,9 @@ def test_the_switch_replaces_every_descriptor_and_refuses_the_old_model_after(ca
     cat.delete("s5")
     asked: list[list[int]] = []
 
-    def embed(int_ids):
-        asked.append(list(int_ids))
+    def embed(clouds):  # the clouds come through the switch's own transaction
+        int_ids = sorted(clouds)
+        asked.append(int_ids)
         return int_ids, unit(rng, len(int_ids))
 
     gen0 = cat.generation()
@@ -79,7 +80,7 @@ def test_a_switch_refused_changes_nothing(cat: PgCatalog) -> None:
     put(cat, "a", unit(rng, 1)[0])
     put(cat, "nocloud", unit(rng, 1)[0], cloud=False)
     with pytest.raises(InvalidInput, match="without a stored cloud"):
-        cat.switch_model(NEW, lambda ids: (ids, unit(rng, len(ids))), meta={})
+        cat.switch_model(NEW, lambda clouds: (sorted(clouds), unit(rng, len(clouds))), meta={})
     cat.set_meta("rollout_state", "embedding")
     assert cat.set_meta_if("rollout_state", "aborted", expect="embedding")
     assert not cat.set_meta_if("rollout_state", "aborted", expect="embedding")
@@ -87,7 +88,7 @@ def test_a_switch_refused_changes_nothing(cat: PgCatalog) -> None:
     with pytest.raises(AlreadyExists, match="aborted"):
         cat.switch_model(
             NEW,
-            lambda ids: (ids, unit(rng, len(ids))),
+            lambda clouds: (sorted(clouds), unit(rng, len(clouds))),
             meta={},
             unless_meta=("rollout_state", "aborted"),
         )

@@ -54,6 +54,9 @@ log = logging.getLogger(__name__)
 # could wait many seconds more than needed once the server is back.
 POOL_RESET_S = 1.0
 
+# The switch of a rollout reads the clouds it embeds this many at a time (bounded memory).
+SWITCH_CLOUD_BATCH = 256
+
 # Advisory lock key of the write transactions ("pcan" in ASCII); advisory locks are per database.
 WRITE_LOCK_KEY = 0x7063616E
 
@@ -436,12 +439,17 @@ class PgCatalog(CatalogBase):
 
     def clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
         """Stored clouds (N, 3) keyed by int id; ids without a cloud are left out."""
-        wanted = sorted({int(i) for i in int_ids})
         with self._read() as cur:
-            rows = cur.execute(
-                "SELECT int_id, n_points, cloud FROM clouds WHERE int_id = ANY(%s::bigint[])",
-                (wanted,),
-            ).fetchall()
+            return self._clouds_in(cur, int_ids)
+
+    def _clouds_in(self, cur: psycopg.Cursor, int_ids: Sequence[int]) -> dict[int, NDArray]:
+        """``clouds_for`` through ``cur`` (e.g. inside a write transaction: no second pool
+        connection)."""
+        wanted = sorted({int(i) for i in int_ids})
+        rows = cur.execute(
+            "SELECT int_id, n_points, cloud FROM clouds WHERE int_id = ANY(%s::bigint[])",
+            (wanted,),
+        ).fetchall()
         return self._decoded_clouds(rows)
 
     def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
@@ -508,9 +516,11 @@ class PgCatalog(CatalogBase):
             ) from exc
         try:
             got = conn.execute("SELECT pg_try_advisory_lock(%s)", (int(key),)).fetchone()[0]
-        except psycopg.Error:
+        except psycopg.Error as exc:  # e.g. the connection lost at once: 503, not 500
             conn.close()
-            raise
+            raise StorageUnavailable(
+                f"the map catalog cannot be reached: {_storage_reason(exc) or exc}"
+            ) from exc
         if not got:
             conn.close()
             return None
@@ -555,14 +565,15 @@ class PgCatalog(CatalogBase):
     def switch_model(
         self,
         model_sha: str,
-        embed: Callable[[list[int]], tuple[list[int], NDArray[np.float32]]],
+        embed: Callable[[dict[int, NDArray[np.float32]]], tuple[list[int], NDArray[np.float32]]],
         *,
         meta: dict[str, str],
         unless_meta: tuple[str, str] | None = None,
     ) -> int:
         """The switch of a rollout across replicas, in one write transaction (every write of
         every replica waits for it): the submaps written since the last staging are embedded
-        (``embed(int_ids)`` -> (int ids that still have a cloud, descriptors)) and staged, every
+        (``embed(clouds)``: their stored clouds keyed by int id, read through this transaction's
+        own connection, so a pool of one suffices -> (int ids, descriptors)) and staged, every
         descriptor is replaced by its staged one, ``SERVING_MODEL_KEY`` becomes ``model_sha``
         (from then on the old model's writes are refused), ``meta`` is stored and the staging
         is emptied. Refused (nothing changes) when ``unless_meta`` (key, value) holds, when a
@@ -583,8 +594,9 @@ class PgCatalog(CatalogBase):
                     f"submaps written without a stored cloud meanwhile: {', '.join(without[:3])}"
                 )
             missing = [int(i) for i, _, _ in rows]
-            if missing:
-                ids, desc = embed(missing)  # those deleted since are left out
+            for start in range(0, len(missing), SWITCH_CLOUD_BATCH):
+                clouds = self._clouds_in(cur, missing[start : start + SWITCH_CLOUD_BATCH])
+                ids, desc = embed(clouds) if clouds else ([], None)
                 if ids:
                     desc = self._validate_descriptors(desc, n=len(ids))
                     self._stage(cur, model_sha, ids, desc)
