@@ -225,3 +225,28 @@ def test_verification_reports_what_does_not_match(tmp_path, lite, prefix) -> Non
     finally:
         target.close()
         source.close()
+
+
+def test_a_damaged_metric_cloud_is_reported_not_dropped_silently(tmp_path, lite, prefix) -> None:
+    import sqlite3
+
+    items = make_source(tmp_path / "src", n=30)
+    db = sqlite3.connect(tmp_path / "src" / "catalog.sqlite3")
+    with db:
+        db.execute(
+            "UPDATE clouds SET metric = substr(metric, 1, 90) WHERE int_id ="
+            " (SELECT int_id FROM submaps WHERE id = 'm0005')"
+        )
+    db.close()
+    args = ["--from", str(tmp_path / "src"), "--to-milvus", lite, "--to-dir", str(tmp_path / "dst")]
+    out = run(*args, "--prefix", prefix)
+    assert out.exit_code == 0, out.output
+    assert f"{len(items)} copied" in out.output
+    assert "1 submaps copied without their metric cloud" in out.output, out.output
+    assert "'m0005'" in out.output
+    target = open_target(tmp_path / "dst", lite, prefix)
+    try:
+        rec = target.get("m0005")
+        assert rec.has_cloud and target.metric_clouds_for([rec.int_id]) == {}
+    finally:
+        target.close()

@@ -41,6 +41,8 @@ class MigrateReport:
     sampled: int = 0
     cosine_min: float = 1.0
     problems: list[str] = field(default_factory=list)
+    # submaps copied without their metric cloud: its stored blob could not be decoded (damaged)
+    dropped_metric: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -65,6 +67,15 @@ def _item(rec: Any, cloud: Any, metric: Any) -> Any:
     return SubmapWrite(
         meta, rec.descriptor, rec.model_sha, cloud, metric if cloud is not None else None
     )
+
+
+def _metric_clouds(src: Any, recs: dict[int, Any], report: MigrateReport) -> dict[int, Any]:
+    """The metric clouds of ``recs`` in ``src``; a damaged one is left out and its submap's id
+    added to ``report.dropped_metric`` (copied without it, and said so)."""
+    damaged: list[int] = []
+    metric = src.metric_clouds_for(list(recs), damaged=damaged)
+    report.dropped_metric.extend(recs[i].id for i in damaged if i in recs)
+    return metric
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -104,7 +115,7 @@ def migrate(
         chunk = ids[start : start + batch]
         recs = src.get_by_int_ids(chunk, with_descriptor=True)
         clouds = src.clouds_for(list(recs))
-        metric = src.metric_clouds_for(list(recs))
+        metric = _metric_clouds(src, recs, report)
         wanted = [r.id for r in recs.values()]
         present = {r.id: r for r in _records_by_id(dst, wanted)}
         todo = []
@@ -309,6 +320,15 @@ def _print_report(report: MigrateReport) -> None:
         f"{report.milvus_count}; {report.sampled} sampled descriptors: exact bytes, "
         f"cosine min {report.cosine_min:.7f}"
     )
+    if report.dropped_metric:
+        shown = ", ".join(repr(i) for i in report.dropped_metric[:20])
+        more = len(report.dropped_metric) - 20
+        typer.echo(
+            f"warning: {len(report.dropped_metric)} submaps copied without their metric cloud "
+            f"(its stored blob in the source is damaged; verification cannot use them until "
+            f"ingested again): {shown}{f' and {more} more' if more > 0 else ''}",
+            err=True,
+        )
     if not report.ok:
         for problem in report.problems[:20]:
             typer.echo(f"verification: {problem}", err=True)

@@ -5,14 +5,26 @@ Descriptors, records and the change log are untouched (no index rebuilds, no rep
 every cloud then reads back within the format's grid. Batches commit one by one, so an
 interrupted run resumes where it stopped. On a SQLite data dir it takes the data dir's lock (the
 service stopped, as for ``pcan reindex``); on a PostgreSQL catalog it may run beside serving
-replicas.
+replicas only when every one of them runs this release (an older one cannot read what it writes:
+``service/docs/operations.md``, Stored clouds). A catalog that cannot be reached or is not a pcan
+catalog: one line on stderr, exit 1.
 """
 
 from __future__ import annotations
 
+import sqlite3
 from pathlib import Path
 
 import typer
+
+
+def _db_errors(url: str | None) -> tuple[type[BaseException], ...]:
+    """The driver errors of a catalog that cannot be reached or is not a pcan catalog."""
+    if not url:
+        return (sqlite3.Error,)
+    import psycopg
+
+    return (psycopg.Error, sqlite3.Error)
 
 
 def recode_clouds(
@@ -30,6 +42,7 @@ def recode_clouds(
         settings.index.data_dir = data_dir
     url = settings.catalog.url
     lock = None
+    where = "the PostgreSQL catalog" if url else str(settings.index.data_dir / CATALOG_FILE)
     try:
         if url:
             import psycopg
@@ -56,6 +69,14 @@ def recode_clouds(
     except (DataDirBusy, PcanError) as exc:
         typer.echo(f"pcan recode-clouds: {exc.detail}", err=True)
         raise typer.Exit(2) from None
+    except _db_errors(url) as exc:  # unreachable, or not a pcan catalog: one line, no traceback
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        typer.echo(
+            f"pcan recode-clouds: cannot read {where} (unreachable, or not a pcan catalog): "
+            f"{reason}",
+            err=True,
+        )
+        raise typer.Exit(1) from None
     finally:
         if lock is not None:
             lock.release()

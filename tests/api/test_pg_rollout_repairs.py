@@ -1,19 +1,26 @@
 """Regressions of the rollout across replicas on a real PostgreSQL catalog, in one process (the
 replicas' part that needs no second process): a follow whose replay fails changes nothing and is
 done again at the next follow; the leader's switch works with a pool of one connection; a stop
-at shutdown leaves the rollout pending for the next leader; a follower's status follows an abort.
+at shutdown leaves the rollout pending for the next leader; a follower's status follows an abort;
+a catalog that refuses the rollout's lock answers 503.
 """
 
 from __future__ import annotations
 
+import secrets
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from urllib.parse import urlsplit, urlunsplit
 
 import numpy as np
+import psycopg
 import pytest
 from apihelpers import W, make_settings, pnv_bytes
 from fastapi.testclient import TestClient
+from psycopg import sql
 from pydantic import SecretStr
 
 from pghelpers import outage
@@ -196,3 +203,40 @@ def test_a_followers_status_follows_an_abort(tiny_model, tmp_path, pg_url):
                 assert st["to_sha"] == target and st["finished_at"] is not None
             finally:
                 lock.close()
+
+
+@contextmanager
+def _role_without_try_lock(pg_url: str) -> Iterator[str]:
+    """The test database owned by a role of its own, which may not call pg_try_advisory_lock
+    there (a catalog that refuses the rollout's lock: no mock, the server's own refusal); the
+    URL of that role."""
+    role = sql.Identifier(name := f"pcan_test_role_{secrets.token_hex(4)}")
+    db = sql.Identifier(pg_url.rpartition("/")[2])
+    with psycopg.connect(pg_url, autocommit=True) as conn:
+        conn.execute(sql.SQL("CREATE ROLE {} LOGIN").format(role))
+        conn.execute(sql.SQL("ALTER DATABASE {} OWNER TO {}").format(db, role))
+        conn.execute(sql.SQL("ALTER SCHEMA public OWNER TO {}").format(role))
+        conn.execute("REVOKE EXECUTE ON FUNCTION pg_try_advisory_lock(bigint) FROM PUBLIC")
+    u = urlsplit(pg_url)
+    try:
+        netloc = f"{name}@{u.hostname}:{u.port or 5432}"
+        yield urlunsplit((u.scheme, netloc, u.path, u.query, u.fragment))
+    finally:
+        with psycopg.connect(pg_url, autocommit=True) as conn:
+            conn.execute(sql.SQL("REASSIGN OWNED BY {} TO CURRENT_USER").format(role))
+            conn.execute(sql.SQL("DROP OWNED BY {}").format(role))
+            conn.execute(sql.SQL("DROP ROLE {}").format(role))
+
+
+def test_a_catalog_refusing_the_rollout_lock_answers_503(tiny_model, new_model, tmp_path, pg_url):
+    """Regression: a failed pg_try_advisory_lock escaped as a raw psycopg error (500)."""
+    with _role_without_try_lock(pg_url) as url:
+        s = _settings(tiny_model, tmp_path / "data", url)
+        with TestClient(create_app(s)) as c:
+            _put(c, "a", 1)
+            for _ in range(2):  # the second one too: the first left no rollout "running"
+                r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+                assert r.status_code == 503, r.text
+                assert r.json()["type"] == "storage-unavailable", r.text
+            assert c.get("/v1/admin/reindex", headers=ADMIN).json()["state"] == "idle"
+            assert _query_model(c, 1) == c.app.state.pipeline.engine.sha

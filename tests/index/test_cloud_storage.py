@@ -239,3 +239,152 @@ def test_pcan_recode_clouds_rewrites_an_existing_store(tmp_path: Path, real_clou
     sizes = [r[0] for r in conn.execute("SELECT length(cloud) + length(metric) FROM clouds")]
     conn.close()
     assert max(sizes) < TARGET_BYTES - D * 4
+
+
+# --- header damage, old version-1 blobs, raw rows that begin like a header (review fixes) -------
+HEAD = 24  # magic, version, kind, planes, reserved, points, step (offset 12), CRC (offset 20)
+PREDICTOR = 48  # a metric blob's 6 int64 after the header
+
+
+def _as_version_1(blob: bytes, metric: bool = False) -> bytearray:
+    """``blob`` as the first release wrote it: version 1, the CRC over the payload only."""
+    import struct
+    import zlib
+
+    b = bytearray(blob)
+    b[3] = 1
+    struct.pack_into("<I", b, 20, zlib.crc32(bytes(b[HEAD + (PREDICTOR if metric else 0) :])))
+    return b
+
+
+@pytest.mark.parametrize("version", [2, 1])
+@pytest.mark.parametrize(
+    "damage", ["step", "metric step", "reserved", "predictor", "metric offset", "step nan"]
+)
+def test_header_damage_is_caught_not_decoded_to_wrong_values(
+    real_clouds, damage: str, version: int
+) -> None:
+    import struct
+
+    cloud, metric = real_clouds[0]
+    n = len(cloud)
+    blob_c, blob_m = bytearray(encode_cloud(cloud)), bytearray(encode_metric(metric, cloud))
+    if version == 1:
+        blob_c, blob_m = _as_version_1(blob_c), _as_version_1(blob_m, metric=True)
+    if damage == "step":
+        struct.pack_into("<d", blob_c, 12, 1e40)
+    elif damage == "step nan":
+        struct.pack_into("<d", blob_c, 12, float("nan"))
+    elif damage == "metric step":
+        struct.pack_into("<d", blob_m, 12, 1e40)
+    elif damage == "reserved":
+        blob_c[6] = 7
+    elif damage == "predictor":
+        blob_m[HEAD + 3] ^= 0x10  # a multiplier
+    else:  # an offset of 2^59 grid steps: in the old range check, a value of ~1e15 m
+        struct.pack_into("<q", blob_m, HEAD + 24, 1 << 59)
+    if version == 1 and damage == "predictor":  # v1's CRC did not cover it; the values can
+        got = decode_metric(bytes(blob_m), n, bytes(blob_c))  # only be checked for range
+        assert np.isfinite(got).all()
+        return
+    with pytest.raises(CorruptCloud):
+        decode_metric(bytes(blob_m), n, bytes(blob_c))
+    if damage in ("step", "step nan", "reserved"):
+        with pytest.raises(CorruptCloud):
+            decode_cloud(bytes(blob_c), n)
+
+
+def test_version_1_blobs_still_read(real_clouds) -> None:
+    cloud, metric = real_clouds[1]
+    blob_c, blob_m = encode_cloud(cloud), encode_metric(metric, cloud)
+    old_c, old_m = bytes(_as_version_1(blob_c)), bytes(_as_version_1(blob_m, metric=True))
+    n = len(cloud)
+    np.testing.assert_array_equal(decode_cloud(old_c, n), decode_cloud(blob_c, n))
+    np.testing.assert_array_equal(decode_metric(old_m, n, old_c), decode_metric(blob_m, n, blob_c))
+
+
+def _starts_like_a_header(cloud: np.ndarray, version_byte: int) -> np.ndarray:
+    """A raw float32 cloud whose first float's bytes are b"PCQ" + ``version_byte`` (and, with
+    version byte 2, whose next float's first byte is a valid kind)."""
+    out = np.array(cloud, dtype=np.float32)
+    out[0, 0] = np.frombuffer(b"PCQ" + bytes([version_byte]), "<f4")[0]
+    if version_byte == 2:
+        out[0, 1] = np.frombuffer(b"\x01" + out[0, 1].tobytes()[1:], "<f4")[0]
+    assert out.tobytes()[:3] == b"PCQ" and np.isfinite(out).all()
+    return out
+
+
+@pytest.mark.parametrize("version_byte", [0x3F, 0xBF, 2])
+def test_a_raw_row_that_begins_with_the_magic_still_reads_and_recodes(
+    tmp_path: Path, real_clouds, version_byte: int
+) -> None:
+    cloud, metric = real_clouds[0]
+    raw = _starts_like_a_header(cloud, version_byte)
+    np.testing.assert_array_equal(decode_cloud(raw.tobytes(), len(raw)), raw)
+    path = tmp_path / "c.sqlite3"
+    with Catalog(path, descriptor_dim=D) as cat:
+        cat.put(id="old", descriptor=_desc(11), model_sha=SHA, cloud=raw, metric_cloud=metric)
+    _legacy_rows_sqlite(path, raw, metric)
+    with Catalog(path, descriptor_dim=D) as cat:
+        np.testing.assert_array_equal(cat.get_cloud("old"), raw)
+        assert cat.recode_clouds() == 1 and cat.recode_clouds() == 0  # not skipped as encoded
+        np.testing.assert_allclose(cat.get_cloud("old"), raw, rtol=0, atol=PREPARED_STEP / 2)
+
+
+def test_a_damaged_cloud_is_named_by_its_public_id_and_map(tmp_path: Path, real_clouds) -> None:
+    cloud, metric = real_clouds[0]
+    path = tmp_path / "c.sqlite3"
+    with Catalog(path, descriptor_dim=D) as cat:
+        cat.create_map("city", "")
+        cat.put(id="ok", descriptor=_desc(12), model_sha=SHA, cloud=cloud, metric_cloud=metric)
+        cat.put(id="broken", map="city", descriptor=_desc(13), model_sha=SHA, cloud=cloud,
+                metric_cloud=metric)  # fmt: skip
+        bad, good = cat.get("broken").int_id, cat.get("ok").int_id
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute("UPDATE clouds SET metric = substr(metric, 1, 80) WHERE int_id = ?", (bad,))
+        conn.execute("UPDATE clouds SET cloud = substr(cloud, 1, 60) WHERE int_id = ?", (bad,))
+    conn.close()
+    with Catalog(path, descriptor_dim=D) as cat:
+        with pytest.raises(CorruptCloud) as info:
+            cat.clouds_for([good, bad])
+        assert "submap 'broken' (map 'city')" in info.value.detail, info.value.detail
+        assert "int_id" not in info.value.detail
+        damaged: list[int] = []
+        assert set(cat.metric_clouds_for([good, bad], damaged=damaged)) == {good}
+        assert damaged == [bad]
+        with pytest.raises(CorruptCloud, match="submap 'broken'"):
+            cat.get_metric_cloud("broken")  # the strict read: not left out
+        assert cat.get_metric_cloud("ok").shape == cloud.shape
+
+
+def test_pcan_recode_clouds_on_what_is_not_a_catalog_gives_one_line(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from service.cli import app as cli
+
+    (tmp_path / "catalog.sqlite3").write_bytes(b"this is not a database" * 100)
+    out = CliRunner().invoke(cli, ["recode-clouds", "--data-dir", str(tmp_path)])
+    assert out.exit_code == 1, out.output
+    assert "pcan recode-clouds: cannot read" in out.output and "Traceback" not in out.output
+    other = tmp_path / "other"
+    other.mkdir()
+    conn = sqlite3.connect(other / "catalog.sqlite3")
+    conn.execute("CREATE TABLE t (x)")
+    conn.close()
+    out = CliRunner().invoke(cli, ["recode-clouds", "--data-dir", str(other)])
+    assert out.exit_code == 1 and "not a pcan catalog" in out.output, out.output
+
+
+def test_pcan_recode_clouds_with_an_unreachable_database_gives_one_line(
+    tmp_path: Path, monkeypatch
+) -> None:
+    from typer.testing import CliRunner
+
+    from service.cli import app as cli
+
+    monkeypatch.setenv("PCAN_CATALOG__URL", "postgresql://pcan:secret@127.0.0.1:1/pcan")
+    out = CliRunner().invoke(cli, ["recode-clouds", "--data-dir", str(tmp_path)])
+    assert out.exit_code == 1, out.output
+    assert "pcan recode-clouds: cannot read the PostgreSQL catalog" in out.output
+    assert "secret" not in out.output and "Traceback" not in out.output

@@ -278,6 +278,11 @@ NPY_MEDIA_TYPE = "application/x-npy"
             "model": Problem,
             "description": "No such submap, or no cloud of that frame is stored for it.",
         },
+        409: {
+            "model": Problem,
+            "description": "The stored cloud cannot be decoded (corrupt-cloud): delete the submap "
+            "or ingest it again.",
+        },
         401: _ERR[401],
         422: _ERR[422],
     },
@@ -303,11 +308,11 @@ def get_submap_cloud(
 ) -> SubmapCloud | Response:
     """The stored cloud (N, 3); 404 when the submap has none of that frame (stored with
     store_clouds off; no metric cloud for a pass-through prepared cloud or a submap stored
-    before schema 2)."""
+    before schema 2); 409 corrupt-cloud when the stored cloud (of either frame) is damaged."""
     record = pipeline.index.get(submap_id, map=map_name)
     points = None
     if frame in ("metric", "auto"):
-        points = pipeline.index.metric_clouds_for([record.int_id]).get(record.int_id)
+        points = pipeline.index.get_metric_cloud(record.id)  # a damaged one: 409, not skipped
         if points is not None:
             frame = "metric"
     if points is None and frame in ("normalised", "auto"):

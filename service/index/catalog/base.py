@@ -29,7 +29,7 @@ from service.errors import (
     NotFound,
 )
 from service.index.catalog.clouds import decode_cloud, decode_metric, encode_cloud, encode_metric
-from service.index.catalog.clouds import is_encoded as cloud_is_encoded
+from service.index.catalog.clouds import is_current as cloud_is_current
 from service.index.filters import Filters, has_nul, page_filters
 from service.index.pose import UNSPECIFIED, SubmapPose, check_frame, parse_pose
 
@@ -536,33 +536,80 @@ class CatalogBase:
                 f"{exc.detail}; delete the submap or ingest it again", field="id"
             ) from None
 
-    @staticmethod
-    def _decoded_clouds(rows: Sequence[Any]) -> dict[int, NDArray[np.float32]]:
+    def get_metric_cloud(self, id: str) -> NDArray[np.float32] | None:
+        """The stored metric cloud (N, 3) of a submap, or None when it has none; NotFound when
+        absent, ``CorruptCloud`` (naming the submap) when its blob cannot be decoded (unlike
+        ``metric_clouds_for``, which leaves such a cloud out)."""
+        row = None  # no stored id holds a NUL (see _get)
+        with self._read() as cur:
+            if not has_nul(id):
+                row = self._x(
+                    cur,
+                    "SELECT s.int_id, s.map, c.n_points, c.metric, c.cloud FROM submaps s"
+                    " LEFT JOIN clouds c ON c.int_id = s.int_id WHERE s.id = ?",
+                    (id,),
+                ).fetchone()
+        if row is None:
+            raise NotFound(f"submap {id!r} does not exist", field="id")
+        _, map_name, n_points, metric, cloud = row
+        if metric is None or cloud is None:
+            return None
+        what = f"metric cloud of submap {id!r} (map {map_name!r})"
+        try:
+            return decode_metric(metric, int(n_points), cloud, what=what)
+        except CorruptCloud as exc:
+            raise CorruptCloud(
+                f"{exc.detail}; delete the submap or ingest it again", field="id"
+            ) from None
+
+    def _submap_named(self, int_id: int) -> str:
+        """``submap 'id' (map 'name')`` for an error message (the public id, which the API's
+        DELETE takes); the int id when the row is gone."""
+        with self._read() as cur:
+            row = self._x(
+                cur, "SELECT id, map FROM submaps WHERE int_id = ?", (int(int_id),)
+            ).fetchone()
+        return f"int_id {int_id}" if row is None else f"submap {row[0]!r} (map {row[1]!r})"
+
+    def _decoded_clouds(self, rows: Sequence[Any]) -> dict[int, NDArray[np.float32]]:
         """(int_id, n_points, cloud blob) rows decoded, keyed by int id; a blob that cannot be
         decoded raises ``CorruptCloud`` naming the submap (a reindex cannot skip it silently)."""
         out: dict[int, NDArray[np.float32]] = {}
         for int_id, n, blob in rows:
             try:
-                out[int(int_id)] = decode_cloud(blob, int(n), what=f"cloud of int_id {int_id}")
+                out[int(int_id)] = decode_cloud(blob, int(n))
             except CorruptCloud as exc:
+                detail = exc.detail
+                try:  # again, naming the submap (only on failure: the lookup is a query)
+                    decode_cloud(blob, int(n), what=f"cloud of {self._submap_named(int_id)}")
+                except CorruptCloud as named:
+                    detail = named.detail
                 raise CorruptCloud(
-                    f"{exc.detail}; delete that submap or ingest it again", field="cloud"
+                    f"{detail}; delete that submap or ingest it again", field="cloud"
                 ) from None
         return out
 
-    @staticmethod
-    def _decoded_metric(rows: Sequence[Any]) -> dict[int, NDArray[np.float32]]:
+    def _decoded_metric(
+        self, rows: Sequence[Any], damaged: list[int] | None = None
+    ) -> dict[int, NDArray[np.float32]]:
         """(int_id, n_points, metric blob, cloud blob) rows decoded, keyed by int id. A blob that
-        cannot be decoded is left out and logged: verification then counts that candidate as
-        unknown, as one without a metric cloud (a read never fails on it)."""
+        cannot be decoded is left out and logged (and its int id appended to ``damaged``):
+        verification then counts that candidate as unknown, as one without a metric cloud (a
+        read never fails on it)."""
         out: dict[int, NDArray[np.float32]] = {}
         for int_id, n, metric, cloud in rows:
             try:
-                out[int(int_id)] = decode_metric(
-                    metric, int(n), cloud, what=f"metric cloud of int_id {int_id}"
-                )
+                out[int(int_id)] = decode_metric(metric, int(n), cloud)
             except CorruptCloud as exc:
-                log.warning("%s: left out of verification", exc.detail)
+                detail = exc.detail
+                try:  # again, naming the submap
+                    what = f"metric cloud of {self._submap_named(int_id)}"
+                    decode_metric(metric, int(n), cloud, what=what)
+                except CorruptCloud as named:
+                    detail = named.detail
+                log.warning("%s: left out", detail)
+                if damaged is not None:
+                    damaged.append(int(int_id))
         return out
 
     def recode_clouds(self, *, batch: int = 200) -> int:
@@ -586,13 +633,15 @@ class CatalogBase:
             todo = []
             for int_id, n, cloud, metric in rows:
                 cloud, metric = bytes(cloud), None if metric is None else bytes(metric)
-                if cloud_is_encoded(cloud) and (metric is None or cloud_is_encoded(metric)):
+                if cloud_is_current(cloud, int(n)) and (
+                    metric is None or cloud_is_current(metric, int(n), metric=True)
+                ):
                     continue
                 try:
-                    c = decode_cloud(cloud, int(n), what=f"cloud of int_id {int_id}")
+                    c = decode_cloud(cloud, int(n))
                     m = None if metric is None else decode_metric(metric, int(n), cloud)
                 except CorruptCloud as exc:
-                    log.warning("%s: not recoded", exc.detail)
+                    log.warning("%s (%s): not recoded", exc.detail, self._submap_named(int_id))
                     continue
                 blob_c = encode_cloud(c)
                 todo.append((blob_c, None if m is None else encode_metric(m, c), int(int_id)))

@@ -5,7 +5,7 @@ reindex re-embeds) and, for a raw upload, its metric cloud (the same kept points
 what verification aligns onto). As float32 they were 2 x 48 KB per 4096-point submap; in this
 format they are about 21 KB together on the real Oxford submaps (``bench/storage.py``).
 
-Resolution (format version 1, the constants below):
+Resolution (format versions 1 and 2, the constants below):
 
 - the prepared cloud on a grid of ``PREPARED_STEP`` = 2^-12 normalised units (about 5.6 mm on
   an Oxford submap, whose normalisation scale is 16-31 m per unit): every coordinate decodes
@@ -24,12 +24,22 @@ input point nearest its voxel's mean, and the prepared point that voxel's mean, 
 the residual is a few centimetres). Both integer streams are zigzag coded, split into byte planes
 and compressed with LZMA2 (stdlib ``lzma``, raw, a 64 KiB dictionary).
 
-Blob layout (little endian): ``b"PCQ"``, version (1), kind (1 prepared, 2 metric), byte planes,
-two reserved bytes, points (uint32), step (float64), CRC-32 of the payload (uint32), and for a
-metric blob the predictor (3 int64 multipliers of 2^-16, 3 int64 offsets, in grid steps); then
-the payload. Rows written before this format (SQLite schema 4, PostgreSQL migration 3) hold raw
-float32 (N * 12 bytes) and still decode (``decode_cloud`` / ``decode_metric``). A blob that is
-neither raises ``CorruptCloud``, naming what is wrong.
+Blob layout (little endian): ``b"PCQ"``, version (2), kind (1 prepared, 2 metric), byte planes,
+two reserved bytes (0), points (uint32), step (float64), CRC-32 (uint32), and for a metric blob
+the predictor (3 int64 multipliers of 2^-16, 3 int64 offsets, in grid steps); then the payload.
+The CRC-32 of version 2 covers the whole blob (the header with its CRC field zeroed, the predictor
+and the payload); version 1 (written on 2026-12-24 only, still read) covered the payload alone.
+Whatever the version, a blob must also have zero reserved bytes, the prepared grid
+(``PREPARED_STEP``) for a prepared cloud or a metric step within ``METRIC_STEP_RANGE_M``, and
+decode to finite values within range (``PREPARED_MAX_ABS``, ``METRIC_MAX_ABS_M``); otherwise
+``CorruptCloud``.
+
+Rows written before this format (SQLite schema 4, PostgreSQL migration 3) hold raw float32
+(N * 12 bytes) and still decode (``decode_cloud`` / ``decode_metric``). A raw row is told apart
+by its header: one whose first float happens to begin with the magic bytes (about 2^-24 of
+them: the low 24 bits of its first float, e.g. a first coordinate of 0.8174334) and whose header
+then fails the checks above is read as raw float32 when it is N * 12 bytes long (an encoded blob
+is far shorter). A blob that is neither raises ``CorruptCloud``, naming what is wrong.
 """
 
 from __future__ import annotations
@@ -45,12 +55,15 @@ from numpy.typing import NDArray
 from service.errors import CorruptCloud, InvalidInput
 
 MAGIC = b"PCQ"
-VERSION = 1
+VERSION = 2  # written; 1 is still read (its CRC covered only the payload)
+VERSIONS = (1, 2)
 KIND_PREPARED = 1
 KIND_METRIC = 2
 PREPARED_STEP = 2.0**-12  # normalised units
 PREPARED_MAX_ABS = 2.0**20  # normalised units; a prepared cloud lies within [-1, 1]
 METRIC_STEP_M = 0.002  # metres
+METRIC_STEP_RANGE_M = (1e-6, 1.0)  # metres; a metric blob's step outside it is damage
+METRIC_MAX_ABS_M = 1e7  # metres; the catalog refuses metric coordinates beyond it
 PREDICTOR_SHIFT = 16  # the metric predictor's multipliers are in units of 2^-16
 
 _HEAD = struct.Struct("<3sBBBHIdI")  # magic, version, kind, planes, reserved, n, step, crc32
@@ -86,13 +99,14 @@ def encode_metric(
     the header; the catalog writes ``METRIC_STEP_M``), coded as the residual to an affine
     prediction from ``cloud`` (the same submap's prepared cloud, as ``decode_cloud`` will return
     it: the prediction is made from its grid values)."""
-    if not (math.isfinite(step) and step > 0):
-        raise ValueError(f"step must be a positive number of metres, got {step!r}")
+    lo, hi = METRIC_STEP_RANGE_M
+    if not (math.isfinite(step) and lo <= step <= hi):
+        raise ValueError(f"step must be within [{lo:g}, {hi:g}] metres, got {step!r}")
     m = np.asarray(metric, dtype=np.float64)
     _check_shape(m, "metric_cloud")
     if np.asarray(cloud).shape != m.shape:
         raise InvalidInput("metric_cloud needs a cloud of the same shape", field="metric_cloud")
-    if not np.isfinite(m).all() or float(np.abs(m).max()) / step > _SAFE / 4:
+    if not np.isfinite(m).all() or float(np.abs(m).max()) > METRIC_MAX_ABS_M:
         raise InvalidInput("metric_cloud coordinates are out of range", field="metric_cloud")
     qm = _grid(m, step)
     qp = _grid(np.asarray(cloud, dtype=np.float64), PREPARED_STEP)
@@ -105,11 +119,10 @@ def decode_cloud(blob: bytes, n_points: int, *, what: str = "cloud") -> NDArray[
     """The prepared cloud (n_points, 3) float32 of a stored blob: this format, or the raw
     float32 rows written before it. ``CorruptCloud`` when it is neither."""
     blob = bytes(blob)
-    if is_encoded(blob):
-        delta, step, _ = _unpack(blob, n_points, KIND_PREPARED, what)
-        q = np.cumsum(delta, axis=0)
-        return (q * step).astype(np.float32)
-    return _legacy(blob, n_points, what)
+    qp = _prepared_grid(blob, n_points, what)
+    if qp is None:
+        return _legacy(blob, n_points, what)
+    return _finite((qp * PREPARED_STEP).astype(np.float32), PREPARED_MAX_ABS, what)
 
 
 def decode_metric(
@@ -119,26 +132,47 @@ def decode_metric(
     ``cloud_blob``, the same row's prepared cloud; or raw float32). ``CorruptCloud`` when it
     cannot be decoded."""
     blob = bytes(blob)
-    if not is_encoded(blob):
+    got = _unpack_or_legacy(blob, n_points, KIND_METRIC, what)
+    if got is None:
         return _legacy(blob, n_points, what)
-    residual, step, extra = _unpack(blob, n_points, KIND_METRIC, what)
+    residual, step, extra = got
     cloud_blob = bytes(cloud_blob)
-    if is_encoded(cloud_blob):
-        delta, _, _ = _unpack(cloud_blob, n_points, KIND_PREPARED, f"{what}'s prepared cloud")
-        qp = np.cumsum(delta, axis=0)
-    else:  # a prepared cloud stored raw beside an encoded metric one (not written by this code)
+    qp = _prepared_grid(cloud_blob, n_points, f"{what}'s prepared cloud")
+    if qp is None:  # a prepared cloud stored raw beside an encoded metric one (not written here)
         qp = _grid(_legacy(cloud_blob, n_points, what).astype(np.float64), PREPARED_STEP)
     vals = _PREDICTOR.unpack(extra)
     mul, off = np.array(vals[:3], np.int64), np.array(vals[3:], np.int64)
     if (np.abs(mul) > _SAFE >> 32).any() or (np.abs(off) > _SAFE >> 2).any():
         raise CorruptCloud(f"the stored {what} has an out-of-range predictor")
-    return ((residual + _predict(qp, mul, off)) * step).astype(np.float32)
+    out = ((residual + _predict(qp, mul, off)) * step).astype(np.float32)
+    return _finite(out, METRIC_MAX_ABS_M, what)
 
 
 def is_encoded(blob: bytes) -> bool:
-    """Whether ``blob`` starts as this format's blobs do (the raw float32 rows do not, in
-    practice: their first coordinate would have to be 3.8e-38)."""
-    return len(blob) >= _HEAD.size and blob[:3] == MAGIC
+    """Whether ``blob`` starts as this format's blobs do: the magic, a known version and a known
+    kind. A raw float32 row can too, rarely (the low 24 bits of its first float equal to the
+    magic, about 2^-24 of rows, and then the next two bytes a version and a kind: about 2^-40),
+    which is why the decoders fall back to raw float32 when such a header fails its checks."""
+    return (
+        len(blob) >= _HEAD.size
+        and blob[:3] == MAGIC
+        and blob[3] in VERSIONS
+        and blob[4] in (KIND_PREPARED, KIND_METRIC)
+    )
+
+
+def is_current(blob: bytes, n_points: int, *, metric: bool = False) -> bool:
+    """Whether ``blob`` is a sound blob of the version this code writes (its header and checksum
+    checked; what ``pcan recode-clouds`` leaves as it is). False for raw float32 rows (even one
+    that begins with the magic bytes), older versions and damaged blobs."""
+    blob = bytes(blob)
+    if not is_encoded(blob) or blob[3] != VERSION:
+        return False
+    try:
+        _check(blob, n_points, KIND_METRIC if metric else KIND_PREPARED, "cloud")
+    except CorruptCloud:
+        return False
+    return True
 
 
 # --- internals ------------------------------------------------------------------------------------
@@ -180,6 +214,45 @@ def _predict(
     return ((qp * mul[None] + half) >> PREDICTOR_SHIFT) + off[None]
 
 
+def _finite(out: NDArray[np.float32], max_abs: float, what: str) -> NDArray[np.float32]:
+    """``out``, or ``CorruptCloud`` when it holds values no sound blob decodes to."""
+    if not np.isfinite(out).all() or float(np.abs(out).max()) > max_abs * (1 + 1e-6):
+        raise CorruptCloud(f"the stored {what} decodes to non-finite or out-of-range values")
+    return out
+
+
+def _prepared_grid(blob: bytes, n_points: int, what: str) -> NDArray[np.int64] | None:
+    """The grid values of an encoded prepared cloud, or None for a raw float32 row."""
+    got = _unpack_or_legacy(blob, n_points, KIND_PREPARED, what)
+    return None if got is None else np.cumsum(got[0], axis=0)
+
+
+def _unpack_or_legacy(
+    blob: bytes, n_points: int, kind: int, what: str
+) -> tuple[NDArray[np.int64], float, bytes] | None:
+    """``_unpack`` of a blob of this format; None for a raw float32 row (one that does not start
+    with the magic, or, failing this format's checks, is a sound N * 12-byte float32 row)."""
+    if len(blob) < _HEAD.size or blob[:3] != MAGIC:
+        return None
+    try:
+        return _unpack(blob, n_points, kind, what)
+    except CorruptCloud:
+        if len(blob) == n_points * 12:
+            try:
+                _legacy(blob, n_points, what)
+            except CorruptCloud:
+                pass
+            else:
+                return None
+        raise
+
+
+def _crc(head: bytes, rest: bytes) -> int:
+    """Version 2's CRC-32: the header with its CRC field (its last 4 bytes) zeroed, then the
+    predictor and payload."""
+    return zlib.crc32(rest, zlib.crc32(head[:-4] + b"\0\0\0\0"))
+
+
 def _pack(kind: int, step: float, values: NDArray[np.int64], extra: bytes) -> bytes:
     """Header + LZMA2 of the zigzag byte planes of ``values`` (N, 3), axis-major."""
     flat = np.ascontiguousarray(values.T).reshape(-1)
@@ -188,29 +261,17 @@ def _pack(kind: int, step: float, values: NDArray[np.int64], extra: bytes) -> by
     planes = max(1, (top.bit_length() + 7) // 8)
     raw = zz.view(np.uint8).reshape(-1, 8)[:, :planes].T.tobytes()  # plane b: byte b of each
     payload = lzma.compress(raw, format=lzma.FORMAT_RAW, filters=_FILTERS)
-    head = _HEAD.pack(MAGIC, VERSION, kind, planes, 0, len(values), step, zlib.crc32(payload))
-    return head + extra + payload
+    head = _HEAD.pack(MAGIC, VERSION, kind, planes, 0, len(values), step, 0)
+    crc = _crc(head, extra + payload)
+    return _HEAD.pack(MAGIC, VERSION, kind, planes, 0, len(values), step, crc) + extra + payload
 
 
 def _unpack(
     blob: bytes, n_points: int, kind: int, what: str
 ) -> tuple[NDArray[np.int64], float, bytes]:
     """(values (n_points, 3), step, extra header bytes) of a blob of this format."""
-    magic, version, got_kind, planes, _, n, step, crc = _HEAD.unpack_from(blob)
-    if version != VERSION:
-        raise CorruptCloud(
-            f"the stored {what} is in cloud format version {version}; this code reads "
-            f"version {VERSION} (and raw float32)"
-        )
-    if got_kind != kind or n != n_points or not 1 <= planes <= 8:
-        raise CorruptCloud(
-            f"the stored {what} has a bad header (kind {got_kind}, {n} points, {planes} byte "
-            f"planes; expected kind {kind}, {n_points} points)"
-        )
-    start = _HEAD.size + (_PREDICTOR.size if kind == KIND_METRIC else 0)
-    extra, payload = blob[_HEAD.size : start], blob[start:]
-    if len(extra) != start - _HEAD.size or zlib.crc32(payload) != crc:
-        raise CorruptCloud(f"the stored {what} is truncated or corrupt (checksum mismatch)")
+    planes, step, extra, payload = _check(blob, n_points, kind, what)
+    n = n_points
     want = n * 3 * planes
     try:
         dec = lzma.LZMADecompressor(format=lzma.FORMAT_RAW, filters=_FILTERS_DECODE)
@@ -223,9 +284,38 @@ def _unpack(
     buf[:, :planes] = np.frombuffer(raw, np.uint8).reshape(planes, n * 3).T
     zz = buf.view("<u8").reshape(-1).astype(np.uint64)
     flat = (zz >> np.uint64(1)).view(np.int64) ^ -(zz & np.uint64(1)).view(np.int64)
-    if not np.isfinite(step) or step <= 0:
-        raise CorruptCloud(f"the stored {what} has a bad grid step {step!r}")
     return flat.reshape(3, n).T.copy(), float(step), extra
+
+
+def _check(blob: bytes, n_points: int, kind: int, what: str) -> tuple[int, float, bytes, bytes]:
+    """(byte planes, step, extra header bytes, payload) of a blob of this format whose header
+    and checksum hold; ``CorruptCloud`` naming what does not."""
+    _, version, got_kind, planes, reserved, n, step, crc = _HEAD.unpack_from(blob)
+    if version not in VERSIONS:
+        raise CorruptCloud(
+            f"the stored {what} is in cloud format version {version}; this code reads "
+            f"versions {', '.join(map(str, VERSIONS))} (and raw float32)"
+        )
+    if got_kind != kind or n != n_points or not 1 <= planes <= 8 or reserved != 0:
+        raise CorruptCloud(
+            f"the stored {what} has a bad header (kind {got_kind}, {n} points, {planes} byte "
+            f"planes, reserved {reserved}; expected kind {kind}, {n_points} points)"
+        )
+    start = _HEAD.size + (_PREDICTOR.size if kind == KIND_METRIC else 0)
+    extra, payload = blob[_HEAD.size : start], blob[start:]
+    if len(extra) != start - _HEAD.size:
+        raise CorruptCloud(f"the stored {what} is truncated or corrupt (checksum mismatch)")
+    ok = (
+        _crc(blob[: _HEAD.size], extra + payload) == crc
+        if version >= 2
+        else zlib.crc32(payload) == crc
+    )
+    if not ok:
+        raise CorruptCloud(f"the stored {what} is truncated or corrupt (checksum mismatch)")
+    lo, hi = METRIC_STEP_RANGE_M
+    if (step != PREPARED_STEP) if kind == KIND_PREPARED else not (lo <= step <= hi):
+        raise CorruptCloud(f"the stored {what} has a bad grid step {step!r}")
+    return planes, float(step), extra, payload
 
 
 def _legacy(blob: bytes, n_points: int, what: str) -> NDArray[np.float32]:

@@ -452,9 +452,12 @@ class PgCatalog(CatalogBase):
         ).fetchall()
         return self._decoded_clouds(rows)
 
-    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+    def metric_clouds_for(
+        self, int_ids: Sequence[int], *, damaged: list[int] | None = None
+    ) -> dict[int, NDArray[np.float32]]:
         """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
-        one are left out."""
+        one are left out, and so is one whose blob cannot be decoded (logged; its int id appended
+        to ``damaged``)."""
         wanted = sorted({int(i) for i in int_ids})
         with self._read() as cur:
             rows = cur.execute(
@@ -462,7 +465,7 @@ class PgCatalog(CatalogBase):
                 " WHERE int_id = ANY(%s::bigint[]) AND metric IS NOT NULL",
                 (wanted,),
             ).fetchall()
-        return self._decoded_metric(rows)
+        return self._decoded_metric(rows, damaged)
 
     def generation(self) -> int:
         """Highest committed change sequence number (0 for a fresh catalog)."""
@@ -519,7 +522,7 @@ class PgCatalog(CatalogBase):
         except psycopg.Error as exc:  # e.g. the connection lost at once: 503, not 500
             conn.close()
             raise StorageUnavailable(
-                f"the map catalog cannot be reached: {_storage_reason(exc) or exc}"
+                f"the map catalog cannot take the rollout's lock: {_storage_reason(exc) or exc}"
             ) from exc
         if not got:
             conn.close()

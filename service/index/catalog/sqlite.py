@@ -428,9 +428,12 @@ class Catalog(CatalogBase):
                 rows.extend(cur.execute(sql, chunk))
         return self._decoded_clouds(rows)
 
-    def metric_clouds_for(self, int_ids: Sequence[int]) -> dict[int, NDArray[np.float32]]:
+    def metric_clouds_for(
+        self, int_ids: Sequence[int], *, damaged: list[int] | None = None
+    ) -> dict[int, NDArray[np.float32]]:
         """Metric clouds (N, 3), metres in each submap's own frame, keyed by int id; ids without
-        one (no cloud stored, a pass-through cloud, or written before schema 2) are left out."""
+        one (no cloud stored, a pass-through cloud, or written before schema 2) are left out, and
+        so is one whose blob cannot be decoded (logged; its int id appended to ``damaged``)."""
         wanted = [int(i) for i in int_ids]
         rows: list[Any] = []
         with self._read() as cur:
@@ -442,7 +445,7 @@ class Catalog(CatalogBase):
                     " AND metric IS NOT NULL"
                 )
                 rows.extend(cur.execute(sql, chunk))
-        return self._decoded_metric(rows)
+        return self._decoded_metric(rows, damaged)
 
     def generation(self) -> int:
         """Highest change sequence number ever handed out (0 for a fresh catalog)."""
