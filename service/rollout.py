@@ -37,9 +37,11 @@ Across replicas (a PostgreSQL catalog, faiss per replica), the catalog coordinat
    again with the new model. No write is lost.
 4. The leader, then each follower at its next poll (``follow``), builds a new faiss store from
    the catalog's snapshot (new descriptors only), replays the changes after it and swaps store
-   and model together under its mutation lock. Until then it answers queries with the old model
-   and the old store, consistently; its tail never mixes new descriptors into the old store
-   (``MapIndex`` raises ``ModelSwitchPending`` instead).
+   and model together under its mutation lock (a replay that fails swaps nothing, and a replica
+   whose index or pipeline is not on the catalog's model follows again at its next poll). Until
+   then it answers queries with the old model and the old store, consistently; its tail never
+   mixes new descriptors into the old store (``MapIndex`` raises ``ModelSwitchPending``
+   instead).
 
 The leader dying (kill -9, a stop, a restart) releases its lock with its connection: the target
 stays pending, and the next replica to poll takes the lock and resumes from the staged
