@@ -40,6 +40,7 @@ EXTRA_MODULES = {
     "trimesh": "trimesh",
     "embreex": "embreex",
     "pytest": "pytest",
+    "pytest-xdist": "xdist",
     "openvino": "openvino",
     "hypothesis": "hypothesis",
     "ruff": "ruff",

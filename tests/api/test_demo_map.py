@@ -71,6 +71,7 @@ def test_demo_is_two_maps_and_a_prior_on_oxford_never_returns_the_town(tmp_path)
         assert r.status_code == 409 and "PCAN_API__DEFAULT_MAP" in r.json()["detail"]
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_an_old_one_map_demo_is_moved_once_and_still_verifies(tmp_path) -> None:
     settings = make_settings(DEMO_MODEL, tmp_path / "data", default_map=DEMO_DEFAULT_MAP)
     q111 = next(r for r in _oxford_queries() if r["file"].endswith("/111.bin"))

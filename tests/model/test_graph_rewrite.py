@@ -407,6 +407,7 @@ def test_cache_key_names_the_rewrite() -> None:
     assert folded.folder_name() != key.folder_name() and folded.folder_name().startswith(before)
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 @pytest.mark.skipif(not openvino_precisions(), reason="openvino not installed")
 def test_openvino_runs_the_folded_graph_from_its_own_cache_entry(tmp_path: Path) -> None:
     def ov(fold: bool) -> Engine:

@@ -292,6 +292,7 @@ def test_demo_model_tiles_both_t_nets(demo_batch, run_graph) -> None:
         np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_openvino_serves_the_tiled_graph_after_the_gate() -> None:
     e = Engine(
         DEMO_MODEL,

@@ -238,6 +238,7 @@ def _toy_run(toy: Path, tmp_path: Path) -> tuple[list[str], Path]:
     return argv, out
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_score_every_records_the_targets_against_steps(toy: Path, tmp_path: Path) -> None:
     argv, out = _toy_run(toy, tmp_path)
     main([*argv, "--chunk", "1", "--score-every", "2"])

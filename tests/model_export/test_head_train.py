@@ -59,7 +59,10 @@ def test_the_head_on_banked_features_is_the_network(toy, tmp_path, variant):
     np.testing.assert_allclose(head, full, atol=1e-5)
 
 
-@pytest.mark.parametrize("trainable", ["vlad", "last", "attention"])
+@pytest.mark.parametrize(
+    "trainable",
+    ["vlad", "last", pytest.param("attention", marks=pytest.mark.slow)],  # attention: 70 s+
+)
 def test_head_training_learns_only_the_head_and_saves_a_checkpoint(toy, tmp_path, trainable):
     ht = HeadTrainer(config(toy, tmp_path / trainable), trainable=trainable)
     before = {k: v.clone() for k, v in ht.model.state_dict().items()}

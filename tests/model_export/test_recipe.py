@@ -74,6 +74,7 @@ def _recipe(toy: Path, **extra) -> dict:
     return rec
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_recipe_runs_every_stage_resumes_and_checks_against_a_reference(
     toy: Path, tmp_path: Path
 ) -> None:

@@ -290,6 +290,7 @@ def test_cli_help_and_config_file(toy, tmp_path):
     assert res.exit_code == 2 and "unknown TrainConfig keys" in res.output
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_kmeans_vlad_init_and_learning_curve_points(toy, tmp_path):
     """vlad_init=kmeans puts unit centres on the features; curve.jsonl starts at step 0."""
     cfg = small_config(

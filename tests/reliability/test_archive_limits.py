@@ -243,6 +243,7 @@ def test_failure_report_is_bounded(client: TestClient) -> None:
     assert _total(client) == before
 
 
+@pytest.mark.slow  # over 40 s on CI's 2 cores; -m slow runs it (bench/RESULTS.md, "The suite")
 def test_200_good_rows_answer_counts_and_a_bounded_list(client: TestClient) -> None:
     before = _total(client)
     r, _took = _bulk(client, _run_tar(200), "run9.tar", run="run9")

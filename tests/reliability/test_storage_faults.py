@@ -226,7 +226,8 @@ def test_disk_full_in_a_statement_is_storage_unavailable(tmp_path: Path) -> None
     cat = Catalog(tmp_path / "c.sqlite3", descriptor_dim=16)
     cat.put(id="a", descriptor=_desc(0), model_sha="m")
     remove_fault = _disk_full(cat._conn)
-    cloud = np.zeros((20_000, 3), np.float32)  # needs new pages
+    # needs new pages: random points (stored clouds are compressed, zeros would take a few bytes)
+    cloud = np.random.default_rng(0).uniform(-1, 1, (20_000, 3)).astype(np.float32)
     with pytest.raises(StorageUnavailable, match="disk is full"):
         cat.put(id="b", descriptor=_desc(1), model_sha="m", cloud=cloud)
     assert cat.write_error == "the disk is full" and not cat._conn.in_transaction
