@@ -195,10 +195,31 @@ def test_one_blas_thread_gives_the_same_bytes_as_the_default():
         p_new, p_old = params_pair(ground=ground)
         with blas.limit(limits=2):  # earlier tests may have left the service's 1
             if min(c.num_threads for c in blas.lib_controllers) < 2:
-                pytest.skip("OpenBLAS does not run 2 threads here: nothing to compare")
+                return _in_a_fresh_interpreter()  # this process's OpenBLAS stays at 1
             two = [old.preprocess(raw, p_old, seed=1) for raw in raws]
         with blas.limit(limits=1):
             assert max(c.num_threads for c in blas.lib_controllers) == 1
             one = [new.preprocess(raw, p_new, seed=1) for raw in raws]
         for a, b in zip(one, two, strict=True):
             assert_same(a, b)
+
+
+def _in_a_fresh_interpreter() -> None:
+    """The test again in a new interpreter whose OpenBLAS starts with two threads (one in a
+    pytest-xdist worker may be held at one by what ran before it)."""
+    import os
+    import subprocess
+    import sys
+
+    if os.environ.get("PCAN_TEST_BLAS_CHILD"):
+        pytest.fail("OpenBLAS does not run 2 threads even in a fresh interpreter")
+    node = f"{__file__}::test_one_blas_thread_gives_the_same_bytes_as_the_default"
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "2", "PCAN_TEST_BLAS_CHILD": "1"}
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist", node],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
+    assert out.returncode == 0 and "1 passed" in out.stdout, out.stdout[-3000:] + out.stderr[-2000:]
