@@ -200,6 +200,9 @@ def calibrate(
     settings.model.path = model_path
     settings.model.threads = settings.verify.threads = threads
     settings.verify.confidence = None
+    # fit on the reference engine's distances (ONNX Runtime fp32 on the file, what every served
+    # engine is gated against at cosine >= 0.999), not on whichever engine auto keeps here
+    settings.model.engine, settings.model.precision = "onnxruntime", "fp32"
     engine = get_engine(settings)
     params = get_verify(settings)  # without a calibration: the default descriptor gate
     pipeline = Pipeline(
