@@ -211,6 +211,8 @@ def _in_a_fresh_interpreter() -> None:
     import subprocess
     import sys
 
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: OpenBLAS has no second thread to compare")
     if os.environ.get("PCAN_TEST_BLAS_CHILD"):
         pytest.fail("OpenBLAS does not run 2 threads even in a fresh interpreter")
     node = f"{__file__}::test_one_blas_thread_gives_the_same_bytes_as_the_default"
