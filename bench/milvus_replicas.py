@@ -42,7 +42,8 @@ import httpx
 import psycopg
 from psycopg import sql
 
-from bench.load import cloud_bytes, spawn_server, wait_ready_sync
+from bench.load import cloud_bytes
+from bench.replicas import Server
 
 ROOT = Path(__file__).resolve().parents[1]
 KEY = "bench-milvus-replicas-key"
@@ -72,17 +73,12 @@ def cpu_name() -> str:
         return "unknown"
 
 
-class Replica:
-    def __init__(self, root: Path, name: str, env: dict[str, str]) -> None:
-        data = root / name / "data"
-        data.mkdir(parents=True)
-        self.name = name
-        self.proc, self.url, self.log = spawn_server(None, False, KEY, 1, data, extra_env=env)
-        self.client = httpx.Client(base_url=self.url, timeout=60)
+class Replica(Server):
+    key = KEY
+    ready_deadline_s = 300.0
 
-    def ready(self) -> Replica:
-        wait_ready_sync(self.url, self.proc, deadline_s=300)
-        return self
+    def __init__(self, root: Path, name: str, env: dict[str, str]) -> None:
+        super().__init__(root, name, env, 1)
 
     def post(self, sid: str, seed: int) -> httpx.Response:
         files = {"file": (f"{sid}.bin", cloud_bytes(seed), "application/octet-stream")}
@@ -98,23 +94,9 @@ class Replica:
         m = r.json()["matches"]
         return m[0]["submap"]["id"] if m else None
 
-    def index(self) -> dict:
-        return self.client.get("/v1/info", headers=H).json()["index"]
-
     def kill9(self) -> None:
         os.kill(self.proc.pid, signal.SIGKILL)
         self.proc.wait(timeout=30)
-
-    def stop(self) -> None:
-        self.client.close()
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=30)
-            except Exception:
-                self.proc.kill()
-                self.proc.wait(timeout=30)
-        self.log.close()
 
 
 def pct(d: list[float], q: float) -> float:

@@ -48,14 +48,30 @@ H = {"X-API-Key": KEY}
 
 
 class Server:
-    def __init__(self, root: Path, name: str, env: dict[str, str], threads: int) -> None:
+    """A ``pcan serve`` subprocess on 127.0.0.1 with its data in ``<root>/<name>/data`` (also the
+    base of the Milvus-replica and rollout benches' servers: their own write key and deadline)."""
+
+    key = KEY
+    ready_deadline_s = 600.0
+
+    def __init__(
+        self,
+        root: Path,
+        name: str,
+        env: dict[str, str],
+        threads: int,
+        model: Path | None = None,
+    ) -> None:
         data = root / name / "data"
         data.mkdir(parents=True)
-        self.proc, self.url, self.log = spawn_server(None, False, KEY, threads, data, extra_env=env)
+        self.name = name
+        self.proc, self.url, self.log = spawn_server(
+            model, False, self.key, threads, data, extra_env=env
+        )
         self.client = httpx.Client(base_url=self.url, timeout=60)
 
-    def ready(self) -> Server:
-        wait_ready_sync(self.url, self.proc)
+    def ready(self):
+        wait_ready_sync(self.url, self.proc, deadline_s=self.ready_deadline_s)
         return self
 
     def post(self, sid: str, seed: int) -> None:
@@ -67,7 +83,7 @@ class Server:
             raise SystemExit(f"ingest {sid} on {self.url}: {r.status_code} {r.text}")
 
     def index(self) -> dict:
-        return self.client.get("/v1/info", headers=H).json()["index"]
+        return self.client.get("/v1/info", headers={"X-API-Key": self.key}).json()["index"]
 
     def stop(self) -> None:
         self.client.close()
@@ -77,6 +93,7 @@ class Server:
                 self.proc.wait(timeout=30)
             except Exception:
                 self.proc.kill()
+                self.proc.wait(timeout=30)
         self.log.close()
 
 

@@ -32,9 +32,10 @@ import httpx
 import psycopg
 from psycopg import sql
 
+from bench import replicas
 from bench.engines import cpu_flags
 from bench.grouping import cpu_model
-from bench.load import cloud_bytes, spawn_server, wait_ready_sync
+from bench.load import cloud_bytes
 
 KEY, ADMIN = "bench-rollout-key", "bench-rollout-admin"
 H, A = {"X-API-Key": KEY}, {"X-API-Key": ADMIN}
@@ -65,30 +66,14 @@ def make_models(root: Path) -> tuple[Path, Path]:
     return old / "model.onnx", new / "model.onnx"
 
 
-class Server:
-    def __init__(self, root: Path, name: str, model: Path, env: dict[str, str]) -> None:
-        data = root / name / "data"
-        data.mkdir(parents=True)
-        self.name = name
-        self.proc, self.url, self.log = spawn_server(model, False, KEY, 1, data, extra_env=env)
-        self.client = httpx.Client(base_url=self.url, timeout=60)
+class Server(replicas.Server):
+    key = KEY
 
-    def ready(self) -> Server:
-        wait_ready_sync(self.url, self.proc)
-        return self
+    def __init__(self, root: Path, name: str, model: Path, env: dict[str, str]) -> None:
+        super().__init__(root, name, env, 1, model=model)
 
     def info(self) -> dict:
         return self.client.get("/v1/info").json()
-
-    def stop(self) -> None:
-        self.client.close()
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=30)
-            except Exception:
-                self.proc.kill()
-        self.log.close()
 
 
 class Load:
