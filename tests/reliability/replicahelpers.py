@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -109,3 +110,27 @@ def wait_until(pred, what: str, deadline_s: float = VISIBLE_DEADLINE_S) -> float
             raise AssertionError(f"not within {deadline_s} s: {what}")
         time.sleep(0.05)
     return time.monotonic() - t0
+
+
+def upsert_from_both(a: Replica, b: Replica, sid: str, per_replica: int) -> list[str]:
+    """``per_replica`` upserts of ``sid`` from each replica at once (two threads released
+    together; A's seeds from 1000, B's from 2000, run ``<a|b>-<seed>``) -> the failed answers."""
+    errors: list[str] = []
+    go = threading.Barrier(2)
+
+    def hammer(rep: Replica, name: str, base: int) -> None:
+        go.wait()
+        for i in range(per_replica):
+            r = rep.put(sid, base + i, run=f"{name}-{base + i}")
+            if r.status_code not in (200, 201):
+                errors.append(f"{name}: {r.status_code} {r.text}")
+
+    threads = [
+        threading.Thread(target=hammer, args=(a, "a", 1000)),
+        threading.Thread(target=hammer, args=(b, "b", 2000)),
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return errors

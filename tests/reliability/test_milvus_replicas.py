@@ -35,7 +35,7 @@ import pytest
 from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
 from pymilvus import MilvusClient
 from relhelpers import COUNTS
-from replicahelpers import H, Replica, wait_until
+from replicahelpers import H, Replica, upsert_from_both, wait_until
 
 from pghelpers import temp_database
 from service.index.milvus_store import MilvusStore
@@ -126,24 +126,7 @@ def test_write_on_one_replica_is_found_on_the_other(pair: Pair) -> None:
 
 def test_concurrent_upserts_of_one_id_end_in_one_record(pair: Pair) -> None:
     a, b = pair.a, pair.b
-    errors: list[str] = []
-    go = threading.Barrier(2)
-
-    def hammer(rep: Replica, name: str, base: int) -> None:
-        go.wait()
-        for i in range(5):
-            r = rep.put("same", base + i, run=f"{name}-{base + i}")
-            if r.status_code not in (200, 201):
-                errors.append(f"{name}: {r.status_code} {r.text}")
-
-    threads = [
-        threading.Thread(target=hammer, args=(a, "a", 1000)),
-        threading.Thread(target=hammer, args=(b, "b", 2000)),
-    ]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    errors = upsert_from_both(a, b, "same", 5)
     assert not errors, errors
     wait_until(pair.agree, "catalog and Milvus agree")
     rows = [i for i, sid in pair.catalog_ids().items() if sid == "same"]

@@ -19,7 +19,7 @@ from pathlib import Path
 import httpx
 import pytest
 from relhelpers import COUNTS
-from replicahelpers import H, Replica, wait_until
+from replicahelpers import H, Replica, upsert_from_both, wait_until
 
 
 @pytest.fixture
@@ -67,22 +67,7 @@ def test_concurrent_upserts_of_one_id_end_in_one_record(replicas) -> None:
     b = replicas("b")
     a.wait_ready()
     b.wait_ready()
-    errors: list[str] = []
-
-    def hammer(rep: Replica, name: str, base: int) -> None:
-        for i in range(8):
-            r = rep.put("same", base + i, run=f"{name}-{base + i}")
-            if r.status_code not in (200, 201):
-                errors.append(f"{name}: {r.status_code} {r.text}")
-
-    threads = [
-        threading.Thread(target=hammer, args=(a, "a", 1000)),
-        threading.Thread(target=hammer, args=(b, "b", 2000)),
-    ]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    errors = upsert_from_both(a, b, "same", 8)
     assert not errors, errors
     wait_until(lambda: in_sync(a, b), "both replicas at the catalog's generation")
     recs = [r.client.get("/v1/submaps/same").json() for r in (a, b)]
