@@ -8,7 +8,6 @@ a catalog that refuses the rollout's lock answers 503.
 from __future__ import annotations
 
 import secrets
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -18,7 +17,7 @@ from urllib.parse import urlsplit, urlunsplit
 import numpy as np
 import psycopg
 import pytest
-from apihelpers import W, make_settings, pnv_bytes
+from apihelpers import GatedEngine, W, make_settings, pnv_bytes
 from fastapi.testclient import TestClient
 from psycopg import sql
 from pydantic import SecretStr
@@ -69,21 +68,18 @@ def _query_model(c: TestClient, seed: int) -> str:
     return r.json()["model"]
 
 
-class GatedEngine:
-    """The new engine (the real model), held before its first batch until the gate opens."""
-
-    def __init__(self, engine) -> None:
-        self._engine = engine
-        self.gate = threading.Event()
-        self.waiting = threading.Event()
-
-    def __getattr__(self, name):
-        return getattr(self._engine, name)
-
-    def embed(self, clouds, **kw):
-        self.waiting.set()
-        assert self.gate.wait(60), "the test never opened the gate"
-        return self._engine.embed(clouds, **kw)
+def _start_held_rollout(c: TestClient, s, new_model: Path) -> tuple[GatedEngine, Rollout]:
+    """Three submaps written, then a rollout to ``new_model`` started and held at the new
+    engine's first batch (open ``gated.gate`` to let it go on)."""
+    for i in range(3):
+        _put(c, f"s{i}", i)
+    gated = GatedEngine(get_engine_at(s, new_model))
+    rollout = Rollout(c.app.state.pipeline, lambda _path: gated, batch_size=4, store_clouds=True)
+    c.app.state.rollout = rollout
+    r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+    assert r.status_code == 202, r.text
+    assert gated.waiting.wait(30)
+    return gated, rollout
 
 
 def _wait_idle(rollout: Rollout, timeout_s: float = 30.0) -> dict:
@@ -138,14 +134,7 @@ def test_the_switch_works_with_a_pool_of_one_connection(tiny_model, new_model, t
     s = _settings(tiny_model, tmp_path / "data", pg_url, pool_size=1)
     with TestClient(create_app(s)) as c:
         pipeline = c.app.state.pipeline
-        for i in range(3):
-            _put(c, f"s{i}", i)
-        gated = GatedEngine(get_engine_at(s, new_model))
-        rollout = Rollout(pipeline, lambda _path: gated, batch_size=4, store_clouds=True)
-        c.app.state.rollout = rollout
-        r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
-        assert r.status_code == 202, r.text
-        assert gated.waiting.wait(30)
+        gated, rollout = _start_held_rollout(c, s, new_model)
         _put(c, "late", 9)  # after the staging's listing: embedded in the switch's transaction
         gated.gate.set()
         st = _wait_idle(rollout)
@@ -160,14 +149,7 @@ def test_a_stop_at_shutdown_leaves_the_rollout_pending(tiny_model, new_model, tm
     s = _settings(tiny_model, tmp_path / "data", pg_url)
     with TestClient(create_app(s)) as c:
         pipeline = c.app.state.pipeline
-        for i in range(3):
-            _put(c, f"s{i}", i)
-        gated = GatedEngine(get_engine_at(s, new_model))
-        rollout = Rollout(pipeline, lambda _path: gated, batch_size=4, store_clouds=True)
-        c.app.state.rollout = rollout
-        r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
-        assert r.status_code == 202, r.text
-        assert gated.waiting.wait(30)
+        gated, rollout = _start_held_rollout(c, s, new_model)
         rollout.stop(timeout_s=0.1)  # the shutdown's wait runs out: the leader is embedding
         with PgCatalog(pg_url, descriptor_dim=pipeline.index.dim) as other:
             # what fails the leader once it goes on: a submap it cannot re-embed

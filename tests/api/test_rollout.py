@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from apihelpers import W, make_settings, pnv_bytes, prepared_cloud
+from apihelpers import GatedEngine, W, make_settings, pnv_bytes, prepared_cloud
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
 
@@ -52,23 +52,6 @@ def _put(c: TestClient, sid: str, seed: int, method: str = "POST") -> None:
 def _query(c: TestClient, seed: int):
     files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
     return c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
-
-
-class GatedEngine:
-    """The new engine, held before its first batch until the test opens the gate."""
-
-    def __init__(self, engine: Engine) -> None:
-        self._engine = engine
-        self.gate = threading.Event()
-        self.waiting = threading.Event()
-
-    def __getattr__(self, name):
-        return getattr(self._engine, name)
-
-    def embed(self, clouds, **kw):
-        self.waiting.set()
-        assert self.gate.wait(60), "the test never opened the gate"
-        return self._engine.embed(clouds, **kw)
 
 
 def _wait_done(c: TestClient, timeout_s: float = 120.0) -> dict:
