@@ -42,6 +42,7 @@ import httpx
 import psycopg
 from psycopg import sql
 
+from bench.grouping import cpu_model
 from bench.load import cloud_bytes
 from bench.replicas import Server
 
@@ -59,18 +60,6 @@ def milvus_server_module():
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     return mod
-
-
-def cpu_name() -> str:
-    try:
-        from bench.grouping import cpu_model
-
-        return cpu_model()
-    except Exception:  # the service's cache module is someone else's moving part
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-        return "unknown"
 
 
 class Replica(Server):
@@ -233,7 +222,7 @@ def main() -> None:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop every server on the way out
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
-    print(f"CPU: {cpu_name()}; {os.cpu_count()} logical CPUs")
+    print(f"CPU: {cpu_model()}; {os.cpu_count()} logical CPUs")
     print(f"load average before: {os.getloadavg()}")
 
     ms = milvus_server_module()
