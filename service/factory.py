@@ -92,6 +92,7 @@ def get_index(settings: Settings, *, model_sha: str, dim: int, open: bool = True
             index_params=s.milvus_index_params,
             search_params=s.milvus_search_params,
             timeout_s=s.milvus_timeout_s,
+            search_consistency=s.milvus_search_consistency,
             checkpoint_every=s.checkpoint_every,
             threads=s.threads,
             **catalog,

@@ -208,6 +208,13 @@ class IndexSettings(BaseModel):
     milvus_timeout_s: float = Field(
         10.0, gt=0, le=3600, description="Deadline of one Milvus call (retries included)."
     )
+    milvus_search_consistency: Literal["Strong", "Session", "Bounded", "Eventually"] = Field(
+        "Session",
+        description="Consistency of searches. Session: a search waits only for this process's "
+        "own writes (a replica re-applies every logged change, so another replica's write is "
+        "seen after its next poll); Strong waits for the server's time tick on every search "
+        "(~100 ms on a 2.3 server).",
+    )
 
     @field_validator("milvus_uri")
     @classmethod

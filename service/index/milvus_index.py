@@ -63,6 +63,7 @@ class MilvusMapIndex(MapIndex):
         index_params: dict[str, Any] | None = None,
         search_params: dict[str, Any] | None = None,
         timeout_s: float = 10.0,
+        search_consistency: str = "Session",
         checkpoint_every: int = 1000,
         threads: int = 1,
         **catalog: Any,
@@ -88,6 +89,7 @@ class MilvusMapIndex(MapIndex):
             "index_params": dict(index_params or {}),
             "search_params": dict(search_params or {}),
             "timeout_s": timeout_s,
+            "search_consistency": search_consistency,
         }
         self._milvus: MilvusStore | None = None
 

@@ -104,6 +104,12 @@ def expression(where: Filters | None) -> str:
     return " and ".join(parts)
 
 
+# Session: the guarantee timestamp is this process's last write to the collection (pymilvus
+# keeps it per endpoint and collection), so a search sees what this replica wrote without the
+# time-tick wait of Strong
+SEARCH_CONSISTENCY = ("Strong", "Session", "Bounded", "Eventually")
+
+
 class MilvusStore:
     """Id-keyed Milvus collections of unit vectors (one per map) with scalar fields."""
 
@@ -122,6 +128,7 @@ class MilvusStore:
         index_params: dict[str, Any] | None = None,
         search_params: dict[str, Any] | None = None,
         timeout_s: float = 10.0,
+        search_consistency: str = "Session",
     ) -> None:
         from pymilvus import MilvusClient
         from pymilvus.exceptions import MilvusException
@@ -135,6 +142,9 @@ class MilvusStore:
         self.index_params = dict(index_params or {})
         self.search_params = dict(search_params or {})
         self.timeout_s = float(timeout_s)
+        if search_consistency not in SEARCH_CONSISTENCY:
+            raise ValueError(f"search_consistency must be one of {', '.join(SEARCH_CONSISTENCY)}")
+        self.search_consistency = search_consistency
         self._errors: tuple[type[BaseException], ...] = (MilvusException, OSError)
         self._known: set[str] = set()  # collections known to exist and be loaded
         self._ntotal = 0
@@ -473,6 +483,7 @@ class MilvusStore:
             limit=limit,
             filter=expr,
             search_params=params,
+            consistency_level=self.search_consistency,
             output_fields=["northing", "easting"] if with_position else [],
         )
         out = []

@@ -100,6 +100,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "index.milvus_index_params": ('{"nlist": 7}', {"nlist": 7}),
         "index.milvus_search_params": ('{"nprobe": 3}', {"nprobe": 3}),
         "index.milvus_timeout_s": ("7.25", 7.25),
+        "index.milvus_search_consistency": ("Strong", "Strong"),
         "api.host": ("127.0.0.9", "127.0.0.9"),
         "api.port": ("8123", 8123),
         "api.max_body_bytes": ("5000000", 5_000_000),
@@ -362,6 +363,7 @@ def milvus_leaves(monkeypatch, tmp_path: Path) -> dict[str, object]:
             "index.milvus_index_params": store.index_params,
             "index.milvus_search_params": store.search_params,
             "index.milvus_timeout_s": store.timeout_s,
+            "index.milvus_search_consistency": store.search_consistency,
         }
     finally:
         index.close()

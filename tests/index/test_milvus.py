@@ -377,6 +377,7 @@ def test_an_index_type_milvus_lite_lacks_is_a_clear_error(tmp_path, lite, prefix
         ("milvus_collection_prefix", "1bad"),
         ("milvus_collection_prefix", "has-dash"),
         ("milvus_timeout_s", 0),
+        ("milvus_search_consistency", "Linearizable"),
         ("backend", "qdrant"),
     ],
 )
