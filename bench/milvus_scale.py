@@ -11,7 +11,8 @@
    thread, in process) on the same vectors for reference. Every ratio is within this one run.
 2. ingest over HTTP: one client posting prepared submaps one by one (``bench.replicas``'s
    ``Server`` / ``ingest_rate``) into ``pcan serve`` on SQLite + faiss, SQLite + Milvus Lite and,
-   with ``--pg``, PostgreSQL + Milvus Lite; submaps/s and the ratio to SQLite + faiss.
+   with ``--pg``, PostgreSQL + faiss and PostgreSQL + Milvus (Lite, or the server with
+   ``--server``); submaps/s and the ratio to SQLite + faiss.
 
     .venv/bin/python -m bench.milvus_scale [--n 100000] [--queries 200] [--ingest-n 60]
         [--pg postgresql://postgres@127.0.0.1:5432/postgres] [--json PATH]
@@ -77,8 +78,16 @@ def _batched(store, q: np.ndarray, where) -> tuple[float, np.ndarray]:
     return (time.perf_counter() - t0) * 1e3 / len(q), ids
 
 
-def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
-    """FLAT vs IVF_FLAT on the same Milvus rows, faiss flat for reference."""
+def search_rows(
+    n: int,
+    n_queries: int,
+    uri: str,
+    seed: int,
+    levels: tuple[str, ...] = ("Session",),
+    nprobes: tuple[int, ...] = NPROBE,
+) -> list[dict]:
+    """FLAT vs IVF_FLAT on the same Milvus rows at each search consistency level, faiss flat
+    for reference; speed-ups are against exact search at the same level."""
     import faiss
 
     from service.index.catalog import Filters
@@ -115,21 +124,26 @@ def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
     assert store.refresh_count() == n
 
     rows_out = []
-    exact_p50 = _latency(store, q, where)
-    exact_batch, ids = _batched(store, q, where)
-    rows_out.append(
-        dict(
-            n=n,
-            index="Milvus FLAT (exact)",
-            param="-",
-            build_s=insert_s + flush_s,
-            p50_ms=exact_p50,
-            speedup=1.0,
-            batch_ms=exact_batch,
-            batch_speedup=1.0,
-            recall1=float(np.mean(ids[:, 0] == truth)),
+    exact: dict[str, tuple[float, float]] = {}
+    for level in levels:
+        store.search_consistency = level
+        p50 = _latency(store, q, where)
+        batch_ms, ids = _batched(store, q, where)
+        exact[level] = (p50, batch_ms)
+        rows_out.append(
+            dict(
+                n=n,
+                index="Milvus FLAT (exact)",
+                param="-",
+                level=level,
+                build_s=insert_s + flush_s,
+                p50_ms=p50,
+                speedup=1.0,
+                batch_ms=batch_ms,
+                batch_speedup=1.0,
+                recall1=float(np.mean(ids[:, 0] == truth)),
+            )
         )
-    )
     # the same rows, re-indexed IVF_FLAT
     nlist = max(1, round(4 * math.sqrt(n)))
     client = store._client
@@ -151,31 +165,35 @@ def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
     index_s = time.perf_counter() - t0
     print(f"IVF_FLAT index: {indexed} of {n} rows indexed ({info.get('state')})", flush=True)
     store.kind = "IVF_FLAT"
-    for nprobe in NPROBE:
+    for nprobe in nprobes:
         store.search_params = {"nprobe": nprobe}
-        p50 = _latency(store, q, where)
-        batch_ms, ids = _batched(store, q, where)
-        rows_out.append(
-            dict(
-                n=n,
-                index=f"Milvus IVF_FLAT nlist {nlist}",
-                param=f"nprobe {nprobe}",
-                build_s=index_s,
-                p50_ms=p50,
-                speedup=exact_p50 / p50,
-                batch_ms=batch_ms,
-                batch_speedup=exact_batch / batch_ms,
-                recall1=float(np.mean(ids[:, 0] == truth)),
+        for level in levels:
+            store.search_consistency = level
+            p50 = _latency(store, q, where)
+            batch_ms, ids = _batched(store, q, where)
+            rows_out.append(
+                dict(
+                    n=n,
+                    index=f"Milvus IVF_FLAT nlist {nlist}",
+                    param=f"nprobe {nprobe}",
+                    level=level,
+                    build_s=index_s,
+                    p50_ms=p50,
+                    speedup=exact[level][0] / p50,
+                    batch_ms=batch_ms,
+                    batch_speedup=exact[level][1] / batch_ms,
+                    recall1=float(np.mean(ids[:, 0] == truth)),
+                )
             )
-        )
     rows_out.append(
         dict(
             n=n,
             index="faiss flat, in process, 1 thread",
             param="-",
+            level="-",
             build_s=0.0,
             p50_ms=faiss_p50,
-            speedup=exact_p50 / faiss_p50,
+            speedup=exact[levels[0]][0] / faiss_p50,
             batch_ms=float("nan"),
             batch_speedup=float("nan"),
             recall1=1.0,
@@ -187,49 +205,59 @@ def search_rows(n: int, n_queries: int, uri: str, seed: int) -> list[dict]:
     return rows_out
 
 
-def ingest_rows(n: int, pg: str | None, threads: int, root: Path) -> list[dict]:
-    """Submaps/s over HTTP into SQLite + faiss, SQLite + Milvus Lite, PostgreSQL + Milvus Lite."""
-    from bench.replicas import Server, env_for, ingest_rate
+def ingest_rows(
+    n: int,
+    pg: str | None,
+    threads: int,
+    root: Path,
+    server_uri: str | None = None,
+    chunk: int = 10,
+) -> list[dict]:
+    """Submaps/s over HTTP into SQLite + faiss, SQLite + Milvus and, with ``pg``, PostgreSQL +
+    faiss and PostgreSQL + Milvus (Milvus Lite, or the server at ``server_uri``; each pair its
+    own database and collection prefix)."""
+    from bench.replicas import Server, env_for
 
     pairs: list[tuple[str, dict[str, str]]] = [("SQLite + faiss", {})]
     milvus = {"PCAN_INDEX__BACKEND": "milvus"}  # Milvus Lite in <data_dir>/vectors.milvus.db
-    pairs.append(("SQLite + Milvus Lite", milvus))
-    admin = db_url = None
+    kind = "Milvus Lite"
+    if server_uri:
+        milvus["PCAN_INDEX__MILVUS_URI"] = server_uri
+        kind = "Milvus server"
+    pairs.append((f"SQLite + {kind}", milvus))
     if pg:
-        import psycopg
-        from psycopg import sql
-
-        name = f"pcan_bench_{secrets.token_hex(4)}"
-        admin = psycopg.connect(pg, autocommit=True)
-        admin.execute(sql.SQL("CREATE DATABASE {}").format(sql.Identifier(name)))
-        db_url = pg.rpartition("/")[0] + "/" + name
-        pairs.append(("PostgreSQL + Milvus Lite", milvus))
+        pairs.append(("PostgreSQL + faiss", {}))
+        pairs.append((f"PostgreSQL + {kind}", milvus))
+    # every pair serves at once and takes turns by chunks of posts, so load that drifts during
+    # the run (two shared cores) is spread over all pairs alike
     out = []
-    try:
-        for label, extra in pairs:
-            env = env_for(threads, 2, db_url if label.startswith("PostgreSQL") else None, 0.5)
-            server = Server(
-                root, label.split()[0].lower() + str(len(out)), {**env, **extra}, threads
+    with contextlib.ExitStack() as stack:
+        servers = []
+        for i, (label, extra) in enumerate(pairs):
+            db_url = stack.enter_context(
+                _pg_database(pg if label.startswith("PostgreSQL") else None)
             )
-            try:
-                server.ready()
-                rate = ingest_rate(server, n, 10_000)
-                info = server.index()
-                assert info["backend"] == ("milvus" if extra else "faiss"), info
-                assert info["count"] == n + 1 == info["size"], info
-            finally:
-                server.stop()
-            out.append({"pair": label, "rate": rate})
-    finally:
-        if admin is not None:
-            from psycopg import sql
-
-            admin.execute(
-                sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(
-                    sql.Identifier(db_url.rpartition("/")[2])
-                )
-            )
-            admin.close()
+            env = env_for(threads, 2, db_url, 0.5)
+            if extra:
+                env["PCAN_INDEX__MILVUS_COLLECTION_PREFIX"] = f"ingest{i}"
+            server = Server(root, label.split()[0].lower() + str(i), {**env, **extra}, threads)
+            stack.callback(server.stop)
+            servers.append(server)
+        spent = [0.0] * len(servers)
+        for server in servers:
+            server.ready()
+            server.post("warm", 9_999)  # the first request pays lazy set-up
+        for c in range(0, n, chunk):
+            for i, server in enumerate(servers):
+                t0 = time.perf_counter()
+                for j in range(c, min(n, c + chunk)):
+                    server.post(f"s{j:05d}", 10_000 + j)
+                spent[i] += time.perf_counter() - t0
+        for (label, extra), server, s_ in zip(pairs, servers, spent, strict=True):
+            info = server.index()
+            assert info["backend"] == ("milvus" if extra else "faiss"), info
+            assert info["count"] == n + 1 == info["size"], info
+            out.append({"pair": label, "rate": n / s_})
     base = out[0]["rate"]
     for row in out:
         row["ratio"] = row["rate"] / base
@@ -237,10 +265,31 @@ def ingest_rows(n: int, pg: str | None, threads: int, root: Path) -> list[dict]:
 
 
 @contextlib.contextmanager
+def _pg_database(pg: str | None):
+    """-> the URL of a new database on the server at ``pg`` (dropped after), or None."""
+    if not pg:
+        yield None
+        return
+    import psycopg
+    from psycopg import sql
+
+    name = f"pcan_bench_{secrets.token_hex(4)}"
+    with psycopg.connect(pg, autocommit=True) as admin:
+        admin.execute(sql.SQL("CREATE DATABASE {}").format(sql.Identifier(name)))
+        try:
+            yield pg.rpartition("/")[0] + "/" + name
+        finally:
+            admin.execute(
+                sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(sql.Identifier(name))
+            )
+
+
+@contextlib.contextmanager
 def _search_uri(root: Path, server: bool):
-    """-> a function map size -> Milvus URI: a Lite file each, or one real server for all."""
+    """-> (a function map size -> Milvus URI: a Lite file each, or one real server for all;
+    the server's URI or None)."""
     if not server:
-        yield lambda n: str(root / f"search{n}.db")
+        yield (lambda n: str(root / f"search{n}.db")), None
         return
     from bench.milvus_replicas import milvus_server_module
 
@@ -250,7 +299,7 @@ def _search_uri(root: Path, server: bool):
     srv.start(Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pcan-tests")
     print(f"Milvus {ms.VERSION} standalone at {srv.uri}, ready in {time.perf_counter() - t0:.1f} s")
     try:
-        yield lambda n: srv.uri
+        yield (lambda n: srv.uri), srv.uri
     finally:
         srv.stop()
 
@@ -270,6 +319,14 @@ def main() -> None:
         help="search on a real Milvus standalone server (the tests' start: the milvus package's "
         "2.3.5, 127.0.0.1 only) instead of a Milvus Lite file",
     )
+    ap.add_argument(
+        "--consistency",
+        nargs="+",
+        default=["Strong", "Session"],
+        choices=["Strong", "Session", "Bounded", "Eventually"],
+        help="search consistency levels, each measured on the same rows",
+    )
+    ap.add_argument("--nprobe", type=int, nargs="+", default=list(NPROBE))
     args = ap.parse_args()
     from importlib.metadata import version
 
@@ -279,19 +336,23 @@ def main() -> None:
     result: dict = {"cpu": cpu_model(), "search": [], "ingest": []}
     with (
         tempfile.TemporaryDirectory(prefix="pcan-bench-milvus-") as tmp,
-        _search_uri(Path(tmp), args.server) as uri_for,
+        _search_uri(Path(tmp), args.server) as (uri_for, server_uri),
     ):
         root = Path(tmp)
         print(
-            "| n | index | search param | build s | search p50 ms (1 query) | speed-up vs exact "
-            "| batched ms/query | batched speed-up | recall@1 of revisits |"
+            "| n | index | search param | consistency | build s | search p50 ms (1 query) "
+            "| speed-up vs exact | batched ms/query | batched speed-up | recall@1 of revisits |"
         )
-        print("|---:|---|---|---:|---:|---:|---:|---:|---:|")
+        print("|---:|---|---|---|---:|---:|---:|---:|---:|---:|")
+        levels = tuple(args.consistency)
         for n in args.n:
-            for r in search_rows(n, args.queries, uri_for(n), args.seed):
+            for r in search_rows(
+                n, args.queries, uri_for(n), args.seed, levels, tuple(args.nprobe)
+            ):
                 result["search"].append(r)
                 print(
-                    f"| {r['n']:.0e} | {r['index']} | {r['param']} | {r['build_s']:.1f} "
+                    f"| {r['n']:.0e} | {r['index']} | {r['param']} | {r['level']} "
+                    f"| {r['build_s']:.1f} "
                     f"| {r['p50_ms']:.2f} | {r['speedup']:.2f} | {r['batch_ms']:.3f} "
                     f"| {r['batch_speedup']:.1f} | {r['recall1']:.3f} |",
                     flush=True,
@@ -299,7 +360,7 @@ def main() -> None:
         if args.ingest_n:
             print(f"\ningest over HTTP, 1 client, {args.ingest_n} prepared submaps, clouds stored")
             print("| catalog + vectors | submaps/s | ratio to SQLite + faiss |\n|---|---:|---:|")
-            for r in ingest_rows(args.ingest_n, args.pg, args.threads, root):
+            for r in ingest_rows(args.ingest_n, args.pg, args.threads, root, server_uri):
                 result["ingest"].append(r)
                 print(f"| {r['pair']} | {r['rate']:.2f} | {r['ratio']:.2f} |", flush=True)
     print(f"\nload average after: {os.getloadavg()}")

@@ -104,6 +104,9 @@ def env_for(threads: int, workers: int, pg_url: str | None, poll_s: float) -> di
         "PCAN_API__QUERY_QUEUE": "64",  # measure service time, not admission shedding
         "PCAN_API__INGEST_QUEUE": "64",
         "PCAN_VERIFY__MODE": "off",  # retrieval only: the catalog and index are what differ
+        # one engine with no start-up measurement, whatever the CPU (auto's cold start would
+        # time engines in every fresh server)
+        "PCAN_MODEL__ENGINE": "onnxruntime",
     }
     if pg_url:
         env["PCAN_CATALOG__URL"] = pg_url

@@ -24,6 +24,7 @@ fields. Every call carries ``timeout_s`` (pymilvus otherwise retries some errors
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import re
@@ -148,6 +149,7 @@ class MilvusStore:
         self._errors: tuple[type[BaseException], ...] = (MilvusException, OSError)
         self._known: set[str] = set()  # collections known to exist and be loaded
         self._ntotal = 0
+        self._count_stale = False
         try:
             extra: dict[str, Any] = {}
             if "://" not in uri:
@@ -312,6 +314,36 @@ class MilvusStore:
             self._known.discard(name)
             log.info("dropped Milvus collection %s (map %s deleted)", name, map_name)
 
+    # --- other collection sets of this server (generations, service/index/milvus_generations.py) --
+    def list_collections(self) -> list[str]:
+        """Every collection name on the server (of every prefix)."""
+        return list(self._call(self._client.list_collections))
+
+    def state_of(self, prefix: str) -> dict[str, Any] | None:
+        """The state row of another prefix's collection set, or None (no meta collection)."""
+        meta = f"{prefix}_meta"
+        if not self._call(self._client.has_collection, meta):
+            return None
+        self._call(self._client.load_collection, meta)
+        rows = self._call(self._client.get, meta, ids=[STATE_KEY], output_fields=["value"])
+        try:
+            value = json.loads(rows[0]["value"]) if rows else None
+        except (KeyError, TypeError, ValueError):
+            return None
+        return value if isinstance(value, dict) else None
+
+    def drop_prefix(self, prefix: str) -> list[str]:
+        """Drop every collection of the set ``prefix`` (its maps and its meta); their names."""
+        names = [
+            n
+            for n in self.list_collections()
+            if n == f"{prefix}_meta" or n.startswith(f"{prefix}_map_")
+        ]
+        for name in names:
+            self._call(self._client.drop_collection, name)
+            self._known.discard(name)
+        return names
+
     # --- mutations --------------------------------------------------------------------------------
     def upsert(self, records: Iterable[SubmapRecord]) -> int:
         """Insert or replace records (descriptor filled) by int id; how many rows were sent."""
@@ -367,14 +399,30 @@ class MilvusStore:
         self._call(self._client.flush, self.meta_collection)
 
     # --- reads ------------------------------------------------------------------------------------
-    def refresh_count(self) -> int:
-        """Count the rows of every map (I/O); ``ntotal`` returns the last count."""
+    def refresh_count(self, *, after_own_write: bool = False) -> int:
+        """Count the rows of every map (I/O; Strong: what every replica wrote); ``ntotal``
+        returns it. ``after_own_write``: only mark the count stale, so a write does not wait
+        for a count (a read after a write waits for the server's time tick, ~50-100 ms on a
+        2.3 server); the next ``ntotal`` counts at the search consistency."""
+        if after_own_write:
+            self._count_stale = True
+            return self._ntotal
+        return self._count("Strong")
+
+    def _count(self, level: str) -> int:
         total = 0
         for map_name in self.maps():
             name = self.ensure_map(map_name)
-            rows = self._call(self._client.query, name, filter="", output_fields=["count(*)"])
+            rows = self._call(
+                self._client.query,
+                name,
+                filter="",
+                output_fields=["count(*)"],
+                consistency_level=level,
+            )
             total += int(rows[0]["count(*)"]) if rows else 0
         self._ntotal = total
+        self._count_stale = False
         return total
 
     def int_ids(self, map_name: str | None = None) -> NDArray[np.int64]:
@@ -405,7 +453,11 @@ class MilvusStore:
 
     @property
     def ntotal(self) -> int:
-        """Rows at the last count (no I/O: safe for metrics)."""
+        """Rows stored: the last count, counted again first when this process wrote since (one
+        Session query; when Milvus fails, the last count: safe for metrics)."""
+        if self._count_stale:
+            with contextlib.suppress(VectorStoreUnavailable):
+                self._count(self.search_consistency)
         return self._ntotal
 
     def reconstruct(
