@@ -37,6 +37,7 @@ AttentionMode = Literal["none", "points", "input"]
 VerifyMode = Literal["auto", "on", "off"]
 log = logging.getLogger(__name__)
 T = TypeVar("T")
+SWITCH_WAIT_S = 30.0  # a query embedded before a switch waits this long for its end
 STAGES = ("decode", "preprocess", "grouping", "model", "search", "verify")
 
 
@@ -344,7 +345,9 @@ class Pipeline:
             try:
                 return attempt(serving)
             except ModelSwitched:  # the index switched: the serving follows under its lock
-                pass
+                lock = getattr(self.index, "lock", None)
+                if lock is not None and lock.acquire(timeout=SWITCH_WAIT_S):
+                    lock.release()  # the switch that holds it is done
             except ModelMismatch:
                 if self.serving is serving:
                     # a shared catalog that another replica's rollout switched refuses the old

@@ -49,8 +49,18 @@ descriptors (or a restarted replica does). ``DELETE /v1/admin/reindex`` aborts: 
 marked ``aborted`` under the write lock (so it cannot race the switch), the leader stops and the
 staging is emptied; the old model keeps serving everywhere. A switch that committed is final: a
 replica restarted with the old ``PCAN_MODEL__PATH`` serves the rolled-out model (``factory``).
-Milvus is refused: its vectors are one shared collection per map, so the new generation would
-be new collections every replica must switch to together, which is not built yet.
+
+With the vectors in Milvus (``service/index/milvus_generations.py``) the new generation is a new
+collection set (``<prefix>_g<n>``) beside the serving one, and the catalog names the serving one:
+- on one replica, ``index.new_store`` creates it at the start, it is filled and caught up as the
+  faiss store is, and ``adopt_generation`` names it in the catalog at the switch;
+- across replicas, ``index.stage_store`` creates it (or resumes the pending one a dead leader
+  filled) and records it as the target; the leader writes each batch into it before staging it,
+  the switch's transaction names it (``index.switch_meta``), and every replica's
+  ``snapshot_store`` opens it (no rebuild: the leader filled it) and ``adopt_store`` replays the
+  change log after the point its fill started, checks the count at Strong consistency and swaps.
+The old generation is dropped by the last replica to leave it (session advisory locks, shared
+while serving); an abort or a failure drops the half-built one (``index.discard_generation``).
 """
 
 from __future__ import annotations
@@ -146,7 +156,7 @@ class Rollout:
         self._follow_lock = threading.Lock()  # one switch at a time (the tail's, a write's)
         self._follow_error: str | None = None
         index = pipeline.index
-        self.shared = bool(index.is_shared) and getattr(index, "backend", "faiss") == "faiss"
+        self.shared = bool(index.is_shared)
         if self.shared:
             index.coordinator = self  # polled by the index's change-log tail
 
@@ -254,6 +264,7 @@ class Rollout:
         if lock is not None:  # no leader left (or it stopped): empty the staging here
             try:
                 catalog.drop_staged()
+                catalog.discard_generation()  # Milvus: the half-built collections
             finally:
                 lock.close()
         self._engines = {}
@@ -276,14 +287,6 @@ class Rollout:
             raise AlreadyExists(
                 "this service does not store prepared clouds (PCAN_INDEX__STORE_CLOUDS=false): "
                 "there is nothing to re-embed; re-ingest with the new model instead",
-                field="model_path",
-            )
-        if getattr(index, "backend", "faiss") != "faiss":
-            raise AlreadyExists(
-                f"an online rollout builds the new generation in faiss, one per replica; on "
-                f"{index.backend} the vectors are collections shared by every replica, and a "
-                "rollout into new collections that all replicas switch to together is not "
-                "built yet: stop the replicas and run `pcan reindex` instead",
                 field="model_path",
             )
         if self.models_dir is not None and not path.resolve().is_relative_to(self.models_dir):
@@ -382,6 +385,8 @@ class Rollout:
         finally:
             if lock is not None:
                 self._release(engine, lock)
+            elif self._status.state != "done":
+                self._discard()
             index.prune_floor = None
             with self._lock:
                 self._busy = False
@@ -460,12 +465,9 @@ class Rollout:
             index.prune_floor = cursor
             todo, _without = catalog.int_ids_not_of_model(engine.sha)
         self._set(total=len(todo))
-        log.info(
-            "model rollout %s -> %s: re-embedding %d submaps",
-            old_sha[:12],
-            engine.sha[:12],
-            len(todo),
-        )
+        log.info("model rollout %s -> %s: re-embedding %d submaps", old_sha[:12],
+                 engine.sha[:12], len(todo))  # fmt: skip
+        store = index.new_store(engine.sha)  # Milvus: new collections (a new generation)
         # 2. every stored cloud, by the new model, while the old one serves
         vecs: dict[int, np.ndarray] = {}
         for start in range(0, len(todo), self.batch_size * 4):
@@ -478,7 +480,6 @@ class Rollout:
             cursor = self._catch_up(engine, vecs, None, cursor)
             if before - cursor <= SMALL_DELTA and catalog.generation() - cursor <= SMALL_DELTA:
                 break
-        store = index.new_store()
         if vecs:
             ids = np.asarray(sorted(vecs), np.int64)
             store.add(ids, np.stack([vecs[i] for i in ids]))
@@ -529,7 +530,52 @@ class Rollout:
         replica in one catalog transaction (the module docstring)."""
         index = self.pipeline.index
         catalog = index
+        sha = engine.sha
+        self._stage_all(engine)
+        self._check_aborted(catalog)
+
+        def embed(clouds: dict[int, np.ndarray]) -> tuple[list[int], np.ndarray]:
+            # the clouds come through the switch's own transaction: no second pool connection
+            vecs = self._embed_clouds(engine, clouds)
+            got = sorted(vecs)
+            if not got:
+                return got, np.zeros((0, index.dim), np.float32)
+            return got, np.stack([vecs[i] for i in got])
+
+        # this replica's writes wait on its lock, every replica's on the catalog's write lock
+        with self._follow_lock, index.lock:
+            catalog.switch_model(
+                sha,
+                embed,
+                meta={
+                    META_PATH: str(self._status.model_path),
+                    META_SHA: sha,
+                    TARGET_STATE: "done",
+                    **index.switch_meta(),  # Milvus: the new generation serves
+                },
+                unless_meta=(TARGET_STATE, "aborted"),
+            )
+            generation, store = index.snapshot_store()
+            self._adopt(engine, generation, store)
+        self._set(state="done", finished_at=time.time())
+        log.info("model rollout across replicas done: model %s serves %d submaps here",
+                 sha[:12], store.ntotal)  # fmt: skip
+
+    def _discard(self) -> None:
+        """A rollout that did not switch: what it built outside this process goes."""
+        try:
+            self.pipeline.index.discard_generation()
+        except Exception:
+            log.warning("could not drop the stopped rollout's new generation", exc_info=True)
+
+    def _stage_all(self, engine) -> None:
+        """Stage the new model's descriptor of every submap (and write it into the new Milvus
+        generation first, so whatever is staged is there), until few are left for the switch."""
+        index = self.pipeline.index
+        catalog = index
         sha, step = engine.sha, self.batch_size * 4
+        # before the first listing: the change log after its cursor is replayed at the switch
+        generation = index.stage_store(sha)
 
         def unstaged() -> list[int]:
             todo, without = catalog.unstaged(sha)
@@ -551,41 +597,17 @@ class Rollout:
                 vecs = self._embed(engine, todo[start : start + step])
                 if vecs:
                     ids = sorted(vecs)
-                    catalog.stage_descriptors(sha, ids, np.stack([vecs[i] for i in ids]))
+                    desc = np.stack([vecs[i] for i in ids])
+                    if generation is not None:
+                        generation.add(ids, desc)
+                    catalog.stage_descriptors(sha, ids, desc)
                 if _round == 0:
                     self._set(done=min(total, self._status.done + len(todo[start : start + step])))
             todo = unstaged()  # written (or replaced) meanwhile
             if len(todo) <= SMALL_DELTA:
                 break
             self._set(state="catching-up", replayed=self._status.replayed + len(todo))
-        self._check_aborted(catalog)
         self._set(state="switching", replayed=self._status.replayed + len(todo))
-
-        def embed(clouds: dict[int, np.ndarray]) -> tuple[list[int], np.ndarray]:
-            # the clouds come through the switch's own transaction: no second pool connection
-            vecs = self._embed_clouds(engine, clouds)
-            got = sorted(vecs)
-            if not got:
-                return got, np.zeros((0, index.dim), np.float32)
-            return got, np.stack([vecs[i] for i in got])
-
-        # this replica's writes wait on its lock, every replica's on the catalog's write lock
-        with self._follow_lock, index.lock:
-            catalog.switch_model(
-                sha,
-                embed,
-                meta={
-                    META_PATH: str(self._status.model_path),
-                    META_SHA: sha,
-                    TARGET_STATE: "done",
-                },
-                unless_meta=(TARGET_STATE, "aborted"),
-            )
-            generation, store = index.snapshot_store()
-            self._adopt(engine, generation, store)
-        self._set(state="done", finished_at=time.time())
-        log.info("model rollout across replicas done: model %s serves %d submaps here",
-                 sha[:12], store.ntotal)  # fmt: skip
 
     def _mark_failed(self) -> None:
         try:
@@ -599,6 +621,7 @@ class Rollout:
             catalog = self.pipeline.index
             if catalog.get_meta(TARGET_STATE) in ("aborted", "failed"):
                 catalog.drop_staged(engine.sha)
+                catalog.discard_generation()
         except Exception:
             log.warning("could not empty an aborted rollout's staging", exc_info=True)
         finally:

@@ -88,7 +88,7 @@ def serve_pipeline(app: FastAPI, pipeline) -> None:
     pipeline.observer = app.state.metrics
     app.state.pipeline = pipeline
     index = pipeline.index
-    if getattr(index, "is_shared", False) and getattr(index, "backend", "faiss") == "faiss":
+    if getattr(index, "is_shared", False):
         # replicas follow a rollout another replica leads from the start (service/rollout.py)
         from service.factory import get_rollout
 

@@ -828,9 +828,23 @@ class MapIndex:
         }
 
     # --- online rollout: a new generation built beside the serving one ---------------------------
-    def new_store(self) -> VectorStore:
-        """An empty vector store configured like the serving one."""
+    def new_store(self, model_sha: str | None = None) -> VectorStore:
+        """An empty vector store configured like the serving one (for ``model_sha``'s
+        descriptors: the faiss store does not need to know)."""
         return VectorStore(self.dim, self.kind, **self._store_args)
+
+    def stage_store(self, model_sha: str) -> Any:
+        """What a rollout across replicas fills beside the staged descriptors: nothing here
+        (each replica builds its faiss store from the catalog at the switch)."""
+        return None
+
+    def switch_meta(self) -> dict[str, str]:
+        """The catalog meta a rollout's switch sets for the vector backend: none here."""
+        return {}
+
+    def discard_generation(self) -> bool:
+        """Drop what a stopped rollout built outside this process: nothing here."""
+        return True
 
     def snapshot_store(self) -> tuple[int, VectorStore]:
         """(generation, a new store of every descriptor in the catalog at that generation)."""

@@ -257,3 +257,86 @@ def test_a_query_or_write_embedded_just_before_the_switch_is_embedded_again(
         assert rec.model_sha == new.sha and index.catalog.model_shas() == {new.sha: 4}
         want = new.embed(prepared_cloud(9)[None]).descriptors[0]
         np.testing.assert_allclose(rec.descriptor, want, atol=1e-5)
+
+
+def _milvus_settings(model: Path, data_dir: Path):
+    s = _settings(model, data_dir)
+    s.index.backend = "milvus"  # Milvus Lite in the data dir
+    return s
+
+
+def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
+    tiny_model, new_model, tmp_path
+):
+    """On Milvus (Lite here) the new model's vectors go into a new collection set (``pcan_g1``)
+    beside the serving one (``pcan``), the catalog names it at the switch, the old set is
+    dropped; a restart opens the named one. An abort drops the half-built set."""
+    settings = _milvus_settings(tiny_model, tmp_path / "data")
+    with TestClient(create_app(settings)) as c:
+        pipeline = c.app.state.pipeline
+        index = pipeline.index
+        old_sha = pipeline.engine.sha
+        for i in range(8):
+            _put(c, f"s{i}", i)
+        assert index.generations() == ["pcan"]
+        gated = GatedEngine(get_engine_at(settings, new_model))
+        c.app.state.rollout = Rollout(
+            pipeline, lambda _path: gated, batch_size=4, store_clouds=True
+        )
+        r = c.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=ADMIN)
+        assert r.status_code == 202, r.text
+        assert gated.waiting.wait(30)
+        _put(c, "during", 100)
+        assert c.delete("/v1/submaps/s6", headers=W).status_code == 204
+        assert _query(c, 3).json()["model"] == old_sha
+        codes: list[int] = []
+        stop = threading.Event()
+
+        def ask() -> None:
+            while not stop.is_set():
+                codes.append(_query(c, 5).status_code)
+
+        asker = threading.Thread(target=ask)
+        asker.start()
+        gated.gate.set()
+        st = _wait_done(c)
+        time.sleep(0.3)
+        stop.set()
+        asker.join(30)
+        assert st["state"] == "done", st
+        assert codes and set(codes) == {200}, sorted(set(codes))
+        info = c.get("/v1/info").json()["index"]
+        assert info["model_sha"] == gated.sha and info["milvus_prefix"] == "pcan_g1"
+        assert info["size"] == info["count"] == 8 and info["model_shas"] == {gated.sha: 8}
+        top = _query(c, 100).json()
+        assert top["model"] == gated.sha and top["matches"][0]["submap"]["id"] == "during"
+        _wait_for(lambda: index.generations() == ["pcan_g1"], "the old generation dropped")
+        # an abort drops the half-built generation; the model serving stays
+        back = GatedEngine(get_engine_at(settings, tiny_model))
+        c.app.state.rollout = Rollout(pipeline, lambda _path: back, batch_size=4)
+        r = c.post("/v1/admin/reindex", json={"model_path": str(tiny_model)}, headers=ADMIN)
+        assert r.status_code == 202, r.text
+        assert back.waiting.wait(30)
+        assert index.generations() == ["pcan_g1", "pcan_g2"]  # made before the rebuild
+        abort = threading.Thread(target=c.delete, args=("/v1/admin/reindex",),
+                                 kwargs={"headers": ADMIN})  # fmt: skip
+        abort.start()
+        time.sleep(0.2)
+        back.gate.set()
+        abort.join(30)
+        assert c.get("/v1/admin/reindex", headers=ADMIN).json()["error"] == "aborted"
+        assert index.generations() == ["pcan_g1"]
+        assert _query(c, 100).json()["model"] == gated.sha
+    with TestClient(create_app(settings)) as c:  # the old model configured: the rolled-out one
+        info = c.get("/v1/info").json()
+        assert info["model"]["sha256"] == gated.sha
+        assert info["index"]["milvus_prefix"] == "pcan_g1" and info["index"]["size"] == 8
+        assert info["index"]["opened_from"].startswith("milvus")
+        assert _query(c, 100).json()["matches"][0]["submap"]["id"] == "during"
+
+
+def _wait_for(cond, what: str, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        assert time.monotonic() < deadline, f"{what}: not after {timeout_s} s"
+        time.sleep(0.05)

@@ -7,9 +7,13 @@ catalog in one transaction), the other follows from its change-log tail.
   their vectors the catalog's (which are all the new model's);
 - the leader killed (kill -9) mid-rollout: the other replica takes the lead over and finishes,
   and the killed one, restarted with the old model configured, serves the rolled-out model;
-- an abort asked of the follower stops the leader; the old model keeps serving everywhere.
+- an abort asked of the follower stops the leader; the old model keeps serving everywhere;
+- the same rollout with the vectors on one real Milvus server shared by both replicas
+  (``tests/milvus_server.py``): the leader fills a new collection set (``<prefix>_g1``), both
+  replicas switch to it with the catalog, the old set is dropped once neither serves it; an
+  abort of the next rollout drops its half-built set and the old model keeps serving.
 
-The last two are slow (-m slow): over a minute each on 2 loaded cores.
+The kill and the faiss abort are slow (-m slow): over a minute each on 2 loaded cores.
 """
 
 from __future__ import annotations
@@ -21,9 +25,15 @@ import time
 from pathlib import Path
 
 import httpx
+import psycopg
 import pytest
+from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
+from pymilvus import MilvusClient
 from relhelpers import ADMIN_KEY, pnv_bytes
 from replicahelpers import Replica, wait_until
+
+from service.index.milvus_generations import generation_prefixes
+from service.index.milvus_store import MilvusStore
 
 A = {"X-API-Key": ADMIN_KEY}
 N_MAP = 24  # submaps before the rollout
@@ -248,3 +258,81 @@ def test_an_abort_on_the_follower_stops_the_rollout_everywhere(replicas, new_mod
     r = b.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
     assert r.status_code == 202 and r.json()["role"] == "leader", r.text
     check_served_by(r.json()["to_sha"], {}, a, b)
+
+
+def milvus_env(uri: str, prefix: str) -> dict[str, str]:
+    """Both replicas' vectors in one Milvus server under ``prefix`` (as tests/reliability/
+    test_milvus_replicas.py runs them)."""
+    return {
+        "PCAN_INDEX__BACKEND": "milvus",
+        "PCAN_INDEX__MILVUS_URI": uri,
+        "PCAN_INDEX__MILVUS_COLLECTION_PREFIX": prefix,
+        "PCAN_INDEX__MILVUS_TIMEOUT_S": "30",
+        "PCAN_INDEX__CHECKPOINT_EVERY": "50",  # a checkpoint flushes Milvus (seconds on 2.3)
+    }
+
+
+def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation(
+    replicas,
+    new_model,
+    tiny_model,
+    pg_url,
+    milvus_server: str,  # noqa: F811
+):
+    prefix = "mroll"
+    env = milvus_env(milvus_server, prefix)
+    a, b = replicas("a", **env), replicas("b", **env)
+    a.wait_ready()
+    b.wait_ready()
+    fill(a, N_MAP // 2)
+    old_sha = model_of(a)[0]
+    wait_until(lambda: b.index()["size"] == N_MAP // 2, "the map on b")
+    client = MilvusClient(uri=milvus_server)
+
+    def generations() -> set[str]:
+        return generation_prefixes(prefix, client.list_collections())
+
+    assert generations() == {prefix}
+    with Load([a, b]) as load:
+        time.sleep(0.5)
+        t0 = time.time()
+        r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
+        assert r.status_code == 202, r.text
+        new_sha = r.json()["to_sha"]
+        wait_until(lambda: model_of(a)[0] == model_of(b)[0] == new_sha, "both switched",
+                   SWITCH_DEADLINE_S)  # fmt: skip
+        switched = time.time() - t0
+        time.sleep(1.0)  # the load goes on after the switch, on the new generation
+    lead = rollout(a)
+    assert lead["state"] == "done" and rollout(b)["state"] == "done", (lead, rollout(b))
+    during = [sid for sid, (_s, t) in load.acked.items() if t0 <= t <= lead["finished_at"]]
+    print(f"rollout on one Milvus server: {load.codes}, {len(load.acked)} writes acknowledged "
+          f"({len(during)} during the rebuild), both switched after {switched:.2f} s",
+          file=sys.stderr)  # fmt: skip
+    assert not any(code >= 500 for code in load.codes), load.codes
+    assert not load.errors, load.errors[:5]
+    assert during, "no write was acknowledged during the rebuild"
+    check_served_by(new_sha, load.acked, a, b)
+    assert a.index()["milvus_prefix"] == b.index()["milvus_prefix"] == f"{prefix}_g1"
+    wait_until(lambda: generations() == {f"{prefix}_g1"}, "the old generation dropped")
+    with psycopg.connect(pg_url) as conn:
+        ids = {r[0] for r in conn.execute("SELECT int_id FROM submaps").fetchall()}
+    store = MilvusStore(milvus_server, prefix=f"{prefix}_g1", timeout_s=30)
+    try:
+        assert set(store.int_ids().tolist()) == ids  # every write, nothing orphaned
+    finally:
+        store.close()
+    # the next rollout, aborted on the follower once its generation exists: that one goes
+    r = b.client.post("/v1/admin/reindex", json={"model_path": str(tiny_model)}, headers=A)
+    assert r.status_code == 202, r.text
+    wait_until(lambda: f"{prefix}_g2" in generations() or rollout(b)["state"] == "done",
+               "the next generation made")  # fmt: skip
+    r = a.client.delete("/v1/admin/reindex", headers=A)
+    if r.status_code == 409:
+        pytest.skip(f"the rollout finished before the abort: {r.text}")
+    assert r.status_code == 200, r.text
+    wait_until(lambda: rollout(b)["state"] == "failed", "the leader stopped", 60)
+    wait_until(lambda: generations() == {f"{prefix}_g1"}, "the aborted generation dropped")
+    for rep in (a, b):
+        assert model_of(rep) == (new_sha, new_sha) and rep.index()["size"] == len(ids)
+    assert old_sha != new_sha
