@@ -62,6 +62,19 @@ def milvus_server_module():
     return mod
 
 
+def start_server(ms, data: Path):
+    """A Milvus standalone server (``ms``: ``milvus_server_module()``) in ``data``, started
+    (binaries cached as the tests cache them) and announced; stop it with ``.stop()``."""
+    server = ms.MilvusServer(data)
+    t0 = time.perf_counter()
+    server.start(Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pcan-tests")
+    print(
+        f"Milvus {ms.VERSION} standalone at {server.uri} (netns {server.netns}), ready "
+        f"in {time.perf_counter() - t0:.1f} s; tuning {ms.TUNING or 'none (defaults)'}"
+    )
+    return server
+
+
 class Replica(Server):
     key = KEY
     ready_deadline_s = 300.0
@@ -239,15 +252,7 @@ def main() -> None:
     try:
         with contextlib.nullcontext():
             root = Path(tmp)
-            server = ms.MilvusServer(root / "milvus")
-            t0 = time.perf_counter()
-            server.start(
-                Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pcan-tests"
-            )
-            print(
-                f"Milvus {ms.VERSION} standalone at {server.uri} (netns {server.netns}), ready "
-                f"in {time.perf_counter() - t0:.1f} s; tuning {ms.TUNING or 'none (defaults)'}"
-            )
+            server = start_server(ms, root / "milvus")
             from service.index.milvus_store import MilvusStore
 
             store = MilvusStore(server.uri, prefix="bench", timeout_s=60)

@@ -13,7 +13,12 @@ non-2xx answers, writes made during the rollout and how many of them are missing
 ``/v1/info`` polled every 20 ms). At the end both replicas must serve the new sha with the
 catalog's descriptors all of it.
 
+``--milvus``: both replicas keep their vectors in one real Milvus standalone server (started as
+``bench.milvus_replicas`` starts it); the leader fills a new collection set beside the serving
+one, both switch to it with the catalog, and the old set must be gone at the end.
+
     .venv/bin/python -m bench.rollout_replicas [--n 150] [--pace 0.05] [--after 5] [--nice 10]
+        [--milvus]
 """
 
 from __future__ import annotations
@@ -152,6 +157,7 @@ def main() -> None:
         "--nice", type=int, default=10, help="PCAN_API__BULK_NICE: the re-embedding's niceness"
     )
     ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--milvus", action="store_true", help="vectors in one real Milvus server")
     args = ap.parse_args()
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
@@ -162,10 +168,15 @@ def main() -> None:
     admin.execute(sql.SQL("CREATE DATABASE {}").format(sql.Identifier(name)))
     pg_url = args.pg.rpartition("/")[0] + "/" + name
     servers: list[Server] = []
+    milvus = None
     try:
         with tempfile.TemporaryDirectory(prefix="pcan-bench-rollout-") as tmp:
             root = Path(tmp)
             old, new = make_models(root)
+            if args.milvus:
+                from bench.milvus_replicas import milvus_server_module, start_server
+
+                milvus = start_server(milvus_server_module(), root / "milvus")
             env = {
                 "PCAN_CATALOG__URL": pg_url,
                 "PCAN_CATALOG__POLL_S": str(args.poll_s),
@@ -180,6 +191,15 @@ def main() -> None:
                 "PCAN_VERIFY__MODE": "off",
                 "PCAN_LOG_LEVEL": "INFO",
             }
+            if milvus is not None:
+                env |= {
+                    "PCAN_INDEX__BACKEND": "milvus",
+                    "PCAN_INDEX__MILVUS_URI": milvus.uri,
+                    "PCAN_INDEX__MILVUS_COLLECTION_PREFIX": "bench",
+                    "PCAN_INDEX__MILVUS_TIMEOUT_S": "60",
+                    "PCAN_INDEX__CHECKPOINT_EVERY": "200",  # a checkpoint flushes Milvus
+                    "PCAN_MODEL__PRECISION": "fp32",
+                }
             a = Server(root, "a", old, env)
             b = Server(root, "b", old, env)
             servers += [a, b]
@@ -238,9 +258,12 @@ def main() -> None:
                 for s in (a, b)
             }
             infos = {s.name: s.info() for s in (a, b)}
+            generations = milvus_generations(milvus) if milvus is not None else None
     finally:
         for s in servers:
             s.stop()
+        if milvus is not None:
+            milvus.stop()
         admin.execute(
             sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(sql.Identifier(name))
         )
@@ -249,8 +272,11 @@ def main() -> None:
     def codes(table, server: str, phase: str) -> dict[int, int]:
         return table.get((server, phase), {})
 
-    print(f"\nrollout {old_sha[:12]} -> {new_sha[:12]}: {args.n} submaps, poll_s {args.poll_s:g}, "
-          f"pace {args.pace:g} s per client, nice {args.nice}, leader a")  # fmt: skip
+    where = "one Milvus server" if args.milvus else "faiss per replica"
+    print(
+        f"\nrollout {old_sha[:12]} -> {new_sha[:12]}: {args.n} submaps, {where}, poll_s "
+        f"{args.poll_s:g}, pace {args.pace:g} s per client, nice {args.nice}, leader a"
+    )
     print(
         f"leader: state {lead['state']}, {lead['done']}/{lead['total']} re-embedded, "
         f"{lead['replayed']} written meanwhile re-embedded, "
@@ -294,7 +320,28 @@ def main() -> None:
             f"{s}: model {info['model']['sha256'][:12]}, index {idx['model_sha'][:12]}, "
             f"size {idx['size']}, count {idx['count']}, model_shas {idx['model_shas']}"
         )
+    if generations is not None:
+        print(f"Milvus collection sets of prefix bench on the server at the end: {generations}")
     print(f"load average after: {os.getloadavg()}")
+
+
+def milvus_generations(server) -> list[str]:
+    """The collection sets of prefix ``bench`` on the server once the old one had time to go
+    (the last replica to switch drops it)."""
+    from pymilvus import MilvusClient
+
+    from service.index.milvus_generations import generation_prefixes
+
+    client = MilvusClient(uri=server.uri)
+    try:
+        deadline = time.time() + 60
+        while True:
+            found = sorted(generation_prefixes("bench", client.list_collections()))
+            if len(found) <= 1 or time.time() > deadline:
+                return found
+            time.sleep(0.2)
+    finally:
+        client.close()
 
 
 if __name__ == "__main__":
