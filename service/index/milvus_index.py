@@ -508,6 +508,13 @@ class MilvusMapIndex(MapIndex):
             self.checkpoint_or_warn()
         self._retire(old)
 
+    def checkpoint_or_warn(self) -> None:
+        """After a switch: on a shared catalog nothing (the new generation's state row says
+        where its replay starts, PostgreSQL keeps the log, and a flush here would hold every
+        write for seconds on a server; the next checkpoint records it); else ``checkpoint``."""
+        if not self.catalog.shared:
+            super().checkpoint_or_warn()
+
     def _swap(self, model_sha: str, store: MilvusStore, applied: int) -> MilvusStore | None:
         old = self._milvus
         self.model_sha = model_sha  # before the store: see MapIndex.search

@@ -270,7 +270,8 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
 ):
     """On Milvus (Lite here) the new model's vectors go into a new collection set (``pcan_g1``)
     beside the serving one (``pcan``), the catalog names it at the switch, the old set is
-    dropped; a restart opens the named one. An abort drops the half-built set."""
+    dropped; a restart opens the named one. An abort drops the half-built set, and a start
+    drops one a rollout left behind (killed with its process)."""
     settings = _milvus_settings(tiny_model, tmp_path / "data")
     with TestClient(create_app(settings)) as c:
         pipeline = c.app.state.pipeline
@@ -327,7 +328,10 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
         assert c.get("/v1/admin/reindex", headers=ADMIN).json()["error"] == "aborted"
         assert index.generations() == ["pcan_g1"]
         assert _query(c, 100).json()["model"] == gated.sha
+        index.new_store(back.sha)  # as a rollout killed with the process leaves it
+        assert index.generations() == ["pcan_g1", "pcan_g2"]
     with TestClient(create_app(settings)) as c:  # the old model configured: the rolled-out one
+        assert c.app.state.pipeline.index.generations() == ["pcan_g1"]  # the start dropped it
         info = c.get("/v1/info").json()
         assert info["model"]["sha256"] == gated.sha
         assert info["index"]["milvus_prefix"] == "pcan_g1" and info["index"]["size"] == 8
