@@ -11,9 +11,13 @@ catalog in one transaction), the other follows from its change-log tail.
 - the same rollout with the vectors on one real Milvus server shared by both replicas
   (``tests/milvus_server.py``): the leader fills a new collection set (``<prefix>_g1``), both
   replicas switch to it with the catalog, the old set is dropped once neither serves it; an
-  abort of the next rollout drops its half-built set and the old model keeps serving.
+  abort of the next rollout drops its half-built set and the old model keeps serving;
+- on Milvus, the leader killed once it filled part of the new set: the other replica takes the
+  lead over and resumes that set; with a Milvus Lite file per replica (PostgreSQL shared), the
+  follower fills the named set from the catalog and each drops its own old one.
 
-The kill and the faiss abort are slow (-m slow): over a minute each on 2 loaded cores.
+The kills, the faiss abort and the Lite pair are slow (-m slow): 20 s to over a minute each on
+2 loaded cores.
 """
 
 from __future__ import annotations
@@ -336,3 +340,63 @@ def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation
     for rep in (a, b):
         assert model_of(rep) == (new_sha, new_sha) and rep.index()["size"] == len(ids)
     assert old_sha != new_sha
+
+
+@pytest.mark.slow
+def test_milvus_leader_killed_mid_rollout_the_other_resumes_its_generation(
+    replicas,
+    new_model,
+    milvus_server: str,  # noqa: F811
+):
+    prefix = "mrollk"
+    env = milvus_env(milvus_server, prefix)
+    a, b = replicas("a", **env), replicas("b", **env)
+    a.wait_ready()
+    b.wait_ready()
+    fill(a, N_MAP)
+    client = MilvusClient(uri=milvus_server)
+
+    def generations() -> set[str]:
+        return generation_prefixes(prefix, client.list_collections())
+
+    r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
+    assert r.status_code == 202, r.text
+    new_sha = r.json()["to_sha"]
+    # killed once it staged a batch, so its generation holds vectors and its state row
+    wait_until(lambda: rollout(a)["done"] > 0, "a batch staged", 60)
+    if rollout(a)["state"] == "done":
+        pytest.skip("the rollout switched before the kill")
+    a.kill9()  # its lock goes with it: b takes the lead over and resumes mrollk_g1
+    wait_until(lambda: rollout(b)["role"] == "leader", "b leads", 60)
+    wait_until(lambda: model_of(b)[0] == new_sha, "b switched", SWITCH_DEADLINE_S)
+    assert f"resuming Milvus generation {prefix}_g1" in Path(b.log.name).read_text()
+    a.stop()
+    a = replicas("a", **env).wait_ready()  # the old model configured: the rolled-out one
+    check_served_by(new_sha, {}, a, b)
+    assert a.index()["milvus_prefix"] == f"{prefix}_g1" and a.index()["count"] == N_MAP
+    wait_until(lambda: generations() == {f"{prefix}_g1"}, "the old generation dropped")
+
+
+@pytest.mark.slow
+def test_milvus_lite_per_replica_the_follower_fills_the_generation_itself(replicas, new_model):
+    # no URI: each replica's own Milvus Lite file in its data dir, one PostgreSQL catalog
+    env = {"PCAN_INDEX__BACKEND": "milvus", "PCAN_INDEX__CHECKPOINT_EVERY": "50"}
+    a, b = replicas("a", **env), replicas("b", **env)
+    a.wait_ready()
+    b.wait_ready()
+    fill(a, N_MAP)
+    wait_until(lambda: b.index()["size"] == N_MAP, "the map on b")
+    with Load([a, b]) as load:
+        r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
+        assert r.status_code == 202, r.text
+        new_sha = r.json()["to_sha"]
+        wait_until(lambda: model_of(a)[0] == model_of(b)[0] == new_sha, "both switched",
+                   SWITCH_DEADLINE_S)  # fmt: skip
+    assert not any(code >= 500 for code in load.codes), load.codes
+    assert not load.errors, load.errors[:5]
+    check_served_by(new_sha, load.acked, a, b)
+    assert a.index()["milvus_prefix"] == b.index()["milvus_prefix"] == "pcan_g1"
+    assert "filling Milvus generation pcan_g1 from the catalog" in Path(b.log.name).read_text()
+    for rep in (a, b):  # each drops its own old collections (its locks are its file's)
+        wait_until(lambda rep=rep: "dropped Milvus generation pcan " in Path(rep.log.name)
+                   .read_text(), f"pcan dropped on {rep.url}")  # fmt: skip
