@@ -37,6 +37,7 @@ from bench.grouping import cpu_model
 from bench.index_scale import NOISE, D, unit
 
 NPROBE = (8, 32, 128, 512)
+FLOOR_N = 1000
 _BATCH = 5000
 
 
@@ -202,7 +203,43 @@ def search_rows(
     client.drop_collection(name, timeout=600)
     store.reset()
     store.close()
+    rows_out += floor_rows(uri, db[:FLOOR_N], q, levels)
     return rows_out
+
+
+def floor_rows(uri: str, db: np.ndarray, q: np.ndarray, levels: tuple[str, ...]) -> list[dict]:
+    """The per-call floor: FLAT search on a collection of ``FLOOR_N`` rows on the same Milvus
+    (gRPC, the proxy, the query node and pymilvus's parsing of the hits; hardly any scan)."""
+    from service.index.catalog import Filters
+    from service.index.milvus_store import MilvusStore
+
+    store = MilvusStore(uri, dim=D, prefix=f"floor{secrets.token_hex(3)}", timeout_s=600)
+    where = Filters(map="default")
+    name = store.ensure_map("default")
+    store._call(store._client.insert, name, [store._row(r) for r in _records(db, 0)])
+    store.flush()
+    out = []
+    for level in levels:
+        store.search_consistency = level
+        p50 = _latency(store, q, where)
+        batch_ms, _ = _batched(store, q, where)
+        out.append(
+            dict(
+                n=len(db),
+                index="floor: Milvus FLAT on a tiny collection",
+                param="-",
+                level=level,
+                build_s=0.0,
+                p50_ms=p50,
+                speedup=float("nan"),
+                batch_ms=batch_ms,
+                batch_speedup=float("nan"),
+                recall1=float("nan"),
+            )
+        )
+    store.reset()
+    store.close()
+    return out
 
 
 def ingest_rows(
