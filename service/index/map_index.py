@@ -798,7 +798,8 @@ class MapIndex:
 
     @property
     def size(self) -> int:
-        """Vectors in the store (no I/O: safe for metrics and after a committed write)."""
+        """Vectors in the store (safe for metrics and after a committed write: faiss counts in
+        memory; Milvus counts again after its own writes, and returns the last count when down)."""
         store = self._store
         return store.ntotal if store is not None else 0
 

@@ -27,7 +27,10 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import math
 import re
+import threading
+import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -109,6 +112,7 @@ def expression(where: Filters | None) -> str:
 # keeps it per endpoint and collection), so a search sees what this replica wrote without the
 # time-tick wait of Strong
 SEARCH_CONSISTENCY = ("Strong", "Session", "Bounded", "Eventually")
+COUNT_RETRY_S = 5.0  # after a failed lazy count, the last count is returned this long
 
 
 class MilvusStore:
@@ -149,7 +153,12 @@ class MilvusStore:
         self._errors: tuple[type[BaseException], ...] = (MilvusException, OSError)
         self._known: set[str] = set()  # collections known to exist and be loaded
         self._ntotal = 0
-        self._count_stale = False
+        # the lazy count: writes made (an epoch), the epoch the stored count covers, and when a
+        # count last failed (a metrics scrape must not wait for a Milvus that is down each time)
+        self._count_lock = threading.Lock()
+        self._writes = self._counted = 0
+        self._count_failed_at = -math.inf
+        self._client = None
         try:
             extra: dict[str, Any] = {}
             if "://" not in uri:
@@ -164,7 +173,11 @@ class MilvusStore:
             self._client = MilvusClient(uri=uri, token=token, timeout=self.timeout_s, **extra)
             self._ensure_meta()
             self.refresh_count()
-        except self._errors as exc:
+        except (*self._errors, VectorStoreUnavailable) as exc:
+            if self._client is not None:
+                self.close()
+            if isinstance(exc, VectorStoreUnavailable):
+                raise
             raise VectorStoreUnavailable(
                 f"Milvus at {redact(uri)} cannot be used: {_reason(exc)}"
             ) from exc
@@ -304,7 +317,8 @@ class MilvusStore:
             self._call(self._client.drop_collection, self.collection(map_name))
         self._known.clear()
         self._call(self._client.delete, self.meta_collection, ids=[STATE_KEY])
-        self._ntotal = 0
+        with self._count_lock:
+            self._ntotal, self._counted = 0, self._writes
 
     def drop_maps(self, names: Iterable[str]) -> None:
         """Drop the collections of these maps (deleted from the catalog)."""
@@ -403,26 +417,34 @@ class MilvusStore:
         """Count the rows of every map (I/O; Strong: what every replica wrote); ``ntotal``
         returns it. ``after_own_write``: only mark the count stale, so a write does not wait
         for a count (a read after a write waits for the server's time tick, ~50-100 ms on a
-        2.3 server); the next ``ntotal`` counts at the search consistency."""
+        2.3 server); the next ``ntotal`` counts at Session (or Strong) consistency."""
         if after_own_write:
-            self._count_stale = True
+            with self._count_lock:
+                self._writes += 1
             return self._ntotal
         return self._count("Strong")
 
     def _count(self, level: str) -> int:
+        with self._count_lock:
+            epoch = self._writes  # writes after this are not covered by this count
         total = 0
-        for map_name in self.maps():
-            name = self.ensure_map(map_name)
-            rows = self._call(
-                self._client.query,
-                name,
-                filter="",
-                output_fields=["count(*)"],
-                consistency_level=level,
-            )
-            total += int(rows[0]["count(*)"]) if rows else 0
-        self._ntotal = total
-        self._count_stale = False
+        try:
+            for map_name in self.maps():
+                name = self.ensure_map(map_name)
+                rows = self._call(
+                    self._client.query,
+                    name,
+                    filter="",
+                    output_fields=["count(*)"],
+                    consistency_level=level,
+                )
+                total += int(rows[0]["count(*)"]) if rows else 0
+        except VectorStoreUnavailable:
+            self._count_failed_at = time.monotonic()
+            raise
+        with self._count_lock:
+            if epoch >= self._counted:  # never replace a count that covers more writes
+                self._ntotal, self._counted = total, epoch
         return total
 
     def int_ids(self, map_name: str | None = None) -> NDArray[np.int64]:
@@ -454,10 +476,14 @@ class MilvusStore:
     @property
     def ntotal(self) -> int:
         """Rows stored: the last count, counted again first when this process wrote since (one
-        Session query; when Milvus fails, the last count: safe for metrics)."""
-        if self._count_stale:
+        query at Session consistency, Strong when searches are: it covers this process's own
+        writes, which Bounded or Eventually may not). When Milvus fails, the last count, and no
+        new try for ``COUNT_RETRY_S``: safe for metrics."""
+        stale = self._counted != self._writes
+        if stale and time.monotonic() - self._count_failed_at >= COUNT_RETRY_S:
+            level = "Strong" if self.search_consistency == "Strong" else "Session"
             with contextlib.suppress(VectorStoreUnavailable):
-                self._count(self.search_consistency)
+                self._count(level)
         return self._ntotal
 
     def reconstruct(

@@ -405,3 +405,54 @@ def test_a_failing_milvus_call_names_no_milvus_internals(caplog) -> None:
     assert "internal" not in exc.value.detail and "task.go" not in exc.value.detail
     assert "search" in exc.value.detail and "expr too deep" in exc.value.detail
     assert any("task.go" in r.getMessage() for r in caplog.records)
+
+
+def test_the_size_follows_writes_read_from_another_thread(tmp_path, milvus_uri, prefix) -> None:
+    """A write marks the row count stale instead of waiting for a count; a reader (the metrics
+    thread) counting while writes land must not keep a count that misses them."""
+    import threading
+
+    m = milvus_index(tmp_path / "m", milvus_uri, prefix)
+    try:
+        done = threading.Event()
+        seen: list[int] = []
+
+        def read() -> None:
+            while not done.is_set():
+                seen.append(m.size)
+
+        reader = threading.Thread(target=read)
+        reader.start()
+        try:
+            for item in items(24, seed=8):
+                m.add(**item)
+        finally:
+            done.set()
+            reader.join()
+        assert seen and max(seen) <= 24
+        assert m.size == m.count() == 24
+        m.delete(items(24, seed=8)[3]["id"])
+        assert m.size == m.count() == 23
+    finally:
+        m.close()
+
+
+def test_the_size_of_an_unreachable_milvus_is_the_last_count(
+    tmp_path, lite, prefix, caplog
+) -> None:
+    """A metrics read after a write while Milvus is gone: the last count, no error, and no new
+    Milvus call on every read (each would wait for the call's deadline)."""
+    m = milvus_index(tmp_path / "m", lite, prefix)
+    try:
+        m.add_many(items(5, seed=9))
+        assert m.size == 5
+        store = m.vector_store()
+        store.refresh_count(after_own_write=True)  # a write's mark, as _apply leaves it
+        store.close()
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="service.index.milvus_store"):
+            assert m.size == 5 and m.size == 5 and m.stats()["size"] == 5
+        failed = [r for r in caplog.records if " failed: " in r.getMessage()]
+        assert len(failed) == 1, caplog.text  # tried once, then waits
+    finally:
+        m.close()
