@@ -3,12 +3,14 @@ builds beside the serving collections and every replica switches to.
 
 A generation is one collection set, named by its prefix: the configured prefix
 (``PCAN_INDEX__MILVUS_COLLECTION_PREFIX``, e.g. ``pcan``: ``pcan_meta``, ``pcan_map_<map>``)
-until the first rollout, then ``<prefix>_g1``, ``<prefix>_g2``, ... (one more than the serving
-one). The catalog names the serving generation (meta ``milvus_generation:<prefix>``, set in the
-switch's own transaction) and, while a rollout across replicas builds one, the target
-(``milvus_rollout_target:<prefix>``, so a replica taking the lead over resumes it and no start
-drops it). Each generation's ``<gen>_meta`` state row records the catalog generation it
-reflects, its model, the catalog's uuid and the configured prefix it belongs to.
+until the first rollout, then ``<prefix>_g1``, ``<prefix>_g2``, ... (one more than the one the
+catalog names as serving). The catalog names the serving generation (meta
+``milvus_generation:<prefix>``, set at the switch: in the switch's own transaction on PostgreSQL,
+right after the descriptors' transaction on SQLite) and, while a rollout across replicas builds
+one, the target (``milvus_rollout_target:<prefix>``, so a replica taking the lead over resumes it
+and no start drops it). A rollout only ever empties its own target. Each generation's
+``<gen>_meta`` state row records the catalog generation it reflects, its model, the catalog's
+uuid and the configured prefix it belongs to.
 
 Dropping a generation is safe once no replica can search it: on a shared (PostgreSQL) catalog
 each replica holds a session advisory lock in shared mode on the generation it serves or builds
@@ -50,6 +52,14 @@ def next_prefix(base: str, serving: str) -> str:
     return f"{base}_g{int(m.group(1)) + 1 if m else 1}"
 
 
+def generation_number(base: str, prefix: str) -> int:
+    """``n`` of generation ``<base>_g<n>``, 0 of ``base`` itself, -1 of anything else."""
+    if prefix == base:
+        return 0
+    m = re.fullmatch(re.escape(base) + r"_g(\d+)", prefix)
+    return int(m.group(1)) if m else -1
+
+
 def generation_prefixes(base: str, names: Iterable[str]) -> set[str]:
     """The generations of ``base`` that have collections among ``names``."""
     pattern = re.compile(re.escape(base) + r"(_g\d+)?_(?:meta|map_.+)")
@@ -71,36 +81,70 @@ def belongs(state: dict[str, Any] | None, prefix: str, base: str, catalog_uuid: 
 
 class Leases:
     """Session advisory locks (PostgreSQL, one connection of their own) on generations: shared
-    while this replica serves or builds one, exclusive for the moment of dropping one."""
+    while this replica serves or builds one, exclusive for the moment of dropping one.
+
+    A lost connection loses its session's locks: the next call connects again and takes every
+    generation still held here again first (TCP keepalives notice a dead peer). ``_mutex``
+    guards the connection and ``_held`` only for one statement at a time, never across the body
+    of ``exclusive`` (which reads the catalog: a thread holding the index lock may be waiting
+    in ``share``)."""
 
     def __init__(self, url: str, scope: str) -> None:
         self.url = url
         self.scope = scope  # "" on a Milvus server; the Lite file (its own per replica)
         self._conn: Any = None
         self._held: set[str] = set()
+        self._dropping: set[str] = set()  # held exclusively here, inside ``exclusive``
         self._mutex = threading.Lock()
 
     def _key(self, prefix: str) -> int:
         return zlib.crc32(f"{self.scope}|{prefix}".encode()) - 2**31
 
-    def _run(self, sql: str, prefix: str) -> Any:
+    def _connected(self) -> Any:
+        """The session, connected again (and every held generation taken again) when lost."""
         import psycopg
 
-        try:
-            if self._conn is None or self._conn.closed:
-                self._conn = psycopg.connect(
-                    self.url, autocommit=True, connect_timeout=10, application_name="pcan-lease"
+        if self._conn is None or self._conn.closed:
+            self._conn = psycopg.connect(
+                self.url,
+                autocommit=True,
+                connect_timeout=10,
+                application_name="pcan-lease",
+                keepalives=1,
+                keepalives_idle=30,
+                keepalives_interval=10,
+                keepalives_count=3,
+            )
+            for prefix in sorted(self._held):  # a new session holds nothing: take them again
+                self._conn.execute(
+                    "SELECT pg_advisory_lock_shared(%s, %s)", (LEASE_LOCK_KEY, self._key(prefix))
                 )
-                self._held.clear()  # a new session holds nothing
-            return self._conn.execute(sql, (LEASE_LOCK_KEY, self._key(prefix))).fetchone()[0]
-        except psycopg.Error as exc:
-            raise StorageUnavailable(
-                f"the catalog at {redact_url(self.url)} cannot hold the Milvus generation's "
-                f"lock: {type(exc).__name__}"
-            ) from exc
+            if self._held:
+                log.warning("took the Milvus generations' locks again: %s", sorted(self._held))
+        return self._conn
+
+    def _run(self, sql: str, prefix: str) -> Any:
+        """One statement on ``prefix``'s lock (call with ``_mutex`` held); once more on a new
+        session when the connection was lost."""
+        import psycopg
+
+        for attempt in (0, 1):
+            try:
+                conn = self._connected()
+                return conn.execute(sql, (LEASE_LOCK_KEY, self._key(prefix))).fetchone()[0]
+            except psycopg.Error as exc:
+                if attempt == 0 and self._conn is not None and self._conn.closed:
+                    continue  # the session was lost (e.g. PostgreSQL restarted): connect again
+                raise StorageUnavailable(
+                    f"the catalog at {redact_url(self.url)} cannot hold the Milvus generation's "
+                    f"lock: {type(exc).__name__}"
+                ) from exc
+        raise AssertionError("unreachable")
 
     def share(self, prefix: str) -> None:
         with self._mutex:
+            if prefix in self._dropping:  # being dropped here: it is named nowhere any more
+                raise StorageUnavailable(f"the Milvus generation {prefix} is being dropped")
             if prefix not in self._held:
                 self._run("SELECT pg_advisory_lock_shared(%s, %s)::text", prefix)
                 self._held.add(prefix)
@@ -113,16 +157,21 @@ class Leases:
 
     @contextlib.contextmanager
     def exclusive(self, prefix: str) -> Iterator[bool]:
-        """Whether no session (this one included) holds ``prefix``; held exclusively inside."""
+        """Whether no session (this one included) holds ``prefix``; held exclusively inside
+        (``_mutex`` is not held inside: the body may wait for the index lock)."""
         with self._mutex:
-            if prefix in self._held:
-                yield False
-                return
-            got = bool(self._run("SELECT pg_try_advisory_lock(%s, %s)", prefix))
-            try:
-                yield got
-            finally:
+            if prefix in self._held or prefix in self._dropping:
+                got = False
+            else:
+                got = bool(self._run("SELECT pg_try_advisory_lock(%s, %s)", prefix))
                 if got:
+                    self._dropping.add(prefix)
+        try:
+            yield got
+        finally:
+            if got:
+                with self._mutex:
+                    self._dropping.discard(prefix)
                     with contextlib.suppress(StorageUnavailable):
                         self._run("SELECT pg_advisory_unlock(%s, %s)", prefix)
 
