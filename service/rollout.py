@@ -15,10 +15,14 @@ background, one atomic switch.
    after the switch is refused by the index and embedded again (``Pipeline.store_embedded``);
    a query embedded by the old model is embedded again (``Pipeline._embed_and_search``).
 
-A failed or stopped rollout leaves the old model serving, untouched. The change log is not
-pruned past the rollout's cursor while it runs (``MapIndex.prune_floor``).
+A failed or stopped rollout leaves the old model serving, untouched. On one replica the change
+log is not pruned past the rollout's cursor while it runs (``MapIndex.prune_floor``, which the
+checkpoints of faiss and of Milvus both respect). Across replicas no floor is needed: PostgreSQL
+checkpoints do not prune the log (``PgCatalog.prune_changes``), so a follower's replay from the
+generation its snapshot reflects always finds it.
 
-Across replicas (a PostgreSQL catalog, faiss per replica), the catalog coordinates:
+Across replicas (a PostgreSQL catalog; the vectors in faiss per replica, or in Milvus: see the
+end), the catalog coordinates:
 
 1. ``start`` on any replica loads and checks the model, takes the rollout's session advisory
    lock (``pg_try_advisory_lock``: that replica leads; a second start anywhere is 409) and
@@ -76,7 +80,14 @@ from typing import Any
 import numpy as np
 
 from service.confidence import ConfidenceModel, descriptor_gate
-from service.errors import AlreadyExists, InvalidInput, ManifestError, PcanError, StorageUnavailable
+from service.errors import (
+    AlreadyExists,
+    InvalidInput,
+    ManifestError,
+    PcanError,
+    StorageUnavailable,
+    VectorStoreUnavailable,
+)
 from service.index.catalog.base import SERVING_MODEL_KEY
 from service.pipeline import Serving
 
@@ -215,6 +226,16 @@ class Rollout:
         """Lead a rollout across replicas: the session lock, the target in the catalog."""
         catalog = self.pipeline.index
         meta = catalog.get_metas(SHARED_KEYS)
+        serving = meta.get(SERVING_MODEL_KEY)
+        if serving and not self._followed(serving):
+            # its index (e.g. its Milvus generation) is not the catalog's: what it would build
+            # and switch to would start from the wrong one
+            raise RolloutBusy(
+                f"this replica has not followed the catalog's switch to model {serving[:12]} "
+                f"yet (it serves {self.pipeline.index.model_sha[:12]}): start the rollout on a "
+                "replica that serves it, or once this one follows (GET /v1/info)",
+                field="model_path",
+            )
         pending = meta.get(TARGET_SHA) if meta.get(TARGET_STATE) == "embedding" else None
         if pending and pending != engine.sha:
             raise RolloutBusy(
@@ -264,8 +285,8 @@ class Rollout:
         if lock is not None:  # no leader left (or it stopped): empty the staging here
             try:
                 catalog.drop_staged()
-                catalog.discard_generation()  # Milvus: the half-built collections
-            finally:
+                self._discard()  # Milvus: the half-built collections (best effort: the abort
+            finally:  # committed; a start drops what is left)
                 lock.close()
         self._engines = {}
         with self._lock:
@@ -375,12 +396,12 @@ class Rollout:
             )
             if (
                 lock is not None
-                and not isinstance(exc, StorageUnavailable)
+                and not isinstance(exc, (StorageUnavailable, VectorStoreUnavailable))
                 and not self._stop.is_set()
             ):
                 # what failed here fails on every replica: no other one resumes it (a stop, or a
-                # lost catalog, leaves it pending for the next leader: a shutdown that closed
-                # the index under a leader still at work fails it here, not everywhere)
+                # lost catalog or Milvus, leaves it pending for the next leader: a shutdown that
+                # closed the index under a leader still at work fails it here, not everywhere)
                 self._mark_failed()
         finally:
             if lock is not None:
@@ -753,10 +774,12 @@ class Rollout:
             lock = catalog.try_session_lock(ROLLOUT_LOCK_KEY)
             if lock is not None:
                 meta = catalog.get_metas(SHARED_KEYS)
+                serving = meta.get(SERVING_MODEL_KEY)
                 if (
                     meta.get(TARGET_SHA) == engine.sha
                     and meta.get(TARGET_STATE) == "embedding"
-                    and meta.get(SERVING_MODEL_KEY) != engine.sha
+                    and serving != engine.sha
+                    and (not serving or self._followed(serving))  # else it follows first
                 ):
                     log.warning("resuming the rollout to model %s: no replica leads it",
                                 engine.sha[:12])  # fmt: skip

@@ -6,10 +6,13 @@ in Milvus (``MilvusStore.set_state``) the catalog generation its collections ref
 flush; a start replays the log after it. Replaying is idempotent (upserts and deletes by int
 id), so a crash between a Milvus write and the recorded generation only replays more.
 
-Replicas on one Milvus server (PostgreSQL catalog): the vectors are shared, so a write
-acknowledged by one replica is searchable on every other at once (collections are ``Strong``).
-Each replica still tails the change log and applies it (idempotent upserts and deletes by int
-id), so a submap committed by a replica killed before its Milvus write reaches Milvus anyway.
+Replicas on one Milvus server (PostgreSQL catalog): the vectors are shared. Searches run at
+``Session`` consistency by default (``PCAN_INDEX__MILVUS_SEARCH_CONSISTENCY``): a search waits
+for this process's own writes only, so a write acknowledged by another replica is searchable here
+once this replica's own change-log tail re-applies it (its next poll: an idempotent write in this
+process's session), or after the server's next time tick, whichever comes first (``Strong``
+waits for every replica's writes, at a cost on every search). Each replica tails the change log and applies it (idempotent upserts and deletes by
+int id), so a submap committed by a replica killed before its Milvus write reaches Milvus anyway.
 - Starts are serialised through a PostgreSQL advisory lock (per collection prefix), so two
   replicas starting at once never both build the collections.
 - A replica that read a row to upsert it while another deleted it (and its vector) removes the
@@ -48,6 +51,7 @@ from service.index.milvus_generations import (
     Leases,
     Readers,
     belongs,
+    generation_number,
     generation_prefixes,
     next_prefix,
 )
@@ -136,19 +140,34 @@ class MilvusMapIndex(MapIndex):
         return self._leases
 
     def _serving_prefix(self) -> str:
-        """The generation the catalog names, held shared on a shared catalog (read again once
-        held: a switch in between is not missed)."""
-        key = GENERATION_KEY.format(self.base_prefix)
-        prefix = self.catalog.get_meta(key) or self.base_prefix
+        """The generation the catalog names, held shared on a shared catalog."""
+        return self._serving()[0]
+
+    def _serving(self) -> tuple[str, str | None]:
+        """(the generation the catalog names, the model it serves: ``SERVING_MODEL_KEY``, None
+        before a rollout across replicas), read together; the generation held shared on a shared
+        catalog (both read again once held: a switch in between is not missed)."""
+        catalog, key = self.catalog, GENERATION_KEY.format(self.base_prefix)
+        keys = (key, SERVING_MODEL_KEY)
+        meta = self._metas(catalog, keys)
+        prefix = meta.get(key) or self.base_prefix
         leases = self._lease()
         while leases is not None:
             leases.share(prefix)
-            again = self.catalog.get_meta(key) or self.base_prefix
+            meta = self._metas(catalog, keys)
+            again = meta.get(key) or self.base_prefix
             if again == prefix:
                 break
             leases.unshare(prefix)
             prefix = again
-        return prefix
+        return prefix, meta.get(SERVING_MODEL_KEY)
+
+    @staticmethod
+    def _metas(catalog: CatalogBase, keys: tuple[str, ...]) -> dict[str, str]:
+        """The meta settings among ``keys`` that are set: in one query on a shared catalog."""
+        if catalog.shared:
+            return catalog.get_metas(keys)
+        return {k: v for k in keys if (v := catalog.get_meta(k)) is not None}
 
     # --- lifecycle --------------------------------------------------------------------------------
     def open(self) -> None:
@@ -369,7 +388,10 @@ class MilvusMapIndex(MapIndex):
             self._checkpoint_error = None
             self._checkpoint_gen = self._applied_gen
             self._since_checkpoint = 0
-            catalog.prune_changes(self._applied_gen)
+            floor = self.prune_floor  # a rollout reads the change log from there
+            catalog.prune_changes(
+                self._applied_gen if floor is None else min(floor, self._applied_gen)
+            )
             log.debug("Milvus state recorded at generation %d", self._applied_gen)
 
     # --- online rollout: generations (service/index/milvus_generations.py) ----------------------
@@ -379,9 +401,14 @@ class MilvusMapIndex(MapIndex):
         if model_sha is None:
             raise ValueError("a Milvus generation is built for a model: pass model_sha")
         store = self._open_store(next_prefix(self.base_prefix, self._connect().prefix))
-        return self._new_generation(store, model_sha)
+        try:
+            return self._new_generation(store, model_sha)
+        except BaseException:
+            store.close()
+            raise
 
     def _new_generation(self, store: MilvusStore, model_sha: str) -> GenerationWriter:
+        self._close_building()  # a writer left by an earlier start on this replica
         store.reset()
         store.ensure_map(DEFAULT_MAP)
         cursor = self.catalog.generation()  # the change log after it is replayed at the switch
@@ -390,39 +417,70 @@ class MilvusMapIndex(MapIndex):
         log.info("filling Milvus generation %s for model %s", store.prefix, model_sha[:12])
         return self._building
 
+    def _close_building(self, *, keep: str | None = None) -> None:
+        """Close the generation writer a rollout left here (its lease too, unless its prefix
+        is ``keep``)."""
+        building, self._building = self._building, None
+        if building is None:
+            return
+        building.store.close()
+        if self._leases is not None and building.prefix != keep:
+            self._leases.unshare(building.prefix)
+
     def stage_store(self, model_sha: str) -> GenerationWriter:
         """The generation a rollout across replicas fills for ``model_sha`` beside the staged
         descriptors: the one the catalog names as the target when it is ``model_sha``'s (its
-        leader gone), else a new one after the serving one (recorded as the target; what was
-        staged for ``model_sha`` before is dropped, so it is embedded into this one too)."""
-        catalog, leases = self.catalog, self._lease()
-        key = TARGET_KEY.format(self.base_prefix)
-        serving = self._connect().prefix
-        prefix = catalog.get_meta(key) or ""
-        if prefix and prefix != serving:
+        leader gone), else a new one after the generation the catalog names as serving
+        (recorded as the target; what was staged for ``model_sha`` before is dropped, so it is
+        embedded into this one too). Only that target is ever emptied here; a replica that does
+        not serve the catalog's generation yet refuses (``StorageUnavailable``: the rollout
+        stays pending, and this replica follows at its next poll)."""
+        catalog, leases, base = self.catalog, self._lease(), self.base_prefix
+        serving_key, key = GENERATION_KEY.format(base), TARGET_KEY.format(base)
+        meta = self._metas(catalog, (serving_key, key))
+        named = meta.get(serving_key) or base
+        mine = self._connect().prefix
+        if mine != named:
+            raise StorageUnavailable(
+                f"this replica serves Milvus generation {mine}, the catalog names {named}: it "
+                "must follow the catalog's last switch before it leads a rollout"
+            )
+        prefix = meta.get(key) or ""
+        if generation_number(base, prefix) <= generation_number(base, named):
+            prefix = next_prefix(base, named)  # none pending (or a stale one)
+        self._close_building(keep=prefix)
+        if leases is not None:
+            leases.share(prefix)
+        store = self._open_store(prefix)
+        try:
+            if prefix == meta.get(key):
+                state = store.state()
+                if self._state_problem(store, state, catalog, model_sha) is None:
+                    cursor = int((state or {})["generation"])
+                    log.info("resuming Milvus generation %s from generation %d", prefix, cursor)
+                    self._building = GenerationWriter(store, catalog, model_sha, cursor)
+                    return self._building
+            catalog.drop_staged(model_sha)
+            writer = self._new_generation(store, model_sha)
+            catalog.set_meta(key, prefix)
+            return writer
+        except BaseException:
+            self._building = None
+            store.close()
             if leases is not None:
-                leases.share(prefix)
-            store = self._open_store(prefix)
-            state = store.state()
-            if self._state_problem(store, state, catalog, model_sha) is None:
-                cursor = int((state or {})["generation"])
-                log.info("resuming Milvus generation %s from generation %d", prefix, cursor)
-                self._building = GenerationWriter(store, catalog, model_sha, cursor)
-                return self._building
-        else:
-            prefix = next_prefix(self.base_prefix, serving)
-            if leases is not None:
-                leases.share(prefix)
-            store = self._open_store(prefix)
-        catalog.drop_staged(model_sha)
-        writer = self._new_generation(store, model_sha)
-        catalog.set_meta(key, prefix)
-        return writer
+                with contextlib.suppress(StorageUnavailable):
+                    leases.unshare(prefix)
+            raise
 
     def switch_meta(self) -> dict[str, str]:
-        """The catalog meta a rollout's switch sets: the generation it built serves."""
+        """The catalog meta a rollout's switch sets: the generation it built serves. Raises
+        when none is open here (e.g. the index was closed under the rollout): a switch without
+        it would leave the old generation named beside the new model."""
         if self._building is None:
-            return {}
+            raise StorageUnavailable(
+                "the rollout's new Milvus generation is not open on this replica (the index was "
+                "closed?): the switch is not made"
+            )
         base = self.base_prefix
         return {GENERATION_KEY.format(base): self._building.prefix, TARGET_KEY.format(base): ""}
 
@@ -444,25 +502,36 @@ class MilvusMapIndex(MapIndex):
 
     def snapshot_store(self) -> tuple[int, Any]:
         """(generation, the store of the generation the catalog names): the one this replica
-        filled as the leader, or opened as filled by the leader, or (a Milvus of its own, e.g.
-        Lite) filled here from the catalog."""
-        prefix, catalog = self._serving_prefix(), self.catalog
-        building, self._building = self._building, None
+        filled as the leader, or opened as filled by the leader. With a Milvus of its own (Lite:
+        a file per replica) a follower fills it here from the catalog; on a server, a state that
+        does not fit raises ``VectorStoreUnavailable`` (the follow is tried again at the next
+        poll) and nothing is emptied: other replicas may serve that set already."""
+        (prefix, serving_sha), catalog = self._serving(), self.catalog
+        building = self._building
         if building is not None and building.prefix == prefix:
+            self._building = None
             store = building.store  # its session holds the leader's writes
         else:
-            if building is not None:
-                building.store.close()
+            self._close_building(keep=prefix)
             store = self._open_store(prefix)
-        sha = catalog.get_meta(SERVING_MODEL_KEY) or self.model_sha
-        state = store.state()
-        reason = self._state_problem(store, state, catalog, sha)
-        if reason is None:
-            return int((state or {})["generation"]), store
-        log.warning("filling Milvus generation %s from the catalog: %s", prefix, reason)
-        generation, _n = self._fill(store, catalog)
-        self._set_state(store, generation, sha)
-        return generation, store
+        try:
+            sha = serving_sha or self.model_sha
+            state = store.state()
+            reason = self._state_problem(store, state, catalog, sha)
+            if reason is None:
+                return int((state or {})["generation"]), store
+            if "://" in self.uri:  # a shared server: never empty a set others may serve
+                raise VectorStoreUnavailable(
+                    f"the Milvus generation {prefix} the catalog names cannot be opened: "
+                    f"{reason}; the switch is followed again at the next poll"
+                )
+            log.warning("filling Milvus generation %s from the catalog: %s", prefix, reason)
+            generation, _n = self._fill(store, catalog)
+            self._set_state(store, generation, sha)
+            return generation, store
+        except BaseException:
+            store.close()
+            raise
 
     def adopt_store(
         self, model_sha: str, store: Any, generation: int, *, checkpoint: bool = True

@@ -18,6 +18,7 @@ from pydantic import SecretStr
 
 from service.api.app import create_app
 from service.factory import get_engine_at
+from service.index.catalog import Filters
 from service.index.catalog.clouds import PREPARED_STEP
 from service.model.engine import Engine
 from service.rollout import Rollout
@@ -271,8 +272,11 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
     """On Milvus (Lite here) the new model's vectors go into a new collection set (``pcan_g1``)
     beside the serving one (``pcan``), the catalog names it at the switch, the old set is
     dropped; a restart opens the named one. An abort drops the half-built set, and a start
-    drops one a rollout left behind (killed with its process)."""
+    drops one a rollout left behind (killed with its process). Checkpoints every 2 changes during
+    the rollout do not prune the change log past its cursor (regression: the Milvus checkpoint
+    ignored ``prune_floor`` and the rollout failed)."""
     settings = _milvus_settings(tiny_model, tmp_path / "data")
+    settings.index.checkpoint_every = 2
     with TestClient(create_app(settings)) as c:
         pipeline = c.app.state.pipeline
         index = pipeline.index
@@ -289,6 +293,9 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
         assert gated.waiting.wait(30)
         _put(c, "during", 100)
         assert c.delete("/v1/submaps/s6", headers=W).status_code == 204
+        for i in range(2):  # more changes: more checkpoints while the rollout waits
+            _put(c, f"gone{i}", 200 + i)
+            assert c.delete(f"/v1/submaps/gone{i}", headers=W).status_code == 204
         assert _query(c, 3).json()["model"] == old_sha
         codes: list[int] = []
         stop = threading.Event()
@@ -309,6 +316,8 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
         info = c.get("/v1/info").json()["index"]
         assert info["model_sha"] == gated.sha and info["milvus_prefix"] == "pcan_g1"
         assert info["size"] == info["count"] == 8 and info["model_shas"] == {gated.sha: 8}
+        in_catalog = set(index.catalog.int_ids_where(Filters()).tolist())
+        assert set(index.vector_store().int_ids().tolist()) == in_catalog  # s6, gone* absent
         top = _query(c, 100).json()
         assert top["model"] == gated.sha and top["matches"][0]["submap"]["id"] == "during"
         _wait_for(lambda: index.generations() == ["pcan_g1"], "the old generation dropped")
