@@ -10,6 +10,11 @@ the untrained network included, so the gains are paired by construction.
 A model is ``NAME=PATH.onnx``, ``NAME=PATH.pt`` (a checkpoint) or ``NAME=untrained:VARIANT``
 (torch seed 0). Towns are cached under ``--data`` by their spec; ``--cells`` picks a subset
 (``spinning/default/0``: sensor / style / seasons).
+
+``--height-std-min X`` scores every model a second time on the same towns, each stored submap
+given the service's ``PreprocessParams(height_std_min=X)`` step (``stretch_height``, a function
+of the prepared points alone, so the stored submap with it equals a sweep prepared with it), as
+``NAME+h``: the preparation change paired with the current one in one run.
 """
 
 from __future__ import annotations
@@ -77,18 +82,33 @@ def town(
     return root
 
 
-def embedder(spec: str, threads: int) -> Callable[[Sequence[Any]], np.ndarray]:
-    """``PATH.onnx`` | ``PATH.pt`` | ``untrained:VARIANT`` -> descriptors of benchmark submaps."""
-    if spec.endswith(".onnx"):
-        from model_export.benchmark import onnx_embed
+def embedder(
+    spec: str, threads: int, height_std_min: float | None = None
+) -> Callable[[Sequence[Any]], np.ndarray]:
+    """``PATH.onnx`` | ``PATH.pt`` | ``untrained:VARIANT`` -> descriptors of benchmark submaps,
+    each first given ``stretch_height`` when ``height_std_min`` is set."""
+    from model_export.network_embed import read_cloud
+    from service.pointcloud.preprocess import stretch_height
 
-        return onnx_embed(spec, threads=threads)
+    def load(submaps: Sequence[Any]) -> np.ndarray:
+        clouds = [read_cloud(s) for s in submaps]
+        if height_std_min is not None:
+            clouds = [stretch_height(c, height_std_min)[0] for c in clouds]
+        return np.stack(clouds).astype(np.float32)
+
+    if spec.endswith(".onnx"):
+        from service.model.engine import Engine
+
+        engine = Engine(spec, threads=threads, max_batch=8)
+        return lambda submaps: engine.embed(load(submaps)).descriptors
     import torch
 
     torch.set_num_threads(threads)
-    from model_export.network_embed import checkpoint_embed, embed_clouds, read_cloud
+    from model_export.network_embed import checkpoint_embed, embed_clouds
 
     if spec.endswith(".pt"):
+        if height_std_min is not None:
+            raise SystemExit("--height-std-min takes .onnx and untrained:VARIANT models")
         return checkpoint_embed(Path(spec))
     if not spec.startswith("untrained:"):
         raise SystemExit(f"a model is PATH.onnx, PATH.pt or untrained:VARIANT, got {spec!r}")
@@ -100,7 +120,7 @@ def embedder(spec: str, threads: int) -> Callable[[Sequence[Any]], np.ndarray]:
     def embed(submaps: Sequence[Any]) -> np.ndarray:
         out = [np.empty((0, net.config.output_dim), np.float32)]
         for i in range(0, len(submaps), 8):
-            clouds = np.stack([read_cloud(s) for s in submaps[i : i + 8]]).astype(np.float32)
+            clouds = load(submaps[i : i + 8])
             out.append(embed_clouds(net, clouds)[0])
         return np.concatenate(out)
 
@@ -121,7 +141,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "models": models,
         "cells": [],
     }
+    if args.height_std_min is not None and any(s.endswith(".pt") for s in models.values()):
+        raise SystemExit("--height-std-min takes .onnx and untrained:VARIANT models")
     embeds = {name: embedder(spec, args.threads) for name, spec in models.items()}
+    if args.height_std_min is not None:
+        result["height_std_min"] = args.height_std_min
+        for name, spec in models.items():
+            embeds[name + "+h"] = embedder(spec, args.threads, args.height_std_min)
     for sensor, style, seasons in cells(args.cells):
         t0 = time.perf_counter()
         single = args.single_scan and sensor != "pushbroom"
@@ -134,6 +160,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for name, embed in embeds.items():
             r = evaluate(sets, embed, name=name, batch_size=8, progress=False)
             row[name] = {"ar1": round(r.ar1, 2), "ar5": round(r.ar5, 2), "pairs": r.n_pairs}
+            # each ordered run pair's recall@1 (database run, query run order), for paired tests
+            row[name]["pair_ar1"] = [
+                None if p["recall@1"] is None else round(p["recall@1"], 2) for p in r.pairs
+            ]
         row["seconds"] = round(time.perf_counter() - t0, 1)
         result["cells"].append(row)
         print(json.dumps(row), flush=True)
@@ -144,7 +174,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 def table(result: dict[str, Any]) -> str:
     """Markdown: one row per cell, AR@1 / AR@5 per model."""
-    names = list(result["models"])
+    names = list(result["cells"][0])[3:-1] if result["cells"] else list(result["models"])
     head = "| sensor | style | seasons | " + " | ".join(f"{n} AR@1 / AR@5" for n in names) + " |"
     lines = [head, "|---|---|---:|" + "---:|" * len(names)]
     for c in result["cells"]:
@@ -168,6 +198,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--cells", default=None, help="sensor/style/seasons,... (default: all 8)")
     ap.add_argument("--data", default="data/grid", help="where the towns are cached")
+    ap.add_argument(
+        "--height-std-min",
+        type=float,
+        default=None,
+        help="also score every model with PreprocessParams(height_std_min=X), as NAME+h",
+    )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="JSON written after every cell")
     args = ap.parse_args(argv)

@@ -5,6 +5,7 @@ crop around the origin, remove the ground plane (RANSAC, 0.5 m inlier distance),
 average downsampling with a searched leaf size, random fill to exactly ``num_points``, then
 normalise (centroid to 0, mean distance to the centroid 0.5, all coordinates negated), drop what
 falls outside [-1, 1]^3 and refill from the kept points. An already prepared submap passes through.
+Off by default, ``height_std_min`` then stretches the height of a flat cloud (``stretch_height``).
 
 Where we differ from plain RANSAC, on evidence from the DH3D Oxford submaps (ground 10-30% of the
 points): hypotheses must be near horizontal, half are drawn from the lowest point of each xy cell,
@@ -78,6 +79,11 @@ class PreprocessParams:
     min_points: int = 1024
     mean_radius: float = 0.5
     flip_sign: bool = True
+    # None (the benchmark's isotropic normalisation) or a floor on the prepared cloud's height
+    # spread: when the std of the normalised z is below it, z is stretched up to it (capped so
+    # every point stays inside [-1, 1]); for sweeps whose field of view is flat (an HDL-64's
+    # +2 degrees up); off by default, and a prepared submap passes through untouched
+    height_std_min: float | None = None
     kdtree_workers: int = 1  # threads for the input -> nearest kept point query (-1 = all cores)
 
     def __post_init__(self) -> None:
@@ -94,6 +100,8 @@ class PreprocessParams:
             raise ValueError("need leaf_step_m > 0 and leaf_start_m >= leaf_step_m")
         if self.mean_radius <= 0 or self.mean_radius >= 1:
             raise ValueError(f"mean_radius must be in (0, 1), got {self.mean_radius}")
+        if self.height_std_min is not None and not 0 < self.height_std_min < 1:
+            raise ValueError(f"height_std_min must be in (0, 1), got {self.height_std_min}")
         if self.crop_radius_m is not None and self.crop_radius_m <= 0:
             raise ValueError(f"crop_radius_m must be > 0, got {self.crop_radius_m}")
         if self.crop_box_m is not None:
@@ -126,6 +134,7 @@ class Prepared:
     centroid: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     scale: float = 1.0
     flip_sign: bool = False
+    z_gain: float = 1.0  # the height stretch applied after normalising (height_std_min)
 
     @cached_property
     def input_to_kept(self) -> NDArray[np.int64]:
@@ -135,7 +144,7 @@ class Prepared:
 
     def to_input_frame(self, points: NDArray[np.floating]) -> NDArray[np.float64]:
         """(K, 3) normalised points -> (K, 3) points in the input frame (metres)."""
-        return denormalise(points, self.centroid, self.scale, self.flip_sign)
+        return denormalise(points, self.centroid, self.scale, self.flip_sign, self.z_gain)
 
 
 # --- validation -----------------------------------------------------------------------------------
@@ -606,10 +615,33 @@ def denormalise(
     centroid: NDArray[np.floating],
     scale: float,
     flip_sign: bool = True,
+    z_gain: float = 1.0,
 ) -> NDArray[np.float64]:
-    """Inverse of ``normalise``: (N, 3) normalised points -> (N, 3) in the input frame (metres)."""
+    """Inverse of ``normalise`` (and of ``stretch_height``'s ``z_gain``): (N, 3) normalised
+    points -> (N, 3) in the input frame (metres)."""
     sign = -1.0 if flip_sign else 1.0
-    return sign * np.asarray(points, dtype=np.float64) * scale + np.asarray(centroid, np.float64)
+    p = np.array(points, dtype=np.float64)
+    p[:, 2] /= z_gain
+    return sign * p * scale + np.asarray(centroid, np.float64)
+
+
+def stretch_height(
+    points: NDArray[np.floating], std_min: float
+) -> tuple[NDArray[np.float64], float]:
+    """(N, 3) normalised points -> (points with z stretched, gain >= 1).
+
+    When the std of z is below ``std_min``, z is multiplied by std_min / std, at most by what
+    keeps max |z| <= 1; otherwise (or for a cloud of one height) nothing changes. A function of
+    the prepared points alone, so a stored prepared submap can be given it afterwards.
+    """
+    p = np.array(points, dtype=np.float64)
+    std = float(p[:, 2].std())
+    top = float(np.abs(p[:, 2]).max())
+    if std <= 0.0 or std >= std_min:
+        return p, 1.0
+    gain = min(std_min / std, 1.0 / top)
+    p[:, 2] = np.clip(p[:, 2] * gain, -1.0, 1.0)  # the clip only absorbs rounding at the cap
+    return p, gain
 
 
 def _fill(n_have: int, target: int, rng: np.random.Generator) -> NDArray[np.int64]:
@@ -839,6 +871,10 @@ def preprocess(
     src = _fill(len(vox), n_target, rng)
     stats["n_filled"] = max(0, n_target - len(vox))
     normed, src, centroid, scale = _normalise_step(vox, src, params, rng, stats)
+    z_gain = 1.0
+    if params.height_std_min is not None:  # 5b. a floor on the height spread (off by default)
+        normed, z_gain = stretch_height(normed, params.height_std_min)
+        stats["z_gain"] = z_gain
 
     # 6. bookkeeping: kept point -> input index; every input point -> nearest kept point, when
     # first asked for (Prepared.input_to_kept)
@@ -861,4 +897,5 @@ def preprocess(
         centroid=centroid,
         scale=scale,
         flip_sign=params.flip_sign,
+        z_gain=z_gain,
     )

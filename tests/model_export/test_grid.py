@@ -30,3 +30,16 @@ def test_grid_scores_every_model_on_the_same_town(tiny_model: Path, tmp_path: Pa
     assert "| spinning | default | 0 |" in capsys.readouterr().out
     main(argv)  # the town is cached: generated once
     assert len(list((tmp_path / "data").iterdir())) == 1
+
+
+def test_grid_height_floor_scores_each_model_twice(tiny_model: Path, tmp_path: Path) -> None:
+    out = tmp_path / "grid.json"
+    argv = ["--model", f"a={tiny_model}", "--size", "small", "--runs", "2", "--out", str(out)]
+    argv += ["--cells", "spinning/default/0", "--data", str(tmp_path / "data")]
+    main([*argv, "--height-std-min", "0.06"])
+    res = json.loads(out.read_text())
+    (cell,) = res["cells"]
+    assert res["height_std_min"] == 0.06 and set(cell) >= {"a", "a+h"}
+    assert len(cell["a"]["pair_ar1"]) == len(cell["a+h"]["pair_ar1"]) == 2
+    with pytest.raises(SystemExit, match="height-std-min"):
+        main([*argv, "--model", f"c={tmp_path / 'x.pt'}", "--height-std-min", "0.06"])
