@@ -16,6 +16,11 @@ catalog in one transaction), the other follows from its change-log tail.
   lead over and resumes that set; with a Milvus Lite file per replica (PostgreSQL shared), the
   follower fills the named set from the catalog and each drops its own old one.
 
+The aborts and the Milvus kill never race the rollout: the leader is held by a PostgreSQL lock
+the test takes (``clouds_held``: at its first batch; ``second_batch_held``: once it staged one),
+so each always meets a pending rollout. A submap deleted during the Milvus rollouts is absent
+from the new collection set, which holds exactly the catalog's ids.
+
 The kills, the faiss abort and the Lite pair are slow (-m slow): 20 s to over a minute each on
 2 loaded cores.
 """
@@ -26,6 +31,8 @@ import json
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -33,16 +40,58 @@ import psycopg
 import pytest
 from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
 from pymilvus import MilvusClient
-from relhelpers import ADMIN_KEY, pnv_bytes
+from relhelpers import ADMIN_KEY, W, pnv_bytes
 from replicahelpers import Replica, wait_until
 
 from service.index.milvus_generations import generation_prefixes
 from service.index.milvus_store import MilvusStore
+from service.model.manifest import load_manifest
 
 A = {"X-API-Key": ADMIN_KEY}
 N_MAP = 24  # submaps before the rollout
 PACE_S = 0.1  # between one client's requests: the load leaves the leader CPU on 2 cores
 SWITCH_DEADLINE_S = 120.0
+STEP = 8  # submaps the leader stages at a time (4 x PCAN_MODEL__MAX_BATCH)
+
+
+@contextmanager
+def clouds_held(pg_url: str) -> Iterator[None]:
+    """Every read of a stored cloud waits while inside (the clouds table locked in an open
+    transaction): a rollout's leader stops at its first batch, before it stages anything, so an
+    abort asked meanwhile always finds it pending. Writes of submaps wait too."""
+    with psycopg.connect(pg_url) as conn:
+        conn.execute("LOCK TABLE clouds IN ACCESS EXCLUSIVE MODE")
+        try:
+            yield
+        finally:
+            conn.rollback()
+
+
+def waiting_to_stage(pg_url: str) -> bool:
+    """Whether a leader waits for a row lock to stage a batch (``second_batch_held``)."""
+    with psycopg.connect(pg_url) as conn:
+        row = conn.execute(
+            "SELECT count(*) FROM pg_stat_activity WHERE datname = current_database()"
+            " AND wait_event_type = 'Lock' AND query LIKE 'INSERT INTO rollout_descriptors%%'"
+        ).fetchone()
+    return bool(row and row[0])
+
+
+@contextmanager
+def second_batch_held(pg_url: str, model_sha: str) -> Iterator[None]:
+    """While inside, the leader of a rollout to ``model_sha`` stages its first batch and then
+    waits (holding the catalog's write lock) to stage its second: an uncommitted staged row of
+    the second batch's first submap holds it."""
+    with psycopg.connect(pg_url) as conn:
+        ids = [r[0] for r in conn.execute("SELECT int_id FROM submaps ORDER BY int_id")]
+        conn.execute(
+            "INSERT INTO rollout_descriptors (model_sha, int_id, descriptor) VALUES (%s, %s, %s)",
+            (model_sha, ids[STEP], b"\0"),
+        )
+        try:
+            yield
+        finally:
+            conn.rollback()
 
 
 @pytest.fixture(scope="module")
@@ -238,18 +287,17 @@ def test_the_leader_killed_mid_rollout_another_replica_finishes_it(replicas, new
 
 
 @pytest.mark.slow
-def test_an_abort_on_the_follower_stops_the_rollout_everywhere(replicas, new_model):
+def test_an_abort_on_the_follower_stops_the_rollout_everywhere(replicas, new_model, pg_url):
     a, b = replicas("a"), replicas("b")
     a.wait_ready()
     b.wait_ready()
     fill(a, N_MAP)
     old_sha = model_of(a)[0]
-    r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
-    assert r.status_code == 202, r.text
-    r = b.client.delete("/v1/admin/reindex", headers=A)
-    if r.status_code == 409:  # it switched before the abort came
-        pytest.skip(f"the rollout finished before the abort: {r.text}")
-    assert r.status_code == 200, r.text
+    with clouds_held(pg_url):  # the leader waits at its first batch: the abort finds it pending
+        r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
+        assert r.status_code == 202, r.text
+        r = b.client.delete("/v1/admin/reindex", headers=A)
+        assert r.status_code == 200, r.text
     wait_until(lambda: rollout(a)["state"] == "failed", "the leader stopped", 60)
     assert rollout(a)["error"] == "stopped"
     time.sleep(1.0)
@@ -262,6 +310,19 @@ def test_an_abort_on_the_follower_stops_the_rollout_everywhere(replicas, new_mod
     r = b.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
     assert r.status_code == 202 and r.json()["role"] == "leader", r.text
     check_served_by(r.json()["to_sha"], {}, a, b)
+
+
+def assert_set_is_the_catalog(uri: str, prefix: str, pg_url: str) -> set[int]:
+    """The collection set ``prefix`` holds exactly the catalog's int ids (every write, nothing
+    deleted or orphaned left); those ids."""
+    with psycopg.connect(pg_url) as conn:
+        ids = {r[0] for r in conn.execute("SELECT int_id FROM submaps").fetchall()}
+    store = MilvusStore(uri, prefix=prefix, timeout_s=30)
+    try:
+        assert set(store.int_ids().tolist()) == ids
+    finally:
+        store.close()
+    return ids
 
 
 def milvus_env(uri: str, prefix: str) -> dict[str, str]:
@@ -297,12 +358,16 @@ def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation
         return generation_prefixes(prefix, client.list_collections())
 
     assert generations() == {prefix}
+    with psycopg.connect(pg_url) as conn:
+        deleted = conn.execute("SELECT int_id FROM submaps WHERE id = 'm000'").fetchone()[0]
     with Load([a, b]) as load:
         time.sleep(0.5)
         t0 = time.time()
         r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
         assert r.status_code == 202, r.text
         new_sha = r.json()["to_sha"]
+        # deleted during the rollout: gone from the new generation too
+        assert b.client.delete("/v1/submaps/m000", headers=W).status_code == 204
         wait_until(lambda: model_of(a)[0] == model_of(b)[0] == new_sha, "both switched",
                    SWITCH_DEADLINE_S)  # fmt: skip
         switched = time.time() - t0
@@ -319,22 +384,15 @@ def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation
     check_served_by(new_sha, load.acked, a, b)
     assert a.index()["milvus_prefix"] == b.index()["milvus_prefix"] == f"{prefix}_g1"
     wait_until(lambda: generations() == {f"{prefix}_g1"}, "the old generation dropped")
-    with psycopg.connect(pg_url) as conn:
-        ids = {r[0] for r in conn.execute("SELECT int_id FROM submaps").fetchall()}
-    store = MilvusStore(milvus_server, prefix=f"{prefix}_g1", timeout_s=30)
-    try:
-        assert set(store.int_ids().tolist()) == ids  # every write, nothing orphaned
-    finally:
-        store.close()
+    ids = assert_set_is_the_catalog(milvus_server, f"{prefix}_g1", pg_url)
+    assert deleted not in ids
     # the next rollout, aborted on the follower once its generation exists: that one goes
-    r = b.client.post("/v1/admin/reindex", json={"model_path": str(tiny_model)}, headers=A)
-    assert r.status_code == 202, r.text
-    wait_until(lambda: f"{prefix}_g2" in generations() or rollout(b)["state"] == "done",
-               "the next generation made")  # fmt: skip
-    r = a.client.delete("/v1/admin/reindex", headers=A)
-    if r.status_code == 409:
-        pytest.skip(f"the rollout finished before the abort: {r.text}")
-    assert r.status_code == 200, r.text
+    with clouds_held(pg_url):  # its leader waits at its first batch, its generation made
+        r = b.client.post("/v1/admin/reindex", json={"model_path": str(tiny_model)}, headers=A)
+        assert r.status_code == 202, r.text
+        wait_until(lambda: f"{prefix}_g2" in generations(), "the next generation made")
+        r = a.client.delete("/v1/admin/reindex", headers=A)
+        assert r.status_code == 200, r.text
     wait_until(lambda: rollout(b)["state"] == "failed", "the leader stopped", 60)
     wait_until(lambda: generations() == {f"{prefix}_g1"}, "the aborted generation dropped")
     for rep in (a, b):
@@ -346,6 +404,7 @@ def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation
 def test_milvus_leader_killed_mid_rollout_the_other_resumes_its_generation(
     replicas,
     new_model,
+    pg_url,
     milvus_server: str,  # noqa: F811
 ):
     prefix = "mrollk"
@@ -359,22 +418,26 @@ def test_milvus_leader_killed_mid_rollout_the_other_resumes_its_generation(
     def generations() -> set[str]:
         return generation_prefixes(prefix, client.list_collections())
 
-    r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
-    assert r.status_code == 202, r.text
-    new_sha = r.json()["to_sha"]
-    # killed once it staged a batch, so its generation holds vectors and its state row
-    wait_until(lambda: rollout(a)["done"] > 0, "a batch staged", 60)
-    if rollout(a)["state"] == "done":
-        pytest.skip("the rollout switched before the kill")
-    a.kill9()  # its lock goes with it: b takes the lead over and resumes mrollk_g1
+    new_sha = load_manifest(new_model).sha256
+    # killed once it staged a batch (its generation holds vectors and its state row), while it
+    # waits to stage the second: it cannot switch before the kill
+    with second_batch_held(pg_url, new_sha):
+        r = a.client.post("/v1/admin/reindex", json={"model_path": str(new_model)}, headers=A)
+        assert r.status_code == 202 and r.json()["to_sha"] == new_sha, r.text
+        wait_until(lambda: rollout(a)["done"] == STEP and waiting_to_stage(pg_url),
+                   "the first batch staged, the second held", 60)  # fmt: skip
+        a.kill9()  # its lock goes with it: b takes the lead over and resumes mrollk_g1
+    # a submap deleted during the rollout (its vector is in mrollk_g1 already): gone from it
+    assert b.client.delete("/v1/submaps/m000", headers=W).status_code == 204
     wait_until(lambda: rollout(b)["role"] == "leader", "b leads", 60)
     wait_until(lambda: model_of(b)[0] == new_sha, "b switched", SWITCH_DEADLINE_S)
     assert f"resuming Milvus generation {prefix}_g1" in Path(b.log.name).read_text()
     a.stop()
     a = replicas("a", **env).wait_ready()  # the old model configured: the rolled-out one
     check_served_by(new_sha, {}, a, b)
-    assert a.index()["milvus_prefix"] == f"{prefix}_g1" and a.index()["count"] == N_MAP
+    assert a.index()["milvus_prefix"] == f"{prefix}_g1" and a.index()["count"] == N_MAP - 1
     wait_until(lambda: generations() == {f"{prefix}_g1"}, "the old generation dropped")
+    assert_set_is_the_catalog(milvus_server, f"{prefix}_g1", pg_url)
 
 
 @pytest.mark.slow
