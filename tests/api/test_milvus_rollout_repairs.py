@@ -7,7 +7,8 @@ change-log tail: the test decides when a replica follows):
   from its own, older one and reset the serving one);
 - a follower that finds the named set's state unfit does not refill it on a server (other
   replicas serve it): the follow fails (503, tried again) and the set is left as it is;
-- a switch with no new generation open raises instead of committing with the old set named.
+- a switch with no new generation open raises instead of committing with the old set named;
+- a Milvus failure on the leader leaves the rollout pending (it failed it on every replica).
 """
 
 from __future__ import annotations
@@ -18,14 +19,17 @@ import time
 from pathlib import Path
 
 import pytest
-from apihelpers import W, make_settings, pnv_bytes
+from apihelpers import GatedEngine, W, make_settings, pnv_bytes
 from fastapi.testclient import TestClient
 from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
 from pydantic import SecretStr
+from pymilvus import MilvusClient
 
 from service.api.app import create_app
 from service.errors import StorageUnavailable, VectorStoreUnavailable
+from service.factory import get_engine_at
 from service.index.milvus_store import MilvusStore
+from service.rollout import TARGET_STATE, Rollout
 
 ADMIN = {"X-API-Key": "test-admin-key"}
 
@@ -115,3 +119,22 @@ def test_a_replica_behind_the_switch_refuses_a_rollout_and_empties_no_served_set
             assert served.refresh_count() == 3
         finally:
             served.close()
+        # a Milvus failure on the leader (its new set dropped under it while held) leaves the
+        # rollout pending for another leader instead of failing it on every replica
+        held = GatedEngine(get_engine_at(sb, tiny_model))
+        b.app.state.rollout = Rollout(b.app.state.pipeline, lambda _p: held, batch_size=4)
+        r = b.post("/v1/admin/reindex", json={"model_path": str(tiny_model)}, headers=ADMIN)
+        assert r.status_code == 202, r.text
+        assert held.waiting.wait(60)
+        client = MilvusClient(uri=milvus_server)
+        try:
+            for name in client.list_collections():
+                if name.startswith(f"{prefix}_g2_map_"):
+                    client.drop_collection(name)
+        finally:
+            client.close()
+        held.gate.set()
+        st = _wait_idle(b)
+        assert st["state"] == "failed" and "Milvus" in st["error"], st
+        assert ib.get_meta(TARGET_STATE) == "embedding"  # pending: the next leader resumes it
+        assert a.delete("/v1/admin/reindex", headers=ADMIN).status_code == 200  # and it can go
