@@ -285,8 +285,10 @@ class Rollout:
         if lock is not None:  # no leader left (or it stopped): empty the staging here
             try:
                 catalog.drop_staged()
-                self._discard()  # Milvus: the half-built collections (best effort: the abort
-            finally:  # committed; a start drops what is left)
+                # Milvus: the half-built collections, best effort (the abort committed: a
+                # failure here must not answer 503; a later start drops what is left)
+                self._discard()
+            finally:
                 lock.close()
         self._engines = {}
         with self._lock:
