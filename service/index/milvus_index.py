@@ -11,8 +11,9 @@ Replicas on one Milvus server (PostgreSQL catalog): the vectors are shared. Sear
 for this process's own writes only, so a write acknowledged by another replica is searchable here
 once this replica's own change-log tail re-applies it (its next poll: an idempotent write in this
 process's session), or after the server's next time tick, whichever comes first (``Strong``
-waits for every replica's writes, at a cost on every search). Each replica tails the change log and applies it (idempotent upserts and deletes by
-int id), so a submap committed by a replica killed before its Milvus write reaches Milvus anyway.
+waits for every replica's writes, at a cost on every search). Each replica tails the change log
+and applies it (idempotent upserts and deletes by int id), so a submap committed by a replica
+killed before its Milvus write reaches Milvus anyway.
 - Starts are serialised through a PostgreSQL advisory lock (per collection prefix), so two
   replicas starting at once never both build the collections.
 - A replica that read a row to upsert it while another deleted it (and its vector) removes the
