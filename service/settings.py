@@ -127,6 +127,13 @@ class PreprocessSettings(BaseModel):
     flip_sign: bool | None = Field(
         None, description="Negate the coordinates, as the benchmark's submaps are."
     )
+    height_std_min: float | None = Field(
+        None,
+        gt=0,
+        lt=1,
+        description="A floor on the prepared cloud's height spread: a flatter cloud's z is "
+        "stretched up to it (single 64-beam sweeps; null: off).",
+    )
     kdtree_workers: int | None = Field(
         None, ge=-1, le=256, description="Threads of the input -> kept point query (-1: all cores)."
     )
@@ -144,7 +151,7 @@ class PreprocessSettings(BaseModel):
 
 # PreprocessParams fields where None is a value ("off"), so an explicit null overrides
 NULLABLE_PREPROCESS = frozenset(
-    {"crop_radius_m", "crop_box_m", "ground_max_tilt_deg", "ground_seed_cell_m"}
+    {"crop_radius_m", "crop_box_m", "ground_max_tilt_deg", "ground_seed_cell_m", "height_std_min"}
 )
 
 

@@ -125,7 +125,11 @@ class MilvusMapIndex(MapIndex):
         if self._milvus is None:
             if "://" not in self.uri:
                 Path(self.uri).parent.mkdir(parents=True, exist_ok=True)
-            self._milvus = self._open_store(self._serving_prefix())
+            # a SQLite catalog not created yet names no generation: connect before creating it,
+            # so an unreachable Milvus is a clear error with nothing written
+            fresh = not self.catalog_url and not self.catalog_path.exists()
+            prefix = self.base_prefix if fresh else self._serving_prefix()
+            self._milvus = self._open_store(prefix)
         return self._milvus
 
     def _open_store(self, prefix: str) -> MilvusStore:

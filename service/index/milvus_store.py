@@ -113,6 +113,9 @@ def expression(where: Filters | None) -> str:
 # time-tick wait of Strong
 SEARCH_CONSISTENCY = ("Strong", "Session", "Bounded", "Eventually")
 COUNT_RETRY_S = 5.0  # after a failed lazy count, the last count is returned this long
+# Milvus 2.3.5 answers a delete without a timestamp, so a Session read cannot wait for it: reads
+# are Strong this long after this process's last delete (a time tick is 200 ms by default)
+DELETE_STRONG_S = 1.0
 
 
 class MilvusStore:
@@ -158,6 +161,7 @@ class MilvusStore:
         self._count_lock = threading.Lock()
         self._writes = self._counted = 0
         self._count_failed_at = -math.inf
+        self._deleted_at = -math.inf
         self._client = None
         try:
             extra: dict[str, Any] = {}
@@ -405,6 +409,7 @@ class MilvusStore:
             name = self.ensure_map(map_name)
             for start in range(0, len(ids), _INSERT_BATCH):
                 self._call(self._client.delete, name, ids=ids[start : start + _INSERT_BATCH])
+        self._deleted_at = time.monotonic()
 
     def flush(self) -> None:
         """Seal what was written (a checkpoint: before the catalog prunes its log)."""
@@ -423,6 +428,14 @@ class MilvusStore:
                 self._writes += 1
             return self._ntotal
         return self._count("Strong")
+
+    def read_consistency(self) -> str:
+        """The level of a search or a lazy count now: ``search_consistency``, Strong where it
+        is Session within ``DELETE_STRONG_S`` of this process's last delete (no timestamp)."""
+        level = self.search_consistency
+        if level == "Session" and time.monotonic() - self._deleted_at < DELETE_STRONG_S:
+            return "Strong"
+        return level
 
     def _count(self, level: str) -> int:
         with self._count_lock:
@@ -481,7 +494,7 @@ class MilvusStore:
         new try for ``COUNT_RETRY_S``: safe for metrics."""
         stale = self._counted != self._writes
         if stale and time.monotonic() - self._count_failed_at >= COUNT_RETRY_S:
-            level = "Strong" if self.search_consistency == "Strong" else "Session"
+            level = "Strong" if self.read_consistency() == "Strong" else "Session"
             with contextlib.suppress(VectorStoreUnavailable):
                 self._count(level)
         return self._ntotal
@@ -561,7 +574,7 @@ class MilvusStore:
             limit=limit,
             filter=expr,
             search_params=params,
-            consistency_level=self.search_consistency,
+            consistency_level=self.read_consistency(),
             output_fields=["northing", "easting"] if with_position else [],
         )
         out = []

@@ -73,6 +73,7 @@ def values(tiny_model: Path, tmp_path: Path, pg_url: str) -> dict[str, tuple[str
         "preprocess.min_points": ("333", 333),
         "preprocess.mean_radius": ("0.45", 0.45),
         "preprocess.flip_sign": ("false", False),
+        "preprocess.height_std_min": ("0.06", 0.06),
         "preprocess.kdtree_workers": ("2", 2),
         "preprocess.seed": ("7", 7),
         "api.trust_forwarded": ("true", True),
@@ -378,7 +379,12 @@ def test_preprocessing_comes_from_the_manifest_and_settings_only_override(monkey
     from service.settings import DEMO_MODEL
 
     manifest = load_manifest(DEMO_MODEL)
-    block = {**manifest.preprocess, "crop_box_m": tuple(manifest.preprocess["crop_box_m"])}
+    # the demo manifest predates height_std_min: its default (off) fills in
+    block = {
+        "height_std_min": None,
+        **manifest.preprocess,
+        "crop_box_m": tuple(manifest.preprocess["crop_box_m"]),
+    }
     assert dataclasses.asdict(get_preprocess(Settings(), manifest)) == block
     monkeypatch.setenv("PCAN_PREPROCESS__CROP_BOX_M", "null")  # an explicit null: off
     monkeypatch.setenv("PCAN_PREPROCESS__MIN_POINTS", "2048")
