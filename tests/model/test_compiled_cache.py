@@ -125,11 +125,14 @@ def test_settings_put_the_cache_under_the_data_dir(tmp_path: Path) -> None:
     from service.factory import get_engine
     from service.settings import DEMO_MODEL, Settings
 
-    s = Settings(model={"path": DEMO_MODEL}, index={"data_dir": tmp_path})
+    # ONNX Runtime: where the cache goes does not depend on the engine, and auto's cold start
+    # would measure every engine three times over
+    ort = {"path": DEMO_MODEL, "engine": "onnxruntime"}
+    s = Settings(model=ort, index={"data_dir": tmp_path})
     assert get_engine(s, warmup=False).cache_dir == tmp_path / "compiled"
-    s = Settings(model={"path": DEMO_MODEL, "cache_dir": tmp_path / "c"})
+    s = Settings(model={**ort, "cache_dir": tmp_path / "c"})
     assert get_engine(s, warmup=False).cache_dir == tmp_path / "c"
-    s = Settings(model={"path": DEMO_MODEL, "compile_cache": False})
+    s = Settings(model={**ort, "compile_cache": False})
     assert get_engine(s, warmup=False).cache_dir is None
 
 
