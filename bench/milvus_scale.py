@@ -79,6 +79,56 @@ def _batched(store, q: np.ndarray, where) -> tuple[float, np.ndarray]:
     return (time.perf_counter() - t0) * 1e3 / len(q), ids
 
 
+def _measure(store, q: np.ndarray, where, level: str) -> tuple[float, float, np.ndarray]:
+    """(single-query p50 ms, batched ms per query, the batched ids) at one consistency level."""
+    store.search_consistency = level
+    p50 = _latency(store, q, where)
+    batch_ms, ids = _batched(store, q, where)
+    return p50, batch_ms, ids
+
+
+def _result(
+    n: int,
+    index: str,
+    param: str,
+    level: str,
+    build_s: float,
+    timed: tuple[float, float],
+    exact: tuple[float, float] | None,
+    recall1: float,
+) -> dict:
+    """One table row; speed-ups against ``exact`` (p50, batched) at the same level, or nan."""
+    p50, batch_ms = timed
+    nan = float("nan")
+    return dict(
+        n=n,
+        index=index,
+        param=param,
+        level=level,
+        build_s=build_s,
+        p50_ms=p50,
+        speedup=exact[0] / p50 if exact else nan,
+        batch_ms=batch_ms,
+        batch_speedup=exact[1] / batch_ms if exact else nan,
+        recall1=recall1,
+    )
+
+
+def _filled(uri: str, db: np.ndarray, prefix: str):
+    """(a MilvusStore on ``uri`` with ``db`` inserted into its default map, flushed, the
+    insert + flush seconds)."""
+    from service.index.milvus_store import MilvusStore
+
+    store = MilvusStore(uri, dim=D, prefix=f"{prefix}{secrets.token_hex(3)}", timeout_s=600)
+    name = store.ensure_map("default")
+    t0 = time.perf_counter()
+    for start in range(0, len(db), _BATCH):
+        rows = [store._row(r) for r in _records(db[start : start + _BATCH], start)]
+        store._call(store._client.insert, name, rows)
+    store.flush()
+    return store, time.perf_counter() - t0
+
+
 def search_rows(
     n: int,
     n_queries: int,
@@ -92,7 +142,6 @@ def search_rows(
     import faiss
 
     from service.index.catalog import Filters
-    from service.index.milvus_store import MilvusStore
 
     rng = np.random.default_rng(seed)
     db = unit(rng.standard_normal((n, D)))
@@ -111,38 +160,20 @@ def search_rows(
     faiss_p50 = float(np.median(t))
     del flat
 
-    store = MilvusStore(uri, dim=D, prefix=f"bench{secrets.token_hex(3)}", timeout_s=600)
+    store, build_s = _filled(uri, db, "bench")
     where = Filters(map="default")
-    name = store.ensure_map("default")
-    t0 = time.perf_counter()
-    for start in range(0, n, _BATCH):
-        rows = [store._row(r) for r in _records(db[start : start + _BATCH], start)]
-        store._call(store._client.insert, name, rows)
-    insert_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    store.flush()
-    flush_s = time.perf_counter() - t0
+    name = store.collection("default")
     assert store.refresh_count() == n
 
     rows_out = []
     exact: dict[str, tuple[float, float]] = {}
     for level in levels:
-        store.search_consistency = level
-        p50 = _latency(store, q, where)
-        batch_ms, ids = _batched(store, q, where)
+        p50, batch_ms, ids = _measure(store, q, where, level)
         exact[level] = (p50, batch_ms)
+        recall1 = float(np.mean(ids[:, 0] == truth))
         rows_out.append(
-            dict(
-                n=n,
-                index="Milvus FLAT (exact)",
-                param="-",
-                level=level,
-                build_s=insert_s + flush_s,
-                p50_ms=p50,
-                speedup=1.0,
-                batch_ms=batch_ms,
-                batch_speedup=1.0,
-                recall1=float(np.mean(ids[:, 0] == truth)),
+            _result(
+                n, "Milvus FLAT (exact)", "-", level, build_s, exact[level], exact[level], recall1
             )
         )
     # the same rows, re-indexed IVF_FLAT
@@ -169,36 +200,15 @@ def search_rows(
     for nprobe in nprobes:
         store.search_params = {"nprobe": nprobe}
         for level in levels:
-            store.search_consistency = level
-            p50 = _latency(store, q, where)
-            batch_ms, ids = _batched(store, q, where)
+            p50, batch_ms, ids = _measure(store, q, where, level)
+            index, param = f"Milvus IVF_FLAT nlist {nlist}", f"nprobe {nprobe}"
+            recall1 = float(np.mean(ids[:, 0] == truth))
             rows_out.append(
-                dict(
-                    n=n,
-                    index=f"Milvus IVF_FLAT nlist {nlist}",
-                    param=f"nprobe {nprobe}",
-                    level=level,
-                    build_s=index_s,
-                    p50_ms=p50,
-                    speedup=exact[level][0] / p50,
-                    batch_ms=batch_ms,
-                    batch_speedup=exact[level][1] / batch_ms,
-                    recall1=float(np.mean(ids[:, 0] == truth)),
-                )
+                _result(n, index, param, level, index_s, (p50, batch_ms), exact[level], recall1)
             )
+    faiss = (faiss_p50, np.nan)  # single queries only; against exact at the first level
     rows_out.append(
-        dict(
-            n=n,
-            index="faiss flat, in process, 1 thread",
-            param="-",
-            level="-",
-            build_s=0.0,
-            p50_ms=faiss_p50,
-            speedup=exact[levels[0]][0] / faiss_p50,
-            batch_ms=float("nan"),
-            batch_speedup=float("nan"),
-            recall1=1.0,
-        )
+        _result(n, "faiss flat, in process, 1 thread", "-", "-", 0.0, faiss, exact[levels[0]], 1.0)
     )
     client.drop_collection(name, timeout=600)
     store.reset()
@@ -211,32 +221,14 @@ def floor_rows(uri: str, db: np.ndarray, q: np.ndarray, levels: tuple[str, ...])
     """The per-call floor: FLAT search on a collection of ``FLOOR_N`` rows on the same Milvus
     (gRPC, the proxy, the query node and pymilvus's parsing of the hits; hardly any scan)."""
     from service.index.catalog import Filters
-    from service.index.milvus_store import MilvusStore
 
-    store = MilvusStore(uri, dim=D, prefix=f"floor{secrets.token_hex(3)}", timeout_s=600)
+    store, _ = _filled(uri, db, "floor")
     where = Filters(map="default")
-    name = store.ensure_map("default")
-    store._call(store._client.insert, name, [store._row(r) for r in _records(db, 0)])
-    store.flush()
     out = []
     for level in levels:
-        store.search_consistency = level
-        p50 = _latency(store, q, where)
-        batch_ms, _ = _batched(store, q, where)
-        out.append(
-            dict(
-                n=len(db),
-                index="floor: Milvus FLAT on a tiny collection",
-                param="-",
-                level=level,
-                build_s=0.0,
-                p50_ms=p50,
-                speedup=float("nan"),
-                batch_ms=batch_ms,
-                batch_speedup=float("nan"),
-                recall1=float("nan"),
-            )
-        )
+        p50, batch_ms, _ = _measure(store, q, where, level)
+        index = "floor: Milvus FLAT on a tiny collection"
+        out.append(_result(len(db), index, "-", level, 0.0, (p50, batch_ms), None, np.nan))
     store.reset()
     store.close()
     return out
