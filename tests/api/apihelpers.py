@@ -9,7 +9,17 @@ import helpers
 from helpers import OXFORD, pnv_bytes, prepared_cloud
 from service.settings import Settings
 
-__all__ = ["OXFORD", "READ_KEY", "W", "WRITE_KEY", "make_settings", "pnv_bytes", "prepared_cloud"]
+__all__ = [
+    "OXFORD",
+    "READ_KEY",
+    "W",
+    "WRITE_KEY",
+    "make_settings",
+    "pnv_bytes",
+    "prepared_cloud",
+    "put_submap",
+    "query_top1",
+]
 
 WRITE_KEY = "test-write-key"
 READ_KEY = "test-read-key"
@@ -19,6 +29,24 @@ W = {"X-API-Key": WRITE_KEY}
 def make_settings(model: Path, data_dir: Path, **api) -> Settings:
     """Settings for a test app: tiny model, one thread, a write key, no read keys."""
     return helpers.make_settings(model, data_dir, write_key=WRITE_KEY, **api)
+
+
+def put_submap(c, sid: str, seed: int, method: str = "POST") -> None:
+    """Ingest the generated pnv-bin submap ``seed`` as ``sid`` (POST, or PUT: an upsert)."""
+    files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
+    data = {"format": "pnv-bin"}
+    if method == "POST":
+        r = c.post("/v1/submaps", data={**data, "id": sid}, files=files, headers=W)
+        assert r.status_code == 201, r.text
+    else:
+        r = c.put(f"/v1/submaps/{sid}", data=data, files=files, headers=W)
+        assert r.status_code in (200, 201), r.text
+
+
+def query_top1(c, seed: int):
+    """The response to a top-1 query with the generated pnv-bin cloud ``seed``."""
+    files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
+    return c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
 
 
 class GatedEngine:

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 import pytest
-from apihelpers import GatedEngine, W, make_settings, pnv_bytes
+from apihelpers import GatedEngine, make_settings, query_top1
+from apihelpers import put_submap as _put
 from fastapi.testclient import TestClient
 from milvus_server import milvus_server  # noqa: F401 (the session's Milvus server fixture)
 from pydantic import SecretStr
@@ -52,15 +53,8 @@ def _settings(model: Path, data_dir: Path, pg_url: str, uri: str, prefix: str, m
     return s
 
 
-def _put(c: TestClient, sid: str, seed: int) -> None:
-    files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
-    r = c.post("/v1/submaps", data={"id": sid, "format": "pnv-bin"}, files=files, headers=W)
-    assert r.status_code == 201, r.text
-
-
 def _top(c: TestClient, seed: int) -> dict:
-    files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
-    r = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
+    r = query_top1(c, seed)
     assert r.status_code == 200, r.text
     return r.json()
 

@@ -17,7 +17,8 @@ from urllib.parse import urlsplit, urlunsplit
 import numpy as np
 import psycopg
 import pytest
-from apihelpers import GatedEngine, W, make_settings, pnv_bytes
+from apihelpers import GatedEngine, make_settings, query_top1
+from apihelpers import put_submap as _put
 from fastapi.testclient import TestClient
 from psycopg import sql
 from pydantic import SecretStr
@@ -55,15 +56,8 @@ def _settings(model: Path, data_dir: Path, pg_url: str, pool_size: int = 4):
     return s
 
 
-def _put(c: TestClient, sid: str, seed: int) -> None:
-    files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
-    r = c.post("/v1/submaps", data={"id": sid, "format": "pnv-bin"}, files=files, headers=W)
-    assert r.status_code == 201, r.text
-
-
 def _query_model(c: TestClient, seed: int) -> str:
-    files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
-    r = c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
+    r = query_top1(c, seed)
     assert r.status_code == 200, r.text
     return r.json()["model"]
 

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from apihelpers import GatedEngine, W, make_settings, pnv_bytes, prepared_cloud
+from apihelpers import put_submap as _put
+from apihelpers import query_top1 as _query
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
 
@@ -40,19 +42,25 @@ def _settings(model: Path, data_dir: Path):
     return s
 
 
-def _put(c: TestClient, sid: str, seed: int, method: str = "POST") -> None:
-    files = {"file": (f"{sid}.bin", pnv_bytes(seed), "application/octet-stream")}
-    data = {"format": "pnv-bin"}
-    if method == "POST":
-        r = c.post("/v1/submaps", data={**data, "id": sid}, files=files, headers=W)
-    else:
-        r = c.put(f"/v1/submaps/{sid}", data=data, files=files, headers=W)
-    assert r.status_code in (200, 201), r.text
+def _ask_through_switch(c, gated, seed: int) -> tuple[dict, list[tuple[int, str | None]]]:
+    """Queries on ``c`` back to back while ``gated`` lets the rollout go on to its end: (its
+    final status, each answer's (status code, model sha or None))."""
+    answers: list[tuple[int, str | None]] = []
+    stop = threading.Event()
 
+    def ask() -> None:
+        while not stop.is_set():
+            r = _query(c, seed)
+            answers.append((r.status_code, r.json()["model"] if r.status_code == 200 else None))
 
-def _query(c: TestClient, seed: int):
-    files = {"file": ("q.bin", pnv_bytes(seed), "application/octet-stream")}
-    return c.post("/v1/query", data={"format": "pnv-bin", "top_k": 1}, files=files)
+    asker = threading.Thread(target=ask)
+    asker.start()
+    gated.gate.set()
+    st = _wait_done(c)
+    time.sleep(0.3)
+    stop.set()
+    asker.join(30)
+    return st, answers
 
 
 def _wait_done(c: TestClient, timeout_s: float = 120.0) -> dict:
@@ -101,24 +109,9 @@ def test_online_rollout_serves_throughout_and_keeps_writes(tiny_model, new_model
         info = c.get("/v1/info").json()
         assert info["rollout"]["state"] == "embedding" and info["index"]["model_sha"] == old_sha
         # queries keep answering through the rest of the rebuild and the switch
-        codes: list[int] = []
-        models: list[str] = []
-        stop = threading.Event()
-
-        def ask() -> None:
-            while not stop.is_set():
-                r = _query(c, 11)
-                codes.append(r.status_code)
-                if r.status_code == 200:
-                    models.append(r.json()["model"])
-
-        asker = threading.Thread(target=ask)
-        asker.start()
-        gated.gate.set()
-        st = _wait_done(c)
-        time.sleep(0.3)
-        stop.set()
-        asker.join(30)
+        st, answers = _ask_through_switch(c, gated, 11)
+        codes = [code for code, _ in answers]
+        models = [model for code, model in answers if code == 200]
         assert st["state"] == "done", st
         assert st["total"] == 24 and st["done"] == 24 and st["replayed"] >= 3
         assert codes and all(code == 200 for code in codes), sorted(set(codes))
@@ -297,20 +290,8 @@ def test_online_rollout_on_milvus_fills_a_new_generation_and_drops_the_old(
             _put(c, f"gone{i}", 200 + i)
             assert c.delete(f"/v1/submaps/gone{i}", headers=W).status_code == 204
         assert _query(c, 3).json()["model"] == old_sha
-        codes: list[int] = []
-        stop = threading.Event()
-
-        def ask() -> None:
-            while not stop.is_set():
-                codes.append(_query(c, 5).status_code)
-
-        asker = threading.Thread(target=ask)
-        asker.start()
-        gated.gate.set()
-        st = _wait_done(c)
-        time.sleep(0.3)
-        stop.set()
-        asker.join(30)
+        st, answers = _ask_through_switch(c, gated, 5)
+        codes = [code for code, _ in answers]
         assert st["state"] == "done", st
         assert codes and set(codes) == {200}, sorted(set(codes))
         info = c.get("/v1/info").json()["index"]

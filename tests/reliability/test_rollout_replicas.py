@@ -337,6 +337,18 @@ def milvus_env(uri: str, prefix: str) -> dict[str, str]:
     }
 
 
+def milvus_pair(replicas, uri: str, prefix: str, n: int):
+    """(the replicas' environment, replicas a and b on the Milvus server at ``uri``, ready, with
+    ``n`` submaps written on a, and a function giving the collection sets of ``prefix`` there)."""
+    env = milvus_env(uri, prefix)
+    a, b = replicas("a", **env), replicas("b", **env)
+    a.wait_ready()
+    b.wait_ready()
+    fill(a, n)
+    client = MilvusClient(uri=uri)
+    return env, a, b, lambda: generation_prefixes(prefix, client.list_collections())
+
+
 def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation(
     replicas,
     new_model,
@@ -345,18 +357,9 @@ def test_rollout_on_one_milvus_server_switches_both_replicas_to_a_new_generation
     milvus_server: str,  # noqa: F811
 ):
     prefix = "mroll"
-    env = milvus_env(milvus_server, prefix)
-    a, b = replicas("a", **env), replicas("b", **env)
-    a.wait_ready()
-    b.wait_ready()
-    fill(a, N_MAP // 2)
+    _env, a, b, generations = milvus_pair(replicas, milvus_server, prefix, N_MAP // 2)
     old_sha = model_of(a)[0]
     wait_until(lambda: b.index()["size"] == N_MAP // 2, "the map on b")
-    client = MilvusClient(uri=milvus_server)
-
-    def generations() -> set[str]:
-        return generation_prefixes(prefix, client.list_collections())
-
     assert generations() == {prefix}
     with psycopg.connect(pg_url) as conn:
         deleted = conn.execute("SELECT int_id FROM submaps WHERE id = 'm000'").fetchone()[0]
@@ -408,15 +411,7 @@ def test_milvus_leader_killed_mid_rollout_the_other_resumes_its_generation(
     milvus_server: str,  # noqa: F811
 ):
     prefix = "mrollk"
-    env = milvus_env(milvus_server, prefix)
-    a, b = replicas("a", **env), replicas("b", **env)
-    a.wait_ready()
-    b.wait_ready()
-    fill(a, N_MAP)
-    client = MilvusClient(uri=milvus_server)
-
-    def generations() -> set[str]:
-        return generation_prefixes(prefix, client.list_collections())
+    env, a, b, generations = milvus_pair(replicas, milvus_server, prefix, N_MAP)
 
     new_sha = load_manifest(new_model).sha256
     # killed once it staged a batch (its generation holds vectors and its state row), while it
