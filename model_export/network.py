@@ -24,6 +24,7 @@ keep the function but not the TF variable list:
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -385,20 +386,34 @@ class PlaceRecognitionNet(nn.Module):
     ) -> tuple[Tensor, Tensor]:
         """Contract inputs (points (B, N, 3), indices) -> descriptor (B, 256), attention (B, N)."""
         raw = self.backbone(points)  # (B, N, D)
-        if self.config.variant == "pn_max":
-            desc = self.pool_fc(raw.amax(dim=1))
-            return F.normalize(desc, dim=1), torch.ones_like(points[..., 0])
+        # Under a training autocast (TrainConfig.precision "bf16") only the backbone runs in
+        # bfloat16: NetVLAD's residuals x - c cancel, and their gradients in bfloat16 point
+        # elsewhere (cosine 0.18 for the centres, 0.98 for the first layers; LEARNING 14).
+        if raw.dtype != torch.float32:
+            raw = raw.float()
+        with _full_precision(points):
+            if self.config.variant == "pn_max":
+                desc = self.pool_fc(raw.amax(dim=1))
+                return F.normalize(desc, dim=1), torch.ones_like(points[..., 0])
 
-        feats = F.normalize(raw, dim=-1)  # F: per-point L2 normalisation (released code)
-        if self.config.variant == "pcan":
-            groups = (group_idx_r1, group_idx_r2, group_idx_r3)
-            att = self.attention(points, feats, centroid_idx, groups, interp_idx, interp_weight)
-        elif self.config.variant == "pan":
-            att = self.attention(points, feats)
-        else:
-            att = None
-        desc = F.normalize(self.vlad(feats, att), dim=1)
-        return desc, (torch.ones_like(points[..., 0]) if att is None else att)
+            feats = F.normalize(raw, dim=-1)  # F: per-point L2 normalisation (released code)
+            if self.config.variant == "pcan":
+                groups = (group_idx_r1, group_idx_r2, group_idx_r3)
+                att = self.attention(points, feats, centroid_idx, groups, interp_idx, interp_weight)
+            elif self.config.variant == "pan":
+                att = self.attention(points, feats)
+            else:
+                att = None
+            desc = F.normalize(self.vlad(feats, att), dim=1)
+            return desc, (torch.ones_like(points[..., 0]) if att is None else att)
+
+
+def _full_precision(like: Tensor) -> Any:
+    """A context that turns off an enclosing autocast on ``like``'s device (else a no-op)."""
+    device = like.device.type
+    if torch.is_autocast_enabled(device):
+        return torch.autocast(device, enabled=False)
+    return contextlib.nullcontext()
 
 
 def build_network(config: NetworkConfig | None = None) -> PlaceRecognitionNet:

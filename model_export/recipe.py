@@ -103,6 +103,7 @@ class PretrainStage(_Strict):
     steps: int | None = Field(None, ge=1)
     chunk: int = Field(5, ge=1)
     score: bool = True
+    curve_fresh: bool = False  # every learning-curve point also scores the fresh town
 
 
 class GraftStage(_Strict):
@@ -330,6 +331,9 @@ class RecipeRunner:
         if data.get("dataset"):
             change["dataset"] = data["dataset"]
         change["device"], change["threads"] = self.recipe.device, self.recipe.threads
+        if getattr(stage, "curve_fresh", False) and data.get("fresh"):
+            change["curve_fresh"] = data["fresh"]
+            change["curve_fresh_dataset"] = data.get("fresh_dataset") or "town"
         return cfg.override(**change)
 
     def _pretrain(self) -> dict[str, Any]:

@@ -123,6 +123,10 @@ class TrainConfig(BaseModel):
     seed: int = 0
     threads: int = Field(2, ge=0)  # torch intra-op threads; 0 = leave torch's default
     device: str = "auto"  # auto | cpu | cuda[:i]
+    # "bf16": the training forward under autocast to bfloat16 (weights, Adam and the loss stay
+    # float32; embeddings for evaluation stay float32). 2.8x a float32 step on a 2-core Xeon with
+    # AMX (LEARNING section 14); "fp32" keeps a rebuild byte-identical.
+    precision: Literal["fp32", "bf16"] = "fp32"
     checkpoint_every: int = Field(500, ge=0)  # steps; 0 = only at epoch end
     eval_every: int = Field(1, ge=0)  # epochs; 0 = only at the end
     # Learning curves: every N global steps (and once before the first step), log
@@ -131,6 +135,10 @@ class TrainConfig(BaseModel):
     curve_every_steps: int = Field(0, ge=0)
     curve_train_submaps: int = Field(300, ge=0)  # training submaps for "recall on training places"
     curve_real: bool = True  # include the real Oxford cross-run recall when the data is there
+    # a benchmark root (another town, e.g. a recipe's fresh town) whose eval sets every curve
+    # point also scores (AR@1 / AR@5); "" = none
+    curve_fresh: str = ""
+    curve_fresh_dataset: str = "town"
     # NetVLAD centres: "random" (PointNetVLAD's and PCAN's released code) or "kmeans" (the
     # NetVLAD paper: k-means of the untrained backbone's features on vlad_init_clouds clouds)
     vlad_init: Literal["random", "kmeans"] = "random"
@@ -628,6 +636,8 @@ class Trainer:
         point["train_recall@1"] = tr["recall@1"]
         result = self.evaluate()
         point["eval_ar@1"], point["eval_ar@1%"] = result.ar1, result.ar1p
+        if self.cfg.curve_fresh:
+            point["fresh_ar@1"], point["fresh_ar@5"] = self._fresh_recall()
         if self.cfg.curve_real:
             try:
                 real = load_oxford(num_points=self.cfg.num_points)
@@ -645,10 +655,27 @@ class Trainer:
                     self.model.train(was)
                 point["real_recall@1"], point["real_recall@5"] = r["recall@1"], r["recall@5"]
         point["seconds"] = round(time.perf_counter() - t0, 1)
+        self.out.mkdir(parents=True, exist_ok=True)
         with open(self.out / "curve.jsonl", "a") as f:
             f.write(json.dumps(point) + "\n")
         logger.info("curve %s", point)
         return point
+
+    def _fresh_recall(self) -> tuple[float, float]:
+        """(AR@1, AR@5) on cfg.curve_fresh's eval sets, embedded in eval mode, float32."""
+        from model_export.benchmark import build_eval_sets
+        from model_export.evaluate import evaluate
+        from model_export.network_embed import embed_clouds, read_cloud
+
+        if getattr(self, "_fresh_sets", None) is None:
+            self._fresh_sets = build_eval_sets(self.cfg.curve_fresh, self.cfg.curve_fresh_dataset)
+
+        def embed(submaps: list[Submap]) -> NDArray[np.float32]:
+            clouds = np.stack([read_cloud(s) for s in submaps]).astype(np.float32)
+            return embed_clouds(self.model, clouds)[0]
+
+        r = evaluate(self._fresh_sets, embed, name="fresh", batch_size=32, progress=False)
+        return r.ar1, r.ar5
 
     def _log_eval(self, result: Any, epoch: int, mean_loss: float | None) -> None:
         """Append a metrics.jsonl line; keep best.pt by AR@1%."""
@@ -735,8 +762,9 @@ class Trainer:
             angles = self.rng.uniform(-cfg.rotation, cfg.rotation, len(clouds))
             inputs[0] = rotate_points(inputs[0], angles)
         self._train_mode()
-        desc, _ = self.model(*inputs)
-        loss = inbatch_loss(desc, cfg)
+        with self._autocast():
+            desc, _ = self.model(*inputs)
+        loss = inbatch_loss(desc.float(), cfg)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -746,8 +774,11 @@ class Trainer:
         """Forward, loss, backward and Adam on batched contract inputs (B * T clouds)."""
         cfg = self.cfg
         self._train_mode()
-        desc, _ = self.model(*inputs)
-        q, pos, neg, other = split_tuples(desc, cfg.positives, cfg.negatives, cfg.other_negative)
+        with self._autocast():
+            desc, _ = self.model(*inputs)
+        q, pos, neg, other = split_tuples(
+            desc.float(), cfg.positives, cfg.negatives, cfg.other_negative
+        )
         if other is None:
             loss = lazy_triplet_loss(q, pos, neg, cfg.margin1)
         else:
@@ -756,6 +787,11 @@ class Trainer:
         loss.backward()
         self.optimizer.step()
         return float(loss.detach())
+
+    def _autocast(self) -> torch.autocast:
+        """The training forward's precision context (a no-op for fp32)."""
+        bf16 = self.cfg.precision == "bf16"
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=bf16)
 
     def _train_mode(self) -> None:
         """Train mode, with BN frozen to its running statistics when bn_mode is "frozen"."""

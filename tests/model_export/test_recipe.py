@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from model_export.recipe import Recipe, RecipeRunner
+from model_export.train import TrainConfig
 from service.cli import app
 from support.toybench import make_toy_benchmark
 
@@ -174,9 +175,13 @@ def test_the_demo_recipe_is_the_shipped_models_configuration() -> None:
     pairs = [(recipe.pretrain, m["training"]["base"]["train_config"])]
     pairs.append((recipe.head, m["training"]["head_train_config"]))
     paths = ("data", "out", "cache_dir", "device")  # where it runs, not what it computes
+    defaults = TrainConfig().to_dict()
     for stage, shipped in pairs:
         cfg = runner._train_config(stage, data, Path("O")).to_dict()
-        assert {k: v for k, v in cfg.items() if k not in paths} == {
+        # fields added after the model was made must sit at their defaults (the old behaviour)
+        added = {k: v for k, v in cfg.items() if k not in shipped}
+        assert added == {k: defaults[k] for k in added}
+        assert {k: v for k, v in cfg.items() if k not in paths and k in shipped} == {
             k: v for k, v in shipped.items() if k not in paths
         }
     assert recipe.pretrain.steps == m["training"]["base"]["source_step"]

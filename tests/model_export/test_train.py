@@ -416,3 +416,51 @@ def test_train_config_refuses_unknown_keys_and_out_of_bounds_values() -> None:
     assert cfg == TrainConfig(lr=3e-4)
     with pytest.raises(ValueError, match="frozen"):
         cfg.lr = 1.0
+
+
+def test_bf16_precision_runs_the_backbone_only_in_bfloat16(toy, tmp_path):
+    """precision bf16: the same batch gives nearly float32's first loss, and both learn it; the
+    weights stay float32; under autocast NetVLAD keeps float32's gradients (its residuals
+    cancel, which bfloat16 gets wrong)."""
+    from model_export.train import stack_inputs
+
+    runs = {}
+    for precision in ("fp32", "bf16"):
+        cfg = small_config(toy, tmp_path / precision, precision=precision, lr=1e-3)
+        trainer = Trainer(cfg)
+        trainer.load_data()
+        t = sample_tuple(trainer.ts, int(trainer.queries[0]), cfg, np.random.default_rng(0))
+        clouds = [trainer.cloud(trainer.ts.submaps[i]) for i in t.all()]
+        inputs = stack_inputs(clouds, trainer.names, trainer.device)
+        runs[precision] = [trainer.step_on_inputs(inputs) for _ in range(3)]
+        assert all(p.dtype == torch.float32 for p in trainer.model.parameters())
+    assert math.isclose(runs["bf16"][0], runs["fp32"][0], rel_tol=0.01), runs
+    assert runs["bf16"][0] != runs["fp32"][0]  # the forward did run in bfloat16
+    assert all(r[-1] < r[0] for r in runs.values()), runs
+
+    model, grads = trainer.model, {}
+    model.eval()
+    for on in (False, True):
+        model.zero_grad()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=on):
+            desc, att = model(*inputs)
+        assert desc.dtype == torch.float32 and att.dtype == torch.float32
+        (desc[0] @ desc[1:].T).sum().backward()
+        grads[on] = model.vlad.centers.grad.flatten().clone()
+    cos = torch.nn.functional.cosine_similarity(grads[False], grads[True], dim=0)
+    assert cos > 0.99, float(cos)
+
+
+def test_curve_points_score_a_fresh_town(toy, tmp_path):
+    """curve_fresh: every curve point carries that town's AR@1 / AR@5, the recipe's score()."""
+    from model_export.recipe import score
+
+    cfg = small_config(toy, tmp_path / "fresh", curve_fresh=str(toy), curve_fresh_dataset="toy")
+    trainer = Trainer(cfg.override(curve_real=False))
+    trainer.load_data()
+    point = trainer.curve_point(None)
+    want = score(trainer.model.eval(), str(toy), "toy", oxford=tmp_path / "none")["fresh_town"]
+    assert (point["fresh_ar@1"], point["fresh_ar@5"]) == (want["ar1"], want["ar5"])
+    assert 0 <= point["fresh_ar@1"] <= point["fresh_ar@5"] <= 100
+    line = json.loads((tmp_path / "fresh" / "curve.jsonl").read_text().splitlines()[-1])
+    assert line["fresh_ar@1"] == point["fresh_ar@1"]
