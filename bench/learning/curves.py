@@ -23,6 +23,8 @@ PANELS = (
     ("eval_ar@1", "AR@1, held-out runs (%)", 1.0),
     ("real_recall@1", "recall@1, real Oxford cross-run (%)", 100.0),
 )
+# drawn when a run's curve scores a fresh town too (TrainConfig.curve_fresh), with the target
+FRESH_PANEL = ("fresh_ar@1", "AR@1, fresh-seed town (%)", 1.0)
 
 
 def read_curve(run: Path) -> list[dict]:
@@ -121,15 +123,20 @@ def _save(fig, plt, out: Path, title: str) -> Path:
 
 
 def plot_curves(runs: list[Path], out: Path, title: str = "") -> Path:
-    """One PNG with a panel per metric and a line per run."""
-    fig, axes, plt = _figure(len(PANELS))
-    for i, run in enumerate(runs):
-        points = read_curve(run)
-        for ax, (key, label, scale) in zip(axes, PANELS, strict=True):
+    """One PNG with a panel per metric and a line per run (a fresh-town panel, with the issue's
+    +15 AR@1 target over the first run's step 0, when a curve scores one)."""
+    curves = [read_curve(run) for run in runs]
+    fresh = any(FRESH_PANEL[0] in p for points in curves for p in points)
+    panels = (*PANELS, FRESH_PANEL) if fresh else PANELS
+    fig, axes, plt = _figure(len(panels))
+    for i, (run, points) in enumerate(zip(runs, curves, strict=True)):
+        for ax, (key, label, scale) in zip(axes, panels, strict=True):
             xs = [p["global_step"] for p in points if p.get(key) is not None]
             ys = [p[key] * scale for p in points if p.get(key) is not None]
             if xs:
                 _line(ax, xs, ys, f"C{i}", Path(run).name, label, baseline=key != "loss")
+            if xs and key == FRESH_PANEL[0] and i == 0 and xs[0] == 0:
+                ax.axhline(target("fresh_town", "ar1", ys[0]), color="0.4", ls=":", label="target")
     axes[0].legend(fontsize=7)
     return _save(fig, plt, out, title)
 

@@ -59,3 +59,28 @@ def test_targets_follow_the_issue() -> None:
     assert target("oxford", "recall@1", 72.5) == 82.5
     assert target("oxford", "recall@1", 60.0) == 80.0
     assert target("fresh_town", "ar5", 60.0) is None
+
+
+def test_a_curve_with_a_fresh_town_gets_its_panel(tmp_path: Path) -> None:
+    """curve.jsonl points that carry fresh_ar@1 add a fifth panel (the figure is wider)."""
+    import struct
+
+    from bench.learning.curves import plot_curves
+
+    def run(name: str, fresh: bool) -> Path:
+        folder = tmp_path / name
+        folder.mkdir()
+        lines = []
+        for step, loss in ((0, None), (80, 2.5), (160, 2.4)):
+            p = {"global_step": step, "loss": loss, "train_recall@1": 0.1, "eval_ar@1": 13.0}
+            p |= {"fresh_ar@1": 11.0 + step / 80} if fresh else {}
+            lines.append(json.dumps(p))
+        (folder / "curve.jsonl").write_text("\n".join(lines) + "\n")
+        return folder
+
+    def width(png: Path) -> int:
+        return struct.unpack(">I", png.read_bytes()[16:20])[0]
+
+    four = plot_curves([run("plain", False)], tmp_path / "four.png")
+    five = plot_curves([run("fresh", True), run("plain2", False)], tmp_path / "five.png")
+    assert width(five) == pytest.approx(width(four) * 5 / 4, abs=2)
