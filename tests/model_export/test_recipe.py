@@ -212,3 +212,46 @@ def test_an_interrupted_pretrain_resumes_to_the_same_weights(toy: Path, tmp_path
     assert a.keys() == b.keys()
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, msg=k)
+
+
+def test_the_module_runs_a_recipe_without_the_cli(toy: Path, tmp_path: Path, capsys) -> None:
+    """``python -m model_export.recipe`` (the GPU machine's entry, no typer): the pretrain stage
+    with curves that score the fresh town, then a rerun that skips it; errors exit 2."""
+    from model_export.recipe import main
+
+    rec = _recipe(toy)
+    rec["pretrain"].update(steps=2, score=False, curve_fresh=True)
+    rec["pretrain"]["config"]["curve_every_steps"] = 2
+    for k in ("graft", "head", "export"):
+        del rec[k]
+    path = tmp_path / "r.json"
+    path.write_text(json.dumps(rec))
+    work = tmp_path / "w"
+    assert main([str(path), "--work", str(work), "--threads", "1"]) == 0
+    curve = [json.loads(x) for x in (work / "pretrain" / "curve.jsonl").read_text().splitlines()]
+    assert [p["global_step"] for p in curve] == [0, 2]
+    assert all(0 <= p["fresh_ar@1"] <= 100 for p in curve)
+    stage = json.loads((work / "pretrain" / "stage.json").read_text())
+    assert stage["outputs"]["train_config"]["curve_fresh"] == str(toy)
+    assert main([str(path), "--work", str(work), "--threads", "1"]) == 0
+    assert "done before" in capsys.readouterr().out
+    assert main([str(path), "--work", str(work), "--threads", "1", "--force"]) == 0
+    assert len((work / "pretrain" / "curve.jsonl").read_text().splitlines()) >= 2
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"data": {"root": str(tmp_path / "missing")}}))
+    assert main([str(bad), "--work", str(tmp_path / "w2")]) == 2
+    with pytest.raises(SystemExit) as err:
+        main([str(tmp_path / "nothing.json")])
+    assert err.value.code == 2
+
+
+def test_a_data_root_that_is_not_a_folder_is_refused(tmp_path: Path) -> None:
+    """A recipe naming a training or fresh root that does not exist fails in the data stage,
+    not later in a trainer with an empty dataset."""
+    from model_export.recipe import Recipe, RecipeRunner
+
+    for key in ("root", "fresh_root"):
+        data = {"root": str(tmp_path), key: str(tmp_path / "missing")}
+        rec = Recipe.model_validate({"data": data})
+        with pytest.raises(ValueError, match=f"data.{key}: .*missing is not a folder"):
+            RecipeRunner(rec, tmp_path / f"w-{key}").run()
