@@ -125,8 +125,10 @@ class TrainConfig(BaseModel):
     device: str = "auto"  # auto | cpu | cuda[:i]
     # "bf16": the training forward under autocast to bfloat16 (weights, Adam and the loss stay
     # float32; embeddings for evaluation stay float32). 2.8x a float32 step on a 2-core Xeon with
-    # AMX (LEARNING section 14); "fp32" keeps a rebuild byte-identical.
-    precision: Literal["fp32", "bf16"] = "fp32"
+    # AMX, but 4.5x *slower* on an AVX2-only EPYC, which emulates it (LEARNING section 14).
+    # "auto": bf16 where the device computes it natively, else fp32. "fp32" keeps a rebuild
+    # byte-identical.
+    precision: Literal["fp32", "bf16", "auto"] = "fp32"
     checkpoint_every: int = Field(500, ge=0)  # steps; 0 = only at epoch end
     eval_every: int = Field(1, ge=0)  # epochs; 0 = only at the end
     # Learning curves: every N global steps (and once before the first step), log
@@ -381,6 +383,27 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def native_bf16(device: torch.device) -> bool:
+    """Whether ``device`` computes bfloat16 natively: a CUDA GPU that supports it, or a CPU with
+    AMX or AVX-512 BF16 (read from /proc/cpuinfo; elsewhere, False)."""
+    if device.type == "cuda":
+        return bool(torch.cuda.is_bf16_supported())
+    if device.type != "cpu":
+        return False
+    try:
+        flags = Path("/proc/cpuinfo").read_text(errors="replace").split()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
+
+
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """TrainConfig.precision -> "fp32" | "bf16" on ``device``; "auto" asks native_bf16."""
+    if precision == "auto":
+        return "bf16" if native_bf16(device) else "fp32"
+    return precision
+
+
 def git_sha() -> str:
     """HEAD of the checkout holding this file, "unknown" outside a git repository."""
     try:
@@ -421,6 +444,8 @@ class Trainer:
         if cfg.threads > 0:
             torch.set_num_threads(cfg.threads)
         self.device = resolve_device(cfg.device)
+        self.precision = resolve_precision(cfg.precision, self.device)
+        logger.info("training on %s, precision %s", self.device, self.precision)
         self.net_cfg = cfg.network_config()
         from service.pointcloud.grouping import contract_names
 
@@ -790,7 +815,7 @@ class Trainer:
 
     def _autocast(self) -> torch.autocast:
         """The training forward's precision context (a no-op for fp32)."""
-        bf16 = self.cfg.precision == "bf16"
+        bf16 = self.precision == "bf16"
         return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=bf16)
 
     def _train_mode(self) -> None:

@@ -19,6 +19,7 @@ from model_export.train import (
     Trainer,
     bn_momentum_for,
     lr_at,
+    native_bf16,
     rotation_about_up,
     sample_tuple,
     select_hard_negatives,
@@ -425,7 +426,7 @@ def test_bf16_precision_runs_the_backbone_only_in_bfloat16(toy, tmp_path):
     from model_export.train import stack_inputs
 
     runs = {}
-    for precision in ("fp32", "bf16"):
+    for precision in ("fp32", "bf16", "auto"):
         cfg = small_config(toy, tmp_path / precision, precision=precision, lr=1e-3)
         trainer = Trainer(cfg)
         trainer.load_data()
@@ -437,6 +438,9 @@ def test_bf16_precision_runs_the_backbone_only_in_bfloat16(toy, tmp_path):
     assert math.isclose(runs["bf16"][0], runs["fp32"][0], rel_tol=0.01), runs
     assert runs["bf16"][0] != runs["fp32"][0]  # the forward did run in bfloat16
     assert all(r[-1] < r[0] for r in runs.values()), runs
+    # "auto" is one of the two, bf16 exactly where the CPU computes it natively
+    assert runs["auto"] == runs[trainer.precision], runs
+    assert trainer.precision == ("bf16" if native_bf16(torch.device("cpu")) else "fp32")
 
     model, grads = trainer.model, {}
     model.eval()
