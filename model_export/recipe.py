@@ -61,6 +61,10 @@ class TownSpec(_Strict):
     seasons: float = Field(0.0, ge=0.0, le=1.0)
     single_scan: bool = False
     dataset: str = "town"
+    # sensor faults drawn per scan (model_export.synth.lidar.LidarParams; 0 = off)
+    beam_dropout: float = Field(0.0, ge=0.0, le=0.75)
+    range_cut: float = Field(0.0, ge=0.0, le=0.8)
+    dropout_spread: float = Field(0.0, ge=0.0, le=0.5)
 
     @model_validator(mode="after")
     def _sensors(self) -> TownSpec:
@@ -70,6 +74,9 @@ class TownSpec(_Strict):
         if self.single_scan and all(s == "pushbroom" for s in per_run):
             raise ValueError("single_scan needs a spinning sensor")
         return self
+
+
+LATER_TOWN_FIELDS = ("beam_dropout", "range_cut", "dropout_spread")
 
 
 class DataStage(_Strict):
@@ -224,6 +231,11 @@ class RecipeRunner:
         order = self.recipe.stages()
         upto = order[: order.index(stage) + 1]
         spec = {s: getattr(self.recipe, s).model_dump(mode="json") for s in upto}
+        for town in ("train", "fresh"):  # fields added later hash only when set, so the work
+            t = spec["data"].get(town)  # folders of earlier recipes stay valid
+            for k in LATER_TOWN_FIELDS:
+                if t and t.get(k) == TownSpec.model_fields[k].default:
+                    del t[k]
         spec["device"], spec["threads"] = self.recipe.device, self.recipe.threads
         for s in upto:  # the content of a config file, not only its name
             cfg = spec[s].get("config") if isinstance(spec[s], dict) else None

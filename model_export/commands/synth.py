@@ -63,6 +63,29 @@ def register(app: typer.Typer) -> None:
             help="Seasonal vegetation change between runs, 0..1: each run shrinks crowns, leaves "
             "some trees bare and cuts hedges back (0 = the original town).",
         ),
+        beam_dropout: float = typer.Option(
+            0.0,
+            "--beam-dropout",
+            min=0.0,
+            max=0.75,
+            help="Spinning sensors: each beam is silent for a whole sweep with this probability "
+            "(a failed or blocked laser). Drawn per scan; 0 = off.",
+        ),
+        range_cut: float = typer.Option(
+            0.0,
+            "--range-cut",
+            min=0.0,
+            max=0.8,
+            help="Each scan's max range is the sensor's times U(1 - CUT, 1) (dark or wet "
+            "surfaces). 0 = off.",
+        ),
+        dropout_spread: float = typer.Option(
+            0.0,
+            "--dropout-spread",
+            min=0.0,
+            max=0.5,
+            help="Each scan loses the sensor's dropout plus U(0, SPREAD) of its returns. 0 = off.",
+        ),
     ) -> None:
         """Generate a procedural town seen on several runs, in the PointNetVLAD layout."""
         from tqdm import tqdm
@@ -102,6 +125,9 @@ def register(app: typer.Typer) -> None:
                 max_floors=max_floors,
                 seasons=seasons,
                 single_scan=single_scan,
+                beam_dropout=beam_dropout,
+                range_cut=range_cut,
+                dropout_spread=dropout_spread,
             )
         n = sum(sum(v.values()) for v in info.generator["submaps"].values())
         typer.echo(f"wrote {out / dataset}: {len(info.runs)} runs, {n} submaps")

@@ -29,7 +29,7 @@ from model_export.layout import (
     TRAIN_FOLDER,
     DatasetInfo,
 )
-from model_export.synth.lidar import Lidar, LidarParams, pushbroom_params
+from model_export.synth.lidar import FAULT_LIMITS, FAULTS, Lidar, LidarParams, pushbroom_params
 from model_export.synth.traversal import Traversal, make_traversal, submap_centres
 from model_export.synth.world import Scene, Town, TownParams, build_scene, build_town
 
@@ -83,18 +83,29 @@ def run_sensors(sensor: str, runs: int) -> list[str]:
     return [names[r % len(names)] for r in range(runs)]
 
 
-def sensor_setup(size: str, sensor: str) -> tuple[LidarParams, float]:
-    """(lidar parameters, metres between scans) of ``sensor`` in a ``size`` town."""
+def sensor_setup(size: str, sensor: str, faults: Overrides = ()) -> tuple[LidarParams, float]:
+    """(lidar parameters, metres between scans) of ``sensor`` in a ``size`` town, with the
+    sensor faults ``faults`` ((LidarParams field, value) pairs of ``lidar.FAULTS``)."""
     spec = SIZES[size]
     if sensor == "spinning":
-        return spec.lidar, spec.scan_step_m
-    if sensor in SPINNING:
-        return replace(spec.lidar, sweep_motion_m=SWEEP_MOTION_M, **SPINNING[sensor]), (
-            spec.scan_step_m
-        )
-    if sensor == "pushbroom":
-        return pushbroom_params(), spec.pushbroom_step_m
-    raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
+        params, step = spec.lidar, spec.scan_step_m
+    elif sensor in SPINNING:
+        params = replace(spec.lidar, sweep_motion_m=SWEEP_MOTION_M, **SPINNING[sensor])
+        step = spec.scan_step_m
+    elif sensor == "pushbroom":
+        params, step = pushbroom_params(), spec.pushbroom_step_m
+    else:
+        raise ValueError(f"sensor must be one of {SENSORS}, got {sensor!r}")
+    return (replace(params, **dict(faults)) if faults else params), step
+
+
+def sensor_faults(beam_dropout: float, range_cut: float, dropout_spread: float) -> Overrides:
+    """The faults that are on, as ``Task.faults``; ValueError outside ``lidar.FAULT_LIMITS``."""
+    given = {"beam_dropout": beam_dropout, "range_cut": range_cut, "dropout_spread": dropout_spread}
+    for k, v in given.items():
+        if not 0.0 <= v <= FAULT_LIMITS[k]:
+            raise ValueError(f"{k} must be within 0..{FAULT_LIMITS[k]}, got {v}")
+    return tuple((k, float(given[k])) for k in FAULTS if given[k])
 
 
 SIZES: dict[str, SizeSpec] = {
@@ -143,27 +154,38 @@ def get_town(seed: int, size: str, town: Overrides = ()) -> Town:
 
 
 def _run_context(
-    seed: int, size: str, run: int, sensor: str = "spinning", town: Overrides = ()
+    seed: int,
+    size: str,
+    run: int,
+    sensor: str = "spinning",
+    town: Overrides = (),
+    faults: Overrides = (),
 ) -> tuple[Traversal, Scene, Lidar, dict]:
     """(traversal, scene, lidar, scan cache) of one run, built once per process and run."""
-    key = (seed, size, run, sensor, town)
+    key = (seed, size, run, sensor, town, faults)
     if _RUN.get("key") != key:
         built = get_town(seed, size, town)
         trav = make_traversal(built, seed, run)
         scene = build_scene(built, seed, run, trav.xy, trav.yaw)
         _RUN.clear()
-        params, _ = sensor_setup(size, sensor)
+        params, _ = sensor_setup(size, sensor, faults)
         _RUN.update(key=key, ctx=(trav, scene, Lidar(scene, params), {}))
     return _RUN["ctx"]  # type: ignore[return-value]
 
 
 def _scan(
-    seed: int, size: str, run: int, k: int, sensor: str = "spinning", town: Overrides = ()
+    seed: int,
+    size: str,
+    run: int,
+    k: int,
+    sensor: str = "spinning",
+    town: Overrides = (),
+    faults: Overrides = (),
 ) -> tuple[NDArray[np.float32], NDArray[np.uint8]]:
     """Scan number ``k`` of a run -> (world points (M, 3) float32, classes (M,))."""
-    trav, _, lidar, cache = _run_context(seed, size, run, sensor, town)
+    trav, _, lidar, cache = _run_context(seed, size, run, sensor, town, faults)
     if k not in cache:
-        params, step = sensor_setup(size, sensor)
+        params, step = sensor_setup(size, sensor, faults)
         # the spinning streams keep their old seeds, so existing towns keep their bytes
         stream = [seed, 8, run, k] if sensor == "pushbroom" else [seed, 2, run, k]
         rng = np.random.default_rng(stream)
@@ -192,6 +214,7 @@ class Task:
     sensor: str = "spinning"
     town: Overrides = ()
     single_scan: bool = False  # each submap is the one sweep nearest its centre
+    faults: Overrides = ()  # sensor faults (sensor_faults)
 
 
 def _thin(xyz: NDArray[np.float32], cell_m: float) -> NDArray[np.int64]:
@@ -227,8 +250,8 @@ def _submap(
     from service.errors import TooFewPoints
 
     spec = SIZES[task.size]
-    trav, _, _, cache = _run_context(task.seed, task.size, task.run, task.sensor, task.town)
-    _, step = sensor_setup(task.size, task.sensor)
+    trav, _, _, cache = _run_context(*_run_key(task))
+    _, step = sensor_setup(task.size, task.sensor, task.faults)
     # 1. accumulate the scans of the trajectory window in the world frame
     k0 = int(np.ceil((s_c - spec.window_m / 2) / step - 1e-9))
     k1 = int(np.floor((s_c + spec.window_m / 2) / step + 1e-9))
@@ -237,7 +260,7 @@ def _submap(
     for k in [k for k in cache if k < k0 - 1]:  # forget scans behind the window
         del cache[k]
     scans = [
-        _scan(task.seed, task.size, task.run, k, task.sensor, task.town)
+        _scan(task.seed, task.size, task.run, k, task.sensor, task.town, task.faults)
         for k in range(max(k0, 0), k1 + 1)
     ]
     xyz = np.concatenate([s[0] for s in scans])
@@ -259,10 +282,15 @@ def _submap(
     return points, lab[kept], c[0]
 
 
+def _run_key(task: Task) -> tuple[int, str, int, str, Overrides, Overrides]:
+    """``_run_context``'s arguments for a task."""
+    return task.seed, task.size, task.run, task.sensor, task.town, task.faults
+
+
 def _work(task: Task) -> list[tuple[int, int, int, float, float, float, float]]:
     """Write a task's submaps -> rows (folder, index, timestamp, north, east, true n, true e)."""
     spec = SIZES[task.size]
-    trav, _, _, _ = _run_context(task.seed, task.size, task.run, task.sensor, task.town)
+    trav, _, _, _ = _run_context(*_run_key(task))
     out = Path(task.out) / task.run_name
     rows = []
     for folder, idx, s_c in task.items:
@@ -345,11 +373,15 @@ def generate(
     max_floors: int = 7,
     seasons: float = 0.0,
     single_scan: bool = False,
+    beam_dropout: float = 0.0,
+    range_cut: float = 0.0,
+    dropout_spread: float = 0.0,
 ) -> DatasetInfo:
     """Generate the benchmark under ``root/dataset``; ``progress(done, total)`` reports submaps.
     ``single_scan`` (spinning sensors): each submap is the one sweep nearest its centre instead
     of the scans of a 20 m window. ``sensor``: one name or a comma list (``run_sensors``); in a
-    mixed town ``single_scan`` applies to the spinning runs."""
+    mixed town ``single_scan`` applies to the spinning runs. ``beam_dropout``, ``range_cut``,
+    ``dropout_spread``: sensor faults drawn per scan (``LidarParams``; 0 = off)."""
     if runs < 2:
         raise ValueError("need at least 2 runs (queries and database come from different runs)")
     per_run = run_sensors(sensor, runs)
@@ -357,7 +389,8 @@ def generate(
         raise ValueError("single_scan needs a spinning sensor (a push-broom line is no scan)")
     if size not in SIZES:
         raise ValueError(f"size must be one of {sorted(SIZES)}, got {size!r}")
-    lidar_params, scan_step = sensor_setup(size, per_run[0])
+    faults = sensor_faults(beam_dropout, range_cut, dropout_spread)
+    lidar_params, scan_step = sensor_setup(size, per_run[0], faults)
     t0 = time.perf_counter()
     spec = SIZES[size]
     out = Path(root) / dataset
@@ -399,7 +432,9 @@ def generate(
             part = tuple(it for it in items if c * spec.chunk_m <= it[2] < (c + 1) * spec.chunk_m)
             if part:
                 one = single_scan and per_run[r] != "pushbroom"
-                task = Task(seed, size, r, names[r], str(out), part, per_run[r], changes, one)
+                task = Task(
+                    seed, size, r, names[r], str(out), part, per_run[r], changes, one, faults
+                )
                 tasks.append(task)
         for name, _, _ in FOLDERS:
             d = out / names[r] / name
@@ -457,11 +492,12 @@ def generate(
             "sensor": sensor,
             "scan_step_m": scan_step,
             **({"single_scan": True} if single_scan else {}),
-            # a still sweep is left out, so the towns generated before keep their dataset.json
+            # a still sweep and faults that are off are left out, so the towns generated
+            # before keep their dataset.json
             "lidar": {
                 k: v
                 for k, v in vars(lidar_params).items()
-                if not (k == "sweep_motion_m" and v == 0.0)
+                if not (k in ("sweep_motion_m", *FAULTS) and v == 0.0)
             },
             "true_positions": TRUE_CSV,
             # a mixed town: each run's sensor (the lidar block above is the first run's)

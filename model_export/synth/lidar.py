@@ -39,6 +39,18 @@ class LidarParams:
     # from where the sensor is at its azimuth's time, and its point is reported from the sweep's
     # start pose, as a sensor without motion compensation does (motion skew). 0: a still sweep.
     sweep_motion_m: float = 0.0
+    # Sensor faults, drawn afresh for every scan (0: off, and no draw, so old towns keep bytes).
+    # beam_dropout (spinning): each beam is silent for the whole sweep with this probability, as
+    # a failed laser or one blocked by a roof rack. range_cut: the scan's max range is
+    # max_range_m * U(1 - range_cut, 1), as dark or wet surfaces return from less far.
+    # dropout_spread: the scan loses dropout + U(0, dropout_spread) of its returns.
+    beam_dropout: float = 0.0
+    range_cut: float = 0.0
+    dropout_spread: float = 0.0
+
+
+FAULTS = ("beam_dropout", "range_cut", "dropout_spread")
+FAULT_LIMITS = {"beam_dropout": 0.75, "range_cut": 0.8, "dropout_spread": 0.5}
 
 
 def pushbroom_params(**changes: float) -> LidarParams:
@@ -70,6 +82,7 @@ class Lidar:
             raise ValueError(f"lidar kind must be spinning or pushbroom, got {params.kind!r}")
         el = np.deg2rad(np.linspace(params.vfov_deg[0], params.vfov_deg[1], params.beams))
         az = np.deg2rad(np.arange(0.0, 360.0, params.azimuth_step_deg))
+        self._az_steps = az
         E, A = np.meshgrid(el, az, indexing="ij")
         self._el, self._az = E.ravel(), A.ravel()
         lo, hi = params.fan_deg
@@ -115,8 +128,16 @@ class Lidar:
         loc, ray, tri = loc[order], ray[order], tri[order]
         rng_m = np.linalg.norm(loc - o[ray], axis=1)
         cls = self.face_class[tri]
-        keep = (rng_m >= p.min_range_m) & (rng_m <= p.max_range_m)
-        keep &= rng.random(len(loc)) >= p.dropout
+        max_range, dropout = p.max_range_m, p.dropout
+        if p.range_cut:
+            max_range *= 1.0 - rng.uniform(0.0, p.range_cut)
+        if p.dropout_spread:
+            dropout += rng.uniform(0.0, p.dropout_spread)
+        keep = (rng_m >= p.min_range_m) & (rng_m <= max_range)
+        keep &= rng.random(len(loc)) >= dropout
+        if p.beam_dropout and p.kind == "spinning":
+            alive = rng.random(p.beams) >= p.beam_dropout
+            keep &= alive[ray // len(self._az_steps)]
         veg = cls == VEG
         keep &= ~(veg & (rng.random(len(loc)) < p.leaf_dropout))
         # range noise along the ray, and leaves flutter

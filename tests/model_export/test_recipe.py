@@ -255,3 +255,19 @@ def test_a_data_root_that_is_not_a_folder_is_refused(tmp_path: Path) -> None:
         rec = Recipe.model_validate({"data": data})
         with pytest.raises(ValueError, match=f"data.{key}: .*missing is not a folder"):
             RecipeRunner(rec, tmp_path / f"w-{key}").run()
+
+
+def test_sensor_faults_reach_the_town_and_its_key_only_when_set(tmp_path: Path) -> None:
+    """TownSpec's fault fields: off, the data stage keeps the key it had before they existed
+    (earlier work folders stay valid); on, the key changes; out of bounds, refused."""
+    from model_export.recipe import Recipe, RecipeRunner
+
+    town = {"runs": 2, "size": "small", "sensor": "spinning64", "single_scan": True}
+    keys = {}
+    for name, extra in (("off", {}), ("zero", {"beam_dropout": 0.0}), ("on", {"range_cut": 0.3})):
+        rec = Recipe.model_validate({"data": {"train": {**town, **extra}}})
+        keys[name] = RecipeRunner(rec, tmp_path / name).key("data")
+    # "off" as the code before the fields (1e26115) keyed it
+    assert keys["off"] == keys["zero"] == "360cee3a9e6aca9e" != keys["on"]
+    with pytest.raises(ValueError, match="beam_dropout"):
+        Recipe.model_validate({"data": {"train": {**town, "beam_dropout": 0.9}}})

@@ -311,3 +311,67 @@ def test_a_mixed_town_is_each_sensors_town_run_by_run(tmp_path: Path) -> None:
         assert all(a.read_bytes() == b.read_bytes() for a, b in zip(got, want, strict=True))
     with pytest.raises(ValueError, match="spinning"):
         generate(tmp_path / "x", sensor="pushbroom,pushbroom", single_scan=True, **kw)
+
+
+def test_sensor_faults_silence_beams_cut_the_range_and_drop_points() -> None:
+    """Faults are drawn per scan: a dead beam loses its whole ring, a range cut drops what lies
+    beyond the scan's cut, a dropout spread loses more returns; off, nothing is drawn."""
+    from dataclasses import replace
+
+    from model_export.synth.generate import sensor_setup
+    from model_export.synth.lidar import Lidar
+
+    p64, _ = sensor_setup("small", "spinning64")
+    exact = {"range_noise_m": 0.0, "dropout": 0.0, "sweep_motion_m": 0.0, "vfov_deg": (-20, 20)}
+    scene, origin = _room(), np.array([0.0, 0.0, 0.0])
+
+    def rings(pts: np.ndarray) -> int:
+        el = np.degrees(np.arctan2(pts[:, 2], np.hypot(pts[:, 0], pts[:, 1])))
+        return len(np.unique(np.round((el + 20) / (40 / 63))))
+
+    base = Lidar(scene, replace(p64, **exact)).scan(origin, 0.0, np.random.default_rng(0))[0]
+    assert rings(base) == 64
+    dead = Lidar(scene, replace(p64, beam_dropout=0.5, **exact))
+    counts = [rings(dead.scan(origin, 0.0, np.random.default_rng(s))[0]) for s in range(8)]
+    assert 20 <= np.mean(counts) <= 44 and len(set(counts)) > 1, counts
+
+    cut = Lidar(scene, replace(p64, range_cut=0.5, **{**exact, "max_range_m": 40.0}))
+    far = []
+    for s in range(8):
+        pts = cut.scan(origin, 0.0, np.random.default_rng(s))[0]
+        far.append(float(np.linalg.norm(pts, axis=1).max()))
+    # the walls lie 20..30 m away: each scan's cut, 20..40 m, keeps a different part of them
+    assert all(20.0 - 1e-3 <= f <= 40.0 for f in far) and max(far) - min(far) > 1.0, far
+
+    spread = Lidar(scene, replace(p64, dropout_spread=0.4, **exact))
+    kept = [len(spread.scan(origin, 0.0, np.random.default_rng(s))[0]) for s in range(8)]
+    kept = [k / len(base) for k in kept]
+    assert all(0.55 < k <= 1.0 for k in kept) and np.mean(kept) < 0.92, kept
+
+    # off: the same draws as a sensor without the fields, so towns generated before keep bytes
+    a = Lidar(scene, p64).scan(origin, 0.3, np.random.default_rng(5))[0]
+    b = Lidar(scene, replace(p64, beam_dropout=0.0, range_cut=0.0)).scan(
+        origin, 0.3, np.random.default_rng(5)
+    )[0]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_a_town_with_sensor_faults_records_them_and_differs(tmp_path: Path) -> None:
+    from model_export.synth.generate import generate
+
+    kw = dict(size="small", seed=3, runs=2, workers=1, plot=False, sensor="spinning64",
+              single_scan=True)  # fmt: skip
+    clean = generate(tmp_path / "c", **kw)
+    assert not {"beam_dropout", "range_cut", "dropout_spread"} & set(clean.generator["lidar"])
+    faulty = generate(tmp_path / "f", beam_dropout=0.3, range_cut=0.4, **kw)
+    lidar = faulty.generator["lidar"]
+    assert lidar["beam_dropout"] == 0.3 and lidar["range_cut"] == 0.4
+    assert "dropout_spread" not in lidar
+    sizes = {}
+    for name in ("c", "f"):
+        bins = sorted((tmp_path / name / "town").rglob("*.bin"))
+        assert len(bins) > 10
+        sizes[name] = [b.read_bytes() for b in bins[:5]]
+    assert sizes["c"] != sizes["f"]
+    with pytest.raises(ValueError, match="beam_dropout must be within"):
+        generate(tmp_path / "x", beam_dropout=0.9, **kw)
