@@ -124,8 +124,9 @@ class TrainConfig(BaseModel):
     threads: int = Field(2, ge=0)  # torch intra-op threads; 0 = leave torch's default
     device: str = "auto"  # auto | cpu | cuda[:i]
     # "bf16": the training forward under autocast to bfloat16 (weights, Adam and the loss stay
-    # float32; embeddings for evaluation stay float32). 2.8x a float32 step on a 2-core Xeon with
-    # AMX, but 4.5x *slower* on an AVX2-only EPYC, which emulates it (LEARNING section 14).
+    # float32; embeddings for evaluation stay float32). At two threads a step took 0.53x
+    # float32's time on a 2-core AMX Xeon (all of it bf16; NetVLAD kept float32 gives back part
+    # of that), but 4.5x float32's on an AVX2-only EPYC, which emulates it (LEARNING section 14).
     # "auto": bf16 where the device computes it natively, else fp32. "fp32" keeps a rebuild
     # byte-identical.
     precision: Literal["fp32", "bf16", "auto"] = "fp32"
