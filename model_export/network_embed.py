@@ -91,6 +91,17 @@ def read_cloud(submap: Any) -> NDArray[np.float32]:
     return read_submap(path)
 
 
+def model_embed(model: PlaceRecognitionNet) -> Callable[[Sequence[Any]], NDArray[np.float32]]:
+    """A descriptor function over benchmark submaps from a torch network (one batch, eval mode
+    as ``embed_clouds`` runs it; -> (n, 256) float32)."""
+
+    def embed(submaps: Sequence[Any]) -> NDArray[np.float32]:
+        clouds = np.stack([read_cloud(s) for s in submaps]).astype(np.float32)
+        return embed_clouds(model, clouds)[0]
+
+    return embed
+
+
 def checkpoint_embed(
     path: Path | str, *, batch_size: int = 8, threads: int | None = None
 ) -> Callable[[Sequence[Any]], NDArray[np.float32]]:

@@ -61,18 +61,20 @@ class TownSpec(_Strict):
     seasons: float = Field(0.0, ge=0.0, le=1.0)
     single_scan: bool = False
     dataset: str = "town"
-    # sensor faults drawn per scan (model_export.synth.lidar.LidarParams; 0 = off)
-    beam_dropout: float = Field(0.0, ge=0.0, le=0.75)
-    range_cut: float = Field(0.0, ge=0.0, le=0.8)
-    dropout_spread: float = Field(0.0, ge=0.0, le=0.5)
+    # sensor faults drawn per scan (model_export.synth.lidar.LidarParams; 0 = off; bounds:
+    # lidar.FAULT_LIMITS, checked by generate.sensor_faults)
+    beam_dropout: float = 0.0
+    range_cut: float = 0.0
+    dropout_spread: float = 0.0
 
     @model_validator(mode="after")
     def _sensors(self) -> TownSpec:
-        from model_export.synth.generate import run_sensors
+        from model_export.synth.generate import run_sensors, sensor_faults
 
         per_run = run_sensors(self.sensor, self.runs)  # ValueError: an unknown sensor
         if self.single_scan and all(s == "pushbroom" for s in per_run):
             raise ValueError("single_scan needs a spinning sensor")
+        sensor_faults(self.beam_dropout, self.range_cut, self.dropout_spread)  # ValueError
         return self
 
 
@@ -181,6 +183,17 @@ class Recipe(_Strict):
             return cls.model_validate(_drop_comments(raw))
         except ValidationError as exc:
             raise ValueError(f"{path}: {exc}") from None
+
+    def overridden(
+        self, device: str | None = None, threads: int | None = None, workers: int | None = None
+    ) -> Recipe:
+        """This recipe with a command line's --device, --threads and --workers (None: keep)."""
+        change: dict[str, Any] = {
+            k: v for k, v in (("device", device), ("threads", threads)) if v is not None
+        }
+        if workers is not None:
+            change["data"] = self.data.model_copy(update={"workers": workers})
+        return self.model_copy(update=change) if change else self
 
     def stages(self) -> list[str]:
         """The stages this recipe has, in order."""
@@ -541,9 +554,7 @@ def score(
 ) -> dict[str, Any]:
     """Fresh-town AR@1 / AR@5 and real Oxford recall@1 of a torch network (eval mode).
     ``oxford``: the DH3D folder (default: ../shared's, when it is there)."""
-    import numpy as np
-
-    from model_export.network_embed import embed_clouds, read_cloud
+    from model_export.network_embed import model_embed
     from model_export.real_eval import OXFORD_DIR, evaluate_real, load_oxford, torch_embed
 
     out: dict[str, Any] = {}
@@ -551,12 +562,8 @@ def score(
         from model_export.benchmark import build_eval_sets
         from model_export.evaluate import evaluate
 
-        def embed(submaps: list[Any]) -> np.ndarray:
-            clouds = np.stack([read_cloud(s) for s in submaps])
-            return embed_clouds(model, clouds.astype(np.float32))[0]
-
         sets = build_eval_sets(fresh, fresh_dataset)
-        r = evaluate(sets, embed, name="fresh", batch_size=32, progress=False)
+        r = evaluate(sets, model_embed(model), name="fresh", batch_size=32, progress=False)
         out["fresh_town"] = {"ar1": r.ar1, "ar5": r.ar5, "ar1p": r.ar1p, "pairs": r.n_pairs}
     oxford = Path(OXFORD_DIR) if oxford is None else Path(oxford)
     if oxford.is_dir():
@@ -598,11 +605,7 @@ def main(argv: list[str] | None = None) -> int:
     if not is_recipe(args.recipe):
         parser.error(f"{args.recipe}: not a staged recipe file")
     try:
-        rec = Recipe.load(args.recipe)
-        change = {k: v for k in ("device", "threads") if (v := getattr(args, k)) is not None}
-        if args.workers is not None:
-            change["data"] = rec.data.model_copy(update={"workers": args.workers})
-        rec = rec.model_copy(update=change)
+        rec = Recipe.load(args.recipe).overridden(args.device, args.threads, args.workers)
         configure_logging()
         command = " ".join(["python -m model_export.recipe", *(argv or sys.argv[1:])])
         runner = RecipeRunner(rec, args.work, recipe_path=args.recipe, command=command)

@@ -441,6 +441,7 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, *, resume: bool = False, command: str = "") -> None:
         self.cfg = cfg
         self.out = Path(cfg.out)
+        self._fresh_sets: EvalSets | None = None  # curve_fresh's, built at the first curve point
         self.command = command or " ".join(["pcan", *sys.argv[1:]])
         if cfg.threads > 0:
             torch.set_num_threads(cfg.threads)
@@ -691,15 +692,11 @@ class Trainer:
         """(AR@1, AR@5) on cfg.curve_fresh's eval sets, embedded in eval mode, float32."""
         from model_export.benchmark import build_eval_sets
         from model_export.evaluate import evaluate
-        from model_export.network_embed import embed_clouds, read_cloud
+        from model_export.network_embed import model_embed
 
-        if getattr(self, "_fresh_sets", None) is None:
+        if self._fresh_sets is None:
             self._fresh_sets = build_eval_sets(self.cfg.curve_fresh, self.cfg.curve_fresh_dataset)
-
-        def embed(submaps: list[Submap]) -> NDArray[np.float32]:
-            clouds = np.stack([read_cloud(s) for s in submaps]).astype(np.float32)
-            return embed_clouds(self.model, clouds)[0]
-
+        embed = model_embed(self.model)
         r = evaluate(self._fresh_sets, embed, name="fresh", batch_size=32, progress=False)
         return r.ar1, r.ar5
 

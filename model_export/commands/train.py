@@ -75,9 +75,7 @@ def _run_recipe(
     except ValueError as exc:
         typer.echo(f"pcan train: {exc}", err=True)
         raise typer.Exit(code=2) from exc
-    change = {k: v for k, v in (("device", device), ("threads", threads)) if v is not None}
-    if change:
-        rec = rec.model_copy(update=change)
+    rec = rec.overridden(device, threads)
     from model_export.recipe import configure_logging
 
     configure_logging()
